@@ -1,0 +1,127 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""Benchmark: samples/s of the vectorised model against a per-sample pure-Python loop.
+
+Both compute positions, velocities and accelerations (x and z) of the three trays' hinges from
+crank angle, speed and angular acceleration, with the same formulas; the loop's results are
+checked against the vectorised ones before timing. Each figure is the best of several runs, on
+one core. Run:
+
+    python benchmarks/bench_kinematics.py [--update BENCHMARKS.md]
+"""
+
+import argparse
+import math
+from pathlib import Path
+import time
+
+import numpy as np
+
+from benchmarks.report import machine_description, update_section
+from shaker_twin.model.geometry import Geometry
+from shaker_twin.model.kinematics import Linkage
+
+SIZES = (1_000, 100_000, 1_000_000)
+SECTION = 'kinematics'
+
+
+def per_sample(g: Geometry, phi: float, omega: float, epsilon: float) -> list[float]:
+    """Return the three hinges' (x, z) position, velocity, acceleration for one sample."""
+    a_x, a_z = g.l_oa * math.cos(phi), g.l_oa * math.sin(phi)
+    d_x, d_z = g.x_b1 - a_x, g.y_b1 - a_z
+    dist_sq = d_x * d_x + d_z * d_z
+    p = 0.5 + 0.5 * (g.l_ab ** 2 - g.l_bb1 ** 2) / dist_sq
+    q = g.branch_sign * math.sqrt(g.l_ab ** 2 / dist_sq - p * p)
+    u_x, u_z = p * d_x - q * d_z, p * d_z + q * d_x
+    w_x, w_z = u_x - d_x, u_z - d_z
+    det = u_x * w_z - u_z * w_x
+    lam = (u_z * a_x - u_x * a_z) / det
+    db_x, db_z = lam * w_z, -lam * w_x
+    rel_x, rel_z = db_x + a_z, db_z - a_x
+    rhs_u = -(u_x * a_x + u_z * a_z + rel_x * rel_x + rel_z * rel_z)
+    rhs_w = -(db_x * db_x + db_z * db_z)
+    ddb_x = (rhs_u * w_z - u_z * rhs_w) / det
+    ddb_z = (u_x * rhs_w - rhs_u * w_x) / det
+    b = [a_x + u_x, a_z + u_z, omega * db_x, omega * db_z,
+         epsilon * db_x + omega * omega * ddb_x, epsilon * db_z + omega * omega * ddb_z]
+    out = list(b)
+    for gain, pivot_x, pivot_z in ((g.l_kf / g.l_cf, g.x_f, g.y_f),
+                                   (g.l_lq / g.l_cf, g.x_l, g.y_l)):
+        out += [pivot_x + gain * (g.x_f + g.l_bc - b[0]), pivot_z + gain * (g.y_f - b[1])]
+        out += [-gain * value for value in b[2:]]
+    return out
+
+
+def _best_of(function, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        function()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def _check_baseline_agrees(linkage: Linkage, phi, omega, epsilon) -> None:
+    motion = linkage.solve(phi, omega, epsilon)
+    for index in range(0, len(phi), max(1, len(phi) // 50)):
+        expected = []
+        for hinge in (motion.hinge_b, motion.hinge_k, motion.hinge_q):
+            for array in (hinge.position, hinge.velocity, hinge.acceleration):
+                expected += list(array[index])
+        got = per_sample(linkage.geometry, phi[index], omega[index], epsilon[index])
+        np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-15)
+
+
+GOAL_RATE, GOAL_RATIO = 10e6, 20.0
+
+
+def run() -> list[str]:
+    """Run the benchmark and return its section of BENCHMARKS.md, as lines."""
+    linkage = Linkage(Geometry.paper())
+    rng = np.random.default_rng(2025)
+    lines = ['| samples N | vectorised [samples/s] | per-sample loop [samples/s] | ratio |',
+             '| ---: | ---: | ---: | ---: |']
+    for size in SIZES:
+        phi = rng.uniform(0.0, 2.0 * math.pi, size)
+        omega = rng.uniform(50.0, 70.0, size)
+        epsilon = rng.normal(0.0, 100.0, size)
+        _check_baseline_agrees(linkage, phi, omega, epsilon)
+        linkage.solve(phi, omega, epsilon)  # warm-up
+        vectorised = _best_of(lambda: linkage.solve(phi, omega, epsilon),
+                              repeats=20 if size < 1e6 else 7)
+        # the loop's rate does not depend on N; 100 000 samples time it well enough
+        loop_count = min(size, 100_000)
+        samples = list(zip(phi[:loop_count].tolist(), omega[:loop_count].tolist(),
+                           epsilon[:loop_count].tolist()))
+        g = linkage.geometry
+        loop = _best_of(lambda: [per_sample(g, *s) for s in samples], repeats=3)
+        vector_rate, loop_rate = size / vectorised, loop_count / loop
+        lines.append(f'| {size:,} | {vector_rate:,.0f} | {loop_rate:,.0f} | '
+                     f'{vector_rate / loop_rate:.0f}x |')
+    met = vector_rate >= GOAL_RATE and vector_rate / loop_rate >= GOAL_RATIO
+    lines += ['', f'Goal: at least {GOAL_RATE / 1e6:.0f} million samples/s at N = 1,000,000 and '
+              f'{GOAL_RATIO:.0f}x the loop: {"met" if met else "NOT met"} in this run '
+              f'({vector_rate / 1e6:.1f} million, {vector_rate / loop_rate:.0f}x).']
+    return lines
+
+
+def main() -> None:
+    """Print the results; with --update, also write them into BENCHMARKS.md."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--update', metavar='FILE', type=Path,
+                        help="replace this benchmark's section of FILE (BENCHMARKS.md)")
+    args = parser.parse_args()
+    lines = ['Positions, velocities and accelerations of all three trays (B, K, Q) from crank '
+             'angle, speed and acceleration, `Linkage.solve` against the same formulas '
+             'evaluated per sample in pure Python (`math`), in the same process. Best of 7-20 '
+             'runs; the loop is timed on up to 100,000 samples.', '', *run(), '',
+             f'Machine: {machine_description()}.', '',
+             'Reproduce: `python -m benchmarks.bench_kinematics --update BENCHMARKS.md`']
+    print('\n'.join(lines))
+    if args.update:
+        update_section(args.update, SECTION, lines)
+
+
+if __name__ == '__main__':
+    main()

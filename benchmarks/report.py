@@ -1,0 +1,44 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""What every benchmark shares: the machine's description and BENCHMARKS.md's sections."""
+
+import os
+from pathlib import Path
+import platform
+
+import numpy as np
+
+
+def machine_description() -> str:
+    """Return CPU model, cores, memory, Python and numpy versions, in one line."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path('/proc/cpuinfo').read_text().splitlines():
+            if line.startswith('model name'):
+                cpu = line.split(':', 1)[1].strip()
+                break
+    except OSError:
+        pass
+    memory = ''
+    try:
+        pages = os.sysconf('SC_PHYS_PAGES') * os.sysconf('SC_PAGE_SIZE')
+        memory = f', {pages / 2 ** 30:.0f} GiB'
+    except (ValueError, OSError):
+        pass
+    return (f'{cpu}, {os.cpu_count()} cores{memory}, {platform.system()} '
+            f'{platform.release()}, Python {platform.python_version()}, numpy {np.__version__}'
+            ' (one core: numpy does not thread element-wise work)')
+
+
+def update_section(path: Path, name: str, lines: list[str]) -> None:
+    """Replace the section ``name`` of the markdown file ``path`` (appended if absent)."""
+    start, end = f'<!-- {name}:start -->', f'<!-- {name}:end -->'
+    text = path.read_text(encoding='utf-8') if path.exists() else '# Benchmarks\n'
+    block = '\n'.join([start, *lines, end])
+    if start in text and end in text:
+        before, rest = text.split(start, 1)
+        text = before + block + rest.split(end, 1)[1]
+    else:
+        text = text.rstrip('\n') + '\n\n' + block + '\n'
+    path.write_text(text, encoding='utf-8')

@@ -1,0 +1,43 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""ament_python package; also installs with pip into a plain virtual environment."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = 'shaker_twin'
+
+# The commands of ../shared/design/interface.md that exist so far, plus shaker_twin's own.
+CONSOLE_SCRIPTS = [
+    'figures = shaker_twin.cli.figures:main',
+]
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=find_packages(exclude=['test', 'test.*', 'benchmarks']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
+        (f'share/{PACKAGE}', ['package.xml']),
+        (f'share/{PACKAGE}/config', glob('config/*.yaml')),
+    ],
+    python_requires='>=3.10',
+    # What pip must bring besides ROS; in a ROS workspace rosdep provides these (package.xml)
+    # and colcon does not check them.
+    install_requires=['setuptools', 'numpy', 'PyYAML', 'rosbags'],
+    extras_require={
+        # The ROS 2 Jazzy Python stack from PyPI wheels, for a machine without a ROS install.
+        'ros': ['ros-jazzy-rclpy[fastrtps]', 'ros-jazzy-common-interfaces'],
+        'test': ['pytest', 'hypothesis', 'flake8', 'flake8-quotes', 'flake8-import-order',
+                 'pydocstyle', 'colcon-core', 'colcon-ros', 'colcon-python-setup-py'],
+    },
+    zip_safe=True,
+    maintainer='shaker_twin maintainers',
+    maintainer_email='shaker-twin@example.com',
+    description='Digital twin of the three-tray shaking conveyor of Korendiy et al. (2025).',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={'console_scripts': CONSOLE_SCRIPTS},
+)

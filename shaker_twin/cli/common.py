@@ -1,0 +1,55 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""What every command shares: turning user mistakes into one line and exit code 2."""
+
+import os
+from pathlib import Path
+import sys
+from typing import Callable, Sequence
+
+from shaker_twin.model.errors import GeometryError, ModelError
+from shaker_twin.model.geometry import Geometry
+from shaker_twin.model.kinematics import Linkage
+from shaker_twin.params_file import default_params_file, load_parameters, ParamsFileError
+
+#: Exit codes of every command: 0 success, 1 a check failed, 2 unusable input.
+EXIT_OK, EXIT_CHECK_FAILED, EXIT_USAGE = 0, 1, 2
+
+#: The errors that mean the user gave something wrong; anything else is a bug and keeps its
+#: traceback.
+USER_ERRORS = (ModelError, ParamsFileError)
+
+
+def run_command(prog: str, body: Callable[[Sequence[str] | None], int],
+                argv: Sequence[str] | None) -> int:
+    """Run ``body(argv)``; a user error becomes ``prog: error: ...`` on stderr and exit 2."""
+    try:
+        return body(argv)
+    except USER_ERRORS as error:
+        print(f'{prog}: error: {error}', file=sys.stderr)
+        return EXIT_USAGE
+    except BrokenPipeError:
+        # Output piped into head and closed: not an error of ours; keep Python quiet at exit.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_OK
+
+
+def resolve_params_file(path: str | os.PathLike | None) -> Path:
+    """Return ``path`` as a Path, or the package's own config/shaker_twin.yaml when not given."""
+    return Path(path) if path else default_params_file()
+
+
+def linkage_from_params_file(path: str | os.PathLike | None,
+                             node: str = 'kinematics') -> Linkage:
+    """Return the checked linkage ``node`` would get from ``path`` (default: the package's).
+
+    A geometry error keeps the parameters it names and gains the file's path.
+    """
+    path = resolve_params_file(path)
+    parameters = load_parameters(path, node)
+    try:
+        return Linkage(Geometry.from_parameters(
+            {k: v for k, v in parameters.items() if k.startswith('geometry.')}))
+    except GeometryError as error:
+        raise GeometryError(f'{path}: {error}', error.parameters) from None

@@ -1,0 +1,252 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""Exact, vectorised kinematics of the three-tray conveyor (paper eqs. 1-7 and derivatives).
+
+Positions follow the paper: A on the crank circle (eq. 1), B at the intersection of the circle
+of radius l_ab about A with the circle of radius l_bb1 about B1 (eqs. 2-4, on the chosen
+branch), and K, Q on the rocker through F (eqs. 6-7), which are affine in B.
+
+Derivatives are analytic. With the geometric velocity coefficient B' = dB/dphi and B'' =
+d2B/dphi2 obtained by differentiating the two loop-closure equations
+
+    (B - A) . (B - A) = l_ab**2,        (B - B1) . (B - B1) = l_bb1**2
+
+once and twice with respect to the crank angle phi, the hinge velocity is ``omega * B'`` and its
+acceleration ``epsilon * B' + omega**2 * B''`` for a crank of any speed law. K and Q inherit
+``-l_kf / l_cf`` and ``-l_lq / l_cf`` times B's derivatives.
+
+Points are returned in the contract's frame: column 0 is x (along the conveyor), column 1 is z
+(up, the paper's y), in metres.
+"""
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from shaker_twin.model.errors import CrankInputError
+from shaker_twin.model.geometry import AssemblyReport, check_assembly, Geometry
+
+#: The trays in the contract's order, and the hinge that represents each.
+TRAYS = ('lower', 'intermediate', 'upper')
+TRAY_HINGES = {'lower': 'B', 'intermediate': 'K', 'upper': 'Q'}
+#: Every hinge the model computes: crank pin A, hinges B and C of the lower tray, K, Q.
+HINGES = ('A', 'B', 'C', 'K', 'Q')
+
+# Samples per block: the working set (a few dozen arrays of this length) stays in a 2 MiB L2
+# cache, which makes numpy's element-wise passes several times faster than on whole arrays.
+_BLOCK = 8192
+
+
+@dataclass(frozen=True)
+class PointMotion:
+    """Position [m], velocity [m/s] and acceleration [m/s^2] of one hinge, each shape (N, 2).
+
+    Column 0 is x (along the conveyor), column 1 is z (up).
+    """
+
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+
+
+class LinkageMotion:
+    """The conveyor's state for N crank samples, as computed by :meth:`Linkage.solve`."""
+
+    def __init__(self, linkage: 'Linkage', crank_angle: np.ndarray, crank_speed: np.ndarray,
+                 crank_acceleration: np.ndarray, states: np.ndarray):
+        self.linkage = linkage
+        self.crank_angle = crank_angle
+        self.crank_speed = crank_speed
+        self.crank_acceleration = crank_acceleration
+        # states[hinge (B, K, Q), quantity (position, velocity, acceleration), axis, sample]
+        self._states = states
+
+    def __len__(self) -> int:
+        """Return the number of crank samples."""
+        return self.crank_angle.shape[0]
+
+    def _solved(self, index: int) -> PointMotion:
+        hinge = self._states[index]
+        return PointMotion(hinge[0].T, hinge[1].T, hinge[2].T)
+
+    @cached_property
+    def hinge_b(self) -> PointMotion:
+        """Hinge B of the lower tray."""
+        return self._solved(0)
+
+    @cached_property
+    def hinge_k(self) -> PointMotion:
+        """Hinge K of the intermediate tray."""
+        return self._solved(1)
+
+    @cached_property
+    def hinge_q(self) -> PointMotion:
+        """Hinge Q of the upper tray."""
+        return self._solved(2)
+
+    @cached_property
+    def hinge_a(self) -> PointMotion:
+        """The crank pin A (eq. 1), with its exact velocity and acceleration."""
+        radius = self.linkage.geometry.l_oa
+        cos, sin = np.cos(self.crank_angle), np.sin(self.crank_angle)
+        omega, epsilon = self.crank_speed, self.crank_acceleration
+        position = radius * np.stack([cos, sin], axis=1)
+        velocity = (radius * omega)[:, None] * np.stack([-sin, cos], axis=1)
+        acceleration = (radius * epsilon)[:, None] * np.stack([-sin, cos], axis=1) \
+            - (omega * omega)[:, None] * position
+        return PointMotion(position, velocity, acceleration)
+
+    @cached_property
+    def hinge_c(self) -> PointMotion:
+        """Hinge C of the lower tray, ``l_bc`` behind B; the tray translates, so C moves as B."""
+        b = self.hinge_b
+        return PointMotion(b.position - np.array([self.linkage.geometry.l_bc, 0.0]),
+                           b.velocity, b.acceleration)
+
+    def hinge(self, name: str) -> PointMotion:
+        """Return the motion of hinge ``name`` (one of :data:`HINGES`)."""
+        if name not in HINGES:
+            raise KeyError(f'unknown hinge {name!r}; hinges are {", ".join(HINGES)}')
+        return getattr(self, f'hinge_{name.lower()}')
+
+    def tray(self, name: str) -> PointMotion:
+        """Return the motion of the hinge representing tray ``name`` (one of :data:`TRAYS`)."""
+        if name not in TRAY_HINGES:
+            raise KeyError(f'unknown tray {name!r}; trays are {", ".join(TRAYS)}')
+        return self.hinge(TRAY_HINGES[name])
+
+
+def _as_samples(name: str, value) -> np.ndarray:
+    array = np.asarray(value, dtype=np.float64)
+    if array.ndim > 1:
+        raise CrankInputError(f'{name} must be a scalar or a 1-D array, got shape {array.shape}')
+    return array
+
+
+class Linkage:
+    """The conveyor's mechanism for one geometry: checked once, then solved for any samples.
+
+    Raises :class:`~shaker_twin.model.errors.GeometryError` (naming the parameters at fault)
+    when the geometry cannot assemble over a full crank turn.
+    """
+
+    def __init__(self, geometry: Geometry):
+        self.geometry = geometry
+        self.assembly: AssemblyReport = check_assembly(geometry)
+        g = geometry
+        self._sign = g.branch_sign
+        self._l_ab_sq = g.l_ab * g.l_ab
+        self._half_k = 0.5 * (g.l_ab * g.l_ab - g.l_bb1 * g.l_bb1)
+        kappa = g.l_kf / g.l_cf
+        mu = g.l_lq / g.l_cf
+        # K = F + kappa (F - C) and Q = L + mu (F - C) with C = B - (l_bc, 0): affine in B.
+        self._affine_gain = np.array([-kappa, -mu])
+        self._affine_offset = np.array([
+            [g.x_f + kappa * (g.x_f + g.l_bc), g.y_f + kappa * g.y_f],
+            [g.x_l + mu * (g.x_f + g.l_bc), g.y_l + mu * g.y_f],
+        ])
+
+    def solve(self, crank_angle, crank_speed, crank_acceleration=0.0) -> LinkageMotion:
+        """Compute positions, velocities and accelerations of every hinge.
+
+        Arguments (scalars or 1-D arrays, broadcast together): ``crank_angle`` phi [rad],
+        ``crank_speed`` omega [rad/s], ``crank_acceleration`` epsilon [rad/s^2]. Raises
+        :class:`~shaker_twin.model.errors.CrankInputError` for non-finite or ill-shaped input.
+        """
+        samples = {'crank_angle': _as_samples('crank_angle', crank_angle),
+                   'crank_speed': _as_samples('crank_speed', crank_speed),
+                   'crank_acceleration': _as_samples('crank_acceleration', crank_acceleration)}
+        try:
+            phi, omega, epsilon = np.broadcast_arrays(*samples.values())
+        except ValueError:
+            shapes = ', '.join(f'{k} {v.shape}' for k, v in samples.items())
+            raise CrankInputError(f'crank samples of different lengths: {shapes}') from None
+        phi, omega, epsilon = (np.atleast_1d(a) for a in (phi, omega, epsilon))
+        for name, array in zip(samples, (phi, omega, epsilon)):
+            if not np.isfinite(array).all():
+                bad = int(np.flatnonzero(~np.isfinite(array))[0])
+                raise CrankInputError(f'{name} is not finite at sample {bad}: {array[bad]!r}')
+        count = phi.shape[0]
+        states = np.empty((3, 3, 2, count))
+        for start in range(0, count, _BLOCK):
+            stop = min(start + _BLOCK, count)
+            self._solve_block(phi[start:stop], omega[start:stop], epsilon[start:stop],
+                              states[:, :, :, start:stop])
+        return LinkageMotion(self, phi, omega, epsilon, states)
+
+    def _solve_block(self, phi, omega, epsilon, out):
+        g = self.geometry
+        a_x = np.cos(phi)
+        a_x *= g.l_oa
+        a_z = np.sin(phi)
+        a_z *= g.l_oa
+        # d = B1 - A; B = A + p d + q perp(d) with perp(d) = (-d_z, d_x) (eqs. 2-4).
+        d_x = g.x_b1 - a_x
+        d_z = g.y_b1 - a_z
+        inv_dist_sq = d_x * d_x
+        inv_dist_sq += d_z * d_z
+        np.reciprocal(inv_dist_sq, out=inv_dist_sq)
+        p = self._half_k * inv_dist_sq
+        p += 0.5
+        q = self._l_ab_sq * inv_dist_sq
+        q -= p * p
+        np.sqrt(q, out=q)
+        q *= self._sign
+        # u = B - A, w = B - B1 = u - d.
+        u_x = p * d_x
+        u_x -= q * d_z
+        u_z = p * d_z
+        u_z += q * d_x
+        w_x = u_x - d_x
+        w_z = u_z - d_z
+        inv_det = u_x * w_z
+        inv_det -= u_z * w_x
+        np.reciprocal(inv_det, out=inv_det)
+
+        position, velocity, acceleration = out[0, 0], out[0, 1], out[0, 2]
+        np.add(a_x, u_x, out=position[0])
+        np.add(a_z, u_z, out=position[1])
+
+        # First derivative: u . (B' - A') = 0 and w . B' = 0, with A' = (-a_z, a_x), give
+        # B' = lam (w_z, -w_x), lam = (u . A') / det.
+        lam = u_z * a_x
+        lam -= u_x * a_z
+        lam *= inv_det
+        db_x = lam * w_z
+        db_z = lam * w_x
+        db_z *= -1.0
+        # Second derivative: u . B'' = u . A'' - |B' - A'|^2 with A'' = -A, and
+        # w . B'' = -|B'|^2; solved by Cramer's rule with the same determinant.
+        rel_x = db_x + a_z
+        rel_z = db_z - a_x
+        rhs_u = u_x * a_x
+        rhs_u += u_z * a_z
+        rhs_u += rel_x * rel_x
+        rhs_u += rel_z * rel_z
+        rhs_u *= -1.0
+        rhs_w = db_x * db_x
+        rhs_w += db_z * db_z
+        rhs_w *= -1.0
+        ddb_x = rhs_u * w_z
+        ddb_x -= u_z * rhs_w
+        ddb_x *= inv_det
+        ddb_z = u_x * rhs_w
+        ddb_z -= rhs_u * w_x
+        ddb_z *= inv_det
+
+        omega_sq = omega * omega
+        np.multiply(db_x, omega, out=velocity[0])
+        np.multiply(db_z, omega, out=velocity[1])
+        np.multiply(ddb_x, omega_sq, out=acceleration[0])
+        np.multiply(ddb_z, omega_sq, out=acceleration[1])
+        db_x *= epsilon
+        db_z *= epsilon
+        acceleration[0] += db_x
+        acceleration[1] += db_z
+
+        # K and Q are affine in B (eqs. 6-7); their derivatives are B's scaled.
+        for index in (0, 1):
+            np.multiply(out[0], self._affine_gain[index], out=out[index + 1])
+            out[index + 1, 0] += self._affine_offset[index][:, None]

@@ -1,0 +1,90 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""Reading ``ros__parameters`` YAML files, as ``--params-file`` does, without rclpy.
+
+The model, ``figures`` and the offline tools need the same parameters the nodes get; this reads
+them from the same files, with the same rules: the ``/**`` section applies to every node, a
+node's own section overrides it, and nested keys flatten to dotted names (``geometry.l_oa``).
+"""
+
+import math
+import os
+from pathlib import Path
+import sys
+from typing import Any
+
+import yaml
+
+PACKAGE = 'shaker_twin'
+DEFAULT_PARAMS_FILE_NAME = 'shaker_twin.yaml'
+
+
+class ParamsFileError(ValueError):
+    """A parameters file that cannot be used; the message names the file and the key."""
+
+
+def default_params_file() -> Path:
+    """Return the installed ``config/shaker_twin.yaml`` (ament share, venv share, or source)."""
+    candidates = []
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        candidates.append(Path(get_package_share_directory(PACKAGE)) / 'config')
+    except Exception:  # noqa: B902 - not in an ament index (plain pip install or source tree)
+        pass
+    candidates.append(Path(sys.prefix) / 'share' / PACKAGE / 'config')
+    candidates.append(Path(__file__).resolve().parent.parent / 'config')
+    for folder in candidates:
+        path = folder / DEFAULT_PARAMS_FILE_NAME
+        if path.is_file():
+            return path
+    raise ParamsFileError(f'{DEFAULT_PARAMS_FILE_NAME} not found; looked in '
+                          + ', '.join(str(c) for c in candidates))
+
+
+def _flatten(prefix: str, tree: dict, path: Path, out: dict[str, Any]) -> None:
+    for key, value in tree.items():
+        if not isinstance(key, str):
+            raise ParamsFileError(f'{path}: parameter name {key!r} is not a string')
+        name = f'{prefix}{key}'
+        if isinstance(value, dict):
+            _flatten(f'{name}.', value, path, out)
+        else:
+            if isinstance(value, float) and not math.isfinite(value):
+                raise ParamsFileError(f'{path}: {name}: value {value!r} is not finite')
+            out[name] = value
+
+
+def load_parameters(path: str | os.PathLike, node: str = '') -> dict[str, Any]:
+    """Return the flat parameters that ``node`` would get from the file at ``path``.
+
+    ``node`` is the node's name (``kinematics``); empty: only the ``/**`` section. Raises
+    :class:`ParamsFileError` for a missing file, bad YAML, or a malformed section.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding='utf-8')
+    except OSError as error:
+        raise ParamsFileError(f'{path}: cannot read parameters file: {error.strerror}') from None
+    try:
+        document = yaml.safe_load(text)
+    except yaml.YAMLError as error:
+        where = getattr(error, 'problem_mark', None)
+        line = f' at line {where.line + 1}' if where else ''
+        raise ParamsFileError(f'{path}: not valid YAML{line}') from None
+    if document is None:
+        return {}
+    if not isinstance(document, dict):
+        raise ParamsFileError(f'{path}: expected a mapping of node names to ros__parameters')
+    parameters: dict[str, Any] = {}
+    sections = ['/**'] + ([node, f'/{node}'] if node else [])
+    for section in sections:
+        if section not in document:
+            continue
+        body = document[section]
+        if not isinstance(body, dict) or 'ros__parameters' not in body:
+            raise ParamsFileError(f'{path}: section {section!r} has no ros__parameters')
+        if not isinstance(body['ros__parameters'], dict):
+            raise ParamsFileError(f'{path}: {section}.ros__parameters is not a mapping')
+        _flatten('', body['ros__parameters'], path, parameters)
+    return parameters

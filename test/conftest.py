@@ -1,0 +1,16 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""Test session set-up: every session gets its own ROS domain, restricted to this host.
+
+Set at import, before any test starts a node or a process, so children inherit it and two test
+runs on one machine (or a developer's twin beside the tests) never see each other's topics.
+"""
+
+import os
+import random
+
+# Domain IDs 1-101 are valid on Linux with the default port mapping; 0 is everybody's default.
+os.environ['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(1, 101))
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+os.environ.pop('ROS_STATIC_PEERS', None)
