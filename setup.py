@@ -11,6 +11,10 @@ PACKAGE = 'shaker_twin'
 
 # The commands of ../shared/design/interface.md that exist so far, plus shaker_twin's own.
 CONSOLE_SCRIPTS = [
+    'crank_driver = shaker_twin.nodes.crank_driver:main',
+    'kinematics = shaker_twin.nodes.kinematics:main',
+    'monitor = shaker_twin.nodes.monitor:main',
+    'bringup = shaker_twin.cli.bringup:main',
     'figures = shaker_twin.cli.figures:main',
 ]
 
@@ -38,6 +42,5 @@ setup(
     maintainer_email='shaker-twin@example.com',
     description='Digital twin of the three-tray shaking conveyor of Korendiy et al. (2025).',
     license='Apache-2.0',
-    tests_require=['pytest'],
     entry_points={'console_scripts': CONSOLE_SCRIPTS},
 )

@@ -4,11 +4,12 @@
 """Benchmark: samples/s of the vectorised model against a per-sample pure-Python loop.
 
 Both compute positions, velocities and accelerations (x and z) of the three trays' hinges from
-crank angle, speed and angular acceleration, with the same formulas; the loop's results are
-checked against the vectorised ones before timing. Each figure is the best of several runs, on
-one core. Run:
+crank angle, speed and angular acceleration, with the same formulas: ``Linkage.solve`` on arrays
+against ``Linkage.solve_sample`` (the live nodes' path) called once per sample; the loop's
+results are checked against the vectorised ones before timing. Each figure is the best of
+several runs, on one core. Run from the repository's top:
 
-    python benchmarks/bench_kinematics.py [--update BENCHMARKS.md]
+    python -m benchmarks.bench_kinematics [--update BENCHMARKS.md]
 """
 
 import argparse
@@ -24,33 +25,6 @@ from shaker_twin.model.kinematics import Linkage
 
 SIZES = (1_000, 100_000, 1_000_000)
 SECTION = 'kinematics'
-
-
-def per_sample(g: Geometry, phi: float, omega: float, epsilon: float) -> list[float]:
-    """Return the three hinges' (x, z) position, velocity, acceleration for one sample."""
-    a_x, a_z = g.l_oa * math.cos(phi), g.l_oa * math.sin(phi)
-    d_x, d_z = g.x_b1 - a_x, g.y_b1 - a_z
-    dist_sq = d_x * d_x + d_z * d_z
-    p = 0.5 + 0.5 * (g.l_ab ** 2 - g.l_bb1 ** 2) / dist_sq
-    q = g.branch_sign * math.sqrt(g.l_ab ** 2 / dist_sq - p * p)
-    u_x, u_z = p * d_x - q * d_z, p * d_z + q * d_x
-    w_x, w_z = u_x - d_x, u_z - d_z
-    det = u_x * w_z - u_z * w_x
-    lam = (u_z * a_x - u_x * a_z) / det
-    db_x, db_z = lam * w_z, -lam * w_x
-    rel_x, rel_z = db_x + a_z, db_z - a_x
-    rhs_u = -(u_x * a_x + u_z * a_z + rel_x * rel_x + rel_z * rel_z)
-    rhs_w = -(db_x * db_x + db_z * db_z)
-    ddb_x = (rhs_u * w_z - u_z * rhs_w) / det
-    ddb_z = (u_x * rhs_w - rhs_u * w_x) / det
-    b = [a_x + u_x, a_z + u_z, omega * db_x, omega * db_z,
-         epsilon * db_x + omega * omega * ddb_x, epsilon * db_z + omega * omega * ddb_z]
-    out = list(b)
-    for gain, pivot_x, pivot_z in ((g.l_kf / g.l_cf, g.x_f, g.y_f),
-                                   (g.l_lq / g.l_cf, g.x_l, g.y_l)):
-        out += [pivot_x + gain * (g.x_f + g.l_bc - b[0]), pivot_z + gain * (g.y_f - b[1])]
-        out += [-gain * value for value in b[2:]]
-    return out
 
 
 def _best_of(function, repeats: int) -> float:
@@ -69,7 +43,7 @@ def _check_baseline_agrees(linkage: Linkage, phi, omega, epsilon) -> None:
         for hinge in (motion.hinge_b, motion.hinge_k, motion.hinge_q):
             for array in (hinge.position, hinge.velocity, hinge.acceleration):
                 expected += list(array[index])
-        got = per_sample(linkage.geometry, phi[index], omega[index], epsilon[index])
+        got = linkage.solve_sample(phi[index], omega[index], epsilon[index])
         np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-15)
 
 
@@ -94,8 +68,8 @@ def run() -> list[str]:
         loop_count = min(size, 100_000)
         samples = list(zip(phi[:loop_count].tolist(), omega[:loop_count].tolist(),
                            epsilon[:loop_count].tolist()))
-        g = linkage.geometry
-        loop = _best_of(lambda: [per_sample(g, *s) for s in samples], repeats=3)
+        solve_sample = linkage.solve_sample
+        loop = _best_of(lambda: [solve_sample(*s) for s in samples], repeats=3)
         vector_rate, loop_rate = size / vectorised, loop_count / loop
         lines.append(f'| {size:,} | {vector_rate:,.0f} | {loop_rate:,.0f} | '
                      f'{vector_rate / loop_rate:.0f}x |')
@@ -114,7 +88,8 @@ def main() -> None:
     args = parser.parse_args()
     lines = ['Positions, velocities and accelerations of all three trays (B, K, Q) from crank '
              'angle, speed and acceleration, `Linkage.solve` against the same formulas '
-             'evaluated per sample in pure Python (`math`), in the same process. Best of 7-20 '
+             'evaluated per sample in pure Python (`Linkage.solve_sample`, `math`), in the same '
+             'process. Best of 7-20 '
              'runs; the loop is timed on up to 100,000 samples.', '', *run(), '',
              f'Machine: {machine_description()}.', '',
              'Reproduce: `python -m benchmarks.bench_kinematics --update BENCHMARKS.md`']

@@ -1,7 +1,9 @@
 # shaker_twin defaults: the geometry of Korendiy et al. (2025), section 3, and its 10 Hz point.
-# SI units (REP 103): metres, radians, seconds. Use a copy with --ros-args --params-file FILE
-# (nodes) or --params-file FILE (shaker_twin's own commands). The names, units and meanings are
-# those of shaker_twin.model.geometry.GEOMETRY_PARAMETERS; test_params_file.py keeps them equal.
+# SI units (REP 103): metres, radians, seconds, Hz; g-levels in multiples of g0. Use a copy with
+# --ros-args --params-file FILE (nodes) or --params-file FILE (shaker_twin's commands). Names,
+# units, ranges and meanings come from the schemas in shaker_twin.model (geometry, drive, limits)
+# and shaker_twin.nodes.kinematics; test_params_file.py keeps this file equal to them. Limits
+# not listed have none (a minimum of 0, a maximum of infinity).
 /**:
   ros__parameters:
     geometry:
@@ -19,3 +21,45 @@
       x_l: 0.1382      # fixed upper-guide pivot L
       y_l: 0.1627
       branch: lower    # solution of eq. (4): lower reproduces the paper, upper is the other
+    trays:
+      lower:
+        deck_angle: 0.0      # rad, rising along +x; the attitude in each pose
+      intermediate:
+        deck_angle: 0.0
+      upper:
+        deck_angle: 0.0
+
+crank_driver:
+  ros__parameters:
+    frequency_hz: 10.0       # the paper's operating point; settable at run time (0..50)
+    ramp_time_s: 2.0         # half-cosine ramp to a new frequency, also from rest
+    publish_rate_hz: 1000.0
+    sweep:                   # run-up test: ramp to start_hz, sweep to stop_hz, hold
+      start_hz: 0.0
+      stop_hz: 0.0
+      duration_s: 0.0        # 0: no sweep, run at frequency_hz
+
+kinematics:
+  ros__parameters:
+    frame_id: machine_frame
+    marker_rate_hz: 30.0
+    crank_acceleration_window_s: 0.02   # least-squares fit of omega that estimates epsilon
+    crank_max_gap_s: 0.1                # a longer gap restarts that fit
+    crank_reset_after_s: 1.0            # a stamp this much older than the last: clock restart
+
+monitor:
+  ros__parameters:
+    window_s: 1.0            # peak window when the crank is slower than 1 Hz or unknown
+    stale_timeout_s: 0.5
+    limits:                  # why these bands: shaker_twin/model/limits.py and the README
+      hysteresis: 0.05
+      lower:
+        horizontal_g: {warn_max: 2.5, error_max: 4.0}
+        vertical_g: {warn_max: 1.5, error_max: 2.5}
+      intermediate:
+        horizontal_g: {warn_max: 2.5, error_max: 4.0}
+        vertical_g: {warn_max: 1.5, error_max: 2.5}
+      upper:
+        horizontal_g: {warn_max: 4.0, error_max: 6.0}
+        vertical_g: {warn_max: 2.0, error_max: 3.0}
+        throw_number: {warn_min: 1.0}

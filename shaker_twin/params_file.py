@@ -50,8 +50,8 @@ def _flatten(prefix: str, tree: dict, path: Path, out: dict[str, Any]) -> None:
         if isinstance(value, dict):
             _flatten(f'{name}.', value, path, out)
         else:
-            if isinstance(value, float) and not math.isfinite(value):
-                raise ParamsFileError(f'{path}: {name}: value {value!r} is not finite')
+            if isinstance(value, float) and math.isnan(value):
+                raise ParamsFileError(f'{path}: {name}: value {value!r} is not a number')
             out[name] = value
 
 

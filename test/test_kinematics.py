@@ -147,3 +147,19 @@ def test_scalars_and_blocks_give_the_same_answer():
 def test_bad_crank_samples_are_refused(arguments, says):
     with pytest.raises(CrankInputError, match=says):
         Linkage(Geometry.paper()).solve(*arguments)
+
+
+@settings(max_examples=100, deadline=None)
+@given(geometry=feasible_geometries(), seed=st.integers(0, 2 ** 32 - 1))
+def test_scalar_path_equals_the_vectorised_one(geometry, seed):
+    rng = np.random.default_rng(seed)
+    phi, omega, epsilon = rng.uniform(-50, 50, 16), rng.uniform(-200, 200, 16), \
+        rng.normal(0, 1000, 16)
+    linkage = Linkage(geometry)
+    motion = linkage.solve(phi, omega, epsilon)
+    for index in range(16):
+        expected = [value for hinge in (motion.hinge_b, motion.hinge_k, motion.hinge_q)
+                    for array in (hinge.position, hinge.velocity, hinge.acceleration)
+                    for value in array[index]]
+        np.testing.assert_allclose(linkage.solve_sample(phi[index], omega[index], epsilon[index]),
+                                   expected, rtol=1e-12, atol=1e-14)

@@ -3,22 +3,47 @@
 
 """Parameters files: the shipped YAML equals the schema; bad files are named with the key."""
 
+import math
 from pathlib import Path
 
 import pytest
 
 from shaker_twin.cli.common import linkage_from_params_file
+from shaker_twin.model.drive import DRIVE_PARAMETERS
 from shaker_twin.model.errors import GeometryError
-from shaker_twin.model.geometry import Geometry, GEOMETRY_PARAMETERS
+from shaker_twin.model.geometry import Geometry, GEOMETRY_PARAMETERS, TRAY_PARAMETERS
+from shaker_twin.model.limits import LIMIT_PARAMETERS
+from shaker_twin.nodes.kinematics import KINEMATICS_PARAMETERS
 from shaker_twin.params_file import default_params_file, load_parameters, ParamsFileError
 
 SHIPPED = Path(__file__).resolve().parent.parent / 'config' / 'shaker_twin.yaml'
 
 
-def test_shipped_yaml_holds_exactly_the_schema_defaults():
-    parameters = load_parameters(SHIPPED, 'kinematics')
-    geometry = {k: v for k, v in parameters.items() if k.startswith('geometry.')}
-    assert geometry == {spec.name: spec.default for spec in GEOMETRY_PARAMETERS}
+NODE_SCHEMAS = {
+    'crank_driver': DRIVE_PARAMETERS,
+    'kinematics': (*GEOMETRY_PARAMETERS, *TRAY_PARAMETERS, *KINEMATICS_PARAMETERS),
+    'monitor': (*TRAY_PARAMETERS, *LIMIT_PARAMETERS),
+}
+
+
+def _unlimited(spec):
+    return spec.name.startswith('limits.') and spec.default in (0.0, math.inf) and \
+        spec.name.rsplit('.', 1)[1] in ('warn_min', 'error_min', 'warn_max', 'error_max')
+
+
+@pytest.mark.parametrize('node', NODE_SCHEMAS)
+def test_shipped_yaml_holds_exactly_the_schema_defaults(node):
+    parameters = load_parameters(SHIPPED, node)
+    schema = {spec.name: spec for spec in NODE_SCHEMAS[node]}
+    geometry_and_decks = {s.name for s in (*GEOMETRY_PARAMETERS, *TRAY_PARAMETERS)}
+    for name, value in parameters.items():
+        if name in geometry_and_decks and name not in schema:
+            continue  # /** gives every node the geometry; this one does not use it
+        assert name in schema, f'{node}: {name} in the YAML is no parameter of the node'
+        default = schema[name].default
+        assert value == default and type(value) is type(default), name
+    missing = [n for n, s in schema.items() if n not in parameters and not _unlimited(s)]
+    assert not missing, f'{node}: not in the YAML: {missing}'
 
 
 def test_default_params_file_is_found():
@@ -39,7 +64,8 @@ def test_node_section_overrides_wildcard(tmp_path):
     ('a: [1, 2\n', 'not valid YAML at line'),
     ('- 1\n- 2\n', 'expected a mapping of node names'),
     ('/**:\n  parameters: {}\n', "section '/\\*\\*' has no ros__parameters"),
-    ('/**:\n  ros__parameters:\n    geometry:\n      l_oa: .nan\n', 'geometry.l_oa: value nan'),
+    ('/**:\n  ros__parameters:\n    geometry:\n      l_oa: .nan\n',
+     'geometry.l_oa: value nan is not a number'),
 ])
 def test_malformed_files_name_the_file_and_what_is_wrong(tmp_path, text, says):
     path = tmp_path / 'bad.yaml'

@@ -9,13 +9,14 @@ Start with :class:`Linkage`: ``Linkage(Geometry.paper()).solve(crank_angle, cran
 from shaker_twin.model.errors import CrankInputError, GeometryError, ModelError
 from shaker_twin.model.figures import cycle_figures, STANDARD_GRAVITY, tray_figures, TrayFigures
 from shaker_twin.model.geometry import (AssemblyReport, BRANCHES, check_assembly,
-                                        Geometry, GEOMETRY_PARAMETERS, ParameterSpec)
+                                        Geometry, GEOMETRY_PARAMETERS, TRAY_PARAMETERS)
 from shaker_twin.model.kinematics import (HINGES, Linkage, LinkageMotion, PointMotion,
                                           TRAY_HINGES, TRAYS)
+from shaker_twin.model.schema import ParameterSpec
 
 __all__ = [
     'AssemblyReport', 'BRANCHES', 'check_assembly', 'CrankInputError', 'cycle_figures',
     'Geometry', 'GEOMETRY_PARAMETERS', 'GeometryError', 'HINGES', 'Linkage', 'LinkageMotion',
     'ModelError', 'ParameterSpec', 'PointMotion', 'STANDARD_GRAVITY', 'TRAY_HINGES',
-    'tray_figures', 'TrayFigures', 'TRAYS',
+    'TRAY_PARAMETERS', 'tray_figures', 'TrayFigures', 'TRAYS',
 ]

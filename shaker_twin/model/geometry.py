@@ -18,25 +18,20 @@ import math
 from typing import Any, Mapping
 
 from shaker_twin.model.errors import GeometryError
+from shaker_twin.model.schema import ParameterSpec
 
 #: Which of the two intersections of eq. (4) is B. ``lower``: B lies clockwise of the directed
 #: line from A to B1 (below it in the paper's layout; this reproduces the paper's figures).
 #: ``upper``: counter-clockwise of it.
 BRANCHES = ('lower', 'upper')
 
+#: The trays in the contract's order, and the hinge that represents each (paper's trays 3-5).
+TRAYS = ('lower', 'intermediate', 'upper')
+TRAY_HINGES = {'lower': 'B', 'intermediate': 'K', 'upper': 'Q'}
+
 #: Tolerance on the rigidity of the lower tray's guide (|CF| against l_cf), in metres. Far below
 #: any manufacturing tolerance, far above the round-off of converting millimetres to metres.
 GUIDE_TOLERANCE_M = 1e-9
-
-
-@dataclass(frozen=True)
-class ParameterSpec:
-    """One geometry parameter: contract name, default (the paper's value), unit, meaning."""
-
-    name: str
-    default: Any
-    unit: str
-    description: str
 
 
 #: The one schema of the geometry: node declarations, the YAML and the README come from it.
@@ -59,6 +54,14 @@ GEOMETRY_PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec('geometry.branch', 'lower', '',
                   "solution of eq. (4) for B: lower (the paper's) or upper"),
 )
+
+#: Per tray, the deck's inclination: the attitude in each tray's pose, and the plane the
+#: throw number is measured against. The trays translate (parallel guides), so it is constant.
+TRAY_PARAMETERS: tuple[ParameterSpec, ...] = tuple(
+    ParameterSpec(f'trays.{tray}.deck_angle', 0.0, 'rad',
+                  f'inclination of the {tray} tray deck, rising along +x (0: horizontal)',
+                  minimum=-0.5, maximum=0.5)
+    for tray in TRAYS)
 
 _LENGTHS = ('l_oa', 'l_ab', 'l_cf', 'l_bb1', 'l_kf', 'l_lq')
 

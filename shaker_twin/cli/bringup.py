@@ -1,0 +1,289 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""``bringup``: start crank_driver, kinematics and monitor from one command, without launch.
+
+Each node runs in its own process (its output relayed with a ``[name]`` prefix), or all three
+in this one on ``--single-process`` (a multi-threaded executor). A live table shows, once a
+second, each tray's peak g (horizontal, vertical), throw number and diagnostic level, as the
+monitor reports them on ``/diagnostics``. Ctrl-C, SIGTERM or the end of ``--duration`` stops
+everything: SIGINT to each node, then SIGTERM and SIGKILL for any that do not stop in time. The
+nodes are started in their own sessions and die with this process, so none is left behind.
+Exit code 0 after a clean run, 1 when a node died (or did not stop cleanly), 2 for unusable
+input.
+"""
+
+import argparse
+import ctypes
+import math
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from typing import Sequence
+
+from diagnostic_msgs.msg import DiagnosticArray
+import rclpy
+from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+from shaker_twin.cli.common import (EXIT_CHECK_FAILED, EXIT_OK, EXIT_USAGE,
+                                    linkage_from_params_file, run_command)
+from shaker_twin.cli.terminal import LiveBlock
+from shaker_twin.model.figures import cycle_figures
+from shaker_twin.model.geometry import TRAYS
+from shaker_twin.model.limits import LEVEL_NAMES
+from shaker_twin.nodes.qos import STATUS
+from shaker_twin.params_file import default_params_file
+
+PROG = 'bringup'
+NODES = ('crank_driver', 'kinematics', 'monitor')
+#: How long the nodes get to stop after SIGINT, and then after SIGTERM [s].
+STOP_GRACE_S, TERMINATE_GRACE_S = 5.0, 2.0
+TABLE_PERIOD_S = 1.0
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog=PROG, description='Start the twin (crank_driver, kinematics, monitor) and show '
+        "each tray's g-levels live; stop with Ctrl-C, SIGTERM or --duration.")
+    parser.add_argument('--params-file', metavar='FILE',
+                        help="ros__parameters YAML applied over the package's "
+                        'config/shaker_twin.yaml')
+    parser.add_argument('--duration', type=float, metavar='SECONDS',
+                        help='stop after this many seconds (default: run until stopped)')
+    parser.add_argument('--single-process', action='store_true',
+                        help='run the three nodes in this process, on a multi-threaded executor')
+    return parser
+
+
+class TrayTable:
+    """The monitor's latest status per tray, as the live table and the final report show it."""
+
+    def __init__(self):
+        self.statuses: dict[str, dict] = {}
+
+    def update(self, message: DiagnosticArray) -> None:
+        """Take the monitor's tray statuses out of a DiagnosticArray."""
+        for status in message.status:
+            for tray in TRAYS:
+                if status.name == f'monitor: {tray} tray':
+                    values = {item.key: item.value for item in status.values}
+                    self.statuses[tray] = {'level': ord(status.level) if isinstance(
+                        status.level, bytes) else int(status.level),
+                        'message': status.message, 'values': values}
+
+    def value(self, tray: str, key: str) -> float:
+        """Return a reported value as a float (NaN when absent)."""
+        try:
+            return float(self.statuses[tray]['values'][key])
+        except (KeyError, ValueError):
+            return math.nan
+
+    def crank_frequency(self) -> float:
+        """Return the crank frequency the monitor last reported [Hz] (NaN when unknown)."""
+        frequencies = [self.value(tray, 'crank_frequency_hz') for tray in self.statuses]
+        return next((f for f in frequencies if math.isfinite(f)), math.nan)
+
+    def lines(self, elapsed: float) -> list[str]:
+        """Return the live table."""
+        lines = [f'shaker_twin  t = {elapsed:5.1f} s  crank {self.crank_frequency():6.2f} Hz',
+                 f'{"tray":14s}{"peak x [g]":>11s}{"peak z [g]":>11s}{"throw":>8s}  level']
+        for tray in TRAYS:
+            if tray not in self.statuses:
+                lines.append(f'{tray:14s}{"-":>11s}{"-":>11s}{"-":>8s}  waiting')
+                continue
+            status = self.statuses[tray]
+            level = LEVEL_NAMES.get(status['level'], str(status['level']))
+            note = '' if status['level'] == 0 else f' ({status["message"]})'
+            lines.append(f'{tray:14s}{self.value(tray, "peak_horizontal_g"):11.3f}'
+                         f'{self.value(tray, "peak_vertical_g"):11.3f}'
+                         f'{self.value(tray, "throw_number"):8.3f}  {level}{note}')
+        return lines
+
+
+def _die_with_parent() -> None:
+    """In the child, before exec: get SIGTERM when bringup dies, however it dies."""
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
+class Child:
+    """One node in its own process, its output relayed line by line with a prefix."""
+
+    def __init__(self, name: str, ros_args: list[str], screen: LiveBlock):
+        self.name = name
+        env = dict(os.environ, PYTHONUNBUFFERED='1')
+        self.process = subprocess.Popen(
+            [sys.executable, '-m', f'shaker_twin.nodes.{name}', *ros_args],
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+            text=True, bufsize=1, env=env, start_new_session=True, preexec_fn=_die_with_parent)
+        self.stopping = False
+        self._relay = threading.Thread(target=self._relay_output, args=(screen,), daemon=True)
+        self._relay.start()
+
+    def _relay_output(self, screen: LiveBlock) -> None:
+        for line in self.process.stdout:
+            screen.log(f'[{self.name}] {line.rstrip()}')
+
+    def describe_exit(self) -> str:
+        """Return how the process ended, in words."""
+        code = self.process.returncode
+        if code is None:
+            return 'is still running'
+        if code < 0:
+            return f'was killed by {signal.Signals(-code).name}'
+        return f'exited with code {code}'
+
+    def signal(self, number: int) -> None:
+        """Send ``number`` to the process if it still runs."""
+        if self.process.poll() is None:
+            try:
+                self.process.send_signal(number)
+            except ProcessLookupError:
+                pass
+
+    def finish(self) -> None:
+        """Wait for the relay to print the last of the output."""
+        self._relay.join(timeout=2.0)
+
+
+def stop_children(children: list[Child]) -> None:
+    """SIGINT every child, then SIGTERM and SIGKILL those still running after the graces."""
+    for grace, number in ((STOP_GRACE_S, signal.SIGINT), (TERMINATE_GRACE_S, signal.SIGTERM),
+                          (None, signal.SIGKILL)):
+        running = [child for child in children if child.process.poll() is None]
+        if not running:
+            break
+        for child in running:
+            child.stopping = True
+            child.signal(number)
+        deadline = time.monotonic() + (grace or TERMINATE_GRACE_S)
+        for child in running:
+            try:
+                child.process.wait(timeout=max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
+    for child in children:
+        child.finish()
+
+
+def _report(table: TrayTable, linkage, elapsed: float, problems: list[str]) -> list[str]:
+    frequency = table.crank_frequency()
+    lines = ['', f'bringup: ran {elapsed:.1f} s; ' + (
+        '; '.join(problems) if problems else 'all nodes stopped cleanly.')]
+    if not table.statuses:
+        lines.append('no tray diagnostics were received.')
+        return lines
+    model = cycle_figures(linkage, frequency) if frequency > 0.0 else None
+    lines.append(f'{"":14s}{"measured by the monitor":^32s}  '
+                 + (f'{f"model at {frequency:.2f} Hz":^30s}' if model else ''))
+    lines.append(f'{"tray":14s}{"peak x [g]":>11s}{"peak z [g]":>11s}{"throw":>8s}  '
+                 + (f'{"peak x [g]":>11s}{"peak z [g]":>11s}{"throw":>8s}' if model else '')
+                 + '  level')
+    for tray in TRAYS:
+        status = table.statuses.get(tray, {'level': -1})
+        measured = ''.join(f'{table.value(tray, key):{width}.3f}' for key, width in (
+            ('peak_horizontal_g', 11), ('peak_vertical_g', 11), ('throw_number', 8)))
+        expected = ''
+        if model:
+            figures = model[tray]
+            expected = (f'{figures.peak_acceleration_g[0]:11.3f}'
+                        f'{figures.peak_acceleration_g[1]:11.3f}{figures.throw_number:8.3f}')
+        lines.append(f'{tray:14s}{measured}  {expected}  '
+                     f'{LEVEL_NAMES.get(status["level"], "none")}')
+    return lines
+
+
+def _main(argv: Sequence[str] | None) -> int:
+    args = _parser().parse_args(argv)
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
+        _parser().error(f'--duration must be a positive number of seconds, got {args.duration}')
+    # check the parameters here, so a bad file is one clear message before anything starts
+    linkage = linkage_from_params_file(args.params_file)
+    params_files = [str(default_params_file())] + ([args.params_file] if args.params_file
+                                                   else [])
+    ros_args = ['--ros-args'] + [item for path in params_files
+                                 for item in ('--params-file', path)]
+
+    stop_requested = threading.Event()
+    received = []
+
+    def request_stop(number, _frame):
+        received.append(signal.Signals(number).name)
+        stop_requested.set()
+
+    signal.signal(signal.SIGINT, request_stop)
+    signal.signal(signal.SIGTERM, request_stop)
+
+    screen = LiveBlock()
+    table = TrayTable()
+    rclpy.init(args=ros_args if args.single_process else None,
+               signal_handler_options=SignalHandlerOptions.NO)
+    nodes, children, problems = [], [], []
+    try:
+        viewer = Node('bringup')
+        viewer.create_subscription(DiagnosticArray, '/diagnostics', table.update, STATUS)
+        if args.single_process:
+            from shaker_twin.nodes.crank_driver import CrankDriver
+            from shaker_twin.nodes.kinematics import KinematicsNode
+            from shaker_twin.nodes.monitor import MonitorNode
+            from shaker_twin.nodes.spin import STARTUP_ERRORS
+            try:
+                nodes = [CrankDriver(), KinematicsNode(), MonitorNode()]
+            except STARTUP_ERRORS as error:
+                print(f'{PROG}: error: {error}', file=sys.stderr)
+                return EXIT_USAGE
+            executor = MultiThreadedExecutor()
+            for node in nodes:
+                executor.add_node(node)
+        else:
+            children = [Child(name, ros_args, screen) for name in NODES]
+            executor = SingleThreadedExecutor()
+        executor.add_node(viewer)
+        started = time.monotonic()
+        next_table = started + TABLE_PERIOD_S
+        while not stop_requested.is_set():
+            executor.spin_once(timeout_sec=0.05)
+            now = time.monotonic()
+            dead = [child for child in children if child.process.poll() is not None]
+            if dead:
+                for child in dead:
+                    problems.append(f'{child.name} {child.describe_exit()}')
+                screen.log(f'{PROG}: {"; ".join(problems)}; stopping the others')
+                break
+            if args.duration is not None and now - started >= args.duration:
+                break
+            if now >= next_table:
+                screen.show(table.lines(now - started))
+                next_table += TABLE_PERIOD_S
+        elapsed = time.monotonic() - started
+        if received:
+            screen.log(f'{PROG}: {received[0]} received, stopping')
+    finally:
+        stop_children(children)
+        for child in children:
+            if not any(p.startswith(child.name + ' ') for p in problems) and \
+                    child.process.returncode != 0:
+                problems.append(f'{child.name} {child.describe_exit()} while stopping')
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown()
+        screen.close()
+    for line in _report(table, linkage, elapsed, problems):
+        print(line)
+    return EXIT_CHECK_FAILED if problems else EXIT_OK
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``bringup``; see ``bringup --help``."""
+    return run_command(PROG, _main, argv)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,57 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""A live block of lines at the bottom of a terminal, with log lines scrolling above it.
+
+On a terminal the block is redrawn in place; elsewhere (a pipe, a file, CI) each update is
+printed once as plain lines, so logs stay readable.
+"""
+
+import sys
+import threading
+from typing import TextIO
+
+
+class LiveBlock:
+    """Thread-safe: any thread may :meth:`log` a line or :meth:`show` a new block."""
+
+    def __init__(self, stream: TextIO = sys.stdout, interactive: bool | None = None):
+        self._stream = stream
+        self._interactive = stream.isatty() if interactive is None else interactive
+        self._lock = threading.Lock()
+        self._block: list[str] = []
+        self._drawn = 0
+
+    def _erase(self) -> None:
+        if self._interactive and self._drawn:
+            # cursor to the start of the block's first line, then clear to the end
+            self._stream.write(f'\x1b[{self._drawn}F\x1b[J')
+        self._drawn = 0
+
+    def _draw(self) -> None:
+        if self._block:
+            self._stream.write('\n'.join(self._block) + '\n')
+            self._drawn = len(self._block) if self._interactive else 0
+
+    def log(self, line: str) -> None:
+        """Print ``line`` above the block."""
+        with self._lock:
+            self._erase()
+            self._stream.write(line.rstrip('\n') + '\n')
+            if self._interactive:
+                self._draw()
+            self._stream.flush()
+
+    def show(self, lines: list[str]) -> None:
+        """Replace the block (redrawn in place on a terminal, printed once elsewhere)."""
+        with self._lock:
+            self._erase()
+            self._block = list(lines)
+            self._draw()
+            self._stream.flush()
+
+    def close(self) -> None:
+        """Leave the last block on the screen, below everything else."""
+        with self._lock:
+            self._drawn = 0
+            self._stream.flush()

@@ -1,0 +1,103 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""A stream of crank samples: which to drop, and the angular acceleration they imply.
+
+A crank state message carries the angle phi and the speed omega but no angular acceleration,
+while the tray accelerations need it (``epsilon * B'``). :class:`CrankStream` estimates epsilon
+as the least-squares slope of omega over the samples of the last ``window`` seconds (at most
+``max_samples`` of them), ending at the sample itself, so it uses no future data:
+
+- at a constant speed it is exactly 0, and for a speed that changes linearly it is exact;
+- on the drive's half-cosine ramps it lags the true value by about half a window: on the
+  default 2 s ramp to 10 Hz, sampled at 1 kHz, it stays within 2 % of the peak epsilon, and the
+  upper tray's acceleration within 6 mm/s^2 of the exact one (0.02 % of its 28 m/s^2);
+- speed noise sigma on n samples spread over the window w gives a slope noise of about
+  sigma * sqrt(12 / n) / w.
+
+A gap longer than ``max_gap`` seconds (a paused stream, a restarted driver) starts the fit
+afresh, so no acceleration is invented across it. A stamp not newer than the last is dropped,
+unless it is older by more than ``reset_after`` seconds: then the clock itself was restarted (a
+replay looping, a driver restarted under sim time, or one sample stamped far in the future) and
+the stream starts again from that sample. Even a large error matters little: at the
+paper's 10 Hz the epsilon term is ``epsilon / omega**2`` of the centripetal one, 0.25 % for a
+10 rad/s^2 ramp.
+"""
+
+from collections import deque
+from dataclasses import dataclass
+import math
+
+#: Why a sample was dropped; the nodes count each reason.
+NON_FINITE = 'non-finite angle or speed'
+NOT_NEWER = 'stamp not newer than the last'
+
+
+@dataclass(frozen=True)
+class CrankSample:
+    """One accepted crank sample: stamp [s], phi [rad], omega [rad/s], epsilon [rad/s^2]."""
+
+    stamp: float
+    angle: float
+    speed: float
+    acceleration: float
+
+
+class CrankStream:
+    """Accepts crank samples in stamp order and estimates the angular acceleration."""
+
+    def __init__(self, window: float = 0.02, max_gap: float = 0.1, max_samples: int = 64,
+                 reset_after: float = 1.0):
+        if not (window > 0.0 and max_gap > 0.0 and reset_after > 0.0 and max_samples >= 2):
+            raise ValueError('window, max_gap and reset_after must be positive and '
+                             'max_samples at least 2')
+        self.window = window
+        self.max_gap = max_gap
+        self.reset_after = reset_after
+        #: How many times the clock was seen to restart.
+        self.resets = 0
+        self._history: deque[tuple[float, float]] = deque(maxlen=max_samples)
+        self.last_stamp: float | None = None
+
+    def reset(self) -> None:
+        """Forget the history (the next sample starts a fresh fit, and any stamp is newer)."""
+        self._history.clear()
+        self.last_stamp = None
+
+    def accept(self, stamp: float, angle: float, speed: float) -> CrankSample | str:
+        """Return the sample with its epsilon, or the reason it is dropped (a module constant).
+
+        A dropped sample leaves the stream as it was.
+        """
+        if not (math.isfinite(stamp) and math.isfinite(angle) and math.isfinite(speed)):
+            return NON_FINITE
+        if self.last_stamp is not None and stamp <= self.last_stamp:
+            if self.last_stamp - stamp <= self.reset_after:
+                return NOT_NEWER
+            self.reset()
+            self.resets += 1
+        history = self._history
+        if self.last_stamp is not None and stamp - self.last_stamp > self.max_gap:
+            history.clear()
+        self.last_stamp = stamp
+        history.append((stamp, speed))
+        while history[0][0] < stamp - self.window:
+            history.popleft()
+        return CrankSample(stamp, angle, speed, self._slope())
+
+    def _slope(self) -> float:
+        count = len(self._history)
+        if count < 2:
+            return 0.0
+        newest_time, newest_speed = self._history[-1]
+        # times and speeds relative to the newest sample: small numbers, no cancellation after
+        # hours, and a constant speed gives exactly zero
+        sum_t = sum_w = sum_tt = sum_tw = 0.0
+        for time, speed in self._history:
+            t, w = time - newest_time, speed - newest_speed
+            sum_t += t
+            sum_w += w
+            sum_tt += t * t
+            sum_tw += t * w
+        spread = count * sum_tt - sum_t * sum_t
+        return (count * sum_tw - sum_t * sum_w) / spread if spread > 0.0 else 0.0

@@ -1,0 +1,148 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""The simulated drive: crank frequency ramps and sweeps, with the exact angle they integrate to.
+
+A :class:`DriveProfile` is a chain of segments, each taking the crank frequency from one value to
+another over a duration: a *ramp* along half a cosine (speed and angular acceleration both
+continuous, the acceleration zero at both ends), or a *sweep* along a straight line (a linear
+chirp for run-up tests). After the last segment the frequency holds. The crank angle is the
+integral of the speed in closed form, so it stays continuous through every change and does not
+drift with the caller's timing; it is not wrapped (it grows by 2 pi a turn).
+"""
+
+from dataclasses import dataclass
+import math
+
+from shaker_twin.model.schema import ParameterSpec
+
+#: Highest crank frequency the drive accepts [Hz]; the paper runs at 10 Hz, and above this the
+#: twin's tray accelerations (about 2.9 g horizontal at 10 Hz, growing as f**2) leave any
+#: plausible design.
+MAX_FREQUENCY_HZ = 50.0
+RAMP, SWEEP = 'ramp', 'sweep'
+
+#: The crank driver's parameters.
+DRIVE_PARAMETERS: tuple[ParameterSpec, ...] = (
+    ParameterSpec('frequency_hz', 10.0, 'Hz', 'crank frequency to run at; a change is reached '
+                  'by a ramp over ramp_time_s', minimum=0.0, maximum=MAX_FREQUENCY_HZ,
+                  read_only=False),
+    ParameterSpec('ramp_time_s', 2.0, 's', 'duration of the half-cosine ramp to a new '
+                  'frequency (also from rest at start)', minimum=0.0, maximum=600.0,
+                  read_only=False),
+    ParameterSpec('publish_rate_hz', 1000.0, 'Hz', 'rate of crank/joint_state samples',
+                  minimum=1.0, maximum=20000.0),
+    ParameterSpec('sweep.start_hz', 0.0, 'Hz', 'run-up sweep: frequency it starts from (the '
+                  'drive ramps there first)', minimum=0.0, maximum=MAX_FREQUENCY_HZ),
+    ParameterSpec('sweep.stop_hz', 0.0, 'Hz', 'run-up sweep: frequency it ends and holds at',
+                  minimum=0.0, maximum=MAX_FREQUENCY_HZ),
+    ParameterSpec('sweep.duration_s', 0.0, 's', 'run-up sweep: its duration; 0 runs at '
+                  'frequency_hz instead', minimum=0.0, maximum=86400.0),
+)
+
+
+@dataclass(frozen=True)
+class Segment:
+    """Frequency from ``start_hz`` to ``stop_hz`` over ``duration`` s from ``start_time`` s."""
+
+    start_time: float
+    duration: float
+    start_hz: float
+    stop_hz: float
+    shape: str = RAMP
+    start_angle: float = 0.0
+
+    @property
+    def end_time(self) -> float:
+        """Return the time the segment ends [s]."""
+        return self.start_time + self.duration
+
+    def _progress(self, time: float) -> float:
+        if self.duration <= 0.0:
+            return 1.0
+        return min(max((time - self.start_time) / self.duration, 0.0), 1.0)
+
+    def frequency(self, time: float) -> float:
+        """Return the crank frequency at ``time`` [Hz]."""
+        s = self._progress(time)
+        shape = 0.5 * (1.0 - math.cos(math.pi * s)) if self.shape == RAMP else s
+        return self.start_hz + (self.stop_hz - self.start_hz) * shape
+
+    def angular_acceleration(self, time: float) -> float:
+        """Return d(omega)/dt at ``time`` [rad/s^2]."""
+        if self.duration <= 0.0 or not self.start_time <= time <= self.end_time:
+            return 0.0
+        rate = 2.0 * math.pi * (self.stop_hz - self.start_hz) / self.duration
+        if self.shape == RAMP:
+            return rate * 0.5 * math.pi * math.sin(math.pi * self._progress(time))
+        return rate
+
+    def angle(self, time: float) -> float:
+        """Return the crank angle at ``time`` [rad]: the exact integral of 2 pi f."""
+        elapsed = min(max(time - self.start_time, 0.0), self.duration)
+        span = self.stop_hz - self.start_hz
+        if self.duration <= 0.0:
+            cycles = 0.0
+        elif self.shape == RAMP:
+            cycles = self.start_hz * elapsed + 0.5 * span * (
+                elapsed - self.duration / math.pi * math.sin(math.pi * elapsed / self.duration))
+        else:
+            cycles = self.start_hz * elapsed + 0.5 * span * elapsed * elapsed / self.duration
+        hold = max(time - self.end_time, 0.0) * self.stop_hz
+        return self.start_angle + 2.0 * math.pi * (cycles + hold)
+
+
+class DriveProfile:
+    """The crank's speed law over time: start at rest, then ramps and sweeps on request."""
+
+    def __init__(self, start_time: float = 0.0, start_angle: float = 0.0):
+        self._segment = Segment(start_time, 0.0, 0.0, 0.0, RAMP, start_angle)
+
+    @property
+    def segment(self) -> Segment:
+        """Return the segment in force (the last one requested)."""
+        return self._segment
+
+    def _start(self, time: float, duration: float, stop_hz: float, shape: str,
+               start_hz: float | None = None) -> None:
+        for name, value in (('frequency', stop_hz), ('duration', duration)):
+            if not math.isfinite(value) or value < 0.0:
+                raise ValueError(f'{name} must be a finite, non-negative number, got {value!r}')
+        if stop_hz > MAX_FREQUENCY_HZ:
+            raise ValueError(f'frequency {stop_hz:g} Hz is above the maximum of '
+                             f'{MAX_FREQUENCY_HZ:g} Hz')
+        current = self.frequency(time) if start_hz is None else start_hz
+        self._segment = Segment(time, duration, current, stop_hz, shape, self.angle(time))
+
+    def ramp_to(self, time: float, frequency_hz: float, ramp_time: float) -> None:
+        """From ``time`` on, ramp smoothly from the present frequency to ``frequency_hz``."""
+        self._start(time, ramp_time, frequency_hz, RAMP)
+
+    def sweep(self, time: float, start_hz: float, stop_hz: float, duration: float) -> None:
+        """From ``time`` on, sweep linearly from ``start_hz`` to ``stop_hz`` in ``duration``.
+
+        The frequency jumps to ``start_hz``; ramp there first for a smooth start.
+        """
+        if not math.isfinite(start_hz) or not 0.0 <= start_hz <= MAX_FREQUENCY_HZ:
+            raise ValueError(f'sweep start {start_hz!r} Hz is outside 0..{MAX_FREQUENCY_HZ:g}')
+        self._start(time, duration, stop_hz, SWEEP, start_hz)
+
+    def frequency(self, time: float) -> float:
+        """Return the crank frequency at ``time`` [Hz]."""
+        return self._segment.frequency(time)
+
+    def speed(self, time: float) -> float:
+        """Return the crank speed omega at ``time`` [rad/s]."""
+        return 2.0 * math.pi * self._segment.frequency(time)
+
+    def angular_acceleration(self, time: float) -> float:
+        """Return the crank's angular acceleration epsilon at ``time`` [rad/s^2]."""
+        return self._segment.angular_acceleration(time)
+
+    def angle(self, time: float) -> float:
+        """Return the crank angle phi at ``time`` [rad], continuous and unwrapped."""
+        return self._segment.angle(time)
+
+    def settled(self, time: float) -> bool:
+        """Return whether the last requested change is complete at ``time``."""
+        return time >= self._segment.end_time

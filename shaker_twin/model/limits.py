@@ -1,0 +1,214 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""The monitor's rules: peak g-levels per crank cycle, bands with hysteresis, stale data.
+
+Fed with numbers only (stamps in seconds, accelerations in m/s^2), so the live monitor and the
+offline tools reach the same verdicts. Per tray it tracks, over the last full crank cycle (a
+window of :data:`CYCLE_MARGIN` periods, or a fixed window when the crank is slow, stopped or
+unknown), the peak horizontal and vertical
+acceleration in g and the throw number (peak downward deck-normal acceleration over
+``g0 cos(deck angle)``), and compares each with its bands.
+
+Default bands, and why (the paper's 10 Hz point gives the upper tray 2.9 g horizontal, 1.38 g
+vertical and a throw number of 1.19; every figure grows as f**2):
+
+- upper tray: it screens by throwing material, which needs a throw number of at least 1
+  (WARN below; 6 Hz gives 0.43). Horizontal 4 g (WARN) and 6 g (ERROR) bound the inertial loads
+  on the trays and links at 1.4 and 2 times the design point; vertical 2 g (WARN) and 3 g (ERROR)
+  bound the throw, which leaves the one-hop regime near a throw number of 3.3 and disrupts the
+  bed well before. So 13 Hz (4.9 g, 2.3 g) is WARN and 15 Hz (6.5 g, 3.1 g) ERROR.
+- lower and intermediate trays: they convey without throwing at the design point (throw
+  numbers 0.35 and 0.38), so no minimum; horizontal 2.5 / 4 g and vertical 1.5 / 2.5 g.
+
+A level, once reached, is left only when the value is back inside its band by the hysteresis
+(0.05 g or 0.05 of throw number by default), so a value near a limit does not flap.
+"""
+
+from collections import deque
+from dataclasses import dataclass, field
+import math
+
+from shaker_twin.model.figures import STANDARD_GRAVITY
+from shaker_twin.model.geometry import TRAYS
+from shaker_twin.model.schema import ParameterSpec
+
+OK, WARN, ERROR, STALE = 0, 1, 2, 3
+LEVEL_NAMES = {OK: 'OK', WARN: 'WARN', ERROR: 'ERROR', STALE: 'STALE'}
+#: What the monitor measures per tray, with the unit it is in.
+QUANTITIES = {'horizontal_g': 'g', 'vertical_g': 'g', 'throw_number': ''}
+_LABELS = {'horizontal_g': 'horizontal', 'vertical_g': 'vertical', 'throw_number': 'throw number'}
+BOUNDS = ('warn_min', 'warn_max', 'error_min', 'error_max')
+_NO_LIMIT = {'warn_min': 0.0, 'error_min': 0.0, 'warn_max': math.inf, 'error_max': math.inf}
+DEFAULT_BANDS = {
+    'upper': {'horizontal_g': {'warn_max': 4.0, 'error_max': 6.0},
+              'vertical_g': {'warn_max': 2.0, 'error_max': 3.0},
+              'throw_number': {'warn_min': 1.0}},
+    'intermediate': {'horizontal_g': {'warn_max': 2.5, 'error_max': 4.0},
+                     'vertical_g': {'warn_max': 1.5, 'error_max': 2.5}},
+    'lower': {'horizontal_g': {'warn_max': 2.5, 'error_max': 4.0},
+              'vertical_g': {'warn_max': 1.5, 'error_max': 2.5}},
+}
+
+#: The monitor's parameters: the bands (0 means no minimum, .inf no maximum), the hysteresis,
+#: the window used when the crank is slow or unknown, and the stale timeout.
+LIMIT_PARAMETERS: tuple[ParameterSpec, ...] = tuple(
+    ParameterSpec(f'limits.{tray}.{quantity}.{bound}',
+                  float(DEFAULT_BANDS[tray].get(quantity, {}).get(bound, _NO_LIMIT[bound])),
+                  unit, f'{bound.replace("_", " ")} of the {tray} tray\'s {_LABELS[quantity]}',
+                  minimum=0.0)
+    for tray in TRAYS for quantity, unit in QUANTITIES.items() for bound in BOUNDS) + (
+    ParameterSpec('limits.hysteresis', 0.05, 'g',
+                  'how far back inside a band a value must come to leave a level', minimum=0.0),
+    ParameterSpec('window_s', 1.0, 's', 'peak window when the crank is slower than 1/window_s '
+                  'or its speed unknown; otherwise one crank cycle', minimum=0.001),
+    ParameterSpec('stale_timeout_s', 0.5, 's', 'a tray with no data for this long is STALE',
+                  minimum=0.001),
+)
+
+
+@dataclass(frozen=True)
+class Band:
+    """The limits of one quantity; 0 as a minimum and inf as a maximum mean no limit."""
+
+    warn_min: float = 0.0
+    warn_max: float = math.inf
+    error_min: float = 0.0
+    error_max: float = math.inf
+
+    def level(self, value: float, margin: float = 0.0) -> tuple[int, str]:
+        """Return the level of ``value`` with every limit tightened by ``margin``, and why."""
+        for level, low, high, name in ((ERROR, self.error_min, self.error_max, 'error'),
+                                       (WARN, self.warn_min, self.warn_max, 'warn')):
+            if value > high - margin:
+                return level, f'above the {name} limit {high:.2f} by {value - high:.2f}'
+            if low > 0.0 and value < low + margin:
+                return level, f'below the {name} limit {low:.2f} by {low - value:.2f}'
+        return OK, ''
+
+
+@dataclass
+class Verdict:
+    """A tray's level, what it says, and the figures behind it."""
+
+    level: int
+    message: str
+    values: dict = field(default_factory=dict)
+
+    @property
+    def level_name(self) -> str:
+        """Return OK, WARN, ERROR or STALE."""
+        return LEVEL_NAMES[self.level]
+
+
+class _WindowPeak:
+    """The largest value of a stamped stream over a trailing window (a monotonic deque)."""
+
+    def __init__(self):
+        self._queue: deque[tuple[float, float]] = deque()
+
+    def add(self, stamp: float, value: float) -> None:
+        queue = self._queue
+        while queue and queue[-1][1] <= value:
+            queue.pop()
+        queue.append((stamp, value))
+
+    def peak(self, since: float) -> float | None:
+        queue = self._queue
+        while queue and queue[0][0] < since:
+            queue.popleft()
+        return queue[0][1] if queue else None
+
+    def clear(self) -> None:
+        self._queue.clear()
+
+
+class TrayRule:
+    """One tray's peak tracking and verdict: feed samples, ask for the verdict."""
+
+    def __init__(self, tray: str, bands: dict[str, Band], deck_angle: float = 0.0,
+                 hysteresis: float = 0.05):
+        self.tray = tray
+        self.bands = bands
+        self.hysteresis = hysteresis
+        self._normal = (-math.sin(deck_angle), math.cos(deck_angle))
+        self._throw_scale = 1.0 / (STANDARD_GRAVITY * math.cos(deck_angle))
+        self._peaks = {quantity: _WindowPeak() for quantity in QUANTITIES}
+        self._levels = {quantity: OK for quantity in QUANTITIES}
+        self.last_stamp: float | None = None
+        self.last_received: float | None = None
+        self.samples = 0
+
+    def add(self, stamp: float, acceleration_x: float, acceleration_z: float,
+            received: float | None = None) -> bool:
+        """Feed one acceleration sample [m/s^2] at ``stamp`` [s]; False if it is unusable.
+
+        ``received`` is the clock time of arrival, for staleness (default: the stamp).
+        """
+        if not (math.isfinite(stamp) and math.isfinite(acceleration_x)
+                and math.isfinite(acceleration_z)):
+            return False
+        if self.last_stamp is not None and stamp < self.last_stamp:
+            # time went backwards (a replay restarted, a driver restarted): start over
+            for peak in self._peaks.values():
+                peak.clear()
+        normal = acceleration_x * self._normal[0] + acceleration_z * self._normal[1]
+        self._peaks['horizontal_g'].add(stamp, abs(acceleration_x) / STANDARD_GRAVITY)
+        self._peaks['vertical_g'].add(stamp, abs(acceleration_z) / STANDARD_GRAVITY)
+        self._peaks['throw_number'].add(stamp, -normal * self._throw_scale)
+        self.last_stamp = stamp
+        self.last_received = stamp if received is None else received
+        self.samples += 1
+        return True
+
+    def verdict(self, now: float, window: float, stale_timeout: float) -> Verdict:
+        """Return the tray's verdict at clock time ``now`` over the trailing ``window`` [s]."""
+        if self.last_received is None or now - self.last_received > stale_timeout:
+            age = 'no data yet' if self.last_received is None else \
+                f'no data for {now - self.last_received:.1f} s'
+            # fresh data is judged afresh, not held at the level it had before the gap
+            self._levels = {quantity: OK for quantity in QUANTITIES}
+            return Verdict(STALE, age, {})
+        since = self.last_stamp - window
+        values = {quantity: self._peaks[quantity].peak(since) for quantity in QUANTITIES}
+        worst, reasons = OK, []
+        for quantity, value in values.items():
+            band = self.bands.get(quantity, Band())
+            current = self._levels[quantity]
+            level, why = band.level(value)
+            if level < current:
+                # leaving a level needs the value back inside by the hysteresis
+                held, held_why = band.level(value, self.hysteresis)
+                if held > level:
+                    level, why = min(held, current), held_why
+            self._levels[quantity] = level
+            if level > OK:
+                unit = QUANTITIES[quantity]
+                reasons.append(f'{_LABELS[quantity]} {value:.2f}{" " + unit if unit else ""} '
+                               f'{why}')
+            worst = max(worst, level)
+        return Verdict(worst, '; '.join(reasons) if reasons else 'within limits', values)
+
+
+def bands_from_parameters(parameters: dict) -> dict[str, dict[str, Band]]:
+    """Return per tray and quantity the :class:`Band` the ``limits.*`` parameters describe."""
+    return {tray: {quantity: Band(**{bound: float(parameters[f'limits.{tray}.{quantity}.{bound}'])
+                                     for bound in BOUNDS})
+                   for quantity in QUANTITIES} for tray in TRAYS}
+
+
+#: The peak window spans this many crank periods, so that one full cycle always lies inside it
+#: even when the speed it is computed from is a few samples newer than the accelerations
+#: (the crank stream runs ahead of the tray stream by the kinematics' latency).
+CYCLE_MARGIN = 1.25
+
+
+def cycle_window(crank_speed: float | None, fallback_window: float) -> float:
+    """Return the peak window for ``crank_speed`` [rad/s]: a full cycle, or the fallback.
+
+    The fallback applies when the crank is slower than one cycle per fallback window, stopped
+    or unknown.
+    """
+    if crank_speed is None or not math.isfinite(crank_speed) or crank_speed == 0.0:
+        return fallback_window
+    return min(CYCLE_MARGIN * 2.0 * math.pi / abs(crank_speed), fallback_window)

@@ -1,0 +1,129 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""``crank_driver``: the simulated drive, publishing the crank state on ``crank/joint_state``.
+
+The speed law is :class:`shaker_twin.model.drive.DriveProfile`: from rest it ramps to
+``frequency_hz`` over ``ramp_time_s``; a run-time change of ``frequency_hz`` (or of
+``ramp_time_s``) ramps from the present speed. With ``sweep.duration_s`` > 0 it ramps to
+``sweep.start_hz``, sweeps linearly to ``sweep.stop_hz`` and holds there. The angle is the exact
+integral of the speed at each sample's stamp (node clock, so ``use_sim_time`` works); it is not
+wrapped.
+
+Samples lie on an exact grid of ``1 / publish_rate_hz`` in node-clock time, as an encoder
+sampled at a fixed rate would give them. A timer at up to :data:`TICK_RATE_HZ` publishes every
+sample that has come due, each stamped with its own grid time, so a late timer delays samples
+but never loses or bunches their stamps; more than :data:`MAX_CATCH_UP_S` behind (a stalled
+process, a jump of ``/clock``), it skips ahead and says how many it skipped.
+"""
+
+import sys
+
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from shaker_twin.model.drive import DRIVE_PARAMETERS, DriveProfile
+from shaker_twin.nodes.messages import crank_state_bytes
+from shaker_twin.nodes.params import checker, declare
+from shaker_twin.nodes.qos import STREAM_PUBLISHER
+from shaker_twin.nodes.spin import spin_node
+
+NAME = 'crank_driver'
+#: Highest rate of the publishing timer [Hz]: at 1 kHz samples it publishes five per tick,
+#: which saves most of rclpy's per-callback cost.
+TICK_RATE_HZ = 200.0
+#: Most sample time published in one tick [s]; further behind, the driver skips ahead.
+MAX_CATCH_UP_S = 0.5
+
+
+class CrankDriver(Node):
+    """Publishes ``crank/joint_state`` at ``publish_rate_hz`` from the drive profile."""
+
+    def __init__(self, **kwargs):
+        super().__init__(NAME, **kwargs)
+        self._values = declare(self, DRIVE_PARAMETERS)
+        self._publisher = self.create_publisher(JointState, 'crank/joint_state',
+                                                STREAM_PUBLISHER)
+        self._period_ns = max(1, round(1e9 / self._values['publish_rate_hz']))
+        self._next_sample_ns: int | None = None
+        self._origin_ns: int | None = None
+        self._profile: DriveProfile | None = None
+        self._sweep_pending = False
+        self.add_on_set_parameters_callback(checker(DRIVE_PARAMETERS))
+        self.add_post_set_parameters_callback(self._on_parameters_set)
+        self._timer = self.create_timer(
+            1.0 / min(self._values['publish_rate_hz'], TICK_RATE_HZ), self._tick)
+
+    def _start_profile(self, now_ns: int) -> None:
+        """Start from rest at ``now_ns``; profile times are seconds since then (no rounding)."""
+        self._origin_ns = now_ns
+        self._profile = DriveProfile()
+        values = self._values
+        if values['sweep.duration_s'] > 0.0:
+            self._profile.ramp_to(0.0, values['sweep.start_hz'], values['ramp_time_s'])
+            self._sweep_pending = True
+        else:
+            self._profile.ramp_to(0.0, values['frequency_hz'], values['ramp_time_s'])
+        self.get_logger().info(f'ramping to {self._profile.segment.stop_hz:g} Hz over '
+                               f'{values["ramp_time_s"]:g} s')
+
+    def _seconds(self, now_ns: int) -> float:
+        return (now_ns - self._origin_ns) * 1e-9
+
+    def _tick(self) -> None:
+        now_ns = self.get_clock().now().nanoseconds
+        if now_ns == 0:
+            return  # use_sim_time and no /clock yet
+        if self._profile is None or now_ns < self._origin_ns:
+            if self._profile is not None:
+                self.get_logger().warning('clock went backwards: starting again from rest')
+            self._start_profile(now_ns)
+            self._next_sample_ns = now_ns
+        behind = now_ns - self._next_sample_ns
+        if behind > MAX_CATCH_UP_S * 1e9:
+            skipped = behind // self._period_ns
+            self._next_sample_ns += skipped * self._period_ns
+            self.get_logger().warning(f'fell {behind * 1e-9:.2f} s behind the clock: skipped '
+                                      f'{skipped} samples', throttle_duration_sec=1.0)
+        while self._next_sample_ns <= now_ns:
+            self._publish_sample(self._next_sample_ns)
+            self._next_sample_ns += self._period_ns
+
+    def _publish_sample(self, stamp_ns: int) -> None:
+        time = self._seconds(stamp_ns)
+        profile = self._profile
+        if self._sweep_pending and profile.settled(time):
+            values = self._values
+            profile.sweep(time, values['sweep.start_hz'], values['sweep.stop_hz'],
+                          values['sweep.duration_s'])
+            self._sweep_pending = False
+            self.get_logger().info(f'sweeping {values["sweep.start_hz"]:g} -> '
+                                   f'{values["sweep.stop_hz"]:g} Hz over '
+                                   f'{values["sweep.duration_s"]:g} s')
+        sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+        self._publisher.publish(crank_state_bytes(sec, nanosec, profile.angle(time),
+                                                  profile.speed(time)))
+
+    def _on_parameters_set(self, parameters) -> None:
+        changed = {parameter.name for parameter in parameters}
+        for parameter in parameters:
+            self._values[parameter.name] = float(parameter.value)
+        if not changed & {'frequency_hz', 'ramp_time_s'} or self._profile is None:
+            return
+        # the next sample to go out starts the ramp: earlier ones are published already
+        time = self._seconds(self._next_sample_ns if self._next_sample_ns is not None
+                             else self.get_clock().now().nanoseconds)
+        self._sweep_pending = False
+        self._profile.ramp_to(time, self._values['frequency_hz'], self._values['ramp_time_s'])
+        self.get_logger().info(f'ramping from {self._profile.segment.start_hz:.3g} to '
+                               f'{self._values["frequency_hz"]:g} Hz over '
+                               f'{self._values["ramp_time_s"]:g} s')
+
+
+def main(args=None) -> int:
+    """Run the crank_driver node (``ros2 run shaker_twin crank_driver``)."""
+    return spin_node(NAME, CrankDriver, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,179 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""``kinematics``: crank state in, tray poses, twists and accelerations out.
+
+For every usable sample on ``crank/joint_state`` it publishes ``trays/<tray>/pose``, ``twist``
+and ``accel`` for the three trays, stamped with the sample's own stamp and computed by the pure
+model (:meth:`Linkage.solve_sample`); the angular acceleration comes from the stream
+(:class:`shaker_twin.model.crank_stream.CrankStream`). ``linkage/markers`` shows the mechanism
+at ``marker_rate_hz``. Unusable samples are dropped, counted and reported (a throttled warning,
+and the ``kinematics: crank input`` status on ``/diagnostics``); nothing non-finite is ever
+published. A geometry that cannot assemble ends the node at start-up (exit code 2).
+"""
+
+from collections import Counter
+import math
+import sys
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from visualization_msgs.msg import MarkerArray
+
+from shaker_twin.model.crank_stream import CrankStream
+from shaker_twin.model.geometry import (Geometry, GEOMETRY_PARAMETERS, TRAY_HINGES,
+                                        TRAY_PARAMETERS, TRAYS)
+from shaker_twin.model.kinematics import Linkage
+from shaker_twin.model.limits import OK, STALE, WARN
+from shaker_twin.model.schema import ParameterSpec
+from shaker_twin.nodes.messages import (crank_state, diagnostic_array, diagnostic_status,
+                                        linkage_markers, TrayMessageEncoder)
+from shaker_twin.nodes.params import declare
+from shaker_twin.nodes.qos import STATUS, STREAM_PUBLISHER, STREAM_SUBSCRIBER
+from shaker_twin.nodes.queued import take_queued
+from shaker_twin.nodes.spin import spin_node
+
+NAME = 'kinematics'
+NON_FINITE_RESULT = 'model gave a non-finite result'
+#: Most queued crank samples processed in one callback (see shaker_twin.nodes.queued).
+DRAIN_LIMIT = 200
+
+#: The kinematics node's own parameters (besides the geometry and the decks).
+KINEMATICS_PARAMETERS: tuple[ParameterSpec, ...] = (
+    ParameterSpec('frame_id', 'machine_frame', '', 'frame of every pose, twist, accel and '
+                  'marker'),
+    ParameterSpec('marker_rate_hz', 30.0, 'Hz', 'rate of linkage/markers (0: none)',
+                  minimum=0.0, maximum=1000.0),
+    ParameterSpec('crank_acceleration_window_s', 0.02, 's', 'window of the least-squares fit '
+                  'of the crank speed that estimates its angular acceleration',
+                  minimum=1e-4, maximum=10.0),
+    ParameterSpec('crank_max_gap_s', 0.1, 's', 'a gap in the crank stream longer than this '
+                  'restarts the angular-acceleration fit', minimum=1e-4, maximum=3600.0),
+    ParameterSpec('crank_reset_after_s', 1.0, 's', 'a stamp older than the last by more than '
+                  'this means the clock restarted: the stream starts again', minimum=1e-3,
+                  maximum=1e9),
+)
+
+
+class KinematicsNode(Node):
+    """The twin's kinematics: one crank sample in, nine tray messages out."""
+
+    def __init__(self, **kwargs):
+        super().__init__(NAME, **kwargs)
+        geometry_values = declare(self, GEOMETRY_PARAMETERS)
+        self._values = declare(self, (*TRAY_PARAMETERS, *KINEMATICS_PARAMETERS))
+        self._linkage = Linkage(Geometry.from_parameters(geometry_values))
+        self._stream = CrankStream(self._values['crank_acceleration_window_s'],
+                                   self._values['crank_max_gap_s'],
+                                   reset_after=self._values['crank_reset_after_s'])
+        frame_id = self._values['frame_id']
+        self._deck_angles = {tray: self._values[f'trays.{tray}.deck_angle'] for tray in TRAYS}
+        self._encoders = [TrayMessageEncoder(frame_id, self._deck_angles[tray]) for tray in TRAYS]
+        self._tray_publishers = [
+            (self.create_publisher(PoseStamped, f'trays/{tray}/pose', STREAM_PUBLISHER),
+             self.create_publisher(TwistStamped, f'trays/{tray}/twist', STREAM_PUBLISHER),
+             self.create_publisher(AccelStamped, f'trays/{tray}/accel', STREAM_PUBLISHER))
+            for tray in TRAYS]
+        self._origin_ns: int | None = None
+        self._latest = None
+        self.received = 0
+        self.published = 0
+        self.dropped: Counter[str] = Counter()
+        self._dropped_reported: Counter[str] = Counter()
+        self._received_reported = 0
+        self._crank_subscription = self.create_subscription(
+            JointState, 'crank/joint_state', self._on_crank, STREAM_SUBSCRIBER)
+        self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', STATUS)
+        self.create_timer(1.0, self._report)
+        if self._values['marker_rate_hz'] > 0.0:
+            self._markers = self.create_publisher(MarkerArray, 'linkage/markers', STATUS)
+            self.create_timer(1.0 / self._values['marker_rate_hz'], self._publish_markers)
+        margin = self._linkage.assembly.transmission_margin
+        self.get_logger().info(f'geometry assembles (closest to a toggle by {margin * 1e3:.1f} '
+                               f'mm), branch {self._linkage.geometry.branch}')
+
+    def _drop(self, reason: str) -> None:
+        self.dropped[reason] += 1
+        self.get_logger().warning(f'dropped a crank sample: {reason} '
+                                  f'({sum(self.dropped.values())} dropped so far)',
+                                  throttle_duration_sec=1.0)
+
+    def _on_crank(self, message: JointState) -> None:
+        self._process(message)
+        for queued in take_queued(self._crank_subscription, DRAIN_LIMIT):
+            self._process(queued)
+
+    def _process(self, message: JointState) -> None:
+        self.received += 1
+        state = crank_state(message)
+        if isinstance(state, str):
+            self._drop(state)
+            return
+        stamp = message.header.stamp
+        stamp_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+        if self._origin_ns is None:
+            self._origin_ns = stamp_ns
+        resets = self._stream.resets
+        # seconds since the first sample: exact to the nanosecond, unlike epoch seconds
+        sample = self._stream.accept((stamp_ns - self._origin_ns) * 1e-9, *state)
+        if isinstance(sample, str):
+            self._drop(sample)
+            return
+        if self._stream.resets != resets:
+            self.get_logger().warning('crank stamps jumped back: the clock restarted, '
+                                      'starting the stream again')
+        values = self._linkage.solve_sample(sample.angle, sample.speed, sample.acceleration)
+        if not all(math.isfinite(value) for value in values):
+            self._drop(NON_FINITE_RESULT)
+            return
+        sec, nanosec = stamp.sec, stamp.nanosec
+        for index, (encoder, (pose, twist, accel)) in enumerate(zip(self._encoders,
+                                                                    self._tray_publishers)):
+            x, z, vx, vz, ax, az = values[6 * index:6 * index + 6]
+            pose.publish(encoder.pose(sec, nanosec, x, z))
+            twist.publish(encoder.twist(sec, nanosec, vx, vz))
+            accel.publish(encoder.accel(sec, nanosec, ax, az))
+        self.published += 1
+        self._latest = (stamp, sample.angle)
+
+    def _publish_markers(self) -> None:
+        if self._latest is None:
+            return
+        stamp, angle = self._latest
+        motion = self._linkage.solve(angle, 0.0)
+        hinges = {name: tuple(motion.hinge(name).position[0]) for name in 'ABCKQ'}
+        g = self._linkage.geometry
+        pivots = {'O': (0.0, 0.0), 'F': (g.x_f, g.y_f), 'L': (g.x_l, g.y_l)}
+        self._markers.publish(linkage_markers(hinges, pivots, stamp, self._values['frame_id'],
+                                              self._deck_angles, TRAY_HINGES))
+
+    def _report(self) -> None:
+        new_drops = self.dropped - self._dropped_reported
+        new_samples = self.received - self._received_reported
+        self._dropped_reported = Counter(self.dropped)
+        self._received_reported = self.received
+        if new_samples == 0:
+            level, message = STALE, 'no crank samples in the last second'
+        elif new_drops:
+            level = WARN
+            message = 'dropped ' + ', '.join(f'{count} ({reason})'
+                                             for reason, count in new_drops.items())
+        else:
+            level, message = OK, f'{new_samples} samples in the last second'
+        values = {'received': self.received, 'published': self.published,
+                  'dropped': sum(self.dropped.values()), 'clock_restarts': self._stream.resets}
+        values.update({f'dropped: {reason}': count for reason, count in self.dropped.items()})
+        status = diagnostic_status(f'{NAME}: crank input', 'shaker_twin/kinematics', level,
+                                   message, values)
+        self._diagnostics.publish(diagnostic_array(self.get_clock().now().to_msg(), [status]))
+
+
+def main(args=None) -> int:
+    """Run the kinematics node (``ros2 run shaker_twin kinematics``)."""
+    return spin_node(NAME, KinematicsNode, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

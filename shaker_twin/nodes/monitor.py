@@ -1,0 +1,135 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""``monitor``: tray accelerations in, one g-level diagnostic per tray out on ``/diagnostics``.
+
+The rules are :mod:`shaker_twin.model.limits` (peaks over the last crank cycle, bands with
+hysteresis, STALE after ``stale_timeout_s`` without data); this node only feeds them and
+publishes what they say: about once a second, and at once when a tray's level changes (levels
+are evaluated every :data:`CHECK_PERIOD`). Every time it uses is the node clock's, so it follows
+``/clock`` under ``use_sim_time``.
+"""
+
+import math
+import sys
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import AccelStamped
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from shaker_twin.model.geometry import TRAY_PARAMETERS, TRAYS
+from shaker_twin.model.limits import (bands_from_parameters, cycle_window, LIMIT_PARAMETERS,
+                                      OK, TrayRule)
+from shaker_twin.nodes.messages import (crank_state, diagnostic_array, diagnostic_status,
+                                        stamp_to_seconds)
+from shaker_twin.nodes.params import declare
+from shaker_twin.nodes.qos import STATUS, STREAM_SUBSCRIBER
+from shaker_twin.nodes.queued import take_queued
+from shaker_twin.nodes.spin import spin_node
+
+NAME = 'monitor'
+#: How often levels and staleness are evaluated [s]; the diagnostics go out about once a
+#: second, and at once (within this period) on a level change.
+CHECK_PERIOD = 0.05
+#: Most queued messages processed in one callback (see shaker_twin.nodes.queued).
+DRAIN_LIMIT = 200
+PUBLISH_PERIOD = 1.0
+
+
+class MonitorNode(Node):
+    """Per-tray g-level diagnostics from ``trays/<tray>/accel``."""
+
+    def __init__(self, **kwargs):
+        super().__init__(NAME, **kwargs)
+        self._values = declare(self, (*LIMIT_PARAMETERS, *TRAY_PARAMETERS))
+        bands = bands_from_parameters(self._values)
+        self._rules = {tray: TrayRule(tray, bands[tray],
+                                      self._values[f'trays.{tray}.deck_angle'],
+                                      self._values['limits.hysteresis']) for tray in TRAYS}
+        self._verdicts = {}
+        self._crank_speed: float | None = None
+        self._last_published = -math.inf
+        self._publisher = self.create_publisher(DiagnosticArray, '/diagnostics', STATUS)
+        self._accel_subscriptions = {}
+        for tray in TRAYS:
+            self._accel_subscriptions[tray] = self.create_subscription(
+                AccelStamped, f'trays/{tray}/accel',
+                lambda message, tray=tray: self._on_accel(tray, message), STREAM_SUBSCRIBER)
+        self._crank_subscription = self.create_subscription(
+            JointState, 'crank/joint_state', self._on_crank, STREAM_SUBSCRIBER)
+        self.create_timer(CHECK_PERIOD, self._check)
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_crank(self, message: JointState) -> None:
+        # only the newest speed matters: take what is queued, keep the last usable one
+        for latest in (message, *take_queued(self._crank_subscription, DRAIN_LIMIT)):
+            state = crank_state(latest)
+            if not isinstance(state, str):
+                self._crank_speed = state[1]
+
+    def _on_accel(self, tray: str, message: AccelStamped) -> None:
+        rule, now = self._rules[tray], self._now()
+        for queued in (message, *take_queued(self._accel_subscriptions[tray], DRAIN_LIMIT)):
+            linear = queued.accel.linear
+            if not rule.add(stamp_to_seconds(queued.header.stamp), linear.x, linear.z,
+                            received=now):
+                self.get_logger().warning(f'{tray} tray: dropped a non-finite acceleration',
+                                          throttle_duration_sec=1.0)
+
+    def _evaluate(self, tray: str) -> bool:
+        """Update the tray's verdict; publish at once if its level changed."""
+        verdict = self._rules[tray].verdict(
+            self._now(), cycle_window(self._crank_speed, self._values['window_s']),
+            self._values['stale_timeout_s'])
+        previous = self._verdicts.get(tray)
+        self._verdicts[tray] = verdict
+        if previous is not None and previous.level == verdict.level:
+            return False
+        before = 'none' if previous is None else previous.level_name
+        change = f'{tray} tray: {before} -> {verdict.level_name}: {verdict.message}'
+        # rclpy wants one severity per call site
+        if verdict.level == OK:
+            self.get_logger().info(change)
+        else:
+            self.get_logger().warning(change)
+        self._publish()
+        return True
+
+    def _check(self) -> None:
+        changed = False
+        for tray in TRAYS:
+            changed |= self._evaluate(tray)
+        if not changed and self._now() - self._last_published >= PUBLISH_PERIOD:
+            self._publish()
+
+    def _publish(self) -> None:
+        now = self.get_clock().now()
+        window = cycle_window(self._crank_speed, self._values['window_s'])
+        statuses = []
+        for tray in TRAYS:
+            verdict = self._verdicts.get(tray)
+            if verdict is None:
+                continue
+            rule = self._rules[tray]
+            values = {'peak_horizontal_g': verdict.values.get('horizontal_g'),
+                      'peak_vertical_g': verdict.values.get('vertical_g'),
+                      'throw_number': verdict.values.get('throw_number'),
+                      'window_s': window, 'samples': rule.samples,
+                      'crank_frequency_hz': None if self._crank_speed is None
+                      else self._crank_speed / (2.0 * math.pi)}
+            statuses.append(diagnostic_status(f'{NAME}: {tray} tray', f'shaker_twin/{tray}_tray',
+                                              verdict.level, verdict.message, values))
+        self._publisher.publish(diagnostic_array(now.to_msg(), statuses))
+        self._last_published = now.nanoseconds * 1e-9
+
+
+def main(args=None) -> int:
+    """Run the monitor node (``ros2 run shaker_twin monitor``)."""
+    return spin_node(NAME, MonitorNode, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,21 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""The QoS of every topic, in one place (documented in the README's topic table).
+
+Publishers are RELIABLE, so reliable and best-effort (sensor-data) subscribers both connect.
+Subscribers of streams are BEST_EFFORT, so they connect to reliable and best-effort publishers
+alike (a real encoder driver is often best-effort); their deep queues ride out a busy moment.
+"""
+
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+#: crank/joint_state, trays/*/{pose,twist,accel} as published.
+STREAM_PUBLISHER = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                              history=HistoryPolicy.KEEP_LAST)
+#: crank/joint_state and trays/*/accel as subscribed by the twin's nodes.
+STREAM_SUBSCRIBER = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT,
+                               history=HistoryPolicy.KEEP_LAST)
+#: linkage/markers and /diagnostics (low rate; a late subscriber gets the next one).
+STATUS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                    history=HistoryPolicy.KEEP_LAST)

@@ -1,0 +1,86 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""The drive profile: smooth ramps, linear sweeps, and an angle that is the speed's integral."""
+
+import math
+
+import numpy as np
+import pytest
+
+from shaker_twin.model.drive import DriveProfile, MAX_FREQUENCY_HZ
+
+
+def _integral(profile, start, stop, count=200_001):
+    times = np.linspace(start, stop, count)
+    speeds = np.array([profile.speed(t) for t in times])
+    return np.trapezoid(speeds, times)
+
+
+def test_ramp_from_rest_is_smooth_and_reaches_the_target():
+    profile = DriveProfile()
+    profile.ramp_to(0.0, 10.0, 2.0)
+    times = np.linspace(0.0, 2.0, 2001)
+    frequencies = np.array([profile.frequency(t) for t in times])
+    assert frequencies[0] == 0.0 and frequencies[-1] == pytest.approx(10.0)
+    assert np.all(np.diff(frequencies) >= 0.0)
+    # half-cosine: the angular acceleration is zero at both ends, continuous, peak pi/2 * mean
+    assert profile.angular_acceleration(0.0) == pytest.approx(0.0, abs=1e-12)
+    assert profile.angular_acceleration(2.0) == pytest.approx(0.0, abs=1e-9)
+    assert profile.angular_acceleration(1.0) == pytest.approx(2 * math.pi * 10 / 2 * math.pi / 2)
+    assert profile.settled(2.0) and not profile.settled(1.99)
+
+
+def test_angular_acceleration_is_the_derivative_of_speed():
+    profile = DriveProfile()
+    profile.ramp_to(0.0, 12.0, 1.5)
+    for time in np.linspace(0.01, 1.49, 37):
+        step = 1e-6
+        numeric = (profile.speed(time + step) - profile.speed(time - step)) / (2 * step)
+        assert profile.angular_acceleration(time) == pytest.approx(numeric, rel=1e-6)
+
+
+def test_angle_is_the_exact_integral_of_speed_through_changes():
+    profile = DriveProfile(start_angle=0.4)
+    profile.ramp_to(0.0, 10.0, 2.0)
+    angle_before = profile.angle(3.1)
+    profile.ramp_to(3.1, 13.0, 0.5)           # a run-time change, mid-hold
+    assert profile.angle(3.1) == pytest.approx(angle_before, abs=1e-12)   # continuous
+    assert profile.speed(3.1) == pytest.approx(2 * math.pi * 10.0)        # no speed jump
+    profile_total = profile.angle(5.0) - 0.4
+    assert profile_total == pytest.approx(_integral_chain(), rel=1e-9)
+
+
+def _integral_chain():
+    first = DriveProfile()
+    first.ramp_to(0.0, 10.0, 2.0)
+    second = DriveProfile()
+    second.ramp_to(0.0, 10.0, 2.0)
+    second.ramp_to(3.1, 13.0, 0.5)
+    return _integral(first, 0.0, 3.1) + _integral(second, 3.1, 5.0)
+
+
+def test_change_mid_ramp_starts_from_the_present_speed():
+    profile = DriveProfile()
+    profile.ramp_to(0.0, 10.0, 2.0)
+    present = profile.frequency(1.0)
+    profile.ramp_to(1.0, 4.0, 1.0)
+    assert profile.frequency(1.0) == pytest.approx(present)
+    assert profile.frequency(2.0) == pytest.approx(4.0)
+
+
+def test_sweep_is_linear_and_holds_its_end():
+    profile = DriveProfile()
+    profile.sweep(1.0, 4.0, 20.0, 8.0)
+    assert profile.frequency(5.0) == pytest.approx(12.0)
+    assert profile.angular_acceleration(5.0) == pytest.approx(2 * math.pi * 2.0)
+    assert profile.frequency(30.0) == pytest.approx(20.0)
+    assert profile.angle(9.0) - profile.angle(1.0) == pytest.approx(
+        _integral(profile, 1.0, 9.0), rel=1e-9)
+
+
+@pytest.mark.parametrize('frequency, says', [(-1.0, 'non-negative'), (math.nan, 'finite'),
+                                             (MAX_FREQUENCY_HZ + 1, 'above the maximum')])
+def test_bad_frequencies_are_refused(frequency, says):
+    with pytest.raises(ValueError, match=says):
+        DriveProfile().ramp_to(0.0, frequency, 1.0)

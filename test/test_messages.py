@@ -1,0 +1,118 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""Message conversions: the hand-packed CDR equals rclpy's and decodes strictly with rosbags."""
+
+import math
+
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped
+from hypothesis import given, settings
+from hypothesis import strategies as st
+import numpy as np
+import pytest
+from rclpy.serialization import deserialize_message, serialize_message
+from rosbags.typesys import get_typestore, Stores
+from sensor_msgs.msg import JointState
+
+from shaker_twin.nodes.messages import (crank_message, crank_state, crank_state_bytes,
+                                        deck_quaternion, diagnostic_status, level_byte,
+                                        NO_CRANK_JOINT, NO_POSITION, NO_VELOCITY,
+                                        seconds_to_stamp, TrayMessageEncoder)
+
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+FINITE = st.floats(-1e6, 1e6, allow_nan=False)
+STAMPS = st.tuples(st.integers(0, 2 ** 31 - 1), st.integers(0, 999_999_999))
+
+
+def _reference(kind, sec, nanosec, frame_id, values, orientation=(0.0, 0.0, 0.0, 1.0)):
+    message = kind()
+    message.header.stamp = Time(sec=sec, nanosec=nanosec)
+    message.header.frame_id = frame_id
+    if kind is PoseStamped:
+        p, q = message.pose.position, message.pose.orientation
+        p.x, p.z = values
+        q.x, q.y, q.z, q.w = orientation
+    else:
+        vector = message.twist.linear if kind is TwistStamped else message.accel.linear
+        vector.x, vector.z = values
+    return message
+
+
+@settings(max_examples=200, deadline=None)
+@given(stamp=STAMPS, values=st.tuples(FINITE, FINITE),
+       frame_id=st.text(st.characters(codec='ascii', exclude_characters='\x00'), max_size=40),
+       deck=st.floats(-0.5, 0.5))
+def test_tray_encoder_equals_rclpy_and_decodes_strictly(stamp, values, frame_id, deck):
+    encoder = TrayMessageEncoder(frame_id, deck)
+    for kind, encode, msgtype in ((PoseStamped, encoder.pose, 'geometry_msgs/msg/PoseStamped'),
+                                  (TwistStamped, encoder.twist,
+                                   'geometry_msgs/msg/TwistStamped'),
+                                  (AccelStamped, encoder.accel,
+                                   'geometry_msgs/msg/AccelStamped')):
+        data = encode(*stamp, *values)
+        reference = _reference(kind, *stamp, frame_id, values, deck_quaternion(deck))
+        assert deserialize_message(data, kind) == reference
+        # rclpy leaves its padding bytes uninitialised; rosbags writes them as zeros, like us
+        decoded = TYPESTORE.deserialize_cdr(data, msgtype)
+        assert TYPESTORE.serialize_cdr(decoded, msgtype) == data
+        assert len(serialize_message(reference)) in (len(data), len(data) + 4)
+        assert decoded.header.frame_id == frame_id and decoded.header.stamp.sec == stamp[0]
+
+
+@settings(max_examples=100, deadline=None)
+@given(stamp=STAMPS, angle=FINITE, speed=FINITE)
+def test_crank_bytes_are_the_crank_message(stamp, angle, speed):
+    data = crank_state_bytes(*stamp, angle, speed)
+    expected = crank_message(Time(sec=stamp[0], nanosec=stamp[1]), angle, speed)
+    assert deserialize_message(data, JointState) == expected
+    decoded = TYPESTORE.deserialize_cdr(data, 'sensor_msgs/msg/JointState')
+    assert TYPESTORE.serialize_cdr(decoded, 'sensor_msgs/msg/JointState') == data
+    assert decoded.name == ['crank'] and decoded.position.tolist() == [angle]
+
+
+def _joint_state(names, positions, velocities):
+    message = JointState()
+    message.name, message.position, message.velocity = names, positions, velocities
+    return message
+
+
+@pytest.mark.parametrize('message, expected', [
+    (_joint_state(['crank'], [1.0], [2.0]), (1.0, 2.0)),
+    (_joint_state(['wheel', 'crank'], [0.0, 1.5], [0.0, 3.0]), (1.5, 3.0)),
+    (_joint_state([], [], []), NO_CRANK_JOINT),
+    (_joint_state(['wheel'], [1.0], [1.0]), NO_CRANK_JOINT),
+    (_joint_state(['crank'], [], [1.0]), NO_POSITION),
+    (_joint_state(['crank'], [1.0], []), NO_VELOCITY),
+    (_joint_state(['crank'], [math.nan], [1.0]), 'non-finite angle or speed'),
+])
+def test_crank_state_finds_the_crank_or_says_why_not(message, expected):
+    assert crank_state(message) == expected
+
+
+def test_deck_quaternion_turns_x_towards_z():
+    x, y, z, w = deck_quaternion(0.3)
+    # rotate the unit x by the quaternion: expect (cos 0.3, 0, sin 0.3)
+    vector = np.array([1.0, 0.0, 0.0])
+    q = np.array([x, y, z])
+    rotated = vector + 2 * w * np.cross(q, vector) + 2 * np.cross(q, np.cross(q, vector))
+    np.testing.assert_allclose(rotated, [math.cos(0.3), 0.0, math.sin(0.3)], atol=1e-15)
+
+
+@pytest.mark.parametrize('seconds', [0.0, 1.5, 1797053447.999999999, 12.0000000004])
+def test_seconds_to_stamp(seconds):
+    stamp = seconds_to_stamp(seconds)
+    assert 0 <= stamp.nanosec < 1_000_000_000
+    assert stamp.sec + stamp.nanosec * 1e-9 == pytest.approx(seconds, abs=1e-6)
+
+
+def test_diagnostic_levels_are_rclpys_bytes_and_values_strings():
+    assert [level_byte(level) for level in range(4)] == [
+        DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR,
+        DiagnosticStatus.STALE]
+    status = diagnostic_status('monitor: upper tray', 'shaker_twin/upper_tray', 1, 'why',
+                               {'peak': 2.891234, 'samples': 10, 'missing': None})
+    values = [(v.key, v.value) for v in status.values]
+    assert values == [('peak', '2.8912'), ('samples', '10'), ('missing', '')]
+    assert status.hardware_id
