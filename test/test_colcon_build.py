@@ -82,3 +82,11 @@ def test_installed_figures_runs_with_the_installed_config(workspace):
     assert '38 of 38 figures within' in result.stdout
     installed = workspace / 'install' / 'shaker_twin' / 'share' / 'shaker_twin' / 'config'
     assert f'geometry from {installed / "shaker_twin.yaml"}' in result.stdout
+
+
+def test_installed_node_runs_and_refuses_a_bad_geometry(workspace):
+    # what `ros2 run shaker_twin kinematics --ros-args -p geometry.l_ab:=0.1` runs
+    result = _in_workspace(workspace, 'install/shaker_twin/lib/shaker_twin/kinematics '
+                           '--ros-args -p geometry.l_ab:=0.1')
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert 'geometry.l_ab' in result.stderr and 'Traceback' not in result.stderr

@@ -35,3 +35,37 @@ def test_python_example_runs_and_says_what_it_prints():
     exec(_blocks('python')[0], namespace)  # noqa: S102 - the README's own example
     peak = namespace['figures']['upper'].peak_acceleration_g
     assert (round(peak[0], 2), round(peak[1], 2)) == (2.89, 1.38)
+
+
+def _node_row(spec):
+    if spec.minimum is None and spec.maximum is None:
+        bounds = ''
+    elif spec.maximum is None:
+        bounds = f'>= {spec.minimum:g}'
+    else:
+        bounds = f'{spec.minimum:g}..{spec.maximum:g}'
+    return (f'| `{spec.name}` | {spec.default} | {spec.unit or "-"} | {bounds} | '
+            f'{"no" if spec.read_only else "yes"} | {spec.description} |')
+
+
+def test_node_parameter_tables_are_the_schemas():
+    from shaker_twin.model.drive import DRIVE_PARAMETERS
+    from shaker_twin.model.geometry import TRAY_PARAMETERS
+    from shaker_twin.model.limits import LIMIT_PARAMETERS
+    from shaker_twin.nodes.kinematics import KINEMATICS_PARAMETERS
+    bands = [s for s in LIMIT_PARAMETERS if s.name.startswith('limits.')
+             and s.name != 'limits.hysteresis']
+    documented = [s for s in (*DRIVE_PARAMETERS, *KINEMATICS_PARAMETERS, *TRAY_PARAMETERS,
+                              *LIMIT_PARAMETERS) if s not in bands]
+    missing = [_node_row(s) for s in documented if _node_row(s) not in README]
+    assert not missing, '\n'.join(missing)
+
+
+def test_band_table_is_the_default_bands():
+    from shaker_twin.model.limits import DEFAULT_BANDS
+    for tray, quantities in DEFAULT_BANDS.items():
+        h, v = quantities['horizontal_g'], quantities['vertical_g']
+        throw = quantities.get('throw_number', {}).get('warn_min')
+        row = (f'| {tray} | {h["warn_max"]} / {h["error_max"]} | {v["warn_max"]} / '
+               f'{v["error_max"]} | {"-" if throw is None else throw} |')
+        assert row in README, row

@@ -28,6 +28,8 @@ from collections import deque
 from dataclasses import dataclass
 import math
 
+_STAMP_RESOLUTION = 1e-9
+
 #: Why a sample was dropped; the nodes count each reason.
 NON_FINITE = 'non-finite angle or speed'
 NOT_NEWER = 'stamp not newer than the last'
@@ -81,7 +83,10 @@ class CrankStream:
             history.clear()
         self.last_stamp = stamp
         history.append((stamp, speed))
-        while history[0][0] < stamp - self.window:
+        # a sample exactly one window back stays in, whatever the rounding of the caller's
+        # float seconds: stamps have nanosecond resolution, round-off is far below it
+        oldest = stamp - self.window - _STAMP_RESOLUTION
+        while history[0][0] < oldest:
             history.popleft()
         return CrankSample(stamp, angle, speed, self._slope())
 

@@ -1,0 +1,283 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""The nodes on a real ROS graph (this session's own domain, localhost only)."""
+
+import math
+import signal
+import sys
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped
+from graph import init_rclpy, Probe, Processes, shutdown_rclpy, stamp_ns
+import numpy as np
+import psutil
+import pytest
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+from sensor_msgs.msg import JointState
+
+from shaker_twin.model.crank_stream import CrankStream
+from shaker_twin.model.geometry import Geometry, TRAYS
+from shaker_twin.model.kinematics import Linkage
+from shaker_twin.nodes.messages import crank_message, seconds_to_stamp
+
+pytestmark = pytest.mark.ros_graph
+
+
+@pytest.fixture(scope='module', autouse=True)
+def ros_context():
+    init_rclpy()
+    yield
+    shutdown_rclpy()
+
+
+@pytest.fixture
+def processes(tmp_path):
+    started = Processes(tmp_path)
+    yield started
+    started.close()
+
+
+@pytest.fixture
+def probe():
+    node = Probe()
+    yield node
+    node.close()
+
+
+def _set_frequency(probe, value, ramp_time=None):
+    client = probe.node.create_client(SetParameters, '/crank_driver/set_parameters')
+    parameters = [Parameter(name='frequency_hz', value=ParameterValue(
+        type=ParameterType.PARAMETER_DOUBLE, double_value=float(value)))]
+    if ramp_time is not None:
+        parameters.append(Parameter(name='ramp_time_s', value=ParameterValue(
+            type=ParameterType.PARAMETER_DOUBLE, double_value=float(ramp_time))))
+    response = probe.call(client, SetParameters.Request(parameters=parameters))
+    probe.node.destroy_client(client)
+    assert response is not None, 'crank_driver set_parameters did not answer'
+    return response.results[0]
+
+
+def _speed_hz(message):
+    return message.velocity[0] / (2 * math.pi)
+
+
+def test_tray_outputs_equal_the_model_at_every_crank_stamp(processes, probe):
+    processes.node('crank_driver', '-p', 'ramp_time_s:=0.3')
+    processes.node('kinematics')
+    crank = probe.record('crank/joint_state', JointState)
+    outputs = {(tray, kind): probe.record(f'trays/{tray}/{kind}', message_type)
+               for tray in TRAYS for kind, message_type in (
+                   ('pose', PoseStamped), ('twist', TwistStamped), ('accel', AccelStamped))}
+    assert probe.spin_until(lambda: all(r.raw for r in outputs.values()) and crank.raw, 20.0), \
+        processes.output('kinematics')
+    probe.spin_for(0.5)
+    assert _set_frequency(probe, 12.0, 0.4).successful   # a ramp inside the recording
+    probe.spin_for(1.5)
+    crank_messages = crank.messages()
+    crank_stamps = [stamp_ns(m) for m in crank_messages]
+    assert crank_stamps == sorted(crank_stamps) and len(set(crank_stamps)) == len(crank_stamps)
+    for (tray, kind), recording in outputs.items():
+        stamps = [stamp_ns(m) for m in recording.messages()]
+        # every crank sample in the span both streams cover has its output: none lost
+        low, high = max(stamps[0], crank_stamps[0]), min(stamps[-1], crank_stamps[-1])
+        inside = [s for s in crank_stamps if low <= s <= high]
+        assert [s for s in stamps if low <= s <= high] == inside, f'{tray} {kind}'
+        assert len(inside) > 1500
+    # the values are the pure model's, fed with the same samples and the same estimator
+    linkage, stream = Linkage(Geometry.paper()), CrankStream(0.02, 0.1)
+    origin = crank_stamps[0]
+    # compare once the node's estimator window (20 ms) holds the same samples as ours: the
+    # node's first sample is at or before the first output seen on any topic
+    node_start = min(stamp_ns(recording.messages()[0]) for recording in outputs.values())
+    compare_from = max(origin, node_start) + 50_000_000
+    expected = {}
+    for message, stamp in zip(crank_messages, crank_stamps):
+        sample = stream.accept((stamp - origin) * 1e-9, message.position[0], message.velocity[0])
+        if stamp > compare_from:
+            expected[stamp] = linkage.solve_sample(sample.angle, sample.speed,
+                                                   sample.acceleration)
+    compared = 0
+    for index, tray in enumerate(TRAYS):
+        for message in outputs[(tray, 'accel')].messages():
+            values = expected.get(stamp_ns(message))
+            if values is None:
+                continue
+            linear = message.accel.linear
+            np.testing.assert_allclose([linear.x, linear.y, linear.z],
+                                       [values[6 * index + 4], 0.0, values[6 * index + 5]],
+                                       rtol=1e-12, atol=1e-12)
+            compared += 1
+        for message in outputs[(tray, 'pose')].messages()[-5:]:
+            values = expected[stamp_ns(message)]
+            assert (message.pose.position.x, message.pose.position.z) == pytest.approx(
+                values[6 * index:6 * index + 2], abs=1e-15)
+            assert message.header.frame_id == 'machine_frame'
+    assert compared > 3 * 1500
+
+
+def test_a_frequency_change_ramps_and_bad_values_are_refused(processes, probe):
+    processes.node('crank_driver', '-p', 'ramp_time_s:=0.4')
+    crank = probe.record('crank/joint_state', JointState)
+    assert probe.spin_until(lambda: crank.raw and abs(_speed_hz(crank.last()) - 10) < 1e-9,
+                            20.0), processes.output('crank_driver')
+    probe.spin_for(0.3)   # steady at 10 Hz, well after the ramp from rest
+    # rclpy's range check (from the descriptor) or the schema's own check: either names it
+    for value, says in ((-1.0, 'out of range Min: 0.0, Max: 50.0'), (math.nan, 'value: nan'),
+                        (60.0, 'out of range Min: 0.0, Max: 50.0')):
+        result = _set_frequency(probe, value)
+        assert not result.successful and 'frequency_hz' in result.reason, result.reason
+        assert says in result.reason, result.reason
+    start = len(crank.raw)
+    assert _set_frequency(probe, 13.0).successful
+    assert probe.spin_until(lambda: abs(_speed_hz(crank.last()) - 13) < 1e-9, 5.0)
+    probe.spin_for(0.2)
+    messages = crank.messages()[start - 100:]
+    stamps = np.array([stamp_ns(m) for m in messages])
+    assert set(np.diff(stamps)) == {1_000_000}           # an exact 1 kHz grid, none missing
+    hz = np.array([_speed_hz(m) for m in messages])
+    assert hz[0] == pytest.approx(10.0) and hz[-1] == pytest.approx(13.0)
+    assert np.all(np.diff(hz) >= -1e-12)                  # smooth, never overshooting back
+    # a half-cosine spends 87.2 % of its time between 1 % and 99 % of the change
+    rising = stamps[(hz > 10.03) & (hz < 12.97)]
+    assert (rising[-1] - rising[0]) * 1e-9 == pytest.approx(0.872 * 0.4, abs=0.003)
+    # the angle is the integral of the speed: trapezoids between samples
+    angles = np.array([m.position[0] for m in messages])
+    speeds = 2 * math.pi * hz
+    steps = np.diff(angles) - 0.5 * (speeds[1:] + speeds[:-1]) * np.diff(stamps) * 1e-9
+    assert np.max(np.abs(steps)) < 1e-6
+
+
+def _levels_of(diagnostics, tray):
+    return [ord(s.level) for m in diagnostics.messages() for s in m.status
+            if s.name == f'monitor: {tray} tray']
+
+
+def test_diagnostics_follow_the_speed_and_go_stale(processes, probe):
+    processes.node('crank_driver', '-p', 'ramp_time_s:=0.3')
+    processes.node('kinematics')
+    processes.node('monitor')
+    diagnostics = probe.record('/diagnostics', DiagnosticArray)
+
+    def upper_is(level, hold=0.0):
+        ok = probe.spin_until(lambda: _levels_of(diagnostics, 'upper')[-1:] == [level], 10.0)
+        probe.spin_for(hold)
+        return ok and _levels_of(diagnostics, 'upper')[-1] == level
+
+    assert upper_is(0, hold=1.2), processes.output('monitor')
+    start = len(_levels_of(diagnostics, 'upper'))
+    for frequency, level in ((13.0, 1), (15.0, 2), (10.0, 0)):
+        assert _set_frequency(probe, frequency).successful
+        assert upper_is(level, hold=1.2), (frequency, _levels_of(diagnostics, 'upper')[start:])
+    levels = _levels_of(diagnostics, 'upper')[start - 1:]    # from the last OK at 10 Hz
+    changes = [level for i, level in enumerate(levels) if i == 0 or level != levels[i - 1]]
+    assert changes in ([0, 1, 2, 1, 0], [0, 1, 2, 0]), changes    # no flapping
+    for tray in ('lower', 'intermediate'):
+        assert set(_levels_of(diagnostics, tray)[start:]) == {0}
+    message = [s for m in diagnostics.messages() for s in m.status
+               if s.name == 'monitor: upper tray'][-1]
+    values = {v.key: v.value for v in message.values}
+    assert float(values['peak_horizontal_g']) == pytest.approx(2.891, abs=0.01)
+    assert message.hardware_id == 'shaker_twin/upper_tray'
+    processes.stop('crank_driver')
+    assert probe.spin_until(lambda: all(_levels_of(diagnostics, tray)[-1:] == [3]
+                                        for tray in TRAYS), 5.0)
+
+
+def _crank_sample(seconds, angle, speed, names=('crank',)):
+    message = crank_message(seconds_to_stamp(seconds), angle, speed)
+    message.name = list(names)
+    if not names:
+        message.position, message.velocity = [], []
+    return message
+
+
+def test_bad_crank_samples_are_dropped_and_the_next_good_one_is_processed(processes, probe):
+    processes.node('kinematics')
+    accel = probe.record('trays/upper/accel', AccelStamped)
+    diagnostics = probe.record('/diagnostics', DiagnosticArray)
+    publisher = probe.node.create_publisher(JointState, 'crank/joint_state', 10)
+    assert probe.spin_until(lambda: publisher.get_subscription_count() > 0 and
+                            accel.subscription.get_publisher_count() > 0, 20.0)
+    probe.spin_for(0.5)
+    samples = [_crank_sample(100.000, 0.1, 62.8),
+               _crank_sample(100.001, math.nan, 62.8),
+               _crank_sample(100.002, 0.2, math.inf),
+               _crank_sample(100.003, 0.3, 62.8, names=('wheel',)),
+               _crank_sample(100.004, 0.3, 62.8, names=()),
+               _crank_sample(99.999, 0.3, 62.8),                       # older than the last
+               _crank_sample(100.005, 0.4, 62.8)]
+    for sample in samples:
+        publisher.publish(sample)
+        probe.spin_for(0.02)
+    assert probe.spin_until(lambda: len(accel.raw) >= 2, 5.0)
+    probe.spin_for(0.3)
+    assert [stamp_ns(m) for m in accel.messages()] == [100_000_000_000, 100_005_000_000]
+    assert all(math.isfinite(v) for m in accel.messages()
+               for v in (m.accel.linear.x, m.accel.linear.y, m.accel.linear.z))
+
+    def report():
+        found = [s for m in diagnostics.messages() for s in m.status
+                 if s.name == 'kinematics: crank input']
+        return {v.key: v.value for v in found[-1].values} if found else {}
+    assert probe.spin_until(lambda: report().get('dropped') == '5', 3.0), report()
+    values = report()
+    assert values['dropped: non-finite angle or speed'] == '2'
+    assert values['dropped: no "crank" joint'] == '2'
+    assert values['dropped: stamp not newer than the last'] == '1'
+    assert processes.started['kinematics'].poll() is None
+
+
+@pytest.mark.parametrize('override, named', [('geometry.l_ab:=0.1', 'geometry.l_ab'),
+                                             ('geometry.branch:=middle', 'geometry.branch'),
+                                             ('geometry.l_oa:=abc', 'geometry.l_oa')])
+def test_unusable_geometry_exits_nonzero_naming_the_parameter(processes, override, named):
+    process = processes.node('kinematics', '-p', override)
+    assert process.wait(timeout=30) == 2
+    output = processes.output('kinematics')
+    assert named in output and 'Traceback' not in output, output
+
+
+def _bringup(processes, *args):
+    return processes.command('bringup', sys.executable, '-m', 'shaker_twin.cli.bringup', *args)
+
+
+def _node_children(process):
+    return [child for child in psutil.Process(process.pid).children(recursive=True)
+            if any('shaker_twin.nodes.' in part for part in child.cmdline())]
+
+
+def test_bringup_stops_every_node_on_sigterm(processes):
+    process = _bringup(processes)
+    assert processes.wait_for_output('bringup', 'OK', 30.0), processes.output('bringup')
+    children = _node_children(process)
+    assert len(children) == 3
+    assert processes.stop('bringup', signal.SIGTERM, timeout=15.0) == 0, \
+        processes.output('bringup')
+    assert not [child for child in children if child.is_running() and
+                child.status() != 'zombie']
+    output = processes.output('bringup')
+    assert 'SIGTERM received, stopping' in output and 'all nodes stopped cleanly' in output
+
+
+def test_bringup_reports_a_killed_node_and_stops_the_rest(processes):
+    process = _bringup(processes)
+    assert processes.wait_for_output('bringup', 'OK', 30.0), processes.output('bringup')
+    children = _node_children(process)
+    victim = next(c for c in children if 'shaker_twin.nodes.kinematics' in c.cmdline())
+    victim.kill()
+    assert process.wait(timeout=15.0) == 1
+    output = processes.output('bringup')
+    assert 'kinematics was killed by SIGKILL' in output, output
+    assert not [child for child in children if child.is_running() and
+                child.status() != 'zombie']
+
+
+def test_single_process_bringup_runs_the_twin(processes):
+    process = _bringup(processes, '--single-process', '--duration', '5')
+    assert process.wait(timeout=40.0) == 0, processes.output('bringup')
+    report = processes.output('bringup').split('bringup: ran', 1)[1]
+    upper = next(line for line in report.splitlines() if line.startswith('upper'))
+    assert upper.split()[-1] == 'OK'
+    assert float(upper.split()[1]) == pytest.approx(2.891, abs=0.02), report
