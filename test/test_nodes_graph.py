@@ -4,8 +4,10 @@
 """The nodes on a real ROS graph (this session's own domain, localhost only)."""
 
 import math
+import re
 import signal
 import sys
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped
@@ -248,30 +250,52 @@ def _node_children(process):
             if any('shaker_twin.nodes.' in part for part in child.cmdline())]
 
 
+def _running(children):
+    alive = []
+    for child in children:
+        try:
+            if child.is_running() and child.status() != psutil.STATUS_ZOMBIE:
+                alive.append(child)
+        except psutil.NoSuchProcess:
+            pass
+    return alive
+
+
+def _wait_for_table(processes):
+    """Wait until bringup's table shows the upper tray OK, i.e. the whole twin runs."""
+    deadline = 30.0
+    end = time.monotonic() + deadline
+    while time.monotonic() < end:
+        if re.search(r'^upper .* OK$', processes.output('bringup'), flags=re.MULTILINE):
+            return
+        time.sleep(0.1)
+    raise AssertionError('the table never showed the upper tray OK:\n'
+                         + processes.output('bringup'))
+
+
 def test_bringup_stops_every_node_on_sigterm(processes):
     process = _bringup(processes)
-    assert processes.wait_for_output('bringup', 'OK', 30.0), processes.output('bringup')
+    _wait_for_table(processes)
     children = _node_children(process)
-    assert len(children) == 3
-    assert processes.stop('bringup', signal.SIGTERM, timeout=15.0) == 0, \
-        processes.output('bringup')
-    assert not [child for child in children if child.is_running() and
-                child.status() != 'zombie']
+    assert len(children) == 3, processes.output('bringup')
+    code = processes.stop('bringup', signal.SIGTERM, timeout=15.0)
     output = processes.output('bringup')
-    assert 'SIGTERM received, stopping' in output and 'all nodes stopped cleanly' in output
+    assert code == 0, output
+    assert not _running(children), output
+    assert 'SIGTERM received, stopping' in output and 'all nodes stopped cleanly' in output, \
+        output
 
 
 def test_bringup_reports_a_killed_node_and_stops_the_rest(processes):
     process = _bringup(processes)
-    assert processes.wait_for_output('bringup', 'OK', 30.0), processes.output('bringup')
+    _wait_for_table(processes)
     children = _node_children(process)
     victim = next(c for c in children if 'shaker_twin.nodes.kinematics' in c.cmdline())
     victim.kill()
-    assert process.wait(timeout=15.0) == 1
+    assert process.wait(timeout=15.0) == 1, processes.output('bringup')
     output = processes.output('bringup')
     assert 'kinematics was killed by SIGKILL' in output, output
-    assert not [child for child in children if child.is_running() and
-                child.status() != 'zombie']
+    assert not _running(children), output
 
 
 def test_single_process_bringup_runs_the_twin(processes):
