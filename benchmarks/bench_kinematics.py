@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from benchmarks.report import machine_description, update_section
+from benchmarks.report import publish
 from shaker_twin.model.geometry import Geometry
 from shaker_twin.model.kinematics import Linkage
 
@@ -86,16 +86,11 @@ def main() -> None:
     parser.add_argument('--update', metavar='FILE', type=Path,
                         help="replace this benchmark's section of FILE (BENCHMARKS.md)")
     args = parser.parse_args()
-    lines = ['Positions, velocities and accelerations of all three trays (B, K, Q) from crank '
-             'angle, speed and acceleration, `Linkage.solve` against the same formulas '
-             'evaluated per sample in pure Python (`Linkage.solve_sample`, `math`), in the same '
-             'process. Best of 7-20 '
-             'runs; the loop is timed on up to 100,000 samples.', '', *run(), '',
-             f'Machine: {machine_description()}.', '',
-             'Reproduce: `python -m benchmarks.bench_kinematics --update BENCHMARKS.md`']
-    print('\n'.join(lines))
-    if args.update:
-        update_section(args.update, SECTION, lines)
+    publish(SECTION, 'Positions, velocities and accelerations of all three trays (B, K, Q) '
+            'from crank angle, speed and acceleration, `Linkage.solve` against the same '
+            'formulas evaluated per sample in pure Python (`Linkage.solve_sample`, `math`), in '
+            'the same process. Best of 7-20 runs; the loop is timed on up to 100,000 samples.',
+            run(), 'python -m benchmarks.bench_kinematics --update BENCHMARKS.md', args.update)
 
 
 if __name__ == '__main__':

@@ -42,3 +42,16 @@ def update_section(path: Path, name: str, lines: list[str]) -> None:
     else:
         text = text.rstrip('\n') + '\n\n' + block + '\n'
     path.write_text(text, encoding='utf-8')
+
+
+def publish(section: str, description: str, results: list[str], reproduce: str,
+            update: Path | None) -> None:
+    """Print a benchmark's section (what, results, machine, command); with ``update``, write it.
+
+    ``update`` is the BENCHMARKS.md to replace the section in (None: print only).
+    """
+    lines = [description, '', *results, '', f'Machine: {machine_description()}.', '',
+             f'Reproduce: `{reproduce}`']
+    print('\n'.join(lines))
+    if update:
+        update_section(update, section, lines)

@@ -27,6 +27,19 @@ class ParameterSpec:
     maximum: float | None = None
     read_only: bool = True
 
+    def accept(self, value: Any) -> Any:
+        """Return ``value`` as this parameter takes it, or raise ValueError saying why not.
+
+        An int given for a float parameter becomes a float.
+        """
+        if isinstance(self.default, float) and isinstance(value, int) \
+                and not isinstance(value, bool):
+            value = float(value)
+        problem = self.check(value)
+        if problem:
+            raise ValueError(problem)
+        return value
+
     def check(self, value: Any) -> str | None:
         """Return why ``value`` is not acceptable, or None when it is."""
         if isinstance(self.default, str):
@@ -50,14 +63,4 @@ def values_from(specs: Iterable[ParameterSpec], parameters: Mapping[str, Any]) -
 
     Raises ValueError naming the first parameter whose value is not acceptable.
     """
-    values = {}
-    for spec in specs:
-        value = parameters.get(spec.name, spec.default)
-        if isinstance(spec.default, float) and isinstance(value, int) \
-                and not isinstance(value, bool):
-            value = float(value)
-        problem = spec.check(value)
-        if problem:
-            raise ValueError(problem)
-        values[spec.name] = value
-    return values
+    return {spec.name: spec.accept(parameters.get(spec.name, spec.default)) for spec in specs}

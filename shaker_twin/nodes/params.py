@@ -34,13 +34,10 @@ def declare(node: Node, specs: Iterable[ParameterSpec]) -> dict[str, Any]:
             value = node.declare_parameter(spec.name, spec.default, descriptor).value
         except Exception as error:  # noqa: B902 - rclpy raises several types for a bad override
             raise ParameterError(f'parameter {spec.name}: {error}') from None
-        if isinstance(spec.default, float) and isinstance(value, int) \
-                and not isinstance(value, bool):
-            value = float(value)
-        problem = spec.check(value)
-        if problem:
-            raise ParameterError(problem)
-        values[spec.name] = value
+        try:
+            values[spec.name] = spec.accept(value)
+        except ValueError as error:
+            raise ParameterError(str(error)) from None
     return values
 
 
