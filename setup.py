@@ -34,8 +34,9 @@ setup(
     extras_require={
         # The ROS 2 Jazzy Python stack from PyPI wheels, for a machine without a ROS install.
         'ros': ['ros-jazzy-rclpy[fastrtps]', 'ros-jazzy-common-interfaces'],
-        'test': ['pytest', 'hypothesis', 'flake8', 'flake8-quotes', 'flake8-import-order',
-                 'pydocstyle', 'colcon-core', 'colcon-ros', 'colcon-python-setup-py'],
+        'test': ['pytest', 'hypothesis', 'psutil', 'flake8', 'flake8-quotes',
+                 'flake8-import-order', 'pydocstyle', 'colcon-core', 'colcon-ros',
+                 'colcon-python-setup-py'],
     },
     zip_safe=True,
     maintainer='shaker_twin maintainers',
