@@ -90,8 +90,8 @@ class MonitorNode(Node):
             return False
         before = 'none' if previous is None else previous.level_name
         change = f'{tray} tray: {before} -> {verdict.level_name}: {verdict.message}'
-        # rclpy wants one severity per call site
-        if verdict.level == OK:
+        # rclpy wants one severity per call site; waiting for the first data is no fault
+        if verdict.level == OK or previous is None:
             self.get_logger().info(change)
         else:
             self.get_logger().warning(change)
