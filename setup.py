@@ -15,6 +15,8 @@ CONSOLE_SCRIPTS = [
     'kinematics = shaker_twin.nodes.kinematics:main',
     'monitor = shaker_twin.nodes.monitor:main',
     'bringup = shaker_twin.cli.bringup:main',
+    'validate = shaker_twin.cli.validate:main',
+    'rig_sim = shaker_twin.cli.rig_sim:main',
     'figures = shaker_twin.cli.figures:main',
 ]
 
@@ -34,9 +36,9 @@ setup(
     extras_require={
         # The ROS 2 Jazzy Python stack from PyPI wheels, for a machine without a ROS install.
         'ros': ['ros-jazzy-rclpy[fastrtps]', 'ros-jazzy-common-interfaces'],
-        'test': ['pytest', 'hypothesis', 'psutil', 'flake8', 'flake8-quotes',
-                 'flake8-import-order', 'pydocstyle', 'colcon-core', 'colcon-ros',
-                 'colcon-python-setup-py'],
+        'test': ['pytest', 'hypothesis', 'psutil', 'mcap', 'mcap-ros2-support', 'flake8',
+                 'flake8-quotes', 'flake8-import-order', 'pydocstyle', 'colcon-core',
+                 'colcon-ros', 'colcon-python-setup-py'],
     },
     zip_safe=True,
     maintainer='shaker_twin maintainers',

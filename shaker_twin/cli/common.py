@@ -8,6 +8,7 @@ from pathlib import Path
 import sys
 from typing import Callable, Sequence
 
+from shaker_twin.bags.errors import BagError
 from shaker_twin.model.errors import GeometryError, ModelError
 from shaker_twin.model.geometry import Geometry
 from shaker_twin.model.kinematics import Linkage
@@ -18,7 +19,7 @@ EXIT_OK, EXIT_CHECK_FAILED, EXIT_USAGE = 0, 1, 2
 
 #: The errors that mean the user gave something wrong; anything else is a bug and keeps its
 #: traceback.
-USER_ERRORS = (ModelError, ParamsFileError)
+USER_ERRORS = (ModelError, ParamsFileError, BagError)
 
 
 def run_command(prog: str, body: Callable[[Sequence[str] | None], int],

@@ -3,14 +3,13 @@
 
 """Every conversion between the model's numbers and ROS messages, in one place.
 
-The tray outputs go out as serialized CDR built here with :mod:`struct`: their layouts are
-fixed (a header, then doubles), the bytes equal what rclpy's serializer makes for the same
-message (tested), and packing them is several times cheaper than filling message objects at
-the rates a crank stream runs at. ``publisher.publish(bytes)`` sends them as they are.
+The tray outputs and the crank state go out as serialized CDR from
+:mod:`shaker_twin.bags.cdr` (fixed layouts packed with :mod:`struct`, several times cheaper than
+filling message objects at the rates a crank stream runs at); ``publisher.publish(bytes)``
+sends them as they are. The other messages are built here.
 """
 
 import math
-import struct
 
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -18,14 +17,17 @@ from geometry_msgs.msg import Point
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker, MarkerArray
 
+from shaker_twin.bags.cdr import (CRANK_JOINT, crank_state_bytes, deck_quaternion,
+                                  TrayMessageEncoder)
 from shaker_twin.model.crank_stream import NON_FINITE
 
-CRANK_JOINT = 'crank'
+__all__ = ['crank_message', 'crank_state', 'crank_state_bytes', 'deck_quaternion',
+           'diagnostic_array', 'diagnostic_status', 'level_byte', 'linkage_markers',
+           'seconds_to_stamp', 'stamp_to_seconds', 'TrayMessageEncoder']
 #: Why a crank message could not give a sample (besides the stream's own reasons).
 NO_CRANK_JOINT = 'no "crank" joint'
 NO_POSITION = 'no position for the crank'
 NO_VELOCITY = 'no velocity for the crank'
-_CDR_LE = b'\x00\x01\x00\x00'
 
 
 def stamp_to_seconds(stamp) -> float:
@@ -66,60 +68,6 @@ def crank_message(stamp: Time, angle: float, speed: float) -> JointState:
     message.position = [angle]
     message.velocity = [speed]
     return message
-
-
-# JointState with an empty frame_id, name ["crank"], one position, one velocity, no effort:
-# stamp, frame_id (length 1: the NUL, padded), the name sequence (padded to 8 for the
-# doubles), position, velocity, effort (count 0).
-_CRANK_STATE = struct.Struct('<4siI I1s3x I I6s2x I4xd I4xd I')
-
-
-def crank_state_bytes(sec: int, nanosec: int, angle: float, speed: float) -> bytes:
-    """Return the serialized crank state message (what :func:`crank_message` serializes to)."""
-    return _CRANK_STATE.pack(_CDR_LE, sec, nanosec, 1, b'\x00', 1, 6, b'crank\x00', 1, angle,
-                             1, speed, 0)
-
-
-def deck_quaternion(deck_angle: float) -> tuple[float, float, float, float]:
-    """Return (x, y, z, w) of a deck rising by ``deck_angle`` along +x in machine_frame.
-
-    Rotating +x towards +z is a rotation about -y (right hand, z up).
-    """
-    return 0.0, -math.sin(deck_angle / 2.0), 0.0, math.cos(deck_angle / 2.0)
-
-
-class TrayMessageEncoder:
-    """Serialized PoseStamped, TwistStamped and AccelStamped of one tray, for one frame.
-
-    The planar model's (x, z) go to the message's x and z; y and the angular parts are 0
-    (the trays translate), and the pose's orientation is the deck's constant attitude.
-    """
-
-    def __init__(self, frame_id: str, deck_angle: float = 0.0):
-        frame = frame_id.encode('utf-8') + b'\x00'
-        string = struct.pack('<I', len(frame)) + frame
-        # the doubles are 8-aligned from the start of the payload (after the 4-byte
-        # encapsulation header): stamp (8 bytes) + string, padded
-        padding = b'\x00' * ((-(8 + len(string))) % 8)
-        self._prefix = string + padding
-        self._pose = struct.Struct(f'<4siI{len(self._prefix)}s7d')
-        self._vector = struct.Struct(f'<4siI{len(self._prefix)}s6d')
-        self._orientation = deck_quaternion(deck_angle)
-
-    def pose(self, sec: int, nanosec: int, x: float, z: float) -> bytes:
-        """Return a serialized PoseStamped of the hinge at (x, 0, z)."""
-        qx, qy, qz, qw = self._orientation
-        return self._pose.pack(_CDR_LE, sec, nanosec, self._prefix, x, 0.0, z, qx, qy, qz, qw)
-
-    def twist(self, sec: int, nanosec: int, vx: float, vz: float) -> bytes:
-        """Return a serialized TwistStamped with linear velocity (vx, 0, vz)."""
-        return self._vector.pack(_CDR_LE, sec, nanosec, self._prefix, vx, 0.0, vz, 0.0, 0.0,
-                                 0.0)
-
-    def accel(self, sec: int, nanosec: int, ax: float, az: float) -> bytes:
-        """Return a serialized AccelStamped with linear acceleration (ax, 0, az)."""
-        return self._vector.pack(_CDR_LE, sec, nanosec, self._prefix, ax, 0.0, az, 0.0, 0.0,
-                                 0.0)
 
 
 def linkage_markers(hinges: dict[str, tuple[float, float]],

@@ -1,0 +1,204 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""The twin's fixed CDR layouts: fast encoding, and bulk decoding into numpy arrays.
+
+Encoding serves the nodes and the rig simulator, decoding the offline tools; no rclpy.
+
+Encoding packs with :mod:`struct`; the bytes equal rosbags' serialization and decode with rclpy
+(tested), and packing them is several times cheaper than filling message objects.
+
+Decoding:
+PoseStamped, TwistStamped, AccelStamped and Imu are a header followed by doubles; their only
+variable part is the ``frame_id``. Payloads are grouped by frame_id length and read as strided
+numpy views, one pass per group instead of one Python object per message. Bytes after the last
+field (the 4 that rclpy's ``serialize_message`` can append) are ignored, so padded payloads from
+other recorders decode too. JointState (variable-length names) is parsed per message with
+:mod:`struct`, which is still cheap for the one crank joint.
+
+Every decoder returns ``stamps`` (int64 nanoseconds) and named float64 arrays; a payload too
+short for its type raises :class:`~shaker_twin.bags.errors.BagError`.
+"""
+
+import math
+import struct
+
+import numpy as np
+
+from shaker_twin.bags.errors import BagError
+
+_U32 = struct.Struct('<I')
+_CDR_LE = b'\x00\x01\x00\x00'
+CRANK_JOINT = 'crank'
+
+
+def deck_quaternion(deck_angle: float) -> tuple[float, float, float, float]:
+    """Return (x, y, z, w) of a deck rising by ``deck_angle`` along +x in machine_frame.
+
+    Rotating +x towards +z is a rotation about -y (right hand, z up).
+    """
+    return 0.0, -math.sin(deck_angle / 2.0), 0.0, math.cos(deck_angle / 2.0)
+
+
+class TrayMessageEncoder:
+    """Serialized PoseStamped, TwistStamped and AccelStamped of one tray, for one frame.
+
+    The planar model's (x, z) go to the message's x and z; y and the angular parts are 0
+    (the trays translate), and the pose's orientation is the deck's constant attitude.
+    """
+
+    def __init__(self, frame_id: str, deck_angle: float = 0.0):
+        frame = frame_id.encode('utf-8') + b'\x00'
+        string = struct.pack('<I', len(frame)) + frame
+        # the doubles are 8-aligned from the start of the payload (after the 4-byte
+        # encapsulation header): stamp (8 bytes) + string, padded
+        padding = b'\x00' * ((-(8 + len(string))) % 8)
+        self._prefix = string + padding
+        self._pose = struct.Struct(f'<4siI{len(self._prefix)}s7d')
+        self._vector = struct.Struct(f'<4siI{len(self._prefix)}s6d')
+        self._orientation = deck_quaternion(deck_angle)
+
+    def pose(self, sec: int, nanosec: int, x: float, z: float) -> bytes:
+        """Return a serialized PoseStamped of the hinge at (x, 0, z)."""
+        qx, qy, qz, qw = self._orientation
+        return self._pose.pack(_CDR_LE, sec, nanosec, self._prefix, x, 0.0, z, qx, qy, qz, qw)
+
+    def twist(self, sec: int, nanosec: int, vx: float, vz: float) -> bytes:
+        """Return a serialized TwistStamped with linear velocity (vx, 0, vz)."""
+        return self._vector.pack(_CDR_LE, sec, nanosec, self._prefix, vx, 0.0, vz, 0.0, 0.0,
+                                 0.0)
+
+    def accel(self, sec: int, nanosec: int, ax: float, az: float) -> bytes:
+        """Return a serialized AccelStamped with linear acceleration (ax, 0, az)."""
+        return self._vector.pack(_CDR_LE, sec, nanosec, self._prefix, ax, 0.0, az, 0.0, 0.0,
+                                 0.0)
+
+
+# JointState with an empty frame_id, name ["crank"], one position, one velocity, no effort:
+# stamp, frame_id (length 1: the NUL, padded), the name sequence (padded to 8 for the
+# doubles), position, velocity, effort (count 0).
+_CRANK_STATE = struct.Struct('<4siI I1s3x I I6s2x I4xd I4xd I')
+
+
+def crank_state_bytes(sec: int, nanosec: int, angle: float, speed: float) -> bytes:
+    """Return the serialized crank state: JointState name ["crank"], position, velocity."""
+    return _CRANK_STATE.pack(_CDR_LE, sec, nanosec, 1, b'\x00', 1, 6, b'crank\x00', 1, angle,
+                             1, speed, 0)
+
+
+def imu_bytes(sec: int, nanosec: int, frame_id: str, orientation, linear_acceleration,
+              orientation_known: bool = True) -> bytes:
+    """Return a serialized sensor_msgs/Imu with orientation and linear acceleration.
+
+    Angular velocity is marked unknown (covariance[0] = -1), as is the orientation when
+    ``orientation_known`` is False (REP 145).
+    """
+    frame = frame_id.encode('utf-8') + b'\x00'
+    head = struct.pack('<4siII', _CDR_LE, sec, nanosec, len(frame)) + frame
+    head += b'\x00' * ((-(len(head) - 4)) % 8)
+    unknown = [-1.0] + [0.0] * 8
+    orientation_covariance = [0.0] * 9 if orientation_known else unknown
+    values = [*orientation, *orientation_covariance, 0.0, 0.0, 0.0, *unknown,
+              *linear_acceleration, *([0.0] * 9)]
+    return head + struct.pack('<37d', *values)
+
+
+_STAMP = struct.Struct('<iI')
+
+#: The doubles after the header of each fixed-layout type, by field.
+LAYOUTS: dict[str, dict[str, slice]] = {
+    'geometry_msgs/msg/PoseStamped': {'position': slice(0, 3), 'orientation': slice(3, 7)},
+    'geometry_msgs/msg/TwistStamped': {'linear': slice(0, 3), 'angular': slice(3, 6)},
+    'geometry_msgs/msg/AccelStamped': {'linear': slice(0, 3), 'angular': slice(3, 6)},
+    'sensor_msgs/msg/Imu': {'orientation': slice(0, 4), 'orientation_covariance': slice(4, 13),
+                            'angular_velocity': slice(13, 16),
+                            'linear_acceleration': slice(25, 28)},
+}
+_DOUBLES = {'geometry_msgs/msg/PoseStamped': 7, 'geometry_msgs/msg/TwistStamped': 6,
+            'geometry_msgs/msg/AccelStamped': 6, 'sensor_msgs/msg/Imu': 37}
+
+
+def _doubles_offset(frame_length: int) -> int:
+    """Return where the doubles start: encapsulation, stamp, string, padded to 8 (payload)."""
+    end = 4 + 8 + 4 + frame_length
+    return end + (-(end - 4)) % 8
+
+
+def decode_fixed(msgtype: str, payloads: list[bytes]) -> dict[str, np.ndarray]:
+    """Decode payloads of one fixed-layout type: ``stamps`` [ns] and its fields (N, k)."""
+    count = len(payloads)
+    width = _DOUBLES[msgtype]
+    stamps = np.empty(count, dtype=np.int64)
+    doubles = np.empty((count, width))
+    groups: dict[int, list[int]] = {}
+    for index, payload in enumerate(payloads):
+        if len(payload) < 16:
+            raise BagError(f'a {msgtype} payload of {len(payload)} bytes is too short')
+        groups.setdefault(_U32.unpack_from(payload, 12)[0], []).append(index)
+    for frame_length, indices in groups.items():
+        offset = _doubles_offset(frame_length)
+        needed = offset + 8 * width
+        rows = [payloads[i] for i in indices]
+        if min(len(row) for row in rows) < needed:
+            raise BagError(f'a {msgtype} payload is shorter than its layout ({needed} bytes)')
+        # trim every payload to the layout (drops trailing padding), then one strided view
+        block = np.frombuffer(b''.join(row[:needed] for row in rows), dtype=np.uint8)
+        block = block.reshape(len(rows), needed)
+        sec = block[:, 4:8].copy().view('<i4')[:, 0].astype(np.int64)
+        nanosec = block[:, 8:12].copy().view('<u4')[:, 0].astype(np.int64)
+        where = np.asarray(indices)
+        stamps[where] = sec * 1_000_000_000 + nanosec
+        doubles[where] = block[:, offset:needed].copy().view('<f8')
+    fields = {name: doubles[:, part] for name, part in LAYOUTS[msgtype].items()}
+    return {'stamps': stamps, **fields}
+
+
+def _string(payload: bytes, offset: int) -> tuple[str, int]:
+    length = _U32.unpack_from(payload, offset)[0]
+    start = offset + 4
+    text = payload[start:start + length - 1].decode('utf-8', errors='replace')
+    end = start + length
+    return text, end + (-(end - 4)) % 4
+
+
+def _doubles(payload: bytes, offset: int) -> tuple[tuple[float, ...], int]:
+    count = _U32.unpack_from(payload, offset)[0]
+    offset += 4
+    offset += (-(offset - 4)) % 8 if count else 0
+    values = struct.unpack_from(f'<{count}d', payload, offset)
+    return values, offset + 8 * count
+
+
+def decode_joint_states(payloads: list[bytes], joint: str) -> dict[str, np.ndarray]:
+    """Decode JointState payloads: ``stamps`` [ns], ``position``, ``velocity`` of ``joint``.
+
+    Messages without that joint, or without its position or velocity, get NaN (the caller
+    drops them, as the kinematics node does).
+    """
+    count = len(payloads)
+    stamps = np.empty(count, dtype=np.int64)
+    position = np.full(count, np.nan)
+    velocity = np.full(count, np.nan)
+    for index, payload in enumerate(payloads):
+        try:
+            sec, nanosec = _STAMP.unpack_from(payload, 4)
+            _, offset = _string(payload, 12)
+            names_count = _U32.unpack_from(payload, offset)[0]
+            offset += 4
+            names = []
+            for _ in range(names_count):
+                name, offset = _string(payload, offset)
+                names.append(name)
+            positions, offset = _doubles(payload, offset)
+            velocities, offset = _doubles(payload, offset)
+        except struct.error:
+            raise BagError(f'a sensor_msgs/msg/JointState payload of {len(payload)} bytes is '
+                           'truncated') from None
+        stamps[index] = sec * 1_000_000_000 + nanosec
+        if joint in names:
+            at = names.index(joint)
+            if at < len(positions):
+                position[index] = positions[at]
+            if at < len(velocities):
+                velocity[index] = velocities[at]
+    return {'stamps': stamps, 'position': position, 'velocity': velocity}

@@ -1,0 +1,88 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""Reading a rosbag2 bag (mcap or sqlite3) into per-topic arrays, in one pass.
+
+Topics are found by their name relative to a namespace (``crank/joint_state`` matches
+``/crank/joint_state`` and ``/rig1/crank/joint_state`` under namespace ``/rig1``). The twin's
+fixed-layout types decode in bulk (:mod:`shaker_twin.bags.cdr`).
+"""
+
+from pathlib import Path
+
+import numpy as np
+from rosbags.highlevel import AnyReader
+
+from shaker_twin.bags.cdr import CRANK_JOINT, decode_fixed, decode_joint_states, LAYOUTS
+from shaker_twin.bags.errors import BagError
+
+JOINT_STATE = 'sensor_msgs/msg/JointState'
+DECODABLE = (*LAYOUTS, JOINT_STATE)
+
+
+class Bag:
+    """An open bag: what topics it has, and their messages as arrays."""
+
+    def __init__(self, path: str | Path, namespace: str = '/'):
+        self.path = Path(path)
+        self.namespace = '/' + namespace.strip('/') if namespace.strip('/') else ''
+        if not self.path.exists():
+            raise BagError(f'{self.path}: no such bag')
+        try:
+            self._reader = AnyReader([self.path])
+            self._reader.open()
+        except Exception as error:  # noqa: B902 - rosbags raises many types for a bad bag
+            raise BagError(f'{self.path}: not a readable rosbag2 bag: {error}') from None
+        self.topics = {connection.topic: connection.msgtype
+                       for connection in self._reader.connections}
+        counts = {}
+        for connection in self._reader.connections:
+            counts[connection.topic] = counts.get(connection.topic, 0) + connection.msgcount
+        self.counts = counts
+
+    def close(self) -> None:
+        """Close the bag's files."""
+        self._reader.close()
+
+    def __enter__(self) -> 'Bag':
+        """Use as a context manager."""
+        return self
+
+    def __exit__(self, *exc) -> None:
+        """Close on leaving the context."""
+        self.close()
+
+    def topic(self, relative: str) -> str | None:
+        """Return the bag's full name of topic ``relative`` under the namespace, or None."""
+        full = f'{self.namespace}/{relative.lstrip("/")}'
+        return full if full in self.topics else None
+
+    def read(self, relatives: list[str]) -> dict[str, dict[str, np.ndarray]]:
+        """Read the named topics (relative names) in one pass; return arrays per topic.
+
+        Topics the bag does not have are left out. Every topic must be of a decodable type.
+        """
+        wanted = {}
+        for relative in relatives:
+            full = self.topic(relative)
+            if full is None:
+                continue
+            if self.topics[full] not in DECODABLE:
+                raise BagError(f'{self.path}: topic {full} is {self.topics[full]}, which this '
+                               'tool does not read')
+            wanted[full] = relative
+        payloads: dict[str, list[bytes]] = {full: [] for full in wanted}
+        connections = [c for c in self._reader.connections if c.topic in wanted]
+        try:
+            for connection, _timestamp, data in self._reader.messages(connections=connections):
+                payloads[connection.topic].append(bytes(data))
+        except Exception as error:  # noqa: B902 - a corrupt chunk surfaces as many types
+            raise BagError(f'{self.path}: the bag is corrupt or truncated: {error}') from None
+        arrays = {}
+        for full, relative in wanted.items():
+            msgtype = self.topics[full]
+            if msgtype == JOINT_STATE:
+                arrays[relative] = decode_joint_states(payloads[full], CRANK_JOINT)
+            else:
+                arrays[relative] = decode_fixed(msgtype, payloads[full])
+        return arrays

@@ -1,0 +1,62 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""Writing rosbag2 bags as Jazzy does: metadata version 9, mcap by default, CDR, QoS offers."""
+
+from pathlib import Path
+
+from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
+                                QosTime)
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
+from rosbags.typesys import get_typestore, Stores
+
+from shaker_twin.bags.errors import BagError
+
+STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+
+
+def reliable_offer(depth: int = 100) -> Qos:
+    """Return the QoS the twin's publishers offer: reliable, volatile, keep last ``depth``."""
+    never = QosTime(sec=0, nsec=0)
+    return Qos(QosHistory.KEEP_LAST, depth, QosReliability.RELIABLE, QosDurability.VOLATILE,
+               never, never, QosLiveliness.AUTOMATIC, never, False)
+
+
+class BagWriter:
+    """A bag being written; ``close()`` (or leaving the ``with``) makes it complete."""
+
+    def __init__(self, path: str | Path, storage: str = 'mcap', compress: bool = False):
+        self.path = Path(path)
+        if storage not in STORAGES:
+            raise BagError(f'storage must be one of {", ".join(STORAGES)}, got {storage!r}')
+        if self.path.exists():
+            raise BagError(f'{self.path}: exists already; choose a new folder')
+        self._writer = Writer(self.path, version=9, storage_plugin=STORAGES[storage])
+        if compress:
+            self._writer.set_compression(CompressionMode.MESSAGE, CompressionFormat.ZSTD)
+        self._writer.open()
+        self._connections = {}
+
+    def add_topic(self, topic: str, msgtype: str, offers=None) -> None:
+        """Declare ``topic`` of ``msgtype`` with the QoS profiles its publishers offered."""
+        self._connections[topic] = self._writer.add_connection(
+            topic, msgtype, typestore=TYPESTORE,
+            offered_qos_profiles=list(offers) if offers is not None else [reliable_offer()])
+
+    def write(self, topic: str, timestamp_ns: int, payload: bytes) -> None:
+        """Write one serialized message, received at ``timestamp_ns``."""
+        self._writer.write(self._connections[topic], timestamp_ns, payload)
+
+    def close(self) -> None:
+        """Finish the bag: metadata written, files closed."""
+        self._writer.close()
+
+    def __enter__(self) -> 'BagWriter':
+        """Use as a context manager."""
+        return self
+
+    def __exit__(self, *exc) -> None:
+        """Close on leaving the context, whatever happened."""
+        self.close()

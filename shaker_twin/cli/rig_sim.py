@@ -1,0 +1,151 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""``rig_sim``: write a bag as the real test rig would, for tests and demos of ``validate``.
+
+The crank runs at a constant frequency. The encoder samples it at ``--rate`` with timing
+jitter, quantising the angle to ``--counts`` per turn, and reports the speed with a little
+noise. Each tray's accelerometer (``rig/<tray>/imu``, sensor_msgs/Imu) reads the model's
+acceleration delayed by ``--lag-ms`` and scaled by ``1 + --amplitude-error``, as specific force
+(REP 145: +g0 up at rest), rotated into its sensor frame by ``--mounting`` (roll, pitch, yaw),
+with white noise; its orientation field carries the mounting, or is marked unknown with
+``--unknown-orientation``. ``--with-twin`` also writes the tray outputs the live twin would
+have published for that crank stream.
+"""
+
+import argparse
+import math
+import sys
+from typing import Sequence
+
+import numpy as np
+
+from shaker_twin.bags.cdr import crank_state_bytes, imu_bytes, TrayMessageEncoder
+from shaker_twin.bags.writer import BagWriter
+from shaker_twin.cli.common import EXIT_OK, linkage_from_params_file, run_command
+from shaker_twin.model.figures import STANDARD_GRAVITY
+from shaker_twin.model.geometry import TRAYS
+from shaker_twin.model.validation import crank_samples, quaternion_matrices, rpy_quaternion
+
+PROG = 'rig_sim'
+START_NS = 1_765_000_000 * 1_000_000_000
+
+
+def _per_tray(text: str, count: int, option: str) -> tuple[str, list[float]]:
+    tray, _, values = text.partition('=')
+    if tray not in TRAYS:
+        raise argparse.ArgumentTypeError(f'{option}: unknown tray {tray!r}; trays are '
+                                         + ', '.join(TRAYS))
+    try:
+        numbers = [float(v) for v in values.split(',')]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{option}: {values!r} is not a number list') from None
+    if len(numbers) != count or not all(math.isfinite(n) for n in numbers):
+        raise argparse.ArgumentTypeError(f'{option} takes TRAY={",".join(["X"] * count)}')
+    return tray, numbers
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split('\n')[2])
+    parser.add_argument('-o', '--output', required=True, metavar='DIR', help='new bag folder')
+    parser.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
+    parser.add_argument('--duration', type=float, default=10.0, metavar='SECONDS')
+    parser.add_argument('--frequency', type=float, default=10.0, metavar='HZ')
+    parser.add_argument('--rate', type=float, default=1000.0, metavar='HZ',
+                        help='encoder and accelerometer sample rate')
+    parser.add_argument('--counts', type=int, default=4096, help='encoder counts per turn')
+    parser.add_argument('--jitter-us', type=float, default=50.0,
+                        help='RMS jitter of the sample times')
+    parser.add_argument('--noise', type=float, default=0.05, metavar='MPS2',
+                        help='accelerometer white noise, RMS per axis')
+    parser.add_argument('--amplitude-error', action='append', default=[], metavar='TRAY=E',
+                        type=lambda t: _per_tray(t, 1, '--amplitude-error'),
+                        help='measured = (1 + E) x model for that tray')
+    parser.add_argument('--lag-ms', action='append', default=[], metavar='TRAY=MS',
+                        type=lambda t: _per_tray(t, 1, '--lag-ms'),
+                        help='measurement lags the model by MS for that tray')
+    parser.add_argument('--mounting', action='append', default=[], metavar='TRAY=R,P,Y',
+                        type=lambda t: _per_tray(t, 3, '--mounting'),
+                        help='sensor frame rotation in machine_frame, radians')
+    parser.add_argument('--unknown-orientation', action='store_true',
+                        help='mark the Imu orientation unknown (validate then needs --mounting)')
+    parser.add_argument('--with-twin', action='store_true',
+                        help="also write the twin's tray outputs for this crank stream")
+    parser.add_argument('--params-file', metavar='FILE', help="geometry (default: the paper's)")
+    parser.add_argument('--seed', type=int, default=0)
+    return parser
+
+
+def _main(argv: Sequence[str] | None) -> int:
+    args = _parser().parse_args(argv)
+    for name in ('duration', 'frequency', 'rate'):
+        if not (math.isfinite(getattr(args, name)) and getattr(args, name) > 0):
+            _parser().error(f'--{name} must be a positive number')
+    linkage = linkage_from_params_file(args.params_file)
+    rng = np.random.default_rng(args.seed)
+    omega = 2 * math.pi * args.frequency
+    count = int(args.duration * args.rate)
+    nominal = np.arange(count) / args.rate
+    times = nominal + rng.normal(0.0, args.jitter_us * 1e-6, count)
+    times = np.maximum.accumulate(np.maximum(times, 0.0)) + np.arange(count) * 1e-9
+    stamps = START_NS + np.round(times * 1e9).astype(np.int64)
+    step = 2 * math.pi / args.counts
+    angle = np.round(omega * times / step) * step
+    speed = omega + rng.normal(0.0, 0.001 * omega, count)
+    amplitude = dict((tray, v[0]) for tray, v in args.amplitude_error)
+    lag = dict((tray, v[0] * 1e-3) for tray, v in args.lag_ms)
+    mounting = {tray: rpy_quaternion(*v) for tray, v in args.mounting}
+    with BagWriter(args.output, args.storage) as bag:
+        bag.add_topic('/crank/joint_state', 'sensor_msgs/msg/JointState')
+        for tray in TRAYS:
+            bag.add_topic(f'/rig/{tray}/imu', 'sensor_msgs/msg/Imu')
+        for index, stamp in enumerate(stamps.tolist()):
+            bag.write('/crank/joint_state', stamp,
+                      crank_state_bytes(*divmod(stamp, 1_000_000_000), angle[index],
+                                        speed[index]))
+        for tray in TRAYS:
+            quaternion = mounting.get(tray, np.array([0.0, 0.0, 0.0, 1.0]))
+            true_time = times - lag.get(tray, 0.0)
+            acceleration = linkage.solve(omega * true_time, omega).tray(tray).acceleration
+            acceleration = acceleration * (1.0 + amplitude.get(tray, 0.0))
+            force = np.column_stack([acceleration[:, 0], np.zeros(count),
+                                     acceleration[:, 1] + STANDARD_GRAVITY])
+            rotation = quaternion_matrices(quaternion[None, :])[0]
+            sensed = force @ rotation + rng.normal(0.0, args.noise, (count, 3))
+            frame = f'{tray}_imu'
+            for index, stamp in enumerate(stamps.tolist()):
+                bag.write(f'/rig/{tray}/imu', stamp,
+                          imu_bytes(*divmod(stamp, 1_000_000_000), frame, quaternion,
+                                    sensed[index], not args.unknown_orientation))
+        if args.with_twin:
+            _write_twin(bag, linkage, stamps, angle, speed)
+    print(f'{PROG}: wrote {args.output}: {args.duration:g} s at {args.frequency:g} Hz, '
+          f'{count} samples per topic{", with the twin outputs" if args.with_twin else ""}')
+    return EXIT_OK
+
+
+def _write_twin(bag: BagWriter, linkage, stamps, angle, speed) -> None:
+    crank = crank_samples(stamps, angle, speed)
+    encoders = [TrayMessageEncoder('machine_frame') for _ in TRAYS]
+    for tray in TRAYS:
+        for kind, msgtype in (('pose', 'PoseStamped'), ('twist', 'TwistStamped'),
+                              ('accel', 'AccelStamped')):
+            bag.add_topic(f'/trays/{tray}/{kind}', f'geometry_msgs/msg/{msgtype}')
+    for stamp, phi, omega, epsilon in zip(crank.stamps.tolist(), crank.angle.tolist(),
+                                          crank.speed.tolist(), crank.acceleration.tolist()):
+        values = linkage.solve_sample(phi, omega, epsilon)
+        sec, nanosec = divmod(stamp, 1_000_000_000)
+        for index, (tray, encoder) in enumerate(zip(TRAYS, encoders)):
+            x, z, vx, vz, ax, az = values[6 * index:6 * index + 6]
+            bag.write(f'/trays/{tray}/pose', stamp, encoder.pose(sec, nanosec, x, z))
+            bag.write(f'/trays/{tray}/twist', stamp, encoder.twist(sec, nanosec, vx, vz))
+            bag.write(f'/trays/{tray}/accel', stamp, encoder.accel(sec, nanosec, ax, az))
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``rig_sim``; see ``rig_sim --help``."""
+    return run_command(PROG, _main, argv)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

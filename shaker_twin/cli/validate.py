@@ -1,0 +1,176 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""``validate``: read a bag, recompute the model from its crank states, compare, report.
+
+Needs no ROS graph. Per tray found in the bag:
+
+- ``model``: the recorded twin outputs (``trays/<tray>/pose``, ``accel``) against a fresh
+  recomputation from the recorded crank states, matched by stamp: the largest position and
+  acceleration errors;
+- ``measured`` (where ``rig/<tray>/imu`` is present): the accelerometer, turned into machine_frame
+  acceleration (REP 145; orientation from the message, or ``--mounting`` when the message marks
+  it unknown), against the model at its stamps (crank interpolated), by a first-harmonic fit
+  at the crank frequency: amplitude ratios, phase lag, RMS error;
+- ``g_levels``: peak horizontal and vertical g and the throw number (recorded outputs, else the
+  recomputed model);
+- ``pass``: against the thresholds below.
+
+Exit code 0 when every check passes, 1 when one fails, 2 when the bag cannot be used.
+"""
+
+import argparse
+import json
+import math
+import sys
+from typing import Sequence
+
+import numpy as np
+
+from shaker_twin.bags.errors import BagError
+from shaker_twin.bags.reader import Bag
+from shaker_twin.cli.common import (EXIT_CHECK_FAILED, EXIT_OK, linkage_from_params_file,
+                                    run_command)
+from shaker_twin.cli.rig_sim import _per_tray
+from shaker_twin.model.geometry import TRAYS
+from shaker_twin.model.validation import (crank_samples, g_levels, harmonic_comparison,
+                                          machine_acceleration, model_errors, rpy_quaternion)
+
+PROG = 'validate'
+CRANK_TOPIC = 'crank/joint_state'
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog=PROG, description='Compare a bag with the model: the '
+                                     "twin's recorded outputs, and a rig's accelerometers.")
+    parser.add_argument('bag', help='rosbag2 folder (mcap or sqlite3)')
+    parser.add_argument('--report', metavar='FILE.json', help='write the report as JSON')
+    parser.add_argument('--params-file', metavar='FILE',
+                        help="geometry (default: the package's config/shaker_twin.yaml)")
+    parser.add_argument('--namespace', default='/', help="the topics' namespace in the bag")
+    parser.add_argument('--mounting', action='append', default=[], metavar='TRAY=R,P,Y',
+                        type=lambda t: _per_tray(t, 3, '--mounting'),
+                        help='accelerometer mounting (roll, pitch, yaw in machine_frame, rad) '
+                        'where the Imu messages mark their orientation unknown')
+    limits = parser.add_argument_group('pass/fail thresholds')
+    limits.add_argument('--max-position-error', type=float, default=1e-9, metavar='M')
+    limits.add_argument('--max-acceleration-error', type=float, default=1e-6, metavar='MPS2')
+    limits.add_argument('--max-amplitude-error', type=float, default=0.05, metavar='FRACTION',
+                        help='largest |measured/model - 1| (default 0.05)')
+    limits.add_argument('--max-phase-lag-ms', type=float, default=2.0, metavar='MS')
+    limits.add_argument('--max-rms-error', type=float, default=1.0, metavar='MPS2')
+    return parser
+
+
+def _orientation_unknown(imu: dict) -> bool:
+    # REP 145 / sensor_msgs: covariance[0] = -1 marks the orientation as not provided
+    return bool(np.all(imu['orientation_covariance'][:, 0] == -1.0))
+
+
+def _imu_acceleration(imu: dict, tray: str, mounting: dict) -> tuple[np.ndarray, str]:
+    if _orientation_unknown(imu):
+        return machine_acceleration(imu['linear_acceleration'], mounting[tray]), 'mounting'
+    return machine_acceleration(imu['linear_acceleration'], imu['orientation']), 'message'
+
+
+def _main(argv: Sequence[str] | None) -> int:
+    args = _parser().parse_args(argv)
+    linkage = linkage_from_params_file(args.params_file)
+    mounting = {tray: rpy_quaternion(*values) for tray, values in args.mounting}
+    relatives = [CRANK_TOPIC] + [f'trays/{tray}/{kind}' for tray in TRAYS
+                                 for kind in ('pose', 'accel')] + [
+        f'rig/{tray}/imu' for tray in TRAYS]
+    with Bag(args.bag, args.namespace) as bag:
+        if bag.topic(CRANK_TOPIC) is None:
+            raise BagError(f'{args.bag}: no {CRANK_TOPIC} topic under namespace '
+                           f'{args.namespace!r}; topics: {", ".join(sorted(bag.topics))}')
+        data = bag.read(relatives)
+    missing = [tray for tray in TRAYS if f'rig/{tray}/imu' in data and tray not in mounting
+               and _orientation_unknown(data[f'rig/{tray}/imu'])]
+    if missing:
+        raise BagError(f'{args.bag}: ' + ', '.join(f'rig/{t}/imu' for t in missing)
+                       + ' mark their orientation unknown: give ' + ' '.join(
+                           f'--mounting {t}=ROLL,PITCH,YAW' for t in missing))
+    raw = data[CRANK_TOPIC]
+    crank = crank_samples(raw['stamps'], raw['position'], raw['velocity'])
+    if len(crank.stamps) < 2:
+        raise BagError(f'{args.bag}: {CRANK_TOPIC} has {len(crank.stamps)} usable samples')
+    motion = linkage.solve(crank.angle, crank.speed, crank.acceleration)
+    report = {'bag': str(args.bag), 'crank_samples': int(len(crank.stamps)),
+              'crank_dropped': crank.dropped,
+              'crank_frequency_hz': float(np.mean(crank.speed) / (2 * math.pi)), 'trays': {}}
+    passed = True
+    for tray in TRAYS:
+        pose, accel, imu = (data.get(f'trays/{tray}/pose'), data.get(f'trays/{tray}/accel'),
+                            data.get(f'rig/{tray}/imu'))
+        if pose is None and accel is None and imu is None:
+            continue
+        entry, checks = {}, []
+        if pose is not None or accel is not None:
+            entry['model'] = model_errors(
+                motion.tray(tray), crank,
+                positions=None if pose is None else (pose['stamps'], pose['position']),
+                accelerations=None if accel is None else (accel['stamps'], accel['linear']))
+            model = entry['model']
+            for key, limit in (('max_position_error_m', args.max_position_error),
+                               ('max_acceleration_error_mps2', args.max_acceleration_error)):
+                if model.get(key) is not None:
+                    checks.append(model[key] <= limit)
+            checks += [model.get('position_unmatched', 0) == 0,
+                       model.get('acceleration_unmatched', 0) == 0]
+        if imu is not None:
+            measured, source = _imu_acceleration(imu, tray, mounting)
+            comparison = harmonic_comparison(linkage, tray, crank, imu['stamps'], measured)
+            comparison['orientation_from'] = source
+            entry['measured'] = comparison
+            if 'phase_lag_ms' in comparison:
+                checks += [abs(comparison['amplitude_ratio_x'] - 1) <= args.max_amplitude_error,
+                           abs(comparison['amplitude_ratio_z'] - 1) <= args.max_amplitude_error,
+                           abs(comparison['phase_lag_ms']) <= args.max_phase_lag_ms,
+                           comparison['rms_error_mps2'] <= args.max_rms_error]
+            else:
+                checks.append(False)
+        levels_from = accel['linear'] if accel is not None else motion.tray(tray).acceleration
+        entry['g_levels'] = g_levels(levels_from)
+        entry['pass'] = bool(all(checks))
+        passed &= entry['pass']
+        report['trays'][tray] = entry
+    if not report['trays']:
+        raise BagError(f'{args.bag}: no tray outputs and no rig/<tray>/imu to compare')
+    report['pass'] = bool(passed)
+    _print(report)
+    if args.report:
+        with open(args.report, 'w', encoding='utf-8') as stream:
+            json.dump(report, stream, indent=2)
+    return EXIT_OK if passed else EXIT_CHECK_FAILED
+
+
+def _print(report: dict) -> None:
+    print(f'{PROG}: {report["bag"]}: {report["crank_samples"]} crank samples '
+          f'({report["crank_dropped"]} dropped) at {report["crank_frequency_hz"]:.3f} Hz')
+    for tray, entry in report['trays'].items():
+        parts = []
+        model = entry.get('model')
+        if model:
+            parts.append(f'model: position {model.get("max_position_error_m")} m, accel '
+                         f'{model.get("max_acceleration_error_mps2")} m/s^2')
+        measured = entry.get('measured')
+        if measured and 'phase_lag_ms' in measured:
+            parts.append(f'measured: amplitude x {measured["amplitude_ratio_x"]:.4f} z '
+                         f'{measured["amplitude_ratio_z"]:.4f}, lag '
+                         f'{measured["phase_lag_ms"]:+.3f} ms, rms '
+                         f'{measured["rms_error_mps2"]:.3f} m/s^2')
+        levels = entry['g_levels']
+        parts.append(f'{levels["peak_horizontal_g"]:.3f} g / {levels["peak_vertical_g"]:.3f} g,'
+                     f' throw {levels["throw_number"]:.3f}')
+        print(f'  {tray:13s}{"PASS" if entry["pass"] else "FAIL"}  ' + '; '.join(parts))
+    print(f'{PROG}: {"PASS" if report["pass"] else "FAIL"}')
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``validate``; see ``validate --help``."""
+    return run_command(PROG, _main, argv)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,209 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""validate and rig_sim, offline: injected rig errors are recovered, bad bags are refused."""
+
+import importlib
+import json
+import math
+import shutil
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+import numpy as np
+import pytest
+from rclpy.serialization import deserialize_message
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import get_typestore, Stores
+
+from shaker_twin.bags.reader import Bag
+from shaker_twin.bags.writer import BagWriter
+from shaker_twin.cli.rig_sim import main as rig_sim
+from shaker_twin.cli.validate import main as validate
+from shaker_twin.model.validation import (first_harmonic, machine_acceleration, match_stamps,
+                                          rpy_quaternion)
+
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+
+
+def get_message(msgtype):
+    package, _, name = msgtype.split('/')
+    return getattr(importlib.import_module(f'{package}.msg'), name)
+
+
+@pytest.fixture(scope='module')
+def rig_bag(tmp_path_factory):
+    path = tmp_path_factory.mktemp('rig') / 'bag'
+    assert rig_sim(['-o', str(path), '--duration', '8', '--with-twin',
+                    '--amplitude-error', 'upper=0.03', '--lag-ms', 'upper=1.5',
+                    '--amplitude-error', 'lower=-0.02', '--lag-ms', 'lower=0.4',
+                    '--mounting', 'upper=0.1,0.05,0.3', '--mounting', 'lower=-0.2,0.1,1.2']) == 0
+    return path
+
+
+def _report(tmp_path, *args):
+    report = tmp_path / 'report.json'
+    code = validate([*map(str, args), '--report', str(report)])
+    return code, json.loads(report.read_text()) if report.exists() else None
+
+
+def test_injected_amplitude_errors_and_lags_are_recovered(rig_bag, tmp_path):
+    code, report = _report(tmp_path, rig_bag)
+    assert code == 1   # the upper and lower trays are off by more than the defaults allow
+    for tray, ratio, lag in (('upper', 1.03, 1.5), ('lower', 0.98, 0.4),
+                             ('intermediate', 1.0, 0.0)):
+        measured = report['trays'][tray]['measured']
+        assert measured['amplitude_ratio_x'] == pytest.approx(ratio, abs=0.005)
+        assert measured['amplitude_ratio_z'] == pytest.approx(ratio, abs=0.005)
+        assert measured['phase_lag_ms'] == pytest.approx(lag, abs=0.2)
+        assert measured['orientation_from'] == 'message'
+    assert report['trays']['intermediate']['pass'] is True
+    assert report['trays']['upper']['pass'] is False
+
+
+def test_twin_outputs_recompute_exactly(rig_bag, tmp_path):
+    _, report = _report(tmp_path, rig_bag)
+    for entry in report['trays'].values():
+        model = entry['model']
+        assert model['max_position_error_m'] == 0.0
+        assert model['max_acceleration_error_mps2'] == 0.0
+        assert model['acceleration_matched'] == 8000 and model['acceleration_unmatched'] == 0
+    levels = report['trays']['upper']['g_levels']
+    assert levels['peak_horizontal_g'] == pytest.approx(2.89, abs=0.05)
+
+
+def test_a_rig_that_matches_the_model_passes(tmp_path):
+    bag = tmp_path / 'good'
+    assert rig_sim(['-o', str(bag), '--duration', '4', '--storage', 'sqlite3']) == 0
+    code, report = _report(tmp_path, bag)
+    assert code == 0 and report['pass'] is True
+    assert set(report['trays']) == {'lower', 'intermediate', 'upper'}
+    assert 'model' not in report['trays']['upper']   # a rig bag has no twin outputs
+
+
+def test_unknown_orientation_needs_the_mounting(tmp_path, capsys):
+    bag = tmp_path / 'unknown'
+    assert rig_sim(['-o', str(bag), '--duration', '3', '--unknown-orientation',
+                    '--mounting', 'upper=0.3,-0.2,0.5']) == 0
+    assert validate([str(bag)]) == 2
+    assert 'give --mounting lower=ROLL,PITCH,YAW --mounting intermediate=ROLL,PITCH,YAW ' \
+        '--mounting upper=ROLL,PITCH,YAW' in capsys.readouterr().err
+    code, report = _report(tmp_path, bag, '--mounting', 'upper=0.3,-0.2,0.5',
+                           '--mounting', 'lower=0,0,0', '--mounting', 'intermediate=0,0,0')
+    assert code == 0
+    assert report['trays']['upper']['measured']['orientation_from'] == 'mounting'
+
+
+def test_tampered_twin_output_fails_the_model_check(rig_bag, tmp_path):
+    tampered = tmp_path / 'tampered'
+    _copy(rig_bag, tampered, edit={'/trays/upper/accel': 500})
+    code, report = _report(tmp_path, tampered)
+    assert code == 1
+    assert report['trays']['upper']['model']['max_acceleration_error_mps2'] > 0.5
+
+
+def test_padded_payloads_from_other_recorders_are_read(rig_bag, tmp_path):
+    # rclpy's serialize_message can append 4 bytes after the last field
+    padded = tmp_path / 'padded'
+    _copy(rig_bag, padded, pad=True)
+    code, report = _report(tmp_path, padded)
+    _, original = _report(tmp_path, rig_bag)
+    assert code == 1 and report['trays'] == original['trays']
+
+
+def _copy(source, target, pad=False, edit=None):
+    edit = edit or {}
+    with AnyReader([source]) as reader, BagWriter(target) as writer:
+        for connection in reader.connections:
+            writer.add_topic(connection.topic, connection.msgtype)
+        counts = {}
+        for connection, timestamp, data in reader.messages():
+            data = bytes(data)
+            counts[connection.topic] = counts.get(connection.topic, 0) + 1
+            if counts[connection.topic] == edit.get(connection.topic):
+                message = TYPESTORE.deserialize_cdr(data, connection.msgtype)
+                message.accel.linear.x += 1.0
+                data = bytes(TYPESTORE.serialize_cdr(message, connection.msgtype))
+            writer.write(connection.topic, timestamp, data + (b'\x00' * 4 if pad else b''))
+
+
+def test_every_message_decodes_strictly_with_rosbags_rclpy_and_mcap(rig_bag):
+    count = 0
+    with AnyReader([rig_bag]) as reader:
+        for connection, _, data in reader.messages():
+            TYPESTORE.deserialize_cdr(data, connection.msgtype)     # strict: no trailing bytes
+            deserialize_message(bytes(data), get_message(connection.msgtype))
+            count += 1
+    assert count == 8000 * (1 + 3 + 9)
+    mcap_file = next(rig_bag.glob('*.mcap'))
+    with open(mcap_file, 'rb') as stream:
+        decoded = sum(1 for _ in make_reader(stream, decoder_factories=[DecoderFactory()])
+                      .iter_decoded_messages(topics=['/crank/joint_state']))
+    assert decoded == 8000
+
+
+@pytest.mark.parametrize('make, says', [
+    (lambda p: None, 'no such bag'),
+    (lambda p: p.mkdir(), 'not a readable rosbag2 bag'),
+    (lambda p: (p.mkdir(), (p / 'metadata.yaml').write_text('rosbag2_bagfile_information: 7')),
+     'not a readable rosbag2 bag'),
+])
+def test_unusable_bags_exit_2_with_one_line(tmp_path, capsys, make, says):
+    path = tmp_path / 'bag'
+    make(path)
+    assert validate([str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith('validate: error: ') and says in err and 'Traceback' not in err
+    assert err.count('\n') == 1
+
+
+def test_a_bag_without_the_crank_topic_is_refused(tmp_path, capsys):
+    path = tmp_path / 'nocrank'
+    with BagWriter(path) as writer:
+        writer.add_topic('/other', 'geometry_msgs/msg/AccelStamped')
+    assert validate([str(path)]) == 2
+    assert 'no crank/joint_state topic' in capsys.readouterr().err
+
+
+def test_a_truncated_bag_is_refused(rig_bag, tmp_path, capsys):
+    broken = tmp_path / 'broken'
+    shutil.copytree(rig_bag, broken)
+    mcap_file = next(broken.glob('*.mcap'))
+    mcap_file.write_bytes(mcap_file.read_bytes()[:len(mcap_file.read_bytes()) // 2])
+    assert validate([str(broken)]) == 2
+    assert 'validate: error:' in capsys.readouterr().err
+
+
+@settings(max_examples=50, deadline=None)
+@given(amplitude=st.floats(0.1, 10), phase=st.floats(-3, 3), offset=st.floats(-5, 5))
+def test_first_harmonic_recovers_amplitude_and_phase(amplitude, phase, offset):
+    angle = np.linspace(0, 20 * math.pi, 4000)
+    h = first_harmonic(angle, offset + amplitude * np.cos(angle + phase))
+    assert abs(h) == pytest.approx(amplitude, rel=1e-9)
+    assert math.remainder(np.angle(h) - phase, 2 * math.pi) == pytest.approx(0, abs=1e-9)
+
+
+def test_an_accelerometer_at_rest_gives_no_acceleration_whatever_its_mounting():
+    quaternion = rpy_quaternion(0.4, -0.3, 1.1)
+    from shaker_twin.model.validation import quaternion_matrices
+    gravity_in_sensor = np.array([0, 0, 9.80665]) @ quaternion_matrices(quaternion[None])[0]
+    np.testing.assert_allclose(machine_acceleration(gravity_in_sensor[None], quaternion),
+                               [[0, 0, 0]], atol=1e-12)
+
+
+def test_match_stamps():
+    reference, stamps = np.array([10, 20, 30, 40]), np.array([20, 25, 40, 5])
+    model, recorded = match_stamps(reference, stamps)
+    assert reference[model].tolist() == [20, 40] and recorded.tolist() == [0, 2]
+
+
+def test_reader_finds_topics_under_a_namespace(tmp_path):
+    path = tmp_path / 'ns'
+    with BagWriter(path) as writer:
+        writer.add_topic('/rig1/crank/joint_state', 'sensor_msgs/msg/JointState')
+    with Bag(path, '/rig1') as bag:
+        assert bag.topic('crank/joint_state') == '/rig1/crank/joint_state'
+    with Bag(path) as bag:
+        assert bag.topic('crank/joint_state') is None
