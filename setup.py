@@ -15,6 +15,7 @@ CONSOLE_SCRIPTS = [
     'kinematics = shaker_twin.nodes.kinematics:main',
     'monitor = shaker_twin.nodes.monitor:main',
     'bringup = shaker_twin.cli.bringup:main',
+    'record = shaker_twin.cli.record:main',
     'validate = shaker_twin.cli.validate:main',
     'rig_sim = shaker_twin.cli.rig_sim:main',
     'figures = shaker_twin.cli.figures:main',

@@ -3,6 +3,7 @@
 
 """The nodes on a real ROS graph (this session's own domain, localhost only)."""
 
+import json
 import math
 import re
 import signal
@@ -305,3 +306,29 @@ def test_single_process_bringup_runs_the_twin(processes):
     upper = next(line for line in report.splitlines() if line.startswith('upper'))
     assert upper.split()[-1] == 'OK'
     assert float(upper.split()[1]) == pytest.approx(2.891, abs=0.02), report
+
+
+def test_record_the_twin_then_validate_the_bag(processes, tmp_path):
+    from shaker_twin.cli.validate import main as validate
+    processes.node('crank_driver', '-p', 'ramp_time_s:=0.3')
+    processes.node('kinematics')
+    bag = tmp_path / 'twin_bag'
+    recorder = processes.command('record', sys.executable, '-m', 'shaker_twin.cli.record',
+                                 '-o', str(bag))
+    # the twin's 12 topics (kinematics also reports its input on /diagnostics)
+    assert processes.wait_for_output('record', 'on 12 topics', 30.0), processes.output('record')
+    time.sleep(2.0)
+    # SIGTERM, as a service manager stops it: the bag must still be complete
+    assert processes.stop('record', signal.SIGTERM, timeout=15.0) == 0, \
+        processes.output('record')
+    output = processes.output('record')
+    assert 'SIGTERM received; wrote' in output and 'never seen' not in output, output
+    assert (bag / 'metadata.yaml').is_file()
+    report = tmp_path / 'report.json'
+    assert validate([str(bag), '--report', str(report)]) == 0
+    result = json.loads(report.read_text())
+    assert result['crank_samples'] > 1500
+    for entry in result['trays'].values():
+        assert entry['model']['max_acceleration_error_mps2'] == 0.0
+        assert entry['model']['acceleration_unmatched'] == 0
+    assert recorder.returncode == 0

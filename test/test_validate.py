@@ -69,7 +69,9 @@ def test_twin_outputs_recompute_exactly(rig_bag, tmp_path):
         model = entry['model']
         assert model['max_position_error_m'] == 0.0
         assert model['max_acceleration_error_mps2'] == 0.0
-        assert model['acceleration_matched'] == 8000 and model['acceleration_unmatched'] == 0
+        # all compared but the estimator's first 20 ms window (about 21 samples at 1 kHz)
+        assert model['acceleration_matched'] + model['acceleration_outside'] == 8000
+        assert model['acceleration_outside'] <= 25 and model['acceleration_unmatched'] == 0
     levels = report['trays']['upper']['g_levels']
     assert levels['peak_horizontal_g'] == pytest.approx(2.89, abs=0.05)
 

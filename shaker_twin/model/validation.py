@@ -68,18 +68,25 @@ def match_stamps(reference: np.ndarray, stamps: np.ndarray) -> tuple[np.ndarray,
 
 
 def model_errors(motion: PointMotion, crank: CrankSamples, positions=None,
-                 accelerations=None) -> dict:
+                 accelerations=None, warm_up: float = 0.02) -> dict:
     """Compare recorded pose positions / accelerations (stamps, (N, 3)) with ``motion``.
 
-    ``motion`` is the model at ``crank``'s samples. Returns the matched and unmatched counts
-    and the largest absolute errors [m], [m/s^2] (y compared with 0: the mechanism is planar).
+    ``motion`` is the model at ``crank``'s samples. Outputs stamped before the first crank
+    sample plus ``warm_up`` seconds (the epsilon estimate's window: the node had history the
+    recording may lack) or after the last are not compared, only counted (``outside``). Returns
+    the matched and unmatched counts and the largest absolute errors [m], [m/s^2] (y compared
+    with 0: the mechanism is planar).
     """
     report = {}
+    first = crank.stamps[0] + int(warm_up * 1e9)
     for name, recorded, model in (('position', positions, motion.position),
                                   ('acceleration', accelerations, motion.acceleration)):
         if recorded is None:
             continue
         stamps, values = recorded
+        inside = (stamps >= first) & (stamps <= crank.stamps[-1])
+        report[f'{name}_outside'] = int(np.count_nonzero(~inside))
+        stamps, values = stamps[inside], values[inside]
         model_index, recorded_index = match_stamps(crank.stamps, stamps)
         expected = np.zeros((len(model_index), 3))
         expected[:, 0], expected[:, 2] = model[model_index, 0], model[model_index, 1]
