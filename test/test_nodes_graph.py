@@ -332,3 +332,12 @@ def test_record_the_twin_then_validate_the_bag(processes, tmp_path):
         assert entry['model']['max_acceleration_error_mps2'] == 0.0
         assert entry['model']['acceleration_unmatched'] == 0
     assert recorder.returncode == 0
+
+
+def test_bringup_records_the_twin_it_starts(processes, tmp_path):
+    from shaker_twin.cli.validate import main as validate
+    bag = tmp_path / 'bringup_bag'
+    process = _bringup(processes, '--record', str(bag), '--duration', '6')
+    assert process.wait(timeout=40.0) == 0, processes.output('bringup')
+    assert 'all nodes stopped cleanly' in processes.output('bringup')
+    assert validate([str(bag)]) == 0

@@ -9,10 +9,11 @@ serves all nodes from one wait set rebuilt for every event; measured here at the
 used 107 % CPU and delivered half the crank samples, where one SingleThreadedExecutor per node,
 each on its thread, used 54 % and delivered all.) A live table shows, once a second, each tray's
 peak g (horizontal, vertical), throw number and diagnostic level, as the monitor reports them on
-``/diagnostics``. Ctrl-C, SIGTERM or the end of ``--duration`` stops everything: SIGINT to each
-node, then SIGTERM and SIGKILL for any that do not stop in time. The nodes are started in their own
-sessions and die with this process, so none is left behind. Exit code 0 after a clean run, 1 when a
-node died (or did not stop cleanly), 2 for unusable input.
+``/diagnostics``. With ``--record DIR`` a recorder of all their topics (``record``, in its own
+process) runs beside them. Ctrl-C, SIGTERM or the end of ``--duration`` stops everything: SIGINT to
+each node, then SIGTERM and SIGKILL for any that do not stop in time. The nodes are started in
+their own sessions and die with this process, so none is left behind. Exit code 0 after a clean
+run, 1 when a node died (or did not stop cleanly), 2 for unusable input.
 """
 
 import argparse
@@ -32,6 +33,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from shaker_twin.bags.errors import BagError
 from shaker_twin.cli.common import (EXIT_CHECK_FAILED, EXIT_OK, EXIT_USAGE,
                                     linkage_from_params_file, run_command)
 from shaker_twin.cli.terminal import LiveBlock
@@ -57,6 +59,8 @@ def _parser() -> argparse.ArgumentParser:
                         'config/shaker_twin.yaml')
     parser.add_argument('--duration', type=float, metavar='SECONDS',
                         help='stop after this many seconds (default: run until stopped)')
+    parser.add_argument('--record', metavar='DIR',
+                        help="also record the twin's topics to the new bag DIR (see record)")
     parser.add_argument('--single-process', action='store_true',
                         help='run the three nodes in this process, each on its own executor '
                         'thread')
@@ -117,13 +121,14 @@ def _die_with_parent() -> None:
 
 
 class Child:
-    """One node in its own process, its output relayed line by line with a prefix."""
+    """One process (a node, or the recorder), its output relayed line by line with a prefix."""
 
-    def __init__(self, name: str, ros_args: list[str], screen: LiveBlock):
+    def __init__(self, name: str, arguments: list[str], screen: LiveBlock,
+                 module: str | None = None):
         self.name = name
         env = dict(os.environ, PYTHONUNBUFFERED='1')
         self.process = subprocess.Popen(
-            [sys.executable, '-m', f'shaker_twin.nodes.{name}', *ros_args],
+            [sys.executable, '-m', module or f'shaker_twin.nodes.{name}', *arguments],
             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
             text=True, bufsize=1, env=env, start_new_session=True, preexec_fn=_die_with_parent)
         self.stopping = False
@@ -222,6 +227,8 @@ def _main(argv: Sequence[str] | None) -> int:
         _parser().error(f'--duration must be a positive number of seconds, got {args.duration}')
     # check the parameters here, so a bad file is one clear message before anything starts
     linkage = linkage_from_params_file(args.params_file)
+    if args.record and os.path.exists(args.record):
+        raise BagError(f'{args.record}: exists already; choose a new folder for --record')
     params_files = [str(default_params_file())] + ([args.params_file] if args.params_file
                                                    else [])
     ros_args = ['--ros-args'] + [item for path in params_files
@@ -258,6 +265,9 @@ def _main(argv: Sequence[str] | None) -> int:
             node_threads = [_spin_in_thread(node, stop_requested) for node in nodes]
         else:
             children = [Child(name, ros_args, screen) for name in NODES]
+        if args.record:
+            children.append(Child('record', ['-o', args.record], screen,
+                                  module='shaker_twin.cli.record'))
         executor = SingleThreadedExecutor()
         executor.add_node(viewer)
         started = time.monotonic()
