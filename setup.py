@@ -16,6 +16,7 @@ CONSOLE_SCRIPTS = [
     'monitor = shaker_twin.nodes.monitor:main',
     'bringup = shaker_twin.cli.bringup:main',
     'record = shaker_twin.cli.record:main',
+    'replay = shaker_twin.cli.replay:main',
     'validate = shaker_twin.cli.validate:main',
     'rig_sim = shaker_twin.cli.rig_sim:main',
     'figures = shaker_twin.cli.figures:main',

@@ -341,3 +341,49 @@ def test_bringup_records_the_twin_it_starts(processes, tmp_path):
     assert process.wait(timeout=40.0) == 0, processes.output('bringup')
     assert 'all nodes stopped cleanly' in processes.output('bringup')
     assert validate([str(bag)]) == 0
+
+
+def test_replay_with_clock_reproduces_the_monitors_verdicts(processes, probe, tmp_path):
+    from shaker_twin.bags.reader import Bag
+    from shaker_twin.cli.rig_sim import main as rig_sim
+    from shaker_twin.model.limits import (bands_from_parameters, cycle_window,
+                                          LIMIT_PARAMETERS, TrayRule)
+    from shaker_twin.model.schema import values_from
+    bag = tmp_path / 'at_13_hz'
+    assert rig_sim(['-o', str(bag), '--duration', '3', '--frequency', '13', '--with-twin',
+                    '--jitter-us', '0']) == 0
+    # what the rules say of the recording itself, offline
+    bands = bands_from_parameters(values_from(LIMIT_PARAMETERS, {}))
+    expected = {}
+    with Bag(bag) as recording:
+        data = recording.read([f'trays/{tray}/accel' for tray in TRAYS])
+    for tray in TRAYS:
+        rule = TrayRule(tray, bands[tray])
+        accel = data[f'trays/{tray}/accel']
+        stamps, linear = accel['stamps'], accel['linear']
+        for stamp, (ax, _, az) in zip(stamps * 1e-9, linear):
+            rule.add(stamp, ax, az)
+        expected[tray] = rule.verdict(stamps[-1] * 1e-9, cycle_window(2 * math.pi * 13, 1.0),
+                                      0.5).level
+    assert expected == {'lower': 0, 'intermediate': 0, 'upper': 1}
+    processes.node('monitor', '-p', 'use_sim_time:=true')
+    diagnostics = probe.record('/diagnostics', DiagnosticArray)
+    probe.spin_for(1.0)
+    player = processes.command('replay', sys.executable, '-m', 'shaker_twin.cli.replay',
+                               str(bag), '--clock')
+    assert probe.spin_until(lambda: player.poll() is not None, 30.0), processes.output('replay')
+    assert player.returncode == 0 and 'played' in processes.output('replay')
+    for tray in TRAYS:
+        levels = _levels_of(diagnostics, tray)
+        # while the bag plays (sim time stops with it, so no STALE afterwards)
+        assert levels and levels[-1] == expected[tray], (tray, levels)
+    stamps = [m.header.stamp.sec for m in diagnostics.messages()]
+    assert stamps and all(abs(s - 1_765_000_000) < 10 for s in stamps)   # bag time, not wall
+
+
+def test_replay_refuses_an_unusable_bag(processes, tmp_path):
+    player = processes.command('replay', sys.executable, '-m', 'shaker_twin.cli.replay',
+                               str(tmp_path / 'nothing'))
+    assert player.wait(timeout=30) == 2
+    output = processes.output('replay')
+    assert 'replay: error:' in output and 'Traceback' not in output

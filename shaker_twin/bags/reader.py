@@ -52,6 +52,32 @@ class Bag:
         """Close on leaving the context."""
         self.close()
 
+    @property
+    def connections(self) -> list:
+        """Return what rosbags knows of each topic: its name, type and recorded QoS offers."""
+        return list(self._reader.connections)
+
+    @property
+    def start_time(self) -> int:
+        """Return the first message's receive time [ns]."""
+        return self._reader.start_time
+
+    @property
+    def end_time(self) -> int:
+        """Return the last message's receive time [ns]."""
+        return self._reader.end_time
+
+    def raw_messages(self, connections):
+        """Yield (connection, receive time [ns], serialized bytes) in time order.
+
+        A corrupt or truncated bag raises :class:`BagError` when the reading reaches it.
+        """
+        try:
+            for connection, timestamp, data in self._reader.messages(connections=connections):
+                yield connection, timestamp, data
+        except Exception as error:  # noqa: B902 - a corrupt chunk surfaces as many types
+            raise BagError(f'{self.path}: the bag is corrupt or truncated: {error}') from None
+
     def topic(self, relative: str) -> str | None:
         """Return the bag's full name of topic ``relative`` under the namespace, or None."""
         full = f'{self.namespace}/{relative.lstrip("/")}'
@@ -73,11 +99,8 @@ class Bag:
             wanted[full] = relative
         payloads: dict[str, list[bytes]] = {full: [] for full in wanted}
         connections = [c for c in self._reader.connections if c.topic in wanted]
-        try:
-            for connection, _timestamp, data in self._reader.messages(connections=connections):
-                payloads[connection.topic].append(bytes(data))
-        except Exception as error:  # noqa: B902 - a corrupt chunk surfaces as many types
-            raise BagError(f'{self.path}: the bag is corrupt or truncated: {error}') from None
+        for connection, _timestamp, data in self.raw_messages(connections):
+            payloads[connection.topic].append(bytes(data))
         arrays = {}
         for full, relative in wanted.items():
             msgtype = self.topics[full]

@@ -1,0 +1,154 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""``replay``: play a bag back onto its topics with its timing, like ``ros2 bag play``.
+
+Publishes each message's stored bytes as they are (so payloads with trailing bytes go out
+unchanged), at the recorded receive times scaled by ``--rate``, each topic with the QoS its
+publishers offered when it was recorded (reliable if every offer was, durability likewise).
+``--clock`` publishes ``/clock`` with the bag time of every message played (at most every
+millisecond of bag time), so nodes run with ``use_sim_time`` follow the bag; with ``--loop``
+the bag starts again, and bag time with it. A progress bar (bag time played / total) shows on a
+terminal. Ctrl-C or SIGTERM stops at once, exit code 0.
+"""
+
+import argparse
+import importlib
+import math
+import signal
+import sys
+import threading
+import time
+from typing import Sequence
+
+import rclpy
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from rosbags.interfaces import QosDurability, QosReliability
+from rosgraph_msgs.msg import Clock
+
+from shaker_twin.bags.errors import BagError
+from shaker_twin.bags.reader import Bag
+from shaker_twin.cli.common import EXIT_OK, run_command
+from shaker_twin.cli.terminal import LiveBlock
+
+PROG = 'replay'
+CLOCK_PERIOD_NS = 1_000_000
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog=PROG, description='Play a bag back onto its topics '
+                                     'with its timing.')
+    parser.add_argument('bag')
+    parser.add_argument('--rate', type=float, default=1.0, metavar='FACTOR',
+                        help='playback speed (2: twice as fast)')
+    parser.add_argument('--clock', action='store_true', help='publish /clock with bag time')
+    parser.add_argument('--loop', action='store_true', help='start again at the end')
+    parser.add_argument('--topics', nargs='+', metavar='TOPIC', help='only these topics')
+    return parser
+
+
+def _qos(connection) -> QoSProfile:
+    offers = connection.ext.offered_qos_profiles if hasattr(connection.ext,
+                                                            'offered_qos_profiles') else []
+    reliable = bool(offers) and all(o.reliability == QosReliability.RELIABLE for o in offers)
+    latched = bool(offers) and all(o.durability == QosDurability.TRANSIENT_LOCAL for o in offers)
+    depth = max([o.depth for o in offers] + [100])   # rclpy does not report history depth
+    return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE if reliable or not
+                      offers else ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
+                      else DurabilityPolicy.VOLATILE)
+
+
+def _message_class(msgtype: str):
+    package, kind, name = msgtype.split('/')
+    try:
+        return getattr(importlib.import_module(f'{package}.{kind}'), name)
+    except (ImportError, AttributeError):
+        raise BagError(f'message type {msgtype} is not installed here') from None
+
+
+def _bar(played: float, total: float, width: int = 30) -> str:
+    fraction = min(max(played / total, 0.0), 1.0) if total > 0 else 1.0
+    filled = int(round(fraction * width))
+    return f'{PROG}: [{"#" * filled}{"." * (width - filled)}] {played:7.1f} / {total:.1f} s ' \
+        f'{fraction:4.0%}'
+
+
+def _main(argv: Sequence[str] | None) -> int:
+    args = _parser().parse_args(argv)
+    if not (math.isfinite(args.rate) and args.rate > 0):
+        _parser().error(f'--rate must be a positive factor, got {args.rate}')
+    reader = Bag(args.bag)
+    connections = [c for c in reader.connections if not args.topics or c.topic in args.topics]
+    if not connections:
+        reader.close()
+        known = ', '.join(sorted({c.topic for c in reader.connections}))
+        raise BagError(f'{args.bag}: none of the topics asked for is in the bag; it has {known}')
+    classes = {c.topic: _message_class(c.msgtype) for c in connections}
+    stop = threading.Event()
+    received = []
+
+    def request_stop(number, _frame):
+        received.append(signal.Signals(number).name)
+        stop.set()
+
+    signal.signal(signal.SIGINT, request_stop)
+    signal.signal(signal.SIGTERM, request_stop)
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    screen = LiveBlock()
+    played = 0
+    try:
+        node = Node('replay')
+        publishers = {c.topic: node.create_publisher(classes[c.topic], c.topic, _qos(c))
+                      for c in connections}
+        clock = node.create_publisher(Clock, '/clock', 10) if args.clock else None
+        start_ns, total = reader.start_time, (reader.end_time - reader.start_time) * 1e-9
+        time.sleep(0.5)   # let subscribers discover the publishers before the first message
+        while not stop.is_set():
+            wall_start = time.monotonic()
+            last_clock = -CLOCK_PERIOD_NS
+            next_bar = wall_start
+            for connection, timestamp, data in reader.raw_messages(connections):
+                due = wall_start + (timestamp - start_ns) * 1e-9 / args.rate
+                while not stop.is_set():
+                    wait = due - time.monotonic()
+                    if wait <= 0:
+                        break
+                    time.sleep(min(wait, 0.05))
+                if stop.is_set():
+                    break
+                if clock is not None and timestamp - last_clock >= CLOCK_PERIOD_NS:
+                    sec, nanosec = divmod(timestamp, 1_000_000_000)
+                    message = Clock()
+                    message.clock.sec, message.clock.nanosec = sec, nanosec
+                    clock.publish(message)
+                    last_clock = timestamp
+                publishers[connection.topic].publish(bytes(data))
+                played += 1
+                now = time.monotonic()
+                if now >= next_bar:
+                    screen.show([_bar((timestamp - start_ns) * 1e-9, total)])
+                    next_bar = now + 0.5
+            if not args.loop:
+                break
+        if not stop.is_set():
+            screen.show([_bar(total, total)])
+        node.destroy_node()
+    finally:
+        reader.close()
+        rclpy.try_shutdown()
+        screen.close()
+    why = f'{received[0]} received; ' if received else ''
+    print(f'{PROG}: {why}played {played} messages on {len(connections)} topics')
+    return EXIT_OK
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``replay``; see ``replay --help``."""
+    return run_command(PROG, _main, argv)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
