@@ -24,6 +24,8 @@
   <exec_depend>python3-yaml</exec_depend>
   <!-- rosbags is on PyPI only: rosdep resolves it through the pip key. -->
   <exec_depend>python3-rosbags-pip</exec_depend>
+  <!-- repair reads the records of a cut-off mcap file, which rosbags' reader refuses -->
+  <exec_depend>python3-mcap-pip</exec_depend>
 
   <test_depend>ament_copyright</test_depend>
   <test_depend>ament_flake8</test_depend>
@@ -31,8 +33,7 @@
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-psutil</test_depend>
-  <!-- the mcap readers of the interoperability tests are on PyPI only -->
-  <test_depend>python3-mcap-pip</test_depend>
+  <!-- the mcap ROS 2 decoder of the interoperability tests is on PyPI only -->
   <test_depend>python3-mcap-ros2-support-pip</test_depend>
 
   <export>

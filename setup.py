@@ -17,6 +17,7 @@ CONSOLE_SCRIPTS = [
     'bringup = shaker_twin.cli.bringup:main',
     'record = shaker_twin.cli.record:main',
     'replay = shaker_twin.cli.replay:main',
+    'repair = shaker_twin.cli.repair:main',
     'validate = shaker_twin.cli.validate:main',
     'rig_sim = shaker_twin.cli.rig_sim:main',
     'figures = shaker_twin.cli.figures:main',
@@ -34,7 +35,7 @@ setup(
     python_requires='>=3.10',
     # What pip must bring besides ROS; in a ROS workspace rosdep provides these (package.xml)
     # and colcon does not check them.
-    install_requires=['setuptools', 'numpy', 'PyYAML', 'rosbags'],
+    install_requires=['setuptools', 'numpy', 'PyYAML', 'rosbags', 'mcap'],
     extras_require={
         # The ROS 2 Jazzy Python stack from PyPI wheels, for a machine without a ROS install.
         'ros': ['ros-jazzy-rclpy[fastrtps]', 'ros-jazzy-common-interfaces'],

@@ -387,3 +387,24 @@ def test_replay_refuses_an_unusable_bag(processes, tmp_path):
     assert player.wait(timeout=30) == 2
     output = processes.output('replay')
     assert 'replay: error:' in output and 'Traceback' not in output
+
+
+def test_a_killed_recorders_bag_is_repaired(processes, tmp_path):
+    from shaker_twin.bags.reader import Bag
+    from shaker_twin.cli.repair import main as repair
+    from shaker_twin.cli.validate import main as validate
+    processes.node('crank_driver', '-p', 'ramp_time_s:=0.3')
+    processes.node('kinematics')
+    bag = tmp_path / 'killed'
+    processes.command('record', sys.executable, '-m', 'shaker_twin.cli.record', '-o', str(bag))
+    assert processes.wait_for_output('record', 'on 12 topics', 30.0), processes.output('record')
+    time.sleep(3.0)
+    assert processes.stop('record', signal.SIGKILL) == -signal.SIGKILL
+    assert not (bag / 'metadata.yaml').exists()
+    fixed = tmp_path / 'fixed'
+    assert repair([str(bag), '-o', str(fixed)]) == 0
+    with Bag(fixed) as repaired:
+        stamps = repaired.read(['crank/joint_state'])['crank/joint_state']['stamps']
+    assert len(stamps) > 1000
+    assert set(np.diff(np.sort(stamps)).tolist()) == {1_000_000}   # complete: no gaps
+    assert validate([str(fixed)]) == 0

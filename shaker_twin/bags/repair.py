@@ -1,0 +1,82 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""Recovering the bag of a recorder that died mid-write (SIGKILL, power loss).
+
+Such a bag has no ``metadata.yaml`` and, for mcap, a file cut off after its last complete
+chunk, with no summary or footer. :func:`recover` reads the mcap file's records in order up to
+the first incomplete one, keeping every complete message with its topic, type and recorded QoS
+offers, and writes them to a new, complete bag. An sqlite3 bag is read from its database.
+"""
+
+from pathlib import Path
+import sqlite3
+
+from mcap.stream_reader import StreamReader
+from rosbags.rosbag2.metadata import parse_qos
+
+from shaker_twin.bags.errors import BagError
+from shaker_twin.bags.writer import BagWriter
+
+
+def _mcap_records(path: Path):
+    """Yield (topic, msgtype, offers, log_time, data); stop quietly at a truncation."""
+    schemas, channels = {}, {}
+    with open(path, 'rb') as stream:
+        records = StreamReader(stream, emit_chunks=False).records
+        while True:
+            try:
+                record = next(records)
+            except StopIteration:
+                return
+            except Exception:  # noqa: B902 - the cut-off tail raises whatever it breaks
+                return
+            kind = type(record).__name__
+            if kind == 'Schema':
+                schemas[record.id] = record.name
+            elif kind == 'Channel':
+                offers = parse_qos(record.metadata.get('offered_qos_profiles', ''))
+                channels[record.id] = (record.topic, schemas.get(record.schema_id), offers)
+            elif kind == 'Message' and record.channel_id in channels:
+                topic, msgtype, offers = channels[record.channel_id]
+                yield topic, msgtype, offers, record.log_time, record.data
+
+
+def _sqlite_records(path: Path):
+    """Yield (topic, msgtype, offers, timestamp, data) from a rosbag2 sqlite3 database."""
+    try:
+        connection = sqlite3.connect(f'file:{path}?mode=ro', uri=True)
+        topics = {row[0]: row[1:] for row in connection.execute(
+            'SELECT id, name, type, offered_qos_profiles FROM topics')}
+        for topic_id, timestamp, data in connection.execute(
+                'SELECT topic_id, timestamp, data FROM messages ORDER BY timestamp'):
+            name, msgtype, offers = topics[topic_id]
+            yield name, msgtype, parse_qos(offers or ''), timestamp, data
+    except sqlite3.DatabaseError as error:
+        raise BagError(f'{path}: the database cannot be read: {error}') from None
+
+
+def recover(bag: str | Path, output: str | Path, storage: str = 'mcap') -> dict[str, int]:
+    """Write every complete message of the damaged ``bag`` to the new bag ``output``.
+
+    Returns the messages kept per topic. Raises :class:`BagError` when nothing can be read.
+    """
+    bag = Path(bag)
+    files = sorted(bag.glob('*.mcap')) + sorted(bag.glob('*.db3')) if bag.is_dir() else [bag]
+    if not files or not all(f.exists() for f in files):
+        raise BagError(f'{bag}: no .mcap or .db3 file to recover')
+    kept: dict[str, int] = {}
+    with BagWriter(output, storage) as writer:
+        for path in files:
+            source = _mcap_records(path) if path.suffix == '.mcap' else _sqlite_records(path)
+            for topic, msgtype, offers, timestamp, data in source:
+                if msgtype is None:
+                    continue
+                if topic not in kept:
+                    writer.add_topic(topic, msgtype, offers or None)
+                    kept[topic] = 0
+                writer.write(topic, timestamp, data)
+                kept[topic] += 1
+    if not kept:
+        raise BagError(f'{bag}: no complete message could be recovered')
+    return kept
