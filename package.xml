@@ -22,6 +22,7 @@
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
   <!-- rosbags is on PyPI only: rosdep resolves it through the pip key. -->
   <exec_depend>python3-rosbags-pip</exec_depend>
   <!-- repair reads the records of a cut-off mcap file, which rosbags' reader refuses -->

@@ -39,7 +39,9 @@ setup(
     extras_require={
         # The ROS 2 Jazzy Python stack from PyPI wheels, for a machine without a ROS install.
         'ros': ['ros-jazzy-rclpy[fastrtps]', 'ros-jazzy-common-interfaces'],
-        'test': ['pytest', 'hypothesis', 'psutil', 'mcap', 'mcap-ros2-support', 'flake8',
+        # validate --plots
+        'plots': ['matplotlib'],
+        'test': ['pytest', 'hypothesis', 'psutil', 'matplotlib', 'mcap-ros2-support', 'flake8',
                  'flake8-quotes', 'flake8-import-order', 'pydocstyle', 'colcon-core',
                  'colcon-ros', 'colcon-python-setup-py'],
     },

@@ -209,3 +209,16 @@ def test_reader_finds_topics_under_a_namespace(tmp_path):
         assert bag.topic('crank/joint_state') == '/rig1/crank/joint_state'
     with Bag(path) as bag:
         assert bag.topic('crank/joint_state') is None
+
+
+def test_plots_are_written_as_pngs(rig_bag, tmp_path):
+    plots = tmp_path / 'plots'
+    code, report = _report(tmp_path, rig_bag, '--plots', plots)
+    assert code == 1
+    names = sorted(p.name for p in plots.iterdir())
+    assert names == ['measured_intermediate.png', 'measured_lower.png', 'measured_upper.png',
+                     'motion.png', 'trajectories.png']
+    for path in plots.iterdir():
+        data = path.read_bytes()
+        assert data[:8] == b'\x89PNG\r\n\x1a\n' and len(data) > 20_000
+    assert sorted(report['plots']) == sorted(str(p) for p in plots.iterdir())

@@ -34,7 +34,8 @@ from shaker_twin.cli.common import (EXIT_CHECK_FAILED, EXIT_OK, linkage_from_par
 from shaker_twin.cli.rig_sim import _per_tray
 from shaker_twin.model.geometry import TRAYS
 from shaker_twin.model.validation import (crank_samples, g_levels, harmonic_comparison,
-                                          machine_acceleration, model_errors, rpy_quaternion)
+                                          machine_acceleration, model_at, model_errors,
+                                          rpy_quaternion)
 
 PROG = 'validate'
 CRANK_TOPIC = 'crank/joint_state'
@@ -45,6 +46,8 @@ def _parser() -> argparse.ArgumentParser:
                                      "twin's recorded outputs, and a rig's accelerometers.")
     parser.add_argument('bag', help='rosbag2 folder (mcap or sqlite3)')
     parser.add_argument('--report', metavar='FILE.json', help='write the report as JSON')
+    parser.add_argument('--plots', metavar='DIR', help="write PNG figures like the paper's "
+                        'Figs. 3-4, and model-against-measured overlays, into DIR')
     parser.add_argument('--params-file', metavar='FILE',
                         help="geometry (default: the package's config/shaker_twin.yaml)")
     parser.add_argument('--namespace', default='/', help="the topics' namespace in the bag")
@@ -100,6 +103,7 @@ def _main(argv: Sequence[str] | None) -> int:
               'crank_dropped': crank.dropped,
               'crank_frequency_hz': float(np.mean(crank.speed) / (2 * math.pi)), 'trays': {}}
     passed = True
+    overlays = {}
     for tray in TRAYS:
         pose, accel, imu = (data.get(f'trays/{tray}/pose'), data.get(f'trays/{tray}/accel'),
                             data.get(f'rig/{tray}/imu'))
@@ -123,6 +127,10 @@ def _main(argv: Sequence[str] | None) -> int:
             comparison = harmonic_comparison(linkage, tray, crank, imu['stamps'], measured)
             comparison['orientation_from'] = source
             entry['measured'] = comparison
+            if args.plots:
+                inside, _, model = model_at(linkage, tray, crank, imu['stamps'])
+                overlays[tray] = ((imu['stamps'][inside] - crank.stamps[0]) * 1e-9, model,
+                                  measured[inside])
             if 'phase_lag_ms' in comparison:
                 checks += [abs(comparison['amplitude_ratio_x'] - 1) <= args.max_amplitude_error,
                            abs(comparison['amplitude_ratio_z'] - 1) <= args.max_amplitude_error,
@@ -138,6 +146,10 @@ def _main(argv: Sequence[str] | None) -> int:
     if not report['trays']:
         raise BagError(f'{args.bag}: no tray outputs and no rig/<tray>/imu to compare')
     report['pass'] = bool(passed)
+    if args.plots:
+        from shaker_twin.cli.plots import write_plots
+        report['plots'] = [str(path) for path in write_plots(
+            args.plots, (crank.stamps - crank.stamps[0]) * 1e-9, motion, overlays)]
     _print(report)
     if args.report:
         with open(args.report, 'w', encoding='utf-8') as stream:

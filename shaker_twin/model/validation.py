@@ -146,6 +146,18 @@ def first_harmonic(phase: np.ndarray, signal: np.ndarray) -> complex:
     return complex(cos_part, -sin_part)
 
 
+def model_at(linkage: Linkage, tray: str, crank: CrankSamples,
+             stamps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return the tray's model acceleration at ``stamps``, the crank interpolated there.
+
+    Returns (which stamps lie inside the crank recording, the crank angle at those, the model
+    acceleration (N, 2) at those).
+    """
+    inside = (stamps >= crank.stamps[0]) & (stamps <= crank.stamps[-1])
+    angle, speed, acceleration = crank_at(crank, stamps[inside])
+    return inside, angle, linkage.solve(angle, speed, acceleration).tray(tray).acceleration
+
+
 def harmonic_comparison(linkage: Linkage, tray: str, crank: CrankSamples, stamps: np.ndarray,
                         measured: np.ndarray) -> dict:
     """Compare measured tray accelerations (stamps [ns], (N, 3) in machine_frame) with the model.
@@ -155,12 +167,11 @@ def harmonic_comparison(linkage: Linkage, tray: str, crank: CrankSamples, stamps
     positive; from the amplitude-weighted phase of both axes), ``rms_error_mps2`` and the
     number of samples used.
     """
-    inside = (stamps >= crank.stamps[0]) & (stamps <= crank.stamps[-1])
-    stamps, measured = stamps[inside], measured[inside]
-    if len(stamps) < 10:
-        return {'samples': int(len(stamps))}
-    angle, speed, acceleration = crank_at(crank, stamps)
-    model = linkage.solve(angle, speed, acceleration).tray(tray).acceleration
+    inside, angle, model = model_at(linkage, tray, crank, stamps)
+    measured = measured[inside]
+    if len(measured) < 10:
+        return {'samples': int(len(measured))}
+    speed = crank_at(crank, stamps[inside])[1]
     ratios, cross = {}, 0j
     for axis, name in ((0, 'x'), (2, 'z')):
         model_h = first_harmonic(angle, model[:, 0 if axis == 0 else 1])
@@ -169,7 +180,7 @@ def harmonic_comparison(linkage: Linkage, tray: str, crank: CrankSamples, stamps
         cross += measured_h * model_h.conjugate()
     lag = -math.atan2(cross.imag, cross.real) / float(np.mean(speed))
     residual = np.concatenate([measured[:, 0] - model[:, 0], measured[:, 2] - model[:, 1]])
-    return {'samples': int(len(stamps)), 'amplitude_ratio_x': ratios['x'],
+    return {'samples': int(len(measured)), 'amplitude_ratio_x': ratios['x'],
             'amplitude_ratio_z': ratios['z'], 'phase_lag_ms': lag * 1e3,
             'rms_error_mps2': float(np.sqrt(np.mean(residual ** 2)))}
 
