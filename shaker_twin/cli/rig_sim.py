@@ -71,6 +71,9 @@ def _parser() -> argparse.ArgumentParser:
                         help='mark the Imu orientation unknown (validate then needs --mounting)')
     parser.add_argument('--with-twin', action='store_true',
                         help="also write the twin's tray outputs for this crank stream")
+    parser.add_argument('--twin-only', action='store_true',
+                        help='write the crank and the twin outputs only, no accelerometers '
+                        '(a bag as record makes of the twin)')
     parser.add_argument('--params-file', metavar='FILE', help="geometry (default: the paper's)")
     parser.add_argument('--seed', type=int, default=0)
     return parser
@@ -97,13 +100,14 @@ def _main(argv: Sequence[str] | None) -> int:
     mounting = {tray: rpy_quaternion(*v) for tray, v in args.mounting}
     with BagWriter(args.output, args.storage) as bag:
         bag.add_topic('/crank/joint_state', 'sensor_msgs/msg/JointState')
-        for tray in TRAYS:
+        imu_trays = () if args.twin_only else TRAYS
+        for tray in imu_trays:
             bag.add_topic(f'/rig/{tray}/imu', 'sensor_msgs/msg/Imu')
         for index, stamp in enumerate(stamps.tolist()):
             bag.write('/crank/joint_state', stamp,
                       crank_state_bytes(*divmod(stamp, 1_000_000_000), angle[index],
                                         speed[index]))
-        for tray in TRAYS:
+        for tray in imu_trays:
             quaternion = mounting.get(tray, np.array([0.0, 0.0, 0.0, 1.0]))
             true_time = times - lag.get(tray, 0.0)
             acceleration = linkage.solve(omega * true_time, omega).tray(tray).acceleration
@@ -117,10 +121,12 @@ def _main(argv: Sequence[str] | None) -> int:
                 bag.write(f'/rig/{tray}/imu', stamp,
                           imu_bytes(*divmod(stamp, 1_000_000_000), frame, quaternion,
                                     sensed[index], not args.unknown_orientation))
-        if args.with_twin:
+        if args.with_twin or args.twin_only:
             _write_twin(bag, linkage, stamps, angle, speed)
     print(f'{PROG}: wrote {args.output}: {args.duration:g} s at {args.frequency:g} Hz, '
-          f'{count} samples per topic{", with the twin outputs" if args.with_twin else ""}')
+          f'{count} samples per topic'
+          + (', the twin outputs only' if args.twin_only else
+             ', with the twin outputs' if args.with_twin else ''))
     return EXIT_OK
 
 
