@@ -35,7 +35,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from shaker_twin.bags.errors import BagError
 from shaker_twin.cli.common import (EXIT_CHECK_FAILED, EXIT_OK, EXIT_USAGE,
-                                    linkage_from_params_file, run_command)
+                                    linkage_from_params_file, run_command, StopRequest)
 from shaker_twin.cli.terminal import LiveBlock
 from shaker_twin.model.figures import cycle_figures
 from shaker_twin.model.geometry import TRAYS
@@ -181,7 +181,7 @@ def stop_children(children: list[Child]) -> None:
         child.finish()
 
 
-def _spin_in_thread(node: Node, stop: threading.Event) -> threading.Thread:
+def _spin_in_thread(node: Node, stop: StopRequest) -> threading.Thread:
     """Spin ``node`` on its own executor in a thread of its own, until ``stop`` is set."""
     def spin():
         executor = SingleThreadedExecutor()
@@ -234,15 +234,7 @@ def _main(argv: Sequence[str] | None) -> int:
     ros_args = ['--ros-args'] + [item for path in params_files
                                  for item in ('--params-file', path)]
 
-    stop_requested = threading.Event()
-    received = []
-
-    def request_stop(number, _frame):
-        received.append(signal.Signals(number).name)
-        stop_requested.set()
-
-    signal.signal(signal.SIGINT, request_stop)
-    signal.signal(signal.SIGTERM, request_stop)
+    stop_requested = StopRequest()
 
     screen = LiveBlock()
     table = TrayTable()
@@ -287,8 +279,8 @@ def _main(argv: Sequence[str] | None) -> int:
                 screen.show(table.lines(now - started))
                 next_table += TABLE_PERIOD_S
         elapsed = time.monotonic() - started
-        if received:
-            screen.log(f'{PROG}: {received[0]} received, stopping')
+        if stop_requested.signal_name:
+            screen.log(f'{PROG}: {stop_requested.signal_name} received, stopping')
     finally:
         stop_requested.set()
         for thread in node_threads:

@@ -5,7 +5,9 @@
 
 import os
 from pathlib import Path
+import signal
 import sys
+import threading
 from typing import Callable, Sequence
 
 from shaker_twin.bags.errors import BagError
@@ -54,3 +56,30 @@ def linkage_from_params_file(path: str | os.PathLike | None,
             {k: v for k, v in parameters.items() if k.startswith('geometry.')}))
     except GeometryError as error:
         raise GeometryError(f'{path}: {error}', error.parameters) from None
+
+
+class StopRequest:
+    """Set by Ctrl-C (SIGINT) or SIGTERM, for the commands that run until they are stopped.
+
+    Creating one installs the handlers (replacing rclpy's, which these commands turn off so
+    that they can finish their work, such as closing a bag, before rclpy shuts down).
+    """
+
+    def __init__(self):
+        self.event = threading.Event()
+        #: The name of the first signal received (``SIGINT``, ``SIGTERM``), or None.
+        self.signal_name: str | None = None
+        signal.signal(signal.SIGINT, self._on_signal)
+        signal.signal(signal.SIGTERM, self._on_signal)
+
+    def _on_signal(self, number, _frame) -> None:
+        self.signal_name = self.signal_name or signal.Signals(number).name
+        self.event.set()
+
+    def is_set(self) -> bool:
+        """Return whether a stop was asked for."""
+        return self.event.is_set()
+
+    def set(self) -> None:
+        """Ask for a stop from the program itself (end of --duration, a node died)."""
+        self.event.set()

@@ -14,9 +14,7 @@ as rosbag2 does. Topics that appear later are picked up. Ctrl-C, SIGTERM or the 
 import argparse
 import math
 import os
-import signal
 import sys
-import threading
 import time
 from typing import Sequence
 
@@ -29,7 +27,7 @@ from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, Q
                                 QosTime)
 
 from shaker_twin.bags.writer import BagWriter
-from shaker_twin.cli.common import EXIT_OK, run_command
+from shaker_twin.cli.common import EXIT_OK, run_command, StopRequest
 from shaker_twin.cli.terminal import LiveBlock
 from shaker_twin.model.geometry import TRAYS
 from shaker_twin.nodes.queued import take_queued
@@ -138,15 +136,7 @@ def _main(argv: Sequence[str] | None) -> int:
     args = _parser().parse_args(argv)
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         _parser().error(f'--duration must be a positive number of seconds, got {args.duration}')
-    stop = threading.Event()
-    received = []
-
-    def request_stop(number, _frame):
-        received.append(signal.Signals(number).name)
-        stop.set()
-
-    signal.signal(signal.SIGINT, request_stop)
-    signal.signal(signal.SIGTERM, request_stop)
+    stop = StopRequest()
     writer = BagWriter(args.output, args.storage, args.compress)
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     screen = LiveBlock()
@@ -178,7 +168,7 @@ def _main(argv: Sequence[str] | None) -> int:
         writer.close()
         rclpy.try_shutdown()
         screen.close()
-    why = f'{received[0]} received; ' if received else ''
+    why = f'{stop.signal_name} received; ' if stop.signal_name else ''
     print(f'{PROG}: {why}wrote {args.output}: ' + ', '.join(
         f'{topic} {count}' for topic, count in sorted(recorder.counts.items())))
     if recorder.missing():

@@ -15,9 +15,7 @@ terminal. Ctrl-C or SIGTERM stops at once, exit code 0.
 import argparse
 import importlib
 import math
-import signal
 import sys
-import threading
 import time
 from typing import Sequence
 
@@ -30,7 +28,7 @@ from rosgraph_msgs.msg import Clock
 
 from shaker_twin.bags.errors import BagError
 from shaker_twin.bags.reader import Bag
-from shaker_twin.cli.common import EXIT_OK, run_command
+from shaker_twin.cli.common import EXIT_OK, run_command, StopRequest
 from shaker_twin.cli.terminal import LiveBlock
 
 PROG = 'replay'
@@ -87,15 +85,7 @@ def _main(argv: Sequence[str] | None) -> int:
         known = ', '.join(sorted({c.topic for c in reader.connections}))
         raise BagError(f'{args.bag}: none of the topics asked for is in the bag; it has {known}')
     classes = {c.topic: _message_class(c.msgtype) for c in connections}
-    stop = threading.Event()
-    received = []
-
-    def request_stop(number, _frame):
-        received.append(signal.Signals(number).name)
-        stop.set()
-
-    signal.signal(signal.SIGINT, request_stop)
-    signal.signal(signal.SIGTERM, request_stop)
+    stop = StopRequest()
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     screen = LiveBlock()
     played = 0
@@ -140,7 +130,7 @@ def _main(argv: Sequence[str] | None) -> int:
         reader.close()
         rclpy.try_shutdown()
         screen.close()
-    why = f'{received[0]} received; ' if received else ''
+    why = f'{stop.signal_name} received; ' if stop.signal_name else ''
     print(f'{PROG}: {why}played {played} messages on {len(connections)} topics')
     return EXIT_OK
 
