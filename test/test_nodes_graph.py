@@ -408,3 +408,39 @@ def test_a_killed_recorders_bag_is_repaired(processes, tmp_path):
     assert len(stamps) > 1000
     assert set(np.diff(np.sort(stamps)).tolist()) == {1_000_000}   # complete: no gaps
     assert validate([str(fixed)]) == 0
+
+
+def test_crank_driver_follows_sim_time(processes, probe):
+    from rosgraph_msgs.msg import Clock
+    processes.node('crank_driver', '-p', 'use_sim_time:=true', '-p', 'ramp_time_s:=0.0')
+    crank = probe.record('crank/joint_state', JointState)
+    clock = probe.node.create_publisher(Clock, '/clock', 10)
+    assert probe.spin_until(lambda: clock.get_subscription_count() > 0, 20.0)
+    probe.spin_for(0.5)
+    assert not crank.raw                      # no /clock yet: nothing to stamp samples with
+    start = 1_000_000_000_000                 # a sim time far from the wall clock's
+    for step in range(1, 41):
+        sec, nanosec = divmod(start + step * 5_000_000, 1_000_000_000)
+        message = Clock()
+        message.clock.sec, message.clock.nanosec = sec, nanosec
+        clock.publish(message)
+        probe.spin_for(0.02)
+    assert probe.spin_until(lambda: len(crank.raw) > 50, 5.0)
+    stamps = np.array([stamp_ns(m) for m in crank.messages()])
+    assert stamps.min() >= start and stamps.max() <= start + 40 * 5_000_000
+    assert set(np.diff(stamps)) == {1_000_000}
+
+
+def test_kinematics_takes_a_best_effort_crank_publisher(processes, probe):
+    from rclpy.qos import qos_profile_sensor_data
+    processes.node('kinematics')
+    accel = probe.record('trays/upper/accel', AccelStamped)
+    publisher = probe.node.create_publisher(JointState, 'crank/joint_state',
+                                            qos_profile_sensor_data)
+    assert probe.spin_until(lambda: publisher.get_subscription_count() > 0 and
+                            accel.subscription.get_publisher_count() > 0, 20.0)
+    probe.spin_for(0.5)
+    for index in range(20):
+        publisher.publish(_crank_sample(200.0 + index * 1e-3, 0.1 * index, 62.8))
+        probe.spin_for(0.01)
+    assert probe.spin_until(lambda: len(accel.raw) >= 20, 5.0), len(accel.raw)
