@@ -60,7 +60,7 @@ def run() -> list[str]:
     lines = ['| bag | messages | raw iteration [msg/s] | deserialize_cdr [msg/s] | validate '
              '[msg/s] | validate / raw | validate peak RSS [MiB] |',
              '| --- | ---: | ---: | ---: | ---: | ---: | ---: |']
-    peaks = {}
+    peaks, ratios = {}, []
     with tempfile.TemporaryDirectory() as folder:
         for duration in DURATIONS_S:
             bag = Path(folder) / f'twin_{duration}s'
@@ -72,13 +72,14 @@ def run() -> list[str]:
             validate = _run('validate', bag)
             rates = [count / seconds for count, seconds, _ in (raw, deserialize, validate)]
             peaks[duration] = validate[2]
+            ratios.append(rates[2] / rates[0])
             lines.append(f'| {duration} s | {raw[0]:,} | {rates[0]:,.0f} | {rates[1]:,.0f} | '
                          f'{rates[2]:,.0f} | {rates[2] / rates[0]:.2f} | {validate[2]:.0f} |')
     growth = peaks[DURATIONS_S[-1]] / peaks[DURATIONS_S[0]]
+    met = min(ratios) >= 0.5 and growth <= 1.05
     lines += ['', f'Goal: validate at least half the raw-iteration rate, and peak RSS flat from '
-              f'the 1-minute to the 10-minute bag. Peak RSS grew {growth:.1f}x: validate still '
-              'reads whole topics into memory (streaming by time windows is the next step).'
-              if growth > 1.2 else f'Peak RSS grew {growth:.1f}x.']
+              f'the 1-minute to the 10-minute bag: {"met" if met else "NOT met"} in this run '
+              f'(at least {min(ratios):.2f} of the raw rate; peak RSS x{growth:.2f}).']
     return lines
 
 

@@ -340,7 +340,8 @@ def test_bringup_records_the_twin_it_starts(processes, tmp_path):
     process = _bringup(processes, '--record', str(bag), '--duration', '6')
     assert process.wait(timeout=40.0) == 0, processes.output('bringup')
     assert 'all nodes stopped cleanly' in processes.output('bringup')
-    assert validate([str(bag)]) == 0
+    report = tmp_path / 'report.json'
+    assert validate([str(bag), '--report', str(report)]) == 0, report.read_text()
 
 
 def test_replay_with_clock_reproduces_the_monitors_verdicts(processes, probe, tmp_path):

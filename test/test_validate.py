@@ -22,7 +22,7 @@ from shaker_twin.bags.reader import Bag
 from shaker_twin.bags.writer import BagWriter
 from shaker_twin.cli.rig_sim import main as rig_sim
 from shaker_twin.cli.validate import main as validate
-from shaker_twin.model.validation import (first_harmonic, machine_acceleration, match_stamps,
+from shaker_twin.model.validation import (HarmonicFit, machine_acceleration, match_stamps,
                                           rpy_quaternion)
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -179,12 +179,23 @@ def test_a_truncated_bag_is_refused(rig_bag, tmp_path, capsys):
 
 
 @settings(max_examples=50, deadline=None)
-@given(amplitude=st.floats(0.1, 10), phase=st.floats(-3, 3), offset=st.floats(-5, 5))
-def test_first_harmonic_recovers_amplitude_and_phase(amplitude, phase, offset):
-    angle = np.linspace(0, 20 * math.pi, 4000)
-    h = first_harmonic(angle, offset + amplitude * np.cos(angle + phase))
-    assert abs(h) == pytest.approx(amplitude, rel=1e-9)
-    assert math.remainder(np.angle(h) - phase, 2 * math.pi) == pytest.approx(0, abs=1e-9)
+@given(ratio=st.floats(0.5, 2.0), lag=st.floats(-0.004, 0.004), offset=st.floats(-5, 5),
+       blocks=st.integers(1, 7))
+def test_harmonic_fit_recovers_ratio_and_lag_in_any_blocks(ratio, lag, offset, blocks):
+    omega = 2 * math.pi * 10
+    times = np.linspace(0, 2, 4001)
+    angle, speed = omega * times, np.full(4001, omega)
+    model = np.column_stack([20 * np.cos(angle), 8 * np.cos(angle)])
+    late = omega * (times - lag)
+    measured = np.column_stack([offset + ratio * 20 * np.cos(late), np.zeros(4001),
+                                ratio * 8 * np.cos(late)])
+    fit = HarmonicFit()
+    for part in np.array_split(np.arange(4001), blocks):
+        fit.add(angle[part], speed[part], model[part], measured[part])
+    result = fit.result()
+    assert result['amplitude_ratio_x'] == pytest.approx(ratio, rel=1e-9)
+    assert result['amplitude_ratio_z'] == pytest.approx(ratio, rel=1e-9)
+    assert result['phase_lag_ms'] == pytest.approx(lag * 1e3, abs=1e-9)
 
 
 def test_an_accelerometer_at_rest_gives_no_acceleration_whatever_its_mounting():
@@ -222,3 +233,18 @@ def test_plots_are_written_as_pngs(rig_bag, tmp_path):
         data = path.read_bytes()
         assert data[:8] == b'\x89PNG\r\n\x1a\n' and len(data) > 20_000
     assert sorted(report['plots']) == sorted(str(p) for p in plots.iterdir())
+
+
+@pytest.mark.parametrize('window', ['0.3', '1.7', '1000'])
+def test_the_report_does_not_depend_on_the_window(rig_bag, tmp_path, window):
+    # validate streams the bag window by window; the windows must not show in the figures
+    _, whole = _report(tmp_path, rig_bag, '--window-s', '1000')
+    _, windowed = _report(tmp_path, rig_bag, '--window-s', window)
+    assert windowed['crank_samples'] == whole['crank_samples']
+    for tray, entry in whole['trays'].items():
+        other = windowed['trays'][tray]
+        assert other['model'] == entry['model']
+        assert other['g_levels'] == entry['g_levels']
+        for key, value in entry['measured'].items():
+            assert other['measured'][key] == (pytest.approx(value, rel=1e-9)
+                                              if isinstance(value, float) else value), key

@@ -83,11 +83,28 @@ class Bag:
         full = f'{self.namespace}/{relative.lstrip("/")}'
         return full if full in self.topics else None
 
-    def read(self, relatives: list[str]) -> dict[str, dict[str, np.ndarray]]:
-        """Read the named topics (relative names) in one pass; return arrays per topic.
+    def read_windows(self, relatives: list[str], window_ns: int):
+        """Yield the named topics' arrays window by window of bag (receive) time, in one pass.
 
-        Topics the bag does not have are left out. Every topic must be of a decodable type.
+        Each window is a dict like :meth:`read`'s, holding the messages received in that
+        span, so memory stays bounded by the window, not the bag.
         """
+        wanted = self._wanted(relatives)
+        payloads: dict[str, list[bytes]] = {full: [] for full in wanted}
+        connections = [c for c in self._reader.connections if c.topic in wanted]
+        window_end = None
+        for connection, timestamp, data in self.raw_messages(connections):
+            if window_end is None:
+                window_end = timestamp + window_ns
+            if timestamp >= window_end:
+                yield self._decode(wanted, payloads)
+                payloads = {full: [] for full in wanted}
+                while timestamp >= window_end:
+                    window_end += window_ns
+            payloads[connection.topic].append(bytes(data))
+        yield self._decode(wanted, payloads)
+
+    def _wanted(self, relatives: list[str]) -> dict[str, str]:
         wanted = {}
         for relative in relatives:
             full = self.topic(relative)
@@ -97,10 +114,9 @@ class Bag:
                 raise BagError(f'{self.path}: topic {full} is {self.topics[full]}, which this '
                                'tool does not read')
             wanted[full] = relative
-        payloads: dict[str, list[bytes]] = {full: [] for full in wanted}
-        connections = [c for c in self._reader.connections if c.topic in wanted]
-        for connection, _timestamp, data in self.raw_messages(connections):
-            payloads[connection.topic].append(bytes(data))
+        return wanted
+
+    def _decode(self, wanted: dict[str, str], payloads: dict[str, list[bytes]]) -> dict:
         arrays = {}
         for full, relative in wanted.items():
             msgtype = self.topics[full]
@@ -109,3 +125,15 @@ class Bag:
             else:
                 arrays[relative] = decode_fixed(msgtype, payloads[full])
         return arrays
+
+    def read(self, relatives: list[str]) -> dict[str, dict[str, np.ndarray]]:
+        """Read the named topics (relative names) in one pass; return arrays per topic.
+
+        Topics the bag does not have are left out. Every topic must be of a decodable type.
+        """
+        wanted = self._wanted(relatives)
+        payloads: dict[str, list[bytes]] = {full: [] for full in wanted}
+        connections = [c for c in self._reader.connections if c.topic in wanted]
+        for connection, _timestamp, data in self.raw_messages(connections):
+            payloads[connection.topic].append(bytes(data))
+        return self._decode(wanted, payloads)

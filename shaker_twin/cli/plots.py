@@ -33,7 +33,8 @@ def _pyplot():
 def write_plots(folder: str | Path, seconds: np.ndarray, motion, measured: dict) -> list[Path]:
     """Write the figures into ``folder``; return their paths.
 
-    ``seconds`` are the crank samples' times [s]; ``motion`` the model at them;
+    ``seconds`` are the crank samples' times [s]; ``motion`` maps a tray to the model's
+    (position, velocity, acceleration), each (N, 2), at them;
     ``measured`` maps a tray to (times [s], model acceleration (N, 2), measured (N, 3)).
     """
     pyplot = _pyplot()
@@ -43,13 +44,13 @@ def write_plots(folder: str | Path, seconds: np.ndarray, motion, measured: dict)
     written = []
     figure, axes = pyplot.subplots(3, 2, figsize=(11, 8), sharex=True)
     for tray in TRAYS:
-        hinge = motion.tray(tray)
+        position, velocity, acceleration = motion[tray]
         label = f'{TRAY_HINGES[tray]} ({tray})'
-        centred = hinge.position - hinge.position[last].mean(axis=0)
+        centred = position - position[last].mean(axis=0)
         for column, axis_name in enumerate('xz'):
             axes[0, column].plot(seconds[last], 1e3 * centred[last, column], label=label)
-            axes[1, column].plot(seconds[last], hinge.velocity[last, column], label=label)
-            axes[2, column].plot(seconds[last], hinge.acceleration[last, column], label=label)
+            axes[1, column].plot(seconds[last], velocity[last, column], label=label)
+            axes[2, column].plot(seconds[last], acceleration[last, column], label=label)
     for column, axis_name in enumerate('xz'):
         axes[0, column].set_ylabel(f'{axis_name} about mean [mm]')
         axes[1, column].set_ylabel(f'v{axis_name} [m/s]')
@@ -66,7 +67,7 @@ def write_plots(folder: str | Path, seconds: np.ndarray, motion, measured: dict)
 
     figure, axes = pyplot.subplots(1, 3, figsize=(12, 4))
     for axis, tray in zip(axes, TRAYS):
-        position = 1e3 * motion.tray(tray).position[last]
+        position = 1e3 * motion[tray][0][last]
         axis.plot(position[:, 0], position[:, 1])
         axis.set_title(f'hinge {TRAY_HINGES[tray]} ({tray})')
         axis.set_xlabel('x [mm]')

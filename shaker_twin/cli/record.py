@@ -38,6 +38,7 @@ TWIN_TOPICS = ['crank/joint_state', *(f'trays/{tray}/{kind}' for tray in TRAYS
                                       for kind in ('pose', 'twist', 'accel')),
                'linkage/markers', '/diagnostics']
 DISCOVERY_PERIOD_S = 0.5
+RECORDER_DEPTH = 10000
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -94,8 +95,10 @@ class Recorder:
             msgtype = types[0]
             profiles = [info.qos_profile for info in offers]
             reliable = all(p.reliability == ReliabilityPolicy.RELIABLE for p in profiles)
-            qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE if reliable
-                             else ReliabilityPolicy.BEST_EFFORT)
+            # ten seconds of a 1 kHz topic: a recorder held up by a busy machine catches up
+            # instead of losing what the publisher's keep-last history no longer holds
+            qos = QoSProfile(depth=RECORDER_DEPTH, reliability=ReliabilityPolicy.RELIABLE
+                             if reliable else ReliabilityPolicy.BEST_EFFORT)
             self.writer.add_topic(topic, msgtype, [_offer(p) for p in profiles])
             self.counts[topic] = 0
             self.seen.add(topic)

@@ -33,9 +33,7 @@ from shaker_twin.cli.common import (EXIT_CHECK_FAILED, EXIT_OK, linkage_from_par
                                     run_command)
 from shaker_twin.cli.rig_sim import _per_tray
 from shaker_twin.model.geometry import TRAYS
-from shaker_twin.model.validation import (crank_samples, g_levels, harmonic_comparison,
-                                          machine_acceleration, model_at, model_errors,
-                                          rpy_quaternion)
+from shaker_twin.model.validation import rpy_quaternion, Validation
 
 PROG = 'validate'
 CRANK_TOPIC = 'crank/joint_state'
@@ -55,6 +53,8 @@ def _parser() -> argparse.ArgumentParser:
                         type=lambda t: _per_tray(t, 3, '--mounting'),
                         help='accelerometer mounting (roll, pitch, yaw in machine_frame, rad) '
                         'where the Imu messages mark their orientation unknown')
+    parser.add_argument('--window-s', type=float, default=10.0, metavar='SECONDS',
+                        help='bag time read at once; memory is bounded by it, not by the bag')
     limits = parser.add_argument_group('pass/fail thresholds')
     limits.add_argument('--max-position-error', type=float, default=1e-9, metavar='M')
     limits.add_argument('--max-acceleration-error', type=float, default=1e-6, metavar='MPS2')
@@ -70,12 +70,6 @@ def _orientation_unknown(imu: dict) -> bool:
     return bool(np.all(imu['orientation_covariance'][:, 0] == -1.0))
 
 
-def _imu_acceleration(imu: dict, tray: str, mounting: dict) -> tuple[np.ndarray, str]:
-    if _orientation_unknown(imu):
-        return machine_acceleration(imu['linear_acceleration'], mounting[tray]), 'mounting'
-    return machine_acceleration(imu['linear_acceleration'], imu['orientation']), 'message'
-
-
 def _main(argv: Sequence[str] | None) -> int:
     args = _parser().parse_args(argv)
     linkage = linkage_from_params_file(args.params_file)
@@ -83,73 +77,54 @@ def _main(argv: Sequence[str] | None) -> int:
     relatives = [CRANK_TOPIC] + [f'trays/{tray}/{kind}' for tray in TRAYS
                                  for kind in ('pose', 'accel')] + [
         f'rig/{tray}/imu' for tray in TRAYS]
+    validation = Validation(linkage, TRAYS)
     with Bag(args.bag, args.namespace) as bag:
         if bag.topic(CRANK_TOPIC) is None:
             raise BagError(f'{args.bag}: no {CRANK_TOPIC} topic under namespace '
                            f'{args.namespace!r}; topics: {", ".join(sorted(bag.topics))}')
-        data = bag.read(relatives)
-    missing = [tray for tray in TRAYS if f'rig/{tray}/imu' in data and tray not in mounting
-               and _orientation_unknown(data[f'rig/{tray}/imu'])]
-    if missing:
-        raise BagError(f'{args.bag}: ' + ', '.join(f'rig/{t}/imu' for t in missing)
-                       + ' mark their orientation unknown: give ' + ' '.join(
-                           f'--mounting {t}=ROLL,PITCH,YAW' for t in missing))
-    raw = data[CRANK_TOPIC]
-    crank = crank_samples(raw['stamps'], raw['position'], raw['velocity'])
-    if len(crank.stamps) < 2:
-        raise BagError(f'{args.bag}: {CRANK_TOPIC} has {len(crank.stamps)} usable samples')
-    motion = linkage.solve(crank.angle, crank.speed, crank.acceleration)
-    report = {'bag': str(args.bag), 'crank_samples': int(len(crank.stamps)),
-              'crank_dropped': crank.dropped,
-              'crank_frequency_hz': float(np.mean(crank.speed) / (2 * math.pi)), 'trays': {}}
+        for window in bag.read_windows(relatives, int(args.window_s * 1e9)):
+            missing = [tray for tray in TRAYS if f'rig/{tray}/imu' in window
+                       and len(window[f'rig/{tray}/imu']['stamps']) and tray not in mounting
+                       and _orientation_unknown(window[f'rig/{tray}/imu'])]
+            if missing:
+                raise BagError(f'{args.bag}: ' + ', '.join(f'rig/{t}/imu' for t in missing)
+                               + ' mark their orientation unknown: give ' + ' '.join(
+                                   f'--mounting {t}=ROLL,PITCH,YAW' for t in missing))
+            validation.add(window, mounting)
+    if validation.crank_count < 2:
+        raise BagError(f'{args.bag}: {CRANK_TOPIC} has {validation.crank_count} usable samples')
+    report = {'bag': str(args.bag), 'crank_samples': validation.crank_count,
+              'crank_dropped': validation.dropped,
+              'crank_frequency_hz': validation._speed_sum / validation.crank_count
+              / (2 * math.pi), 'trays': validation.report()}
     passed = True
-    overlays = {}
-    for tray in TRAYS:
-        pose, accel, imu = (data.get(f'trays/{tray}/pose'), data.get(f'trays/{tray}/accel'),
-                            data.get(f'rig/{tray}/imu'))
-        if pose is None and accel is None and imu is None:
-            continue
-        entry, checks = {}, []
-        if pose is not None or accel is not None:
-            entry['model'] = model_errors(
-                motion.tray(tray), crank,
-                positions=None if pose is None else (pose['stamps'], pose['position']),
-                accelerations=None if accel is None else (accel['stamps'], accel['linear']))
-            model = entry['model']
-            for key, limit in (('max_position_error_m', args.max_position_error),
-                               ('max_acceleration_error_mps2', args.max_acceleration_error)):
-                if model.get(key) is not None:
-                    checks.append(model[key] <= limit)
-            checks += [model.get('position_unmatched', 0) == 0,
-                       model.get('acceleration_unmatched', 0) == 0]
-        if imu is not None:
-            measured, source = _imu_acceleration(imu, tray, mounting)
-            comparison = harmonic_comparison(linkage, tray, crank, imu['stamps'], measured)
-            comparison['orientation_from'] = source
-            entry['measured'] = comparison
-            if args.plots:
-                inside, _, model = model_at(linkage, tray, crank, imu['stamps'])
-                overlays[tray] = ((imu['stamps'][inside] - crank.stamps[0]) * 1e-9, model,
-                                  measured[inside])
-            if 'phase_lag_ms' in comparison:
-                checks += [abs(comparison['amplitude_ratio_x'] - 1) <= args.max_amplitude_error,
-                           abs(comparison['amplitude_ratio_z'] - 1) <= args.max_amplitude_error,
-                           abs(comparison['phase_lag_ms']) <= args.max_phase_lag_ms,
-                           comparison['rms_error_mps2'] <= args.max_rms_error]
+    for tray, entry in report['trays'].items():
+        checks = []
+        model = entry.get('model', {})
+        for key, limit in (('max_position_error_m', args.max_position_error),
+                           ('max_acceleration_error_mps2', args.max_acceleration_error)):
+            if model.get(key) is not None:
+                checks.append(model[key] <= limit)
+        checks += [model.get('position_unmatched', 0) == 0,
+                   model.get('acceleration_unmatched', 0) == 0]
+        measured = entry.get('measured')
+        if measured is not None:
+            if 'phase_lag_ms' in measured:
+                checks += [abs(measured['amplitude_ratio_x'] - 1) <= args.max_amplitude_error,
+                           abs(measured['amplitude_ratio_z'] - 1) <= args.max_amplitude_error,
+                           abs(measured['phase_lag_ms']) <= args.max_phase_lag_ms,
+                           measured['rms_error_mps2'] <= args.max_rms_error]
             else:
                 checks.append(False)
-        levels_from = accel['linear'] if accel is not None else motion.tray(tray).acceleration
-        entry['g_levels'] = g_levels(levels_from)
         entry['pass'] = bool(all(checks))
         passed &= entry['pass']
-        report['trays'][tray] = entry
     if not report['trays']:
         raise BagError(f'{args.bag}: no tray outputs and no rig/<tray>/imu to compare')
     report['pass'] = bool(passed)
     if args.plots:
         from shaker_twin.cli.plots import write_plots
-        report['plots'] = [str(path) for path in write_plots(
-            args.plots, (crank.stamps - crank.stamps[0]) * 1e-9, motion, overlays)]
+        report['plots'] = [str(path) for path in write_plots(args.plots,
+                                                             *validation.last_window)]
     _print(report)
     if args.report:
         with open(args.report, 'w', encoding='utf-8') as stream:

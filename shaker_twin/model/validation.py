@@ -9,13 +9,14 @@ a bag nor a ROS graph:
 - :func:`crank_samples` runs the recorded crank states through the same
   :class:`~shaker_twin.model.crank_stream.CrankStream` the kinematics node uses, so the angular
   acceleration, and therefore every recomputed output, is the node's own;
-- :func:`model_errors` matches recorded tray outputs to crank samples by their exact stamps;
+- :class:`Validation` matches recorded tray outputs to crank samples by their exact stamps,
+  window by window of a recording, so memory stays flat;
 - :func:`machine_acceleration` turns accelerometer readings into tray accelerations in
   machine_frame, honouring REP 145: an accelerometer measures specific force, so at rest it
   reads +g0 along the sensor's up axis;
-- :func:`harmonic_comparison` fits the first harmonic at the crank frequency, using the crank
-  angle itself as the phase reference (so slow speed changes do not smear it), and returns the
-  amplitude ratios, the lag and the RMS error.
+- :class:`HarmonicFit` fits the first harmonic at the crank frequency, using the crank angle
+  itself as the phase reference (so slow speed changes do not smear it), block by block, and
+  returns the amplitude ratios, the lag and the RMS error.
 """
 
 from dataclasses import dataclass
@@ -25,7 +26,7 @@ import numpy as np
 
 from shaker_twin.model.crank_stream import CrankStream
 from shaker_twin.model.figures import STANDARD_GRAVITY
-from shaker_twin.model.kinematics import Linkage, PointMotion
+from shaker_twin.model.kinematics import Linkage
 
 
 @dataclass(frozen=True)
@@ -39,23 +40,38 @@ class CrankSamples:
     dropped: int
 
 
+class CrankReplay:
+    """Recorded crank states through the kinematics node's own rules, block by block.
+
+    Keeps the node's :class:`CrankStream` state and its time origin between blocks, so the
+    accepted samples and their epsilon do not depend on how the recording is cut into blocks.
+    """
+
+    def __init__(self, window: float = 0.02, max_gap: float = 0.1, reset_after: float = 1.0):
+        self._stream = CrankStream(window, max_gap, reset_after=reset_after)
+        self._origin: int | None = None
+
+    def accept(self, stamps: np.ndarray, angle: np.ndarray, speed: np.ndarray) -> CrankSamples:
+        """Return the block's accepted samples with their epsilon; ``dropped`` counts the rest."""
+        if self._origin is None and len(stamps):
+            self._origin = int(stamps[0])
+        kept, epsilon = [], []
+        for index, (stamp, phi, omega) in enumerate(zip(stamps.tolist(), angle.tolist(),
+                                                        speed.tolist())):
+            sample = self._stream.accept((stamp - self._origin) * 1e-9, phi, omega)
+            if not isinstance(sample, str):
+                kept.append(index)
+                epsilon.append(sample.acceleration)
+        kept = np.asarray(kept, dtype=np.int64)
+        return CrankSamples(stamps[kept], angle[kept], speed[kept],
+                            np.asarray(epsilon, dtype=np.float64), len(stamps) - len(kept))
+
+
 def crank_samples(stamps: np.ndarray, angle: np.ndarray, speed: np.ndarray,
                   window: float = 0.02, max_gap: float = 0.1,
                   reset_after: float = 1.0) -> CrankSamples:
     """Return the samples the kinematics node would accept, with its epsilon estimate."""
-    stream = CrankStream(window, max_gap, reset_after=reset_after)
-    origin = int(stamps[0]) if len(stamps) else 0
-    kept, epsilon = [], []
-    for index, (stamp, phi, omega) in enumerate(zip(stamps.tolist(), angle.tolist(),
-                                                    speed.tolist())):
-        sample = stream.accept((stamp - origin) * 1e-9, phi, omega)
-        if isinstance(sample, str):
-            continue
-        kept.append(index)
-        epsilon.append(sample.acceleration)
-    kept = np.asarray(kept, dtype=np.int64)
-    return CrankSamples(stamps[kept], angle[kept], speed[kept], np.asarray(epsilon),
-                        len(stamps) - len(kept))
+    return CrankReplay(window, max_gap, reset_after).accept(stamps, angle, speed)
 
 
 def match_stamps(reference: np.ndarray, stamps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -65,37 +81,6 @@ def match_stamps(reference: np.ndarray, stamps: np.ndarray) -> tuple[np.ndarray,
     at = np.clip(at, 0, len(reference) - 1)
     found = reference[order][at] == stamps if len(reference) else np.zeros(len(stamps), bool)
     return order[at[found]], np.flatnonzero(found)
-
-
-def model_errors(motion: PointMotion, crank: CrankSamples, positions=None,
-                 accelerations=None, warm_up: float = 0.02) -> dict:
-    """Compare recorded pose positions / accelerations (stamps, (N, 3)) with ``motion``.
-
-    ``motion`` is the model at ``crank``'s samples. Outputs stamped before the first crank
-    sample plus ``warm_up`` seconds (the epsilon estimate's window: the node had history the
-    recording may lack) or after the last are not compared, only counted (``outside``). Returns
-    the matched and unmatched counts and the largest absolute errors [m], [m/s^2] (y compared
-    with 0: the mechanism is planar).
-    """
-    report = {}
-    first = crank.stamps[0] + int(warm_up * 1e9)
-    for name, recorded, model in (('position', positions, motion.position),
-                                  ('acceleration', accelerations, motion.acceleration)):
-        if recorded is None:
-            continue
-        stamps, values = recorded
-        inside = (stamps >= first) & (stamps <= crank.stamps[-1])
-        report[f'{name}_outside'] = int(np.count_nonzero(~inside))
-        stamps, values = stamps[inside], values[inside]
-        model_index, recorded_index = match_stamps(crank.stamps, stamps)
-        expected = np.zeros((len(model_index), 3))
-        expected[:, 0], expected[:, 2] = model[model_index, 0], model[model_index, 1]
-        error = np.abs(values[recorded_index] - expected)
-        report[f'{name}_matched'] = int(len(recorded_index))
-        report[f'{name}_unmatched'] = int(len(stamps) - len(recorded_index))
-        unit = 'm' if name == 'position' else 'mps2'
-        report[f'max_{name}_error_{unit}'] = float(error.max()) if error.size else None
-    return report
 
 
 def quaternion_matrices(quaternions: np.ndarray) -> np.ndarray:
@@ -139,13 +124,6 @@ def crank_at(crank: CrankSamples, stamps: np.ndarray) -> tuple[np.ndarray, ...]:
             np.interp(at, times, crank.acceleration))
 
 
-def first_harmonic(phase: np.ndarray, signal: np.ndarray) -> complex:
-    """Return H with signal ~ c + Re(H exp(i phase)), by least squares."""
-    basis = np.column_stack([np.ones_like(phase), np.cos(phase), np.sin(phase)])
-    (_, cos_part, sin_part), *_ = np.linalg.lstsq(basis, signal, rcond=None)
-    return complex(cos_part, -sin_part)
-
-
 def model_at(linkage: Linkage, tray: str, crank: CrankSamples,
              stamps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Return the tray's model acceleration at ``stamps``, the crank interpolated there.
@@ -158,37 +136,224 @@ def model_at(linkage: Linkage, tray: str, crank: CrankSamples,
     return inside, angle, linkage.solve(angle, speed, acceleration).tray(tray).acceleration
 
 
-def harmonic_comparison(linkage: Linkage, tray: str, crank: CrankSamples, stamps: np.ndarray,
-                        measured: np.ndarray) -> dict:
-    """Compare measured tray accelerations (stamps [ns], (N, 3) in machine_frame) with the model.
+class HarmonicFit:
+    """The first-harmonic comparison, accumulated sample block by sample block.
 
-    Only samples inside the crank recording count. Returns ``amplitude_ratio_x``,
-    ``amplitude_ratio_z`` (measured / model), ``phase_lag_ms`` (measured behind the model is
-    positive; from the amplitude-weighted phase of both axes), ``rms_error_mps2`` and the
-    number of samples used.
+    Least squares on the basis (1, cos phi, sin phi) through its normal equations, so blocks of
+    a long recording can be added one at a time and the result is the fit over all of them.
     """
-    inside, angle, model = model_at(linkage, tray, crank, stamps)
-    measured = measured[inside]
-    if len(measured) < 10:
-        return {'samples': int(len(measured))}
-    speed = crank_at(crank, stamps[inside])[1]
-    ratios, cross = {}, 0j
-    for axis, name in ((0, 'x'), (2, 'z')):
-        model_h = first_harmonic(angle, model[:, 0 if axis == 0 else 1])
-        measured_h = first_harmonic(angle, measured[:, axis])
-        ratios[name] = abs(measured_h) / abs(model_h)
-        cross += measured_h * model_h.conjugate()
-    lag = -math.atan2(cross.imag, cross.real) / float(np.mean(speed))
-    residual = np.concatenate([measured[:, 0] - model[:, 0], measured[:, 2] - model[:, 1]])
-    return {'samples': int(len(measured)), 'amplitude_ratio_x': ratios['x'],
-            'amplitude_ratio_z': ratios['z'], 'phase_lag_ms': lag * 1e3,
-            'rms_error_mps2': float(np.sqrt(np.mean(residual ** 2)))}
+
+    def __init__(self):
+        self.gram = np.zeros((3, 3))
+        self.measured = np.zeros((2, 3))
+        self.model = np.zeros((2, 3))
+        self.squares = 0.0
+        self.count = 0
+        self.speed = 0.0
+
+    def add(self, angle: np.ndarray, speed: np.ndarray, model: np.ndarray,
+            measured: np.ndarray) -> None:
+        """Add samples: crank angle and speed, model (N, 2) and measured (N, 3) accelerations."""
+        basis = np.column_stack([np.ones_like(angle), np.cos(angle), np.sin(angle)])
+        self.gram += basis.T @ basis
+        self.measured += (basis.T @ measured[:, [0, 2]]).T
+        self.model += (basis.T @ model).T
+        self.squares += float(np.sum((measured[:, 0] - model[:, 0]) ** 2)
+                              + np.sum((measured[:, 2] - model[:, 1]) ** 2))
+        self.count += len(angle)
+        self.speed += float(np.sum(speed))
+
+    def result(self) -> dict:
+        """Return amplitude ratios, phase lag [ms] (measured behind positive), RMS error."""
+        if self.count < 10:
+            return {'samples': self.count}
+        ratios, cross = {}, 0j
+        for axis, name in enumerate('xz'):
+            _, model_cos, model_sin = np.linalg.solve(self.gram, self.model[axis])
+            _, measured_cos, measured_sin = np.linalg.solve(self.gram, self.measured[axis])
+            model_h = complex(model_cos, -model_sin)
+            measured_h = complex(measured_cos, -measured_sin)
+            ratios[name] = abs(measured_h) / abs(model_h)
+            cross += measured_h * model_h.conjugate()
+        lag = -math.atan2(cross.imag, cross.real) / (self.speed / self.count)
+        return {'samples': self.count, 'amplitude_ratio_x': ratios['x'],
+                'amplitude_ratio_z': ratios['z'], 'phase_lag_ms': lag * 1e3,
+                'rms_error_mps2': math.sqrt(self.squares / (2 * self.count))}
 
 
-def g_levels(acceleration: np.ndarray, deck_angle: float = 0.0) -> dict:
-    """Return peak horizontal and vertical g and the throw number of (N, 2|3) accelerations."""
-    x, z = acceleration[:, 0], acceleration[:, -1]
-    normal = -math.sin(deck_angle) * x + math.cos(deck_angle) * z
-    return {'peak_horizontal_g': float(np.max(np.abs(x)) / STANDARD_GRAVITY),
-            'peak_vertical_g': float(np.max(np.abs(z)) / STANDARD_GRAVITY),
-            'throw_number': float(np.max(-normal) / (STANDARD_GRAVITY * math.cos(deck_angle)))}
+class Validation:
+    """The whole comparison of a recording, fed window by window of it (memory stays flat).
+
+    Carries across windows what the next one needs: the crank stream's state, the last
+    ``carry`` seconds of crank samples with the model at them (outputs and accelerometer samples
+    arrive after their crank sample), and outputs or accelerometer samples stamped after the
+    newest crank sample so far. :meth:`report` gives the same figures as one pass over the
+    whole recording would.
+    """
+
+    def __init__(self, linkage: Linkage, trays, window: float = 0.02, max_gap: float = 0.1,
+                 reset_after: float = 1.0, carry: float = 1.0):
+        self.linkage, self.trays, self.warm_up = linkage, tuple(trays), window
+        self._replay = CrankReplay(window, max_gap, reset_after)
+        self._carry_ns = int(carry * 1e9)
+        self._crank = None        # stamps, angle, speed, acceleration of the carried samples
+        self._motion = {}         # tray -> (position, velocity, acceleration), each (N, 2)
+        self.crank_count, self.dropped, self._speed_sum = 0, 0, 0.0
+        self.first_stamp = None
+        self._errors = {tray: {} for tray in self.trays}
+        self._pending = {}
+        # peak |x|, |z| and downward z: from recorded outputs where the bag has them
+        self._levels = {tray: [0.0, 0.0, -math.inf] for tray in self.trays}
+        self._model_levels = {tray: [0.0, 0.0, -math.inf] for tray in self.trays}
+        self._level_source = {}
+        self._fits = {tray: HarmonicFit() for tray in self.trays}
+        self._orientation_from: dict[str, str] = {}
+        #: (seconds, (position, velocity, acceleration) per tray, overlays) of the last window,
+        #: for the plots
+        self.last_window = None
+
+    def add(self, data: dict, orientations: dict) -> None:
+        """Add one window: arrays per relative topic (as Bag.read_windows yields them).
+
+        ``orientations`` maps a tray to the quaternion to use for its accelerometer when the
+        messages mark theirs unknown.
+        """
+        raw = data.get('crank/joint_state')
+        block = self._replay.accept(raw['stamps'], raw['position'], raw['velocity']) if raw \
+            else None
+        if block is not None:
+            self.dropped += block.dropped
+        if block is not None and len(block.stamps):
+            new_stamps = block.stamps
+            new = np.column_stack([block.stamps, block.angle, block.speed, block.acceleration])
+            self.first_stamp = self.first_stamp if self.first_stamp is not None \
+                else int(new_stamps[0])
+            self.crank_count += len(new_stamps)
+            self._speed_sum += float(np.sum(new[:, 2]))
+            motion = self.linkage.solve(new[:, 1], new[:, 2], new[:, 3])
+            new_motion = {tray: (motion.tray(tray).position, motion.tray(tray).velocity,
+                                 motion.tray(tray).acceleration) for tray in self.trays}
+            for tray in self.trays:
+                acceleration = new_motion[tray][2]
+                self._note_levels(self._model_levels[tray], acceleration[:, 0],
+                                  acceleration[:, 1])
+            if self._crank is None:
+                self._crank_stamps, self._crank = new_stamps, new[:, 1:]
+                self._motion = new_motion
+            else:
+                self._crank_stamps = np.concatenate([self._crank_stamps, new_stamps])
+                self._crank = np.concatenate([self._crank, new[:, 1:]])
+                self._motion = {tray: tuple(np.concatenate([old, fresh]) for old, fresh in
+                                            zip(self._motion[tray], new_motion[tray]))
+                                for tray in self.trays}
+        if self._crank is None:
+            return
+        crank = CrankSamples(self._crank_stamps, self._crank[:, 0], self._crank[:, 1],
+                             self._crank[:, 2], 0)
+        overlays = {}
+        for tray in self.trays:
+            for kind, field, index in (('pose', 'position', 0), ('accel', 'linear', 2)):
+                self._compare_outputs(tray, kind, data.get(f'trays/{tray}/{kind}'), field,
+                                      index, crank)
+            imu = data.get(f'rig/{tray}/imu')
+            if imu is not None and len(imu['stamps']):
+                unknown = bool(np.all(imu['orientation_covariance'][:, 0] == -1.0))
+                measured = machine_acceleration(
+                    imu['linear_acceleration'],
+                    orientations[tray] if unknown else imu['orientation'])
+                self._orientation_from[tray] = 'mounting' if unknown else 'message'
+                overlay = self._compare_imu(tray, imu['stamps'], measured, crank)
+                if overlay is not None:
+                    overlays[tray] = overlay
+        seconds = (self._crank_stamps - self.first_stamp) * 1e-9
+        self.last_window = (seconds, {tray: self._motion[tray] for tray in self.trays},
+                            overlays)
+        # keep the last `carry` seconds for the next window
+        keep = self._crank_stamps >= self._crank_stamps[-1] - self._carry_ns
+        self._crank_stamps, self._crank = self._crank_stamps[keep], self._crank[keep]
+        self._motion = {tray: tuple(array[keep] for array in self._motion[tray])
+                        for tray in self.trays}
+
+    def _split_pending(self, key, stamps, values, newest):
+        pending = self._pending.pop(key, None)
+        if pending is not None:
+            stamps, values = np.concatenate([pending[0], stamps]), np.concatenate([pending[1],
+                                                                                   values])
+        later = stamps > newest
+        if np.any(later):
+            self._pending[key] = (stamps[later], values[later])
+        return stamps[~later], values[~later]
+
+    def _compare_outputs(self, tray, kind, arrays, field, motion_index, crank) -> None:
+        name = 'position' if kind == 'pose' else 'acceleration'
+        if arrays is None:
+            return
+        errors = self._errors[tray].setdefault(name, {'matched': 0, 'unmatched': 0,
+                                                      'outside': 0, 'max': None})
+        stamps, values = self._split_pending((tray, kind), arrays['stamps'], arrays[field],
+                                             int(crank.stamps[-1]))
+        if kind == 'accel' and len(values):
+            self._note_levels(self._levels[tray], values[:, 0], values[:, 2])
+            self._level_source[tray] = 'recorded'
+        early = stamps < self.first_stamp + int(self.warm_up * 1e9)
+        errors['outside'] += int(np.count_nonzero(early))
+        stamps, values = stamps[~early], values[~early]
+        model_index, recorded_index = match_stamps(crank.stamps, stamps)
+        model = self._motion[tray][motion_index]
+        expected = np.zeros((len(model_index), 3))
+        expected[:, 0], expected[:, 2] = model[model_index, 0], model[model_index, 1]
+        error = np.abs(values[recorded_index] - expected)
+        errors['matched'] += int(len(recorded_index))
+        errors['unmatched'] += int(len(stamps) - len(recorded_index))
+        if error.size:
+            errors['max'] = max(errors['max'] or 0.0, float(error.max()))
+
+    def _compare_imu(self, tray, stamps, measured, crank):
+        stamps, measured = self._split_pending((tray, 'imu'), stamps, measured,
+                                               int(crank.stamps[-1]))
+        usable = stamps >= crank.stamps[0]
+        stamps, measured = stamps[usable], measured[usable]
+        if not len(stamps):
+            return None
+        inside, angle, model = model_at(self.linkage, tray, crank, stamps)
+        self._fits[tray].add(angle, crank_at(crank, stamps[inside])[1], model,
+                             measured[inside])
+        return ((stamps[inside] - self.first_stamp) * 1e-9, model, measured[inside])
+
+    @staticmethod
+    def _note_levels(levels, x, z) -> None:
+        levels[0] = max(levels[0], float(np.max(np.abs(x))))
+        levels[1] = max(levels[1], float(np.max(np.abs(z))))
+        levels[2] = max(levels[2], float(np.max(-z)))
+
+    def report(self) -> dict:
+        """Return the per-tray figures: ``model``, ``measured``, ``g_levels``."""
+        for (tray, kind), (stamps, _) in self._pending.items():
+            if kind != 'imu':
+                name = 'position' if kind == 'pose' else 'acceleration'
+                self._errors[tray][name]['outside'] += len(stamps)
+        trays = {}
+        for tray in self.trays:
+            entry = {}
+            errors = self._errors[tray]
+            if errors:
+                entry['model'] = {}
+                for name, unit in (('position', 'm'), ('acceleration', 'mps2')):
+                    if name in errors:
+                        figures = errors[name]
+                        entry['model'].update({
+                            f'{name}_matched': figures['matched'],
+                            f'{name}_unmatched': figures['unmatched'],
+                            f'{name}_outside': figures['outside'],
+                            f'max_{name}_error_{unit}': figures['max']})
+            if tray in self._orientation_from:
+                entry['measured'] = {**self._fits[tray].result(),
+                                     'orientation_from': self._orientation_from[tray]}
+            if entry:
+                x, z, down = self._levels[tray] if self._level_source.get(tray) == 'recorded' \
+                    else self._model_levels[tray]
+                entry['g_levels'] = {'peak_horizontal_g': x / STANDARD_GRAVITY,
+                                     'peak_vertical_g': z / STANDARD_GRAVITY,
+                                     'throw_number': down / STANDARD_GRAVITY}
+                trays[tray] = entry
+        return trays

@@ -10,8 +10,11 @@ alike (a real encoder driver is often best-effort); their deep queues ride out a
 
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-#: crank/joint_state, trays/*/{pose,twist,accel} as published.
-STREAM_PUBLISHER = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+#: crank/joint_state, trays/*/{pose,twist,accel} as published. A reliable subscriber is only
+#: as safe as the publisher's history: one that falls behind by more than ``depth`` samples
+#: loses the oldest. 1000 is a second at 1 kHz; at 100 a recorder held up for a tenth of a
+#: second on a busy machine was seen losing crank samples.
+STREAM_PUBLISHER = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                               history=HistoryPolicy.KEEP_LAST)
 #: crank/joint_state and trays/*/accel as subscribed by the twin's nodes.
 STREAM_SUBSCRIBER = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT,
