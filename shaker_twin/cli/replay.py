@@ -29,7 +29,7 @@ from rosgraph_msgs.msg import Clock
 from shaker_twin.bags.errors import BagError
 from shaker_twin.bags.reader import Bag
 from shaker_twin.cli.common import EXIT_OK, run_command, StopRequest
-from shaker_twin.cli.terminal import LiveBlock
+from shaker_twin.cli.terminal import LiveBlock, progress_bar
 
 PROG = 'replay'
 CLOCK_PERIOD_NS = 1_000_000
@@ -65,13 +65,6 @@ def _message_class(msgtype: str):
         return getattr(importlib.import_module(f'{package}.{kind}'), name)
     except (ImportError, AttributeError):
         raise BagError(f'message type {msgtype} is not installed here') from None
-
-
-def _bar(played: float, total: float, width: int = 30) -> str:
-    fraction = min(max(played / total, 0.0), 1.0) if total > 0 else 1.0
-    filled = int(round(fraction * width))
-    return f'{PROG}: [{"#" * filled}{"." * (width - filled)}] {played:7.1f} / {total:.1f} s ' \
-        f'{fraction:4.0%}'
 
 
 def _main(argv: Sequence[str] | None) -> int:
@@ -119,12 +112,12 @@ def _main(argv: Sequence[str] | None) -> int:
                 played += 1
                 now = time.monotonic()
                 if now >= next_bar:
-                    screen.show([_bar((timestamp - start_ns) * 1e-9, total)])
+                    screen.show([progress_bar(PROG, (timestamp - start_ns) * 1e-9, total)])
                     next_bar = now + 0.5
             if not args.loop:
                 break
         if not stop.is_set():
-            screen.show([_bar(total, total)])
+            screen.show([progress_bar(PROG, total, total)])
         node.destroy_node()
     finally:
         reader.close()

@@ -55,3 +55,11 @@ class LiveBlock:
         with self._lock:
             self._drawn = 0
             self._stream.flush()
+
+
+def progress_bar(prog: str, done: float, total: float, width: int = 30) -> str:
+    """Return ``prog: [#####.....]  12.3 / 60.0 s  20%`` for ``done`` of ``total`` seconds."""
+    fraction = min(max(done / total, 0.0), 1.0) if total > 0 else 1.0
+    filled = int(round(fraction * width))
+    return f'{prog}: [{"#" * filled}{"." * (width - filled)}] {done:7.1f} / {total:.1f} s ' \
+        f'{fraction:4.0%}'

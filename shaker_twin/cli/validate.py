@@ -32,6 +32,7 @@ from shaker_twin.bags.reader import Bag
 from shaker_twin.cli.common import (EXIT_CHECK_FAILED, EXIT_OK, linkage_from_params_file,
                                     run_command)
 from shaker_twin.cli.rig_sim import _per_tray
+from shaker_twin.cli.terminal import LiveBlock, progress_bar
 from shaker_twin.model.geometry import TRAYS
 from shaker_twin.model.validation import rpy_quaternion, Validation
 
@@ -82,7 +83,14 @@ def _main(argv: Sequence[str] | None) -> int:
         if bag.topic(CRANK_TOPIC) is None:
             raise BagError(f'{args.bag}: no {CRANK_TOPIC} topic under namespace '
                            f'{args.namespace!r}; topics: {", ".join(sorted(bag.topics))}')
+        # a progress bar on long bags, on a terminal only (logs and pipes stay clean)
+        screen = LiveBlock(sys.stderr) if sys.stderr.isatty() else None
+        total = (bag.end_time - bag.start_time) * 1e-9
+        done = 0.0
         for window in bag.read_windows(relatives, int(args.window_s * 1e9)):
+            done = min(done + args.window_s, total)
+            if screen is not None:
+                screen.show([progress_bar(PROG, done, total)])
             missing = [tray for tray in TRAYS if f'rig/{tray}/imu' in window
                        and len(window[f'rig/{tray}/imu']['stamps']) and tray not in mounting
                        and _orientation_unknown(window[f'rig/{tray}/imu'])]
@@ -91,6 +99,9 @@ def _main(argv: Sequence[str] | None) -> int:
                                + ' mark their orientation unknown: give ' + ' '.join(
                                    f'--mounting {t}=ROLL,PITCH,YAW' for t in missing))
             validation.add(window, mounting)
+        if screen is not None:
+            screen.show([])
+            screen.close()
     if validation.crank_count < 2:
         raise BagError(f'{args.bag}: {CRANK_TOPIC} has {validation.crank_count} usable samples')
     report = {'bag': str(args.bag), 'crank_samples': validation.crank_count,
