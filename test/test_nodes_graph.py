@@ -445,3 +445,24 @@ def test_kinematics_takes_a_best_effort_crank_publisher(processes, probe):
         publisher.publish(_crank_sample(200.0 + index * 1e-3, 0.1 * index, 62.8))
         probe.spin_for(0.01)
     assert probe.spin_until(lambda: len(accel.raw) >= 20, 5.0), len(accel.raw)
+
+
+def test_replay_publishes_padded_payloads_that_subscribers_decode(processes, probe, tmp_path):
+    from rosbags.highlevel import AnyReader
+    from shaker_twin.bags.writer import BagWriter
+    from shaker_twin.cli.rig_sim import main as rig_sim
+    source, padded = tmp_path / 'source', tmp_path / 'padded'
+    assert rig_sim(['-o', str(source), '--duration', '0.5', '--twin-only']) == 0
+    with AnyReader([source]) as reader, BagWriter(padded) as writer:
+        for connection in reader.connections:
+            writer.add_topic(connection.topic, connection.msgtype)
+        for connection, timestamp, data in reader.messages():
+            writer.write(connection.topic, timestamp, bytes(data) + b'\x00' * 4)
+    received = []
+    probe.node.create_subscription(AccelStamped, 'trays/upper/accel', received.append, 1000)
+    player = processes.command('replay', sys.executable, '-m', 'shaker_twin.cli.replay',
+                               str(padded))
+    assert probe.spin_until(lambda: player.poll() is not None and len(received) >= 500, 30.0), \
+        (len(received), processes.output('replay'))
+    assert all(math.isfinite(m.accel.linear.x) for m in received)
+    assert received[0].header.frame_id == 'machine_frame'

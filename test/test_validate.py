@@ -79,6 +79,10 @@ def test_twin_outputs_recompute_exactly(rig_bag, tmp_path):
 def test_a_rig_that_matches_the_model_passes(tmp_path):
     bag = tmp_path / 'good'
     assert rig_sim(['-o', str(bag), '--duration', '4', '--storage', 'sqlite3']) == 0
+    with AnyReader([bag]) as reader:     # sqlite3 bags decode strictly too
+        for connection, _, data in reader.messages():
+            TYPESTORE.deserialize_cdr(data, connection.msgtype)
+            deserialize_message(bytes(data), get_message(connection.msgtype))
     code, report = _report(tmp_path, bag)
     assert code == 0 and report['pass'] is True
     assert set(report['trays']) == {'lower', 'intermediate', 'upper'}

@@ -1,0 +1,81 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""Benchmark: record keeps every message of the twin fed with crank states at 2000 Hz.
+
+The feeder of bench_kinematics_node publishes crank states at the rate for a fixed time into a
+kinematics node; ``record`` records all the twin's topics. Counted from the bag afterwards:
+crank states recorded against those sent, and each tray topic against the crank states. Run
+from the repository's top:
+
+    python -m benchmarks.bench_record [--seconds 10] [--update BENCHMARKS.md]
+"""
+
+import argparse
+import os
+from pathlib import Path
+import random
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+from benchmarks.report import publish
+from shaker_twin.bags.reader import Bag
+from shaker_twin.model.geometry import TRAYS
+
+SECTION = 'record'
+RATE_HZ = 2000
+
+
+def run(seconds: float) -> list[str]:
+    """Run feeder, kinematics and record; return the section's lines."""
+    os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 101)))
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    with tempfile.TemporaryDirectory() as folder:
+        bag = Path(folder) / 'bag'
+        kinematics = subprocess.Popen([sys.executable, '-m', 'shaker_twin.nodes.kinematics'],
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        recorder = subprocess.Popen([sys.executable, '-m', 'shaker_twin.cli.record', '-o',
+                                     str(bag)], stdout=subprocess.DEVNULL,
+                                    stderr=subprocess.DEVNULL)
+        time.sleep(3.0)   # discovery: the recorder subscribes as the topics appear
+        feeder = subprocess.run([sys.executable, '-m', 'benchmarks.bench_kinematics_node',
+                                 '--feed', str(RATE_HZ), '--seconds', str(seconds)],
+                                capture_output=True, text=True, check=True)
+        sent = int(feeder.stdout.strip())
+        time.sleep(2.0)
+        recorder.send_signal(signal.SIGINT)
+        recorder.wait(timeout=30)
+        kinematics.send_signal(signal.SIGINT)
+        kinematics.wait(timeout=30)
+        with Bag(bag) as recording:
+            counts = {topic.lstrip('/'): count for topic, count in recording.counts.items()}
+    crank = counts.get('crank/joint_state', 0)
+    trays = {f'trays/{tray}/{kind}': counts.get(f'trays/{tray}/{kind}', 0)
+             for tray in TRAYS for kind in ('pose', 'twist', 'accel')}
+    lines = ['| topic | sent | recorded | lost |', '| --- | ---: | ---: | ---: |',
+             f'| crank/joint_state | {sent} | {crank} | {sent - crank} |']
+    lines += [f'| {topic} | {sent} | {count} | {sent - count} |'
+              for topic, count in trays.items()]
+    lost = sent - crank + sum(sent - count for count in trays.values())
+    lines += ['', f'Goal: nothing lost at {RATE_HZ} Hz with all the twin topics: '
+              f'{"met" if lost == 0 else f"NOT met ({lost} messages lost)"} in this run.']
+    return lines
+
+
+def main() -> None:
+    """Run the benchmark."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--seconds', type=float, default=10.0)
+    parser.add_argument('--update', metavar='FILE', type=Path)
+    args = parser.parse_args()
+    publish(SECTION, f'record on the twin fed crank states at {RATE_HZ} Hz for '
+            f'{args.seconds:g} s (feeder, kinematics node and recorder in three processes on '
+            'the two cores); counts from the bag.', run(args.seconds),
+            'python -m benchmarks.bench_record --update BENCHMARKS.md', args.update)
+
+
+if __name__ == '__main__':
+    main()
