@@ -324,6 +324,17 @@ def test_record_the_twin_then_validate_the_bag(processes, tmp_path):
     output = processes.output('record')
     assert 'SIGTERM received; wrote' in output and 'never seen' not in output, output
     assert (bag / 'metadata.yaml').is_file()
+    # every recorded message decodes with rosbags' strict decoder and with rclpy
+    from rclpy.serialization import deserialize_message
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import get_typestore, Stores
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    with AnyReader([bag]) as reader:
+        for connection, _, data in reader.messages():
+            typestore.deserialize_cdr(data, connection.msgtype)
+            package, kind, name = connection.msgtype.split('/')
+            deserialize_message(bytes(data), getattr(__import__(f'{package}.{kind}',
+                                                                fromlist=[name]), name))
     report = tmp_path / 'report.json'
     assert validate([str(bag), '--report', str(report)]) == 0
     result = json.loads(report.read_text())
