@@ -252,3 +252,10 @@ def test_the_report_does_not_depend_on_the_window(rig_bag, tmp_path, window):
         for key, value in entry['measured'].items():
             assert other['measured'][key] == (pytest.approx(value, rel=1e-9)
                                               if isinstance(value, float) else value), key
+
+
+def test_an_unwritable_report_is_one_line_and_exit_2(rig_bag, tmp_path, capsys):
+    assert validate([str(rig_bag), '--report', str(tmp_path / 'no' / 'such' / 'r.json')]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith('validate: error: No such file or directory: ')
+    assert 'Traceback' not in err

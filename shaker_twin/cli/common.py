@@ -3,6 +3,8 @@
 
 """What every command shares: turning user mistakes into one line and exit code 2."""
 
+import argparse
+import math
 import os
 from pathlib import Path
 import signal
@@ -12,7 +14,7 @@ from typing import Callable, Sequence
 
 from shaker_twin.bags.errors import BagError
 from shaker_twin.model.errors import GeometryError, ModelError
-from shaker_twin.model.geometry import Geometry
+from shaker_twin.model.geometry import Geometry, TRAYS
 from shaker_twin.model.kinematics import Linkage
 from shaker_twin.params_file import default_params_file, load_parameters, ParamsFileError
 
@@ -31,6 +33,11 @@ def run_command(prog: str, body: Callable[[Sequence[str] | None], int],
         return body(argv)
     except USER_ERRORS as error:
         print(f'{prog}: error: {error}', file=sys.stderr)
+        return EXIT_USAGE
+    except OSError as error:
+        # a file or folder the user named cannot be read or written
+        where = f': {error.filename}' if error.filename else ''
+        print(f'{prog}: error: {error.strerror or error}{where}', file=sys.stderr)
         return EXIT_USAGE
     except BrokenPipeError:
         # Output piped into head and closed: not an error of ours; keep Python quiet at exit.
@@ -83,3 +90,18 @@ class StopRequest:
     def set(self) -> None:
         """Ask for a stop from the program itself (end of --duration, a node died)."""
         self.event.set()
+
+
+def per_tray_option(text: str, count: int, option: str) -> tuple[str, list[float]]:
+    """Parse ``TRAY=X,Y,...`` (``count`` numbers) for ``option``; argparse errors name it."""
+    tray, _, values = text.partition('=')
+    if tray not in TRAYS:
+        raise argparse.ArgumentTypeError(f'{option}: unknown tray {tray!r}; trays are '
+                                         + ', '.join(TRAYS))
+    try:
+        numbers = [float(v) for v in values.split(',')]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{option}: {values!r} is not a number list') from None
+    if len(numbers) != count or not all(math.isfinite(n) for n in numbers):
+        raise argparse.ArgumentTypeError(f'{option} takes TRAY={",".join(["X"] * count)}')
+    return tray, numbers

@@ -22,27 +22,14 @@ import numpy as np
 
 from shaker_twin.bags.cdr import crank_state_bytes, imu_bytes, TrayMessageEncoder
 from shaker_twin.bags.writer import BagWriter
-from shaker_twin.cli.common import EXIT_OK, linkage_from_params_file, run_command
+from shaker_twin.cli.common import (EXIT_OK, linkage_from_params_file, per_tray_option,
+                                    run_command)
 from shaker_twin.model.figures import STANDARD_GRAVITY
 from shaker_twin.model.geometry import TRAYS
 from shaker_twin.model.validation import crank_samples, quaternion_matrices, rpy_quaternion
 
 PROG = 'rig_sim'
 START_NS = 1_765_000_000 * 1_000_000_000
-
-
-def _per_tray(text: str, count: int, option: str) -> tuple[str, list[float]]:
-    tray, _, values = text.partition('=')
-    if tray not in TRAYS:
-        raise argparse.ArgumentTypeError(f'{option}: unknown tray {tray!r}; trays are '
-                                         + ', '.join(TRAYS))
-    try:
-        numbers = [float(v) for v in values.split(',')]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'{option}: {values!r} is not a number list') from None
-    if len(numbers) != count or not all(math.isfinite(n) for n in numbers):
-        raise argparse.ArgumentTypeError(f'{option} takes TRAY={",".join(["X"] * count)}')
-    return tray, numbers
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -59,13 +46,13 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--noise', type=float, default=0.05, metavar='MPS2',
                         help='accelerometer white noise, RMS per axis')
     parser.add_argument('--amplitude-error', action='append', default=[], metavar='TRAY=E',
-                        type=lambda t: _per_tray(t, 1, '--amplitude-error'),
+                        type=lambda t: per_tray_option(t, 1, '--amplitude-error'),
                         help='measured = (1 + E) x model for that tray')
     parser.add_argument('--lag-ms', action='append', default=[], metavar='TRAY=MS',
-                        type=lambda t: _per_tray(t, 1, '--lag-ms'),
+                        type=lambda t: per_tray_option(t, 1, '--lag-ms'),
                         help='measurement lags the model by MS for that tray')
     parser.add_argument('--mounting', action='append', default=[], metavar='TRAY=R,P,Y',
-                        type=lambda t: _per_tray(t, 3, '--mounting'),
+                        type=lambda t: per_tray_option(t, 3, '--mounting'),
                         help='sensor frame rotation in machine_frame, radians')
     parser.add_argument('--unknown-orientation', action='store_true',
                         help='mark the Imu orientation unknown (validate then needs --mounting)')

@@ -30,8 +30,7 @@ import numpy as np
 from shaker_twin.bags.errors import BagError
 from shaker_twin.bags.reader import Bag
 from shaker_twin.cli.common import (EXIT_CHECK_FAILED, EXIT_OK, linkage_from_params_file,
-                                    run_command)
-from shaker_twin.cli.rig_sim import _per_tray
+                                    per_tray_option, run_command)
 from shaker_twin.cli.terminal import LiveBlock, progress_bar
 from shaker_twin.model.geometry import TRAYS
 from shaker_twin.model.validation import rpy_quaternion, Validation
@@ -51,7 +50,7 @@ def _parser() -> argparse.ArgumentParser:
                         help="geometry (default: the package's config/shaker_twin.yaml)")
     parser.add_argument('--namespace', default='/', help="the topics' namespace in the bag")
     parser.add_argument('--mounting', action='append', default=[], metavar='TRAY=R,P,Y',
-                        type=lambda t: _per_tray(t, 3, '--mounting'),
+                        type=lambda t: per_tray_option(t, 3, '--mounting'),
                         help='accelerometer mounting (roll, pitch, yaw in machine_frame, rad) '
                         'where the Imu messages mark their orientation unknown')
     parser.add_argument('--window-s', type=float, default=10.0, metavar='SECONDS',
