@@ -116,3 +116,10 @@ def test_diagnostic_levels_are_rclpys_bytes_and_values_strings():
     values = [(v.key, v.value) for v in status.values]
     assert values == [('peak', '2.8912'), ('samples', '10'), ('missing', '')]
     assert status.hardware_id
+
+
+def test_message_class_finds_installed_types_and_names_missing_ones():
+    from shaker_twin.nodes.messages import message_class
+    assert message_class('sensor_msgs/msg/JointState') is JointState
+    with pytest.raises(LookupError, match='message type nope_msgs/msg/Thing is not installed'):
+        message_class('nope_msgs/msg/Thing')

@@ -23,7 +23,7 @@ from sensor_msgs.msg import JointState
 from shaker_twin.model.crank_stream import CrankStream
 from shaker_twin.model.geometry import Geometry, TRAYS
 from shaker_twin.model.kinematics import Linkage
-from shaker_twin.nodes.messages import crank_message, seconds_to_stamp
+from shaker_twin.nodes.messages import crank_message, message_class, seconds_to_stamp
 
 pytestmark = pytest.mark.ros_graph
 
@@ -332,9 +332,7 @@ def test_record_the_twin_then_validate_the_bag(processes, tmp_path):
     with AnyReader([bag]) as reader:
         for connection, _, data in reader.messages():
             typestore.deserialize_cdr(data, connection.msgtype)
-            package, kind, name = connection.msgtype.split('/')
-            deserialize_message(bytes(data), getattr(__import__(f'{package}.{kind}',
-                                                                fromlist=[name]), name))
+            deserialize_message(bytes(data), message_class(connection.msgtype))
     report = tmp_path / 'report.json'
     assert validate([str(bag), '--report', str(report)]) == 0
     result = json.loads(report.read_text())

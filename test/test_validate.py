@@ -3,7 +3,6 @@
 
 """validate and rig_sim, offline: injected rig errors are recovered, bad bags are refused."""
 
-import importlib
 import json
 import math
 import shutil
@@ -23,14 +22,10 @@ from shaker_twin.bags.writer import BagWriter
 from shaker_twin.cli.rig_sim import main as rig_sim
 from shaker_twin.cli.validate import main as validate
 from shaker_twin.model.validation import (HarmonicFit, machine_acceleration, match_stamps,
-                                          rpy_quaternion)
+                                          quaternion_matrices, rpy_quaternion)
+from shaker_twin.nodes.messages import message_class
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
-
-
-def get_message(msgtype):
-    package, _, name = msgtype.split('/')
-    return getattr(importlib.import_module(f'{package}.msg'), name)
 
 
 @pytest.fixture(scope='module')
@@ -82,7 +77,7 @@ def test_a_rig_that_matches_the_model_passes(tmp_path):
     with AnyReader([bag]) as reader:     # sqlite3 bags decode strictly too
         for connection, _, data in reader.messages():
             TYPESTORE.deserialize_cdr(data, connection.msgtype)
-            deserialize_message(bytes(data), get_message(connection.msgtype))
+            deserialize_message(bytes(data), message_class(connection.msgtype))
     code, report = _report(tmp_path, bag)
     assert code == 0 and report['pass'] is True
     assert set(report['trays']) == {'lower', 'intermediate', 'upper'}
@@ -140,7 +135,7 @@ def test_every_message_decodes_strictly_with_rosbags_rclpy_and_mcap(rig_bag):
     with AnyReader([rig_bag]) as reader:
         for connection, _, data in reader.messages():
             TYPESTORE.deserialize_cdr(data, connection.msgtype)     # strict: no trailing bytes
-            deserialize_message(bytes(data), get_message(connection.msgtype))
+            deserialize_message(bytes(data), message_class(connection.msgtype))
             count += 1
     assert count == 8000 * (1 + 3 + 9)
     mcap_file = next(rig_bag.glob('*.mcap'))
@@ -204,7 +199,6 @@ def test_harmonic_fit_recovers_ratio_and_lag_in_any_blocks(ratio, lag, offset, b
 
 def test_an_accelerometer_at_rest_gives_no_acceleration_whatever_its_mounting():
     quaternion = rpy_quaternion(0.4, -0.3, 1.1)
-    from shaker_twin.model.validation import quaternion_matrices
     gravity_in_sensor = np.array([0, 0, 9.80665]) @ quaternion_matrices(quaternion[None])[0]
     np.testing.assert_allclose(machine_acceleration(gravity_in_sensor[None], quaternion),
                                [[0, 0, 0]], atol=1e-12)

@@ -30,6 +30,7 @@ from shaker_twin.bags.writer import BagWriter
 from shaker_twin.cli.common import EXIT_OK, run_command, StopRequest
 from shaker_twin.cli.terminal import LiveBlock
 from shaker_twin.model.geometry import TRAYS
+from shaker_twin.nodes.messages import message_class
 from shaker_twin.nodes.queued import take_queued
 
 PROG = 'record'
@@ -93,6 +94,12 @@ class Recorder:
             if not offers:
                 continue
             msgtype = types[0]
+            try:
+                subscribed_class = message_class(msgtype)
+            except LookupError as error:
+                self.seen.add(topic)
+                self.node.get_logger().error(f'cannot record {topic}: {error.args[0]}')
+                continue
             profiles = [info.qos_profile for info in offers]
             reliable = all(p.reliability == ReliabilityPolicy.RELIABLE for p in profiles)
             # ten seconds of a 1 kHz topic: a recorder held up by a busy machine catches up
@@ -102,9 +109,8 @@ class Recorder:
             self.writer.add_topic(topic, msgtype, [_offer(p) for p in profiles])
             self.counts[topic] = 0
             self.seen.add(topic)
-            message_class = _message_class(msgtype)
             self._subscriptions[topic] = self.node.create_subscription(
-                message_class, topic, lambda data, topic=topic: self._on_message(topic, data),
+                subscribed_class, topic, lambda data, topic=topic: self._on_message(topic, data),
                 qos, raw=True)
 
     def _on_message(self, topic: str, data: bytes) -> None:
@@ -122,12 +128,6 @@ class Recorder:
         for subscription in self._subscriptions.values():
             self.node.destroy_subscription(subscription)
         self._subscriptions.clear()
-
-
-def _message_class(msgtype: str):
-    import importlib
-    package, kind, name = msgtype.split('/')
-    return getattr(importlib.import_module(f'{package}.{kind}'), name)
 
 
 def _size(path) -> int:

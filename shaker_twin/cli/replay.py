@@ -13,7 +13,6 @@ terminal. Ctrl-C or SIGTERM stops at once, exit code 0.
 """
 
 import argparse
-import importlib
 import math
 import sys
 import time
@@ -30,6 +29,7 @@ from shaker_twin.bags.errors import BagError
 from shaker_twin.bags.reader import Bag
 from shaker_twin.cli.common import EXIT_OK, run_command, StopRequest
 from shaker_twin.cli.terminal import LiveBlock, progress_bar
+from shaker_twin.nodes.messages import message_class
 
 PROG = 'replay'
 CLOCK_PERIOD_NS = 1_000_000
@@ -59,14 +59,6 @@ def _qos(connection) -> QoSProfile:
                       else DurabilityPolicy.VOLATILE)
 
 
-def _message_class(msgtype: str):
-    package, kind, name = msgtype.split('/')
-    try:
-        return getattr(importlib.import_module(f'{package}.{kind}'), name)
-    except (ImportError, AttributeError):
-        raise BagError(f'message type {msgtype} is not installed here') from None
-
-
 def _main(argv: Sequence[str] | None) -> int:
     args = _parser().parse_args(argv)
     if not (math.isfinite(args.rate) and args.rate > 0):
@@ -77,7 +69,10 @@ def _main(argv: Sequence[str] | None) -> int:
         reader.close()
         known = ', '.join(sorted({c.topic for c in reader.connections}))
         raise BagError(f'{args.bag}: none of the topics asked for is in the bag; it has {known}')
-    classes = {c.topic: _message_class(c.msgtype) for c in connections}
+    try:
+        classes = {c.topic: message_class(c.msgtype) for c in connections}
+    except LookupError as error:
+        raise BagError(f'{args.bag}: {error.args[0]}') from None
     stop = StopRequest()
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     screen = LiveBlock()

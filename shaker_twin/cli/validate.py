@@ -21,11 +21,8 @@ Exit code 0 when every check passes, 1 when one fails, 2 when the bag cannot be 
 
 import argparse
 import json
-import math
 import sys
 from typing import Sequence
-
-import numpy as np
 
 from shaker_twin.bags.errors import BagError
 from shaker_twin.bags.reader import Bag
@@ -33,7 +30,7 @@ from shaker_twin.cli.common import (EXIT_CHECK_FAILED, EXIT_OK, linkage_from_par
                                     per_tray_option, run_command)
 from shaker_twin.cli.terminal import LiveBlock, progress_bar
 from shaker_twin.model.geometry import TRAYS
-from shaker_twin.model.validation import rpy_quaternion, Validation
+from shaker_twin.model.validation import orientation_unknown, rpy_quaternion, Validation
 
 PROG = 'validate'
 CRANK_TOPIC = 'crank/joint_state'
@@ -65,11 +62,6 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _orientation_unknown(imu: dict) -> bool:
-    # REP 145 / sensor_msgs: covariance[0] = -1 marks the orientation as not provided
-    return bool(np.all(imu['orientation_covariance'][:, 0] == -1.0))
-
-
 def _main(argv: Sequence[str] | None) -> int:
     args = _parser().parse_args(argv)
     linkage = linkage_from_params_file(args.params_file)
@@ -92,7 +84,7 @@ def _main(argv: Sequence[str] | None) -> int:
                 screen.show([progress_bar(PROG, done, total)])
             missing = [tray for tray in TRAYS if f'rig/{tray}/imu' in window
                        and len(window[f'rig/{tray}/imu']['stamps']) and tray not in mounting
-                       and _orientation_unknown(window[f'rig/{tray}/imu'])]
+                       and orientation_unknown(window[f'rig/{tray}/imu'])]
             if missing:
                 raise BagError(f'{args.bag}: ' + ', '.join(f'rig/{t}/imu' for t in missing)
                                + ' mark their orientation unknown: give ' + ' '.join(
@@ -105,8 +97,8 @@ def _main(argv: Sequence[str] | None) -> int:
         raise BagError(f'{args.bag}: {CRANK_TOPIC} has {validation.crank_count} usable samples')
     report = {'bag': str(args.bag), 'crank_samples': validation.crank_count,
               'crank_dropped': validation.dropped,
-              'crank_frequency_hz': validation._speed_sum / validation.crank_count
-              / (2 * math.pi), 'trays': validation.report()}
+              'crank_frequency_hz': validation.crank_frequency_hz,
+              'trays': validation.report()}
     passed = True
     for tray, entry in report['trays'].items():
         checks = []

@@ -103,6 +103,14 @@ def rpy_quaternion(roll: float, pitch: float, yaw: float) -> np.ndarray:
                      cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy])
 
 
+def orientation_unknown(imu: dict) -> bool:
+    """Return whether decoded Imu messages mark their orientation as not provided.
+
+    sensor_msgs/Imu (REP 145): orientation_covariance[0] = -1 means no orientation estimate.
+    """
+    return bool(np.all(imu['orientation_covariance'][:, 0] == -1.0))
+
+
 def machine_acceleration(specific_force: np.ndarray, orientation: np.ndarray) -> np.ndarray:
     """Return accelerations (N, 3) in machine_frame from accelerometer readings (REP 145).
 
@@ -212,6 +220,11 @@ class Validation:
         #: for the plots
         self.last_window = None
 
+    @property
+    def crank_frequency_hz(self) -> float:
+        """Return the mean crank frequency of the accepted samples so far [Hz]."""
+        return self._speed_sum / self.crank_count / (2 * math.pi) if self.crank_count else 0.0
+
     def add(self, data: dict, orientations: dict) -> None:
         """Add one window: arrays per relative topic (as Bag.read_windows yields them).
 
@@ -257,7 +270,7 @@ class Validation:
                                       index, crank)
             imu = data.get(f'rig/{tray}/imu')
             if imu is not None and len(imu['stamps']):
-                unknown = bool(np.all(imu['orientation_covariance'][:, 0] == -1.0))
+                unknown = orientation_unknown(imu)
                 measured = machine_acceleration(
                     imu['linear_acceleration'],
                     orientations[tray] if unknown else imu['orientation'])

@@ -9,6 +9,7 @@ filling message objects at the rates a crank stream runs at); ``publisher.publis
 sends them as they are. The other messages are built here.
 """
 
+import importlib
 import math
 
 from builtin_interfaces.msg import Duration, Time
@@ -23,11 +24,24 @@ from shaker_twin.model.crank_stream import NON_FINITE
 
 __all__ = ['crank_message', 'crank_state', 'crank_state_bytes', 'deck_quaternion',
            'diagnostic_array', 'diagnostic_status', 'level_byte', 'linkage_markers',
+           'message_class',
            'seconds_to_stamp', 'stamp_to_seconds', 'TrayMessageEncoder']
 #: Why a crank message could not give a sample (besides the stream's own reasons).
 NO_CRANK_JOINT = 'no "crank" joint'
 NO_POSITION = 'no position for the crank'
 NO_VELOCITY = 'no velocity for the crank'
+
+
+def message_class(msgtype: str):
+    """Return the Python class of ``msgtype`` (``sensor_msgs/msg/Imu``).
+
+    Raises LookupError naming the type when it is not installed here.
+    """
+    try:
+        package, kind, name = msgtype.split('/')
+        return getattr(importlib.import_module(f'{package}.{kind}'), name)
+    except (ValueError, ImportError, AttributeError):
+        raise LookupError(f'message type {msgtype} is not installed here') from None
 
 
 def stamp_to_seconds(stamp) -> float:
