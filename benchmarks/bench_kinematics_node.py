@@ -77,7 +77,7 @@ def pass_through() -> None:
     from sensor_msgs.msg import JointState
 
     from shaker_twin.model.geometry import TRAYS
-    from shaker_twin.nodes.messages import TrayMessageEncoder
+    from shaker_twin.nodes.messages import FrameEncoder
     from shaker_twin.nodes.qos import STREAM_PUBLISHER, STREAM_SUBSCRIBER
     from shaker_twin.nodes.queued import take_queued
     from shaker_twin.nodes.spin import spin_node
@@ -85,7 +85,7 @@ def pass_through() -> None:
     class PassThrough(Node):
         def __init__(self):
             super().__init__('kinematics')
-            encoder = TrayMessageEncoder('machine_frame')
+            encoder = FrameEncoder('machine_frame')
             self.encode = (encoder.pose, encoder.twist, encoder.accel)
             self.outputs = [self.create_publisher(kind, f'trays/{tray}/{name}', STREAM_PUBLISHER)
                             for tray in TRAYS for kind, name in (

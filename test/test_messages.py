@@ -7,7 +7,7 @@ import math
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus
-from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped
+from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped, WrenchStamped
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
@@ -16,10 +16,11 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.typesys import get_typestore, Stores
 from sensor_msgs.msg import JointState
 
+from shaker_twin.bags.cdr import decode_fixed
 from shaker_twin.nodes.messages import (crank_message, crank_state, crank_state_bytes,
-                                        deck_quaternion, diagnostic_status, level_byte,
-                                        NO_CRANK_JOINT, NO_POSITION, NO_VELOCITY,
-                                        seconds_to_stamp, TrayMessageEncoder)
+                                        deck_quaternion, diagnostic_status, FrameEncoder,
+                                        level_byte, NO_CRANK_JOINT, NO_POSITION, NO_VELOCITY,
+                                        seconds_to_stamp)
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 FINITE = st.floats(-1e6, 1e6, allow_nan=False)
@@ -45,7 +46,7 @@ def _reference(kind, sec, nanosec, frame_id, values, orientation=(0.0, 0.0, 0.0,
        frame_id=st.text(st.characters(codec='ascii', exclude_characters='\x00'), max_size=40),
        deck=st.floats(-0.5, 0.5))
 def test_tray_encoder_equals_rclpy_and_decodes_strictly(stamp, values, frame_id, deck):
-    encoder = TrayMessageEncoder(frame_id, deck)
+    encoder = FrameEncoder(frame_id, deck)
     for kind, encode, msgtype in ((PoseStamped, encoder.pose, 'geometry_msgs/msg/PoseStamped'),
                                   (TwistStamped, encoder.twist,
                                    'geometry_msgs/msg/TwistStamped'),
@@ -59,6 +60,26 @@ def test_tray_encoder_equals_rclpy_and_decodes_strictly(stamp, values, frame_id,
         assert TYPESTORE.serialize_cdr(decoded, msgtype) == data
         assert len(serialize_message(reference)) in (len(data), len(data) + 4)
         assert decoded.header.frame_id == frame_id and decoded.header.stamp.sec == stamp[0]
+
+
+@settings(max_examples=100, deadline=None)
+@given(stamp=STAMPS, values=st.tuples(FINITE, FINITE, FINITE),
+       frame_id=st.text(st.characters(codec='ascii', exclude_characters='\x00'), max_size=40))
+def test_wrench_encoder_equals_rclpy_and_decodes(stamp, values, frame_id):
+    force_x, force_z, moment = values
+    data = FrameEncoder(frame_id).wrench(*stamp, force_x, force_z, moment)
+    reference = WrenchStamped()
+    reference.header.stamp = Time(sec=stamp[0], nanosec=stamp[1])
+    reference.header.frame_id = frame_id
+    reference.wrench.force.x, reference.wrench.force.z = force_x, force_z
+    # a planar moment from x towards z is a rotation about -y
+    reference.wrench.torque.y = -moment
+    assert deserialize_message(data, WrenchStamped) == reference
+    msgtype = 'geometry_msgs/msg/WrenchStamped'
+    assert TYPESTORE.serialize_cdr(TYPESTORE.deserialize_cdr(data, msgtype), msgtype) == data
+    decoded = decode_fixed(msgtype, [data])
+    assert decoded['force'][0].tolist() == [force_x, 0.0, force_z]
+    assert decoded['torque'][0].tolist() == [0.0, -moment, 0.0]
 
 
 @settings(max_examples=100, deadline=None)

@@ -40,11 +40,13 @@ def deck_quaternion(deck_angle: float) -> tuple[float, float, float, float]:
     return 0.0, -math.sin(deck_angle / 2.0), 0.0, math.cos(deck_angle / 2.0)
 
 
-class TrayMessageEncoder:
-    """Serialized PoseStamped, TwistStamped and AccelStamped of one tray, for one frame.
+class FrameEncoder:
+    """Serialized stamped messages in one frame: a tray's pose, twist and accel, and wrenches.
 
     The planar model's (x, z) go to the message's x and z; y and the angular parts are 0
-    (the trays translate), and the pose's orientation is the deck's constant attitude.
+    (the trays translate), and the pose's orientation is the deck's constant attitude. A planar
+    moment (positive from x towards z) is the vector's y component with its sign reversed,
+    since that rotation is about -y.
     """
 
     def __init__(self, frame_id: str, deck_angle: float = 0.0):
@@ -72,6 +74,11 @@ class TrayMessageEncoder:
         """Return a serialized AccelStamped with linear acceleration (ax, 0, az)."""
         return self._vector.pack(_CDR_LE, sec, nanosec, self._prefix, ax, 0.0, az, 0.0, 0.0,
                                  0.0)
+
+    def wrench(self, sec: int, nanosec: int, fx: float, fz: float, moment: float) -> bytes:
+        """Return a serialized WrenchStamped: force (fx, 0, fz), planar ``moment`` as -y."""
+        return self._vector.pack(_CDR_LE, sec, nanosec, self._prefix, fx, 0.0, fz, 0.0,
+                                 -moment, 0.0)
 
 
 # JointState with an empty frame_id, name ["crank"], one position, one velocity, no effort:
@@ -110,12 +117,14 @@ LAYOUTS: dict[str, dict[str, slice]] = {
     'geometry_msgs/msg/PoseStamped': {'position': slice(0, 3), 'orientation': slice(3, 7)},
     'geometry_msgs/msg/TwistStamped': {'linear': slice(0, 3), 'angular': slice(3, 6)},
     'geometry_msgs/msg/AccelStamped': {'linear': slice(0, 3), 'angular': slice(3, 6)},
+    'geometry_msgs/msg/WrenchStamped': {'force': slice(0, 3), 'torque': slice(3, 6)},
     'sensor_msgs/msg/Imu': {'orientation': slice(0, 4), 'orientation_covariance': slice(4, 13),
                             'angular_velocity': slice(13, 16),
                             'linear_acceleration': slice(25, 28)},
 }
 _DOUBLES = {'geometry_msgs/msg/PoseStamped': 7, 'geometry_msgs/msg/TwistStamped': 6,
-            'geometry_msgs/msg/AccelStamped': 6, 'sensor_msgs/msg/Imu': 37}
+            'geometry_msgs/msg/AccelStamped': 6, 'geometry_msgs/msg/WrenchStamped': 6,
+            'sensor_msgs/msg/Imu': 37}
 
 
 def _doubles_offset(frame_length: int) -> int:

@@ -20,7 +20,7 @@ from typing import Sequence
 
 import numpy as np
 
-from shaker_twin.bags.cdr import crank_state_bytes, imu_bytes, TrayMessageEncoder
+from shaker_twin.bags.cdr import crank_state_bytes, FrameEncoder, imu_bytes
 from shaker_twin.bags.writer import BagWriter
 from shaker_twin.cli.common import (EXIT_OK, linkage_from_params_file, per_tray_option,
                                     run_command)
@@ -119,7 +119,7 @@ def _main(argv: Sequence[str] | None) -> int:
 
 def _write_twin(bag: BagWriter, linkage, stamps, angle, speed) -> None:
     crank = crank_samples(stamps, angle, speed)
-    encoders = [TrayMessageEncoder('machine_frame') for _ in TRAYS]
+    encoders = [FrameEncoder('machine_frame') for _ in TRAYS]
     for tray in TRAYS:
         for kind, msgtype in (('pose', 'PoseStamped'), ('twist', 'TwistStamped'),
                               ('accel', 'AccelStamped')):

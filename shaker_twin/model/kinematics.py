@@ -177,13 +177,12 @@ class Linkage:
                               states[:, :, :, start:stop])
         return LinkageMotion(self, phi, omega, epsilon, states)
 
-    def solve_sample(self, crank_angle: float, crank_speed: float,
-                     crank_acceleration: float = 0.0) -> tuple[float, ...]:
-        """Solve one sample with plain floats: the live nodes' path, 20x faster than numpy.
+    def sample_coefficients(self, crank_angle: float) -> tuple[float, ...]:
+        """Return the crank pin A and hinge B with B's geometric derivatives at one angle.
 
-        Returns 18 floats: for B, K, Q in turn, position x, z [m], velocity x, z [m/s],
-        acceleration x, z [m/s^2] -- the same formulas as :meth:`solve` (tested equal). The
-        input is assumed finite (the caller has checked it).
+        Plain floats: A_x, A_z (A' is (-A_z, A_x) and A'' is -A), u = B - A (x, z), B' =
+        dB/dphi (x, z) and B'' = d2B/dphi2 (x, z) -- the speed-free part of the motion, from
+        which :meth:`solve_sample` and the drive dynamics compose theirs.
         """
         g = self.geometry
         a_x, a_z = g.l_oa * math.cos(crank_angle), g.l_oa * math.sin(crank_angle)
@@ -201,6 +200,17 @@ class Linkage:
         rhs_w = -(db_x * db_x + db_z * db_z)
         ddb_x = (rhs_u * w_z - u_z * rhs_w) * inv_det
         ddb_z = (u_x * rhs_w - rhs_u * w_x) * inv_det
+        return a_x, a_z, u_x, u_z, db_x, db_z, ddb_x, ddb_z
+
+    def solve_sample(self, crank_angle: float, crank_speed: float,
+                     crank_acceleration: float = 0.0) -> tuple[float, ...]:
+        """Solve one sample with plain floats: the live nodes' path, 20x faster than numpy.
+
+        Returns 18 floats: for B, K, Q in turn, position x, z [m], velocity x, z [m/s],
+        acceleration x, z [m/s^2] -- the same formulas as :meth:`solve` (tested equal). The
+        input is assumed finite (the caller has checked it).
+        """
+        a_x, a_z, u_x, u_z, db_x, db_z, ddb_x, ddb_z = self.sample_coefficients(crank_angle)
         omega, epsilon = crank_speed, crank_acceleration
         omega_sq = omega * omega
         b = (a_x + u_x, a_z + u_z, db_x * omega, db_z * omega,
@@ -209,6 +219,16 @@ class Linkage:
         return (*b,
                 k_x + k_gain * b[0], k_z + k_gain * b[1], *(k_gain * v for v in b[2:]),
                 q_x + q_gain * b[0], q_z + q_gain * b[1], *(q_gain * v for v in b[2:]))
+
+    @property
+    def hinge_gains(self) -> dict[str, tuple[float, tuple[float, float]]]:
+        """Per tray hinge, the gain and offset that make it affine in B (eqs. 6-7).
+
+        ``hinge = offset + gain * B``: B itself has gain 1 and offset 0; K and Q move against B,
+        scaled by ``l_kf / l_cf`` and ``l_lq / l_cf``.
+        """
+        (k_gain, q_gain), (k_offset, q_offset) = self._scalar_affine
+        return {'B': (1.0, (0.0, 0.0)), 'K': (k_gain, k_offset), 'Q': (q_gain, q_offset)}
 
     def _solve_block(self, phi, omega, epsilon, out):
         g = self.geometry

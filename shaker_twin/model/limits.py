@@ -38,6 +38,9 @@ LEVEL_NAMES = {OK: 'OK', WARN: 'WARN', ERROR: 'ERROR', STALE: 'STALE'}
 #: What the monitor measures per tray, with the unit it is in.
 QUANTITIES = {'horizontal_g': 'g', 'vertical_g': 'g', 'throw_number': ''}
 _LABELS = {'horizontal_g': 'horizontal', 'vertical_g': 'vertical', 'throw_number': 'throw number'}
+#: What the drive rule measures, with its unit and label.
+DRIVE_QUANTITIES = {'crank_torque': ('N m', 'peak crank torque'),
+                    'drive_power': ('W', 'peak drive power')}
 BOUNDS = ('warn_min', 'warn_max', 'error_min', 'error_max')
 _NO_LIMIT = {'warn_min': 0.0, 'error_min': 0.0, 'warn_max': math.inf, 'error_max': math.inf}
 DEFAULT_BANDS = {
@@ -64,6 +67,18 @@ LIMIT_PARAMETERS: tuple[ParameterSpec, ...] = tuple(
                   'or its speed unknown; otherwise one crank cycle', minimum=0.001),
     ParameterSpec('stale_timeout_s', 0.5, 's', 'a tray with no data for this long is STALE',
                   minimum=0.001),
+) + tuple(
+    # the drive: no limits by default (the masses are examples); the values are reported
+    ParameterSpec(f'limits.drive.{quantity}.{bound}', math.inf, unit,
+                  f'{bound.replace("_", " ")} of the {label} (inf: none)', minimum=0.0)
+    for quantity, (unit, label) in DRIVE_QUANTITIES.items()
+    for bound in ('warn_max', 'error_max')) + (
+    ParameterSpec('limits.drive.crank_torque.hysteresis', 0.01, 'N m',
+                  'how far back below a torque limit the peak must come to leave a level',
+                  minimum=0.0),
+    ParameterSpec('limits.drive.drive_power.hysteresis', 0.5, 'W',
+                  'how far back below a power limit the peak must come to leave a level',
+                  minimum=0.0),
 )
 
 
@@ -102,42 +117,119 @@ class Verdict:
 
 
 class _WindowPeak:
-    """The largest value of a stamped stream over a trailing window (a monotonic deque)."""
+    """The largest value of a stamped stream over a trailing window (a monotonic deque).
+
+    Each value may carry a payload (what else was true at that instant), returned with it.
+    """
 
     def __init__(self):
-        self._queue: deque[tuple[float, float]] = deque()
+        self._queue: deque[tuple[float, float, object]] = deque()
 
-    def add(self, stamp: float, value: float) -> None:
+    def add(self, stamp: float, value: float, payload: object = None) -> None:
         queue = self._queue
         while queue and queue[-1][1] <= value:
             queue.pop()
-        queue.append((stamp, value))
+        queue.append((stamp, value, payload))
 
-    def peak(self, since: float) -> float | None:
+    def peak(self, since: float) -> tuple[float, object] | None:
         queue = self._queue
         while queue and queue[0][0] < since:
             queue.popleft()
-        return queue[0][1] if queue else None
+        return queue[0][1:] if queue else None
 
     def clear(self) -> None:
         self._queue.clear()
 
 
-class TrayRule:
-    """One tray's peak tracking and verdict: feed samples, ask for the verdict."""
+class PeakRule:
+    """Peaks of stamped quantities over a trailing window, judged against bands.
 
-    def __init__(self, tray: str, bands: dict[str, Band], deck_angle: float = 0.0,
-                 hysteresis: float = 0.05):
-        self.tray = tray
+    Feed values with :meth:`add_values`, ask for :meth:`verdict`. ``quantities`` maps each
+    quantity to its unit and its label in messages; ``hysteresis`` is how far back inside a
+    band (in the quantity's unit) a value must come to leave a level.
+    """
+
+    def __init__(self, quantities: dict[str, tuple[str, str]], bands: dict[str, Band],
+                 hysteresis: dict[str, float]):
+        self.quantities = quantities
         self.bands = bands
         self.hysteresis = hysteresis
-        self._normal = (-math.sin(deck_angle), math.cos(deck_angle))
-        self._throw_scale = 1.0 / (STANDARD_GRAVITY * math.cos(deck_angle))
-        self._peaks = {quantity: _WindowPeak() for quantity in QUANTITIES}
-        self._levels = {quantity: OK for quantity in QUANTITIES}
+        self._peaks = {quantity: _WindowPeak() for quantity in quantities}
+        self._levels = {quantity: OK for quantity in quantities}
         self.last_stamp: float | None = None
         self.last_received: float | None = None
         self.samples = 0
+
+    def add_values(self, stamp: float, values: dict[str, tuple[float, object]],
+                   received: float | None = None) -> None:
+        """Feed one sample: ``values`` maps quantities to (value, payload); all finite.
+
+        ``received`` is the clock time of arrival, for staleness (default: the stamp).
+        """
+        if self.last_stamp is not None and stamp < self.last_stamp:
+            # time went backwards (a replay restarted, a driver restarted): start over
+            for peak in self._peaks.values():
+                peak.clear()
+        for quantity, (value, payload) in values.items():
+            self._peaks[quantity].add(stamp, value, payload)
+        self.last_stamp = stamp
+        self.last_received = stamp if received is None else received
+        self.samples += 1
+
+    def peak(self, quantity: str, window: float) -> tuple[float, object] | None:
+        """Return the peak of ``quantity`` and its payload over the trailing ``window``."""
+        if self.last_stamp is None:
+            return None
+        return self._peaks[quantity].peak(self.last_stamp - window)
+
+    def verdict(self, now: float, window: float, stale_timeout: float) -> Verdict:
+        """Return the verdict at clock time ``now`` over the trailing ``window`` [s]."""
+        if self.last_received is None or now - self.last_received > stale_timeout:
+            age = 'no data yet' if self.last_received is None else \
+                f'no data for {now - self.last_received:.1f} s'
+            # fresh data is judged afresh, not held at the level it had before the gap
+            self._levels = {quantity: OK for quantity in self.quantities}
+            return Verdict(STALE, age, {})
+        values = {}
+        for quantity in self.quantities:
+            peak = self.peak(quantity, window)
+            values[quantity] = None if peak is None else peak[0]
+        worst, reasons = OK, []
+        for quantity, value in values.items():
+            if value is None:
+                continue
+            band = self.bands.get(quantity, Band())
+            current = self._levels[quantity]
+            level, why = band.level(value)
+            if level < current:
+                # leaving a level needs the value back inside by the hysteresis
+                held, held_why = band.level(value, self.hysteresis.get(quantity, 0.0))
+                if held > level:
+                    level, why = min(held, current), held_why
+            self._levels[quantity] = level
+            if level > OK:
+                unit, label = self.quantities[quantity]
+                reasons.append(f'{label} {value:.2f}{" " + unit if unit else ""} {why}')
+            worst = max(worst, level)
+        return Verdict(worst, '; '.join(reasons) if reasons else 'within limits', values)
+
+
+class TrayRule(PeakRule):
+    """One tray's peak g-levels and throw number: feed accelerations, ask for the verdict.
+
+    The throw number's payload is the acceleration at its peak, whose direction is the
+    vibration line's (:meth:`vibration_angle`).
+    """
+
+    def __init__(self, tray: str, bands: dict[str, Band], deck_angle: float = 0.0,
+                 hysteresis: float = 0.05):
+        super().__init__({q: (unit, _LABELS[q]) for q, unit in QUANTITIES.items()}, bands,
+                         {quantity: hysteresis for quantity in QUANTITIES})
+        self.tray = tray
+        self.deck_angle = deck_angle
+        self._normal = (-math.sin(deck_angle), math.cos(deck_angle))
+        self._tangent = (math.cos(deck_angle), math.sin(deck_angle))
+        self._throw_scale = 1.0 / (STANDARD_GRAVITY * math.cos(deck_angle))
 
     def add(self, stamp: float, acceleration_x: float, acceleration_z: float,
             received: float | None = None) -> bool:
@@ -148,46 +240,44 @@ class TrayRule:
         if not (math.isfinite(stamp) and math.isfinite(acceleration_x)
                 and math.isfinite(acceleration_z)):
             return False
-        if self.last_stamp is not None and stamp < self.last_stamp:
-            # time went backwards (a replay restarted, a driver restarted): start over
-            for peak in self._peaks.values():
-                peak.clear()
         normal = acceleration_x * self._normal[0] + acceleration_z * self._normal[1]
-        self._peaks['horizontal_g'].add(stamp, abs(acceleration_x) / STANDARD_GRAVITY)
-        self._peaks['vertical_g'].add(stamp, abs(acceleration_z) / STANDARD_GRAVITY)
-        self._peaks['throw_number'].add(stamp, -normal * self._throw_scale)
-        self.last_stamp = stamp
-        self.last_received = stamp if received is None else received
-        self.samples += 1
+        self.add_values(stamp, {
+            'horizontal_g': (abs(acceleration_x) / STANDARD_GRAVITY, None),
+            'vertical_g': (abs(acceleration_z) / STANDARD_GRAVITY, None),
+            'throw_number': (-normal * self._throw_scale, (acceleration_x, acceleration_z))},
+            received)
         return True
 
-    def verdict(self, now: float, window: float, stale_timeout: float) -> Verdict:
-        """Return the tray's verdict at clock time ``now`` over the trailing ``window`` [s]."""
-        if self.last_received is None or now - self.last_received > stale_timeout:
-            age = 'no data yet' if self.last_received is None else \
-                f'no data for {now - self.last_received:.1f} s'
-            # fresh data is judged afresh, not held at the level it had before the gap
-            self._levels = {quantity: OK for quantity in QUANTITIES}
-            return Verdict(STALE, age, {})
-        since = self.last_stamp - window
-        values = {quantity: self._peaks[quantity].peak(since) for quantity in QUANTITIES}
-        worst, reasons = OK, []
-        for quantity, value in values.items():
-            band = self.bands.get(quantity, Band())
-            current = self._levels[quantity]
-            level, why = band.level(value)
-            if level < current:
-                # leaving a level needs the value back inside by the hysteresis
-                held, held_why = band.level(value, self.hysteresis)
-                if held > level:
-                    level, why = min(held, current), held_why
-            self._levels[quantity] = level
-            if level > OK:
-                unit = QUANTITIES[quantity]
-                reasons.append(f'{_LABELS[quantity]} {value:.2f}{" " + unit if unit else ""} '
-                               f'{why}')
-            worst = max(worst, level)
-        return Verdict(worst, '; '.join(reasons) if reasons else 'within limits', values)
+    def vibration_angle(self, window: float) -> float | None:
+        """Return the vibration line's angle from the deck [rad, 0..pi], or None.
+
+        At the throw number's peak the deck is at the top of its stroke and accelerates back
+        down along the line, so the line's upward direction is minus that acceleration.
+        """
+        peak = self.peak('throw_number', window)
+        if peak is None or peak[0] <= 0.0:
+            return None
+        line_x, line_z = -peak[1][0], -peak[1][1]
+        return math.atan2(line_x * self._normal[0] + line_z * self._normal[1],
+                          line_x * self._tangent[0] + line_z * self._tangent[1])
+
+
+class DriveRule(PeakRule):
+    """The drive's peak torque and power magnitude over the window, against bands."""
+
+    def __init__(self, bands: dict[str, Band], hysteresis: dict[str, float]):
+        super().__init__(DRIVE_QUANTITIES, bands, hysteresis)
+
+    def add(self, stamp: float, crank_torque: float, crank_speed: float,
+            received: float | None = None) -> bool:
+        """Feed one torque [N m] with the crank speed [rad/s]; False if unusable."""
+        if not (math.isfinite(stamp) and math.isfinite(crank_torque)
+                and math.isfinite(crank_speed)):
+            return False
+        self.add_values(stamp, {'crank_torque': (abs(crank_torque), None),
+                                'drive_power': (abs(crank_torque * crank_speed), None)},
+                        received)
+        return True
 
 
 def bands_from_parameters(parameters: dict) -> dict[str, dict[str, Band]]:
@@ -195,6 +285,15 @@ def bands_from_parameters(parameters: dict) -> dict[str, dict[str, Band]]:
     return {tray: {quantity: Band(**{bound: float(parameters[f'limits.{tray}.{quantity}.{bound}'])
                                      for bound in BOUNDS})
                    for quantity in QUANTITIES} for tray in TRAYS}
+
+
+def drive_bands_from_parameters(parameters: dict) -> tuple[dict[str, Band], dict[str, float]]:
+    """Return the drive's bands and hystereses the ``limits.drive.*`` parameters describe."""
+    bands = {quantity: Band(warn_max=float(parameters[f'limits.drive.{quantity}.warn_max']),
+                            error_max=float(parameters[f'limits.drive.{quantity}.error_max']))
+             for quantity in DRIVE_QUANTITIES}
+    return bands, {quantity: float(parameters[f'limits.drive.{quantity}.hysteresis'])
+                   for quantity in DRIVE_QUANTITIES}
 
 
 #: The peak window spans this many crank periods, so that one full cycle always lies inside it

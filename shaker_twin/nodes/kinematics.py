@@ -29,7 +29,7 @@ from shaker_twin.model.kinematics import Linkage
 from shaker_twin.model.limits import OK, STALE, WARN
 from shaker_twin.model.schema import ParameterSpec
 from shaker_twin.nodes.messages import (crank_state, diagnostic_array, diagnostic_status,
-                                        linkage_markers, TrayMessageEncoder)
+                                        FrameEncoder, linkage_markers)
 from shaker_twin.nodes.params import declare
 from shaker_twin.nodes.qos import STATUS, STREAM_PUBLISHER, STREAM_SUBSCRIBER
 from shaker_twin.nodes.queued import take_queued
@@ -70,7 +70,7 @@ class KinematicsNode(Node):
                                    reset_after=self._values['crank_reset_after_s'])
         frame_id = self._values['frame_id']
         self._deck_angles = {tray: self._values[f'trays.{tray}.deck_angle'] for tray in TRAYS}
-        self._encoders = [TrayMessageEncoder(frame_id, self._deck_angles[tray]) for tray in TRAYS]
+        self._encoders = [FrameEncoder(frame_id, self._deck_angles[tray]) for tray in TRAYS]
         self._tray_publishers = [
             (self.create_publisher(PoseStamped, f'trays/{tray}/pose', STREAM_PUBLISHER),
              self.create_publisher(TwistStamped, f'trays/{tray}/twist', STREAM_PUBLISHER),

@@ -19,13 +19,12 @@ from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker, MarkerArray
 
 from shaker_twin.bags.cdr import (CRANK_JOINT, crank_state_bytes, deck_quaternion,
-                                  TrayMessageEncoder)
+                                  FrameEncoder)
 from shaker_twin.model.crank_stream import NON_FINITE
 
 __all__ = ['crank_message', 'crank_state', 'crank_state_bytes', 'deck_quaternion',
-           'diagnostic_array', 'diagnostic_status', 'level_byte', 'linkage_markers',
-           'message_class',
-           'seconds_to_stamp', 'stamp_to_seconds', 'TrayMessageEncoder']
+           'diagnostic_array', 'diagnostic_status', 'FrameEncoder', 'level_byte',
+           'linkage_markers', 'message_class', 'seconds_to_stamp', 'stamp_to_seconds']
 #: Why a crank message could not give a sample (besides the stream's own reasons).
 NO_CRANK_JOINT = 'no "crank" joint'
 NO_POSITION = 'no position for the crank'

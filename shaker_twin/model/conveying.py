@@ -1,0 +1,349 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""Material conveying on a vibrating deck: throw number, regime, and conveying speed.
+
+A deck at angle alpha (rising along +x) vibrates along a line at angle beta from the deck
+(measured from the deck's +x direction to the line's upward-pointing direction, 0..pi) with
+amplitude A at frequency f. Material lies on it under gravity g0. The classical figures:
+
+- machine index ``K = A omega**2 / g0``: peak deck acceleration in g;
+- throw number ``Gamma = A omega**2 sin(beta) / (g0 cos(alpha))``: the material leaves the deck
+  when the deck's downward normal acceleration exceeds the normal component of gravity, which
+  happens once Gamma > 1;
+- the regimes: ``rest`` (no relative motion), ``sliding`` (Gamma <= 1 but friction cannot hold
+  the material at some phase), ``throwing`` (one hop per cycle, 1 < Gamma <= sqrt(1 + pi**2)
+  = 3.30) and ``beyond one hop`` (each flight lasts longer than a period).
+
+From the actual hinge motion (:func:`motions_conveying`), A and beta are the half stroke and the
+slope of the hinge path's principal axis, and K and Gamma are the peak acceleration along that
+axis and the peak downward deck-normal acceleration, in g -- what the harmonic formulas above
+give for a sinusoid, and what actually decides lift-off for the linkage's slightly
+non-sinusoidal motion (its upper tray: Gamma 1.19 from the peak against 1.28 from A and beta at
+10 Hz). Gamma is also the monitor's throw number.
+
+Two predictions of the mean conveying speed along the deck (positive towards +x):
+
+- ideal adhesion (VDI 2333): the material sticks to the deck until lift-off at sin(theta) =
+  1/Gamma, flies for a fraction n of a period with
+  ``Gamma**2 = 1 + ((2 pi**2 n**2 + cos 2 pi n - 1) / (2 pi n - sin 2 pi n))**2``, and lands
+  without bounce or slip: ``v = g0 n**2 cos(alpha) (cot(beta) - tan(alpha)) / (2 f)``. Zero
+  when the material is not thrown (it assumes no sliding), undefined beyond one hop.
+- a point mass (after Sloot & Kruyt 1996) driven by the deck's computed motion through rest,
+  slide and flight under Coulomb friction with one coefficient mu (static = kinetic). Landing
+  law: the normal impact is fully plastic (no bounce, as for bulk material), and its impulse
+  P brings at most mu P of tangential impulse, so the slip speed drops by up to mu times the
+  impact's normal speed and never reverses. As mu grows the point mass sticks, stops dead on
+  landing, and tends to the ideal-adhesion speed.
+
+The point-mass speed is not bounded by the ideal one. In the worked case of the tests it rises
+with mu up to about 1: below about 0.6 it is slower than ideal adhesion (the material slips
+back while the deck pushes forward), above that faster (it goes on sliding forward after
+landing, and slides forward just before lift-off while the unloading deck decelerates). Beyond
+mu = 1 it falls back towards the ideal speed from above.
+"""
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+from shaker_twin.model.figures import STANDARD_GRAVITY
+from shaker_twin.model.schema import ParameterSpec
+
+#: Where the one-hop regime ends: the flight lasts a whole period at Gamma = sqrt(1 + pi**2).
+ONE_HOP_LIMIT = math.sqrt(1.0 + math.pi ** 2)
+REST, SLIDING, THROWING, BEYOND_ONE_HOP = 'rest', 'sliding', 'throwing', 'beyond one hop'
+REGIMES = (REST, SLIDING, THROWING, BEYOND_ONE_HOP)
+#: The regime below lift-off when friction is not known (rest or sliding).
+NOT_THROWN = 'not thrown'
+
+#: The point-mass model: steps per cycle, cycles to settle, cycles averaged. Lift-off, landing
+#: and the end of a slide fall on step boundaries, so the error falls with the step: at 1440
+#: steps the speed is typically within 0.5 % (at worst about 2 %, for slow sliding) of 11 520
+#: steps (test_conveying checks the worked case against 5760).
+STEPS_PER_CYCLE = 1440
+SETTLE_CYCLES = 2
+MEASURED_CYCLES = 4
+#: The point mass starts at rest on the deck and settles at a rate set by friction (slowly for
+#: small mu); windows of MEASURED_CYCLES are run until two in a row agree to this relative
+#: tolerance (or 0.1 mm/s), for every case, or until MAX_CYCLES.
+SETTLED_TOLERANCE = 1e-3
+MAX_CYCLES = 200
+
+#: The conveying parameters (shared by every node and command that predicts conveying).
+CONVEYING_PARAMETERS: tuple[ParameterSpec, ...] = (
+    ParameterSpec('conveying.friction', 0.5, '', 'Coulomb friction coefficient of the material '
+                  'on the decks (static = kinetic), for the point-mass model', minimum=0.0,
+                  maximum=100.0),
+)
+
+
+def flight_fraction(throw_number) -> np.ndarray:
+    """Return the one-hop flight time in periods, n, for throw numbers (array or scalar).
+
+    0 where Gamma <= 1 (no flight); NaN beyond :data:`ONE_HOP_LIMIT` (no single hop). Solved by
+    bisection of the VDI 2333 relation, which rises monotonically in n over (0, 1].
+    """
+    gamma = np.atleast_1d(np.asarray(throw_number, dtype=np.float64))
+    target = np.sqrt(np.maximum(gamma * gamma - 1.0, 0.0))
+    low, high = np.zeros_like(gamma), np.ones_like(gamma)
+    for _ in range(60):  # halves the bracket to below 1e-18
+        middle = 0.5 * (low + high)
+        angle = 2.0 * math.pi * middle
+        with np.errstate(invalid='ignore', divide='ignore'):
+            value = (0.5 * angle * angle + np.cos(angle) - 1.0) / (angle - np.sin(angle))
+        # near n = 0 the quotient cancels to nothing; its series there is angle / 4
+        value = np.where(angle < 1e-3, 0.25 * angle, value)
+        below = value < target
+        low = np.where(below, middle, low)
+        high = np.where(below, high, middle)
+    n = 0.5 * (low + high)
+    n = np.where(gamma <= 1.0, 0.0, n)
+    return np.where(gamma > ONE_HOP_LIMIT, np.nan, n)
+
+
+def ideal_speed(throw_number, vibration_angle, deck_angle, frequency_hz) -> np.ndarray:
+    """Return the ideal-adhesion conveying speed [m/s] (VDI 2333), positive towards +x.
+
+    Arrays or scalars, broadcast together; 0 without throw, NaN beyond one hop.
+    """
+    n = flight_fraction(throw_number)
+    deck = np.asarray(deck_angle, dtype=np.float64)
+    return STANDARD_GRAVITY * n * n * np.cos(deck) * (
+        1.0 / np.tan(vibration_angle) - np.tan(deck)) / (2.0 * np.asarray(frequency_hz))
+
+
+def regime(throw_number: float, slides: bool | None = None) -> str:
+    """Return the regime for a throw number and whether friction lets the material slide.
+
+    ``slides`` None (friction not known): :data:`NOT_THROWN` below lift-off.
+    """
+    if throw_number > ONE_HOP_LIMIT:
+        return BEYOND_ONE_HOP
+    if throw_number > 1.0:
+        return THROWING
+    if slides is None:
+        return NOT_THROWN
+    return SLIDING if slides else REST
+
+
+def _slides(tangential: np.ndarray, normal: np.ndarray, deck_angle, friction) -> np.ndarray:
+    # per case: does holding the material at some phase take more friction than mu N gives?
+    g_t = STANDARD_GRAVITY * np.sin(deck_angle)
+    g_n = STANDARD_GRAVITY * np.cos(deck_angle)
+    needed = np.abs(tangential + np.reshape(g_t, (-1, 1)))
+    available = np.reshape(friction, (-1, 1)) * (normal + np.reshape(g_n, (-1, 1)))
+    return np.any(needed > available, axis=1)
+
+
+def simulate_particle(tangential: np.ndarray, normal: np.ndarray, frequency_hz, deck_angle,
+                      friction, steps_per_cycle: int = STEPS_PER_CYCLE,
+                      settle_cycles: int = SETTLE_CYCLES,
+                      measured_cycles: int = MEASURED_CYCLES,
+                      max_cycles: int = MAX_CYCLES) -> tuple[np.ndarray, np.ndarray]:
+    """Run the point-mass model (module doc) for several decks at once.
+
+    ``tangential`` and ``normal`` (cases, M) are the deck's acceleration along and normal to it
+    [m/s^2] at M instants uniform over one period, starting at phase 0; ``frequency_hz``,
+    ``deck_angle`` [rad] and ``friction`` are per case (or scalars). Returns the mean conveying
+    speed along the deck [m/s] and the fraction of time in flight, per case, over the last
+    ``measured_cycles`` once settled (see :data:`SETTLED_TOLERANCE`).
+    """
+    tangential, normal = np.atleast_2d(tangential), np.atleast_2d(normal)
+    cases, samples = tangential.shape
+    # deck acceleration mid-step, resampled to the step grid (periodic linear interpolation)
+    grid = (np.arange(steps_per_cycle) + 0.5) * samples / steps_per_cycle
+    lower = np.floor(grid).astype(int)
+    weight = grid - lower
+    upper = (lower + 1) % samples
+    lower %= samples
+    a_t = tangential[:, lower] * (1.0 - weight) + tangential[:, upper] * weight
+    a_n = normal[:, lower] * (1.0 - weight) + normal[:, upper] * weight
+    shape = (cases,)
+    deck_angle = np.broadcast_to(np.asarray(deck_angle, dtype=np.float64), shape)
+    mu = np.broadcast_to(np.asarray(friction, dtype=np.float64), shape)
+    g_t = STANDARD_GRAVITY * np.sin(deck_angle)
+    g_n = STANDARD_GRAVITY * np.cos(deck_angle)
+    # relative to the deck: push = what makes the material slip back (tangential inertia and
+    # gravity), support = the normal force per unit mass while in contact
+    # rows are steps (contiguous per step), columns cases
+    push = np.ascontiguousarray((-(a_t + g_t[:, None])).T)
+    support = np.ascontiguousarray((a_n + g_n[:, None]).T)
+    dt = 1.0 / (np.broadcast_to(np.asarray(frequency_hz, dtype=np.float64), shape)
+                * steps_per_cycle)
+    push_dt, support_dt = push * dt, support * dt
+    half_support_dt_sq = 0.5 * support_dt * dt
+    friction_dt = mu * np.maximum(support, 0.0) * dt
+    holds_always = np.abs(push) <= mu * np.maximum(support, 0.0)
+    lifts = support < 0.0
+
+    slip = np.zeros(shape)        # tangential speed relative to the deck
+    gap = np.zeros(shape)         # height above the deck (0 in contact)
+    rise = np.zeros(shape)        # normal speed relative to the deck (0 in contact)
+    flying = np.zeros(shape, dtype=bool)
+    travel = np.zeros(shape)
+    airborne_steps = np.zeros(shape)
+    previous = np.full(shape, np.nan)
+    # each case keeps the window it settled in, so its result does not depend on the others
+    speed_settled, airborne_settled = np.full(shape, np.nan), np.full(shape, np.nan)
+    settled = np.zeros(shape, dtype=bool)
+    window = measured_cycles * steps_per_cycle
+    settle = settle_cycles * steps_per_cycle
+    windows = max(1, (max_cycles - settle_cycles) // measured_cycles)
+    for step in range(settle + windows * window + 1):
+        if step >= settle and (step - settle) % window == 0:
+            if step > settle:
+                speed = travel / (window * dt)
+                now = ~settled & (np.abs(speed - previous)
+                                  <= SETTLED_TOLERANCE * np.abs(speed) + 1e-4)
+                if step == settle + windows * window:
+                    now = ~settled  # out of cycles: the last window is what there is
+                speed_settled[now] = speed[now]
+                airborne_settled[now] = airborne_steps[now] / window
+                settled |= now
+                if settled.all():
+                    break
+                previous = speed
+            travel[:] = 0.0
+            airborne_steps[:] = 0.0
+        row = step % steps_per_cycle
+        flying |= lifts[row]
+        # flight: free under gravity relative to the accelerating deck
+        gap_next = gap + rise * dt - half_support_dt_sq[row]
+        rise_next = rise - support_dt[row]
+        # contact: stick while friction can hold, otherwise slide against friction
+        moving = slip != 0.0
+        direction = np.sign(np.where(moving, slip, push[row]))
+        slip_contact = slip + push_dt[row] - direction * friction_dt[row]
+        stops = (slip_contact * direction < 0.0) | (holds_always[row] & ~moving)
+        slip_contact[stops] = 0.0
+        slip_next = np.where(flying, slip + push_dt[row], slip_contact)
+        # landing: plastic normal impact; its impulse checks the slip by up to mu times it
+        lands = flying & (gap_next <= 0.0)
+        if lands.any():
+            checked = np.maximum(np.abs(slip_next) - mu * np.abs(rise_next), 0.0)
+            slip_next = np.where(lands, np.sign(slip_next) * checked, slip_next)
+        travel += (slip + slip_next) * (0.5 * dt)
+        airborne_steps += flying
+        flying &= ~lands
+        gap = np.where(flying, gap_next, 0.0)
+        rise = np.where(flying, rise_next, 0.0)
+        slip = slip_next
+    return speed_settled, airborne_settled
+
+
+@dataclass(frozen=True)
+class Conveying:
+    """A tray's conveying figures at one crank frequency (angles in degrees).
+
+    ``ideal_speed`` and ``particle_speed`` [m/s] are positive towards +x along the deck;
+    ``ideal_speed`` is None beyond one hop. ``particle_flight_fraction`` is the share of time
+    the point mass is airborne (compare with ``flight_fraction``, the ideal one-hop n).
+    """
+
+    frequency_hz: float
+    amplitude: float
+    vibration_angle: float
+    machine_index: float
+    throw_number: float
+    regime: str
+    flight_fraction: float | None
+    ideal_speed: float | None
+    particle_speed: float
+    particle_flight_fraction: float
+
+    def as_dict(self) -> dict:
+        """Return the figures as plain Python values."""
+        return dict(self.__dict__)
+
+
+def _optional(value: float) -> float | None:
+    return None if math.isnan(value) else float(value)
+
+
+@dataclass(frozen=True)
+class DeckMotion:
+    """A deck's periodic motion over one turn, at samples uniform in crank angle from phase 0.
+
+    ``position`` (M, 2) is the path [m] (x, z), ``unit_acceleration`` (M, 2) the acceleration
+    at a crank speed of 1 rad/s (at omega it is omega**2 times this, exactly, at constant
+    speed), ``deck_angle`` the deck's inclination [rad].
+    """
+
+    position: np.ndarray
+    unit_acceleration: np.ndarray
+    deck_angle: float = 0.0
+
+
+def motions_conveying(motions: list[DeckMotion], frequencies,
+                      friction: float) -> list[list[Conveying]]:
+    """Return, per deck motion, its conveying figures at each constant crank frequency.
+
+    One point-mass run covers every motion and frequency (its cost is per step, not per case).
+    """
+    frequencies = np.atleast_1d(np.asarray(frequencies, dtype=np.float64))
+    omega_sq = (2.0 * math.pi * frequencies) ** 2
+    figures, tangential, normal, deck_angles = [], [], [], []
+    for motion in motions:
+        alpha = motion.deck_angle
+        centred = motion.position - motion.position.mean(axis=0)
+        eigenvalues, eigenvectors = np.linalg.eigh(centred.T @ centred)
+        line = eigenvectors[:, np.argmax(eigenvalues)]
+        if line[1] < 0.0 or (line[1] == 0.0 and line[0] < 0.0):
+            line = -line  # the upward-pointing direction
+        tangent = np.array([math.cos(alpha), math.sin(alpha)])
+        deck_normal = np.array([-math.sin(alpha), math.cos(alpha)])
+        unit_tangential = motion.unit_acceleration @ tangent
+        unit_normal = motion.unit_acceleration @ deck_normal
+        figures.append((
+            0.5 * float(np.ptp(centred @ line)),
+            math.atan2(float(deck_normal @ line), float(tangent @ line)),
+            omega_sq * float(np.max(np.abs(motion.unit_acceleration @ line))) / STANDARD_GRAVITY,
+            omega_sq * float(np.max(-unit_normal)) / (STANDARD_GRAVITY * math.cos(alpha))))
+        tangential.append(omega_sq[:, None] * unit_tangential[None, :])
+        normal.append(omega_sq[:, None] * unit_normal[None, :])
+        deck_angles.append(np.full(frequencies.shape, alpha))
+    deck_angles = np.concatenate(deck_angles)
+    tangential, normal = np.concatenate(tangential), np.concatenate(normal)
+    slides = _slides(tangential, normal, deck_angles, friction)
+    particle, airborne = simulate_particle(tangential, normal, np.tile(frequencies, len(motions)),
+                                           deck_angles, friction)
+    results = []
+    for index, (amplitude, vibration_angle, machine_index, throw_number) in enumerate(figures):
+        cases = slice(index * len(frequencies), (index + 1) * len(frequencies))
+        n = flight_fraction(throw_number)
+        speed = ideal_speed(throw_number, vibration_angle, motions[index].deck_angle,
+                            frequencies)
+        results.append([
+            Conveying(float(f), amplitude, math.degrees(vibration_angle), float(k), float(gamma),
+                      regime(float(gamma), bool(slide)), _optional(fraction), _optional(v),
+                      float(p), float(air))
+            for f, k, gamma, slide, fraction, v, p, air in zip(
+                frequencies, machine_index, throw_number, slides[cases], n, speed,
+                particle[cases], airborne[cases])])
+    return results
+
+
+def harmonic_motion(amplitude: float, vibration_angle: float, deck_angle: float = 0.0,
+                    samples: int = 3600) -> DeckMotion:
+    """Return a sinusoidal deck motion of ``amplitude`` [m] along a line.
+
+    The line is at ``vibration_angle`` from the deck [rad]; for checks against the classical
+    formulas and for decks driven by other means than this linkage.
+    """
+    phase = np.linspace(0.0, 2.0 * math.pi, samples, endpoint=False)
+    direction = np.array([math.cos(deck_angle + vibration_angle),
+                          math.sin(deck_angle + vibration_angle)])
+    position = amplitude * np.sin(phase)[:, None] * direction
+    return DeckMotion(position, -position, deck_angle)
+
+
+def harmonic_conveying(amplitude: float, frequency_hz: float, vibration_angle: float,
+                       deck_angle: float = 0.0, friction: float = 0.5) -> Conveying:
+    """Return the conveying figures of a sinusoidal deck motion (angles in radians).
+
+    Here K and Gamma are exactly ``A omega**2 / g0`` and ``K sin(beta) / cos(alpha)``.
+    """
+    motion = harmonic_motion(amplitude, vibration_angle, deck_angle)
+    return motions_conveying([motion], frequency_hz, friction)[0][0]

@@ -1,0 +1,153 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""Material conveying: the worked case, regime boundaries, trends, and the point-mass model."""
+
+import math
+
+import numpy as np
+import pytest
+
+from shaker_twin.model.conveying import (BEYOND_ONE_HOP, DeckMotion, flight_fraction,
+                                         harmonic_conveying, harmonic_motion, ideal_speed,
+                                         motions_conveying, NOT_THROWN, ONE_HOP_LIMIT, regime,
+                                         REST, simulate_particle, SLIDING, THROWING)
+from shaker_twin.model.figures import cycle_figures, STANDARD_GRAVITY
+from shaker_twin.model.geometry import Geometry, TRAYS
+from shaker_twin.model.kinematics import Linkage
+
+# the worked case: horizontal deck, A = 7.9 mm, f = 10 Hz, beta = 24 deg
+AMPLITUDE, FREQUENCY, BETA = 0.0079, 10.0, math.radians(24.0)
+
+
+def _gamma_of(n):
+    angle = 2 * math.pi * n
+    return math.sqrt(1 + ((0.5 * angle ** 2 + math.cos(angle) - 1) / (angle - math.sin(angle)))
+                     ** 2)
+
+
+def _frequency_for(gamma, amplitude=AMPLITUDE, beta=BETA):
+    return math.sqrt(gamma * STANDARD_GRAVITY / (amplitude * math.sin(beta))) / (2 * math.pi)
+
+
+def test_the_worked_case():
+    point = harmonic_conveying(AMPLITUDE, FREQUENCY, BETA, friction=0.5)
+    assert point.machine_index == pytest.approx(3.180, abs=5e-4)
+    assert point.throw_number == pytest.approx(1.2935, abs=5e-5)
+    assert point.flight_fraction == pytest.approx(0.4534, abs=5e-5)
+    assert point.ideal_speed == pytest.approx(0.2264, abs=5e-5)
+    assert point.regime == THROWING
+    assert 0.0 < point.particle_speed < point.ideal_speed
+    # the point mass flies for the ideal one-hop fraction (lift-off does not depend on mu)
+    assert point.particle_flight_fraction == pytest.approx(point.flight_fraction, abs=2e-3)
+
+
+def test_flight_fraction_inverts_the_vdi_relation():
+    for n in (0.01, 0.2, 0.4534, 0.7, 0.95, 1.0):
+        assert flight_fraction(_gamma_of(n))[0] == pytest.approx(n, abs=1e-9)
+    assert flight_fraction([0.5, 1.0])[0] == 0.0 and flight_fraction(1.0)[0] == 0.0
+    assert math.isnan(flight_fraction(ONE_HOP_LIMIT + 1e-9)[0])
+    assert flight_fraction(ONE_HOP_LIMIT)[0] == pytest.approx(1.0, abs=1e-9)
+    assert ONE_HOP_LIMIT == pytest.approx(3.30, abs=5e-3)
+
+
+def test_regimes_follow_the_throw_number():
+    # near lift-off the normal force vanishes and nothing holds the material: rest needs a
+    # throw number well below 1 and enough friction
+    assert harmonic_conveying(AMPLITUDE, _frequency_for(0.5), BETA, friction=50.0).regime == REST
+    assert harmonic_conveying(AMPLITUDE, _frequency_for(0.5), BETA, friction=0.5).regime == \
+        SLIDING
+    below, above = _frequency_for(0.999), _frequency_for(1.001)
+    not_thrown = harmonic_conveying(AMPLITUDE, below, BETA, friction=0.5)
+    thrown = harmonic_conveying(AMPLITUDE, above, BETA, friction=0.5)
+    assert not_thrown.particle_flight_fraction == 0.0 and not_thrown.ideal_speed == 0.0
+    assert thrown.regime == THROWING and thrown.particle_flight_fraction > 0.0
+    assert harmonic_conveying(AMPLITUDE, _frequency_for(3.29), BETA).regime == THROWING
+    beyond = harmonic_conveying(AMPLITUDE, _frequency_for(3.31), BETA)
+    assert beyond.regime == BEYOND_ONE_HOP and beyond.ideal_speed is None
+    # flights longer than a period: the point mass is airborne nearly all the time
+    assert beyond.particle_flight_fraction > 0.95
+    assert regime(0.9) == NOT_THROWN and regime(0.9, True) == SLIDING
+
+
+def test_speed_rises_with_frequency_through_the_one_hop_regime():
+    frequencies = np.linspace(_frequency_for(1.05), _frequency_for(3.25), 12)
+    points = motions_conveying([harmonic_motion(AMPLITUDE, BETA)], frequencies, 0.5)[0]
+    ideal = [p.ideal_speed for p in points]
+    particle = [p.particle_speed for p in points]
+    assert np.all(np.diff(ideal) > 0) and np.all(np.diff(particle) > 0)
+
+
+def test_speed_rises_with_friction_below_the_ideal_then_overtakes_it():
+    motion = harmonic_motion(AMPLITUDE, BETA)
+    omega_sq = (2 * math.pi * FREQUENCY) ** 2
+    frictions = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 0.7, 1.0, 1e4])
+    # one run, a friction per case
+    speeds, _ = simulate_particle(
+        np.tile(omega_sq * motion.unit_acceleration[:, 0], (len(frictions), 1)),
+        np.tile(omega_sq * motion.unit_acceleration[:, 1], (len(frictions), 1)),
+        FREQUENCY, 0.0, frictions)
+    assert speeds[4] == motions_conveying([motion], FREQUENCY, 0.5)[0][0].particle_speed
+    ideal = harmonic_conveying(AMPLITUDE, FREQUENCY, BETA).ideal_speed
+    assert np.all(np.diff(speeds[:7]) > 0)
+    # documented in shaker_twin.model.conveying: up to about 0.6 the point mass is slower than
+    # ideal adhesion, above it faster, and a very high friction sticks and tends to it
+    assert speeds[4] < ideal < speeds[5]
+    assert speeds[7] == pytest.approx(ideal, rel=2e-3)
+
+
+def test_the_point_mass_converges_with_the_step():
+    motion = harmonic_motion(AMPLITUDE, BETA)
+    omega_sq = (2 * math.pi * FREQUENCY) ** 2
+    tangential = omega_sq * motion.unit_acceleration[:, 0]
+    normal = omega_sq * motion.unit_acceleration[:, 1]
+    coarse, _ = simulate_particle(tangential, normal, FREQUENCY, 0.0, 0.5)
+    fine, _ = simulate_particle(tangential, normal, FREQUENCY, 0.0, 0.5, steps_per_cycle=5760)
+    assert coarse[0] == pytest.approx(fine[0], rel=0.01)
+
+
+def test_an_inclined_deck_uses_the_normal_and_the_slope():
+    alpha = 0.1
+    point = harmonic_conveying(AMPLITUDE, FREQUENCY, BETA, deck_angle=alpha)
+    assert point.throw_number == pytest.approx(point.machine_index * math.sin(BETA)
+                                               / math.cos(alpha), rel=1e-12)
+    n = flight_fraction(point.throw_number)[0]
+    assert point.ideal_speed == pytest.approx(
+        STANDARD_GRAVITY * n * n * math.cos(alpha) * (1 / math.tan(BETA) - math.tan(alpha))
+        / (2 * FREQUENCY), rel=1e-12)
+    assert point.vibration_angle == pytest.approx(24.0)
+    # uphill conveying is slower than on the flat
+    assert point.particle_speed < harmonic_conveying(AMPLITUDE, FREQUENCY, BETA).particle_speed
+
+
+def test_backwards_vibration_conveys_towards_minus_x():
+    forward = harmonic_conveying(AMPLITUDE, FREQUENCY, BETA)
+    backward = harmonic_conveying(AMPLITUDE, FREQUENCY, math.pi - BETA)
+    assert backward.ideal_speed == pytest.approx(-forward.ideal_speed, rel=1e-12)
+    assert backward.particle_speed == pytest.approx(-forward.particle_speed, rel=1e-9)
+
+
+def test_the_linkage_trays_use_their_actual_motion():
+    linkage = Linkage(Geometry.paper())
+    phi = np.linspace(0.0, 2 * math.pi, 3600, endpoint=False)
+    unit = linkage.solve(phi, 1.0)
+    motions = [DeckMotion(unit.tray(t).position, unit.tray(t).acceleration) for t in TRAYS]
+    points = dict(zip(TRAYS, (p[0] for p in motions_conveying(motions, 10.0, 0.5))))
+    figures = cycle_figures(linkage, 10.0)
+    for tray in TRAYS:
+        point = points[tray]
+        # the throw number is the monitor's (peak downward normal acceleration), the angle the
+        # path's slope, the amplitude half the stroke along it
+        assert point.throw_number == pytest.approx(figures[tray].throw_number, rel=1e-12)
+        assert point.vibration_angle == pytest.approx(figures[tray].path_slope, abs=1e-9)
+        assert point.amplitude == pytest.approx(math.hypot(*figures[tray].amplitude), rel=2e-3)
+    # the upper tray's asymmetric vertical motion throws less than a sinusoid of its stroke
+    upper = points['upper']
+    harmonic = harmonic_conveying(upper.amplitude, 10.0, math.radians(upper.vibration_angle))
+    assert upper.regime == THROWING and upper.throw_number < harmonic.throw_number
+    assert points['lower'].regime in (REST, SLIDING)
+
+
+def test_ideal_speed_is_zero_without_throw_and_broadcasts():
+    speeds = ideal_speed([0.5, 1.2935], BETA, 0.0, FREQUENCY)
+    assert speeds[0] == 0.0 and speeds[1] == pytest.approx(0.2264, abs=5e-5)
