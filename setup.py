@@ -21,11 +21,12 @@ CONSOLE_SCRIPTS = [
     'validate = shaker_twin.cli.validate:main',
     'rig_sim = shaker_twin.cli.rig_sim:main',
     'figures = shaker_twin.cli.figures:main',
+    'sweep = shaker_twin.cli.sweep:main',
 ]
 
 setup(
     name=PACKAGE,
-    version='0.1.0',
+    version='0.2.0',
     packages=find_packages(exclude=['test', 'test.*', 'benchmarks']),
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),

@@ -21,13 +21,23 @@
       x_l: 0.1382      # fixed upper-guide pivot L
       y_l: 0.1627
       branch: lower    # solution of eq. (4): lower reproduces the paper, upper is the other
-    trays:
+    trays:                   # masses: EXAMPLE values with load (the paper gives none)
       lower:
         deck_angle: 0.0      # rad, rising along +x; the attitude in each pose
+        mass: 6.0            # kg
       intermediate:
         deck_angle: 0.0
+        mass: 4.0
       upper:
         deck_angle: 0.0
+        mass: 2.0
+    links:                   # uniform slender rods; 0 leaves a link out of the dynamics
+      connecting_rod: {mass: 0.0}    # kg, AB
+      rocker: {mass: 0.0}            # kg, C-F-K
+      upper_guide: {mass: 0.0}       # kg, LQ
+      crank: {inertia: 0.0}          # kg m^2, crank, rotor and flywheel about O
+    conveying:
+      friction: 0.5          # Coulomb coefficient of the material on the decks (point mass)
 
 crank_driver:
   ros__parameters:
@@ -63,3 +73,6 @@ monitor:
         horizontal_g: {warn_max: 4.0, error_max: 6.0}
         vertical_g: {warn_max: 2.0, error_max: 3.0}
         throw_number: {warn_min: 1.0}
+      drive:                 # no torque or power limits by default (the masses are examples)
+        crank_torque: {hysteresis: 0.01}     # N m; add warn_max / error_max for your drive
+        drive_power: {hysteresis: 0.5}       # W

@@ -12,7 +12,8 @@ import pytest
 from shaker_twin.model.geometry import Geometry, TRAYS
 from shaker_twin.model.kinematics import Linkage
 from shaker_twin.model.limits import (Band, bands_from_parameters, CYCLE_MARGIN, cycle_window,
-                                      ERROR, LIMIT_PARAMETERS, OK, STALE, TrayRule, WARN)
+                                      DriveRule, ERROR, LIMIT_PARAMETERS, OK, STALE, TrayRule,
+                                      WARN)
 from shaker_twin.model.schema import values_from
 
 BANDS = bands_from_parameters(values_from(LIMIT_PARAMETERS, {}))
@@ -95,3 +96,29 @@ def test_non_finite_samples_are_refused_and_time_going_back_starts_over():
 
 def test_every_tray_has_bands():
     assert set(BANDS) == set(TRAYS)
+
+
+def test_the_vibration_line_is_the_principal_axis_of_the_accelerations():
+    rule, _ = _run(10.0, 'upper')
+    window = cycle_window(2 * math.pi * 10.0, 1.0)
+    # over the 1.25 cycles of the window: within 0.1 deg of the path slope (24.02)
+    assert math.degrees(rule.vibration_angle(window)) == pytest.approx(24.02, abs=0.1)
+    inclined, _ = _run(10.0, 'upper', rule=TrayRule('upper', BANDS['upper'], deck_angle=0.1))
+    assert inclined.vibration_angle(window) == pytest.approx(rule.vibration_angle(window) - 0.1)
+    assert TrayRule('upper', BANDS['upper']).vibration_angle(window) is None
+
+
+def test_the_drive_rule_judges_peak_torque_and_power():
+    rule = DriveRule({'crank_torque': Band(warn_max=1.0, error_max=2.0),
+                      'drive_power': Band(warn_max=100.0)},
+                     {'crank_torque': 0.1, 'drive_power': 1.0})
+    omega = 2 * math.pi * 10
+    levels = []
+    for step, torque in enumerate([0.5, -1.5, 0.95, 0.85, -2.5]):
+        assert rule.add(step * 1.0, torque, omega)
+        levels.append(rule.verdict(step * 1.0, 0.5, 10.0))
+    assert [v.level for v in levels] == [OK, WARN, WARN, OK, ERROR]
+    assert levels[1].values == {'crank_torque': 1.5, 'drive_power': pytest.approx(1.5 * omega)}
+    assert levels[1].message.startswith('peak crank torque 1.50 N m above the warn limit 1.00')
+    assert 'peak drive power 94.25 W' not in levels[1].message  # under its own limit
+    assert not rule.add(9.0, math.nan, omega)

@@ -11,7 +11,7 @@ import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped
+from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped, WrenchStamped
 from graph import init_rclpy, Probe, Processes, shutdown_rclpy, stamp_ns
 import numpy as np
 import psutil
@@ -20,7 +20,10 @@ from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 from sensor_msgs.msg import JointState
 
+from shaker_twin.model.conveying import ideal_speed
 from shaker_twin.model.crank_stream import CrankStream
+from shaker_twin.model.dynamics import drive_cycle, DriveModel, MassModel
+from shaker_twin.model.figures import cycle_figures
 from shaker_twin.model.geometry import Geometry, TRAYS
 from shaker_twin.model.kinematics import Linkage
 from shaker_twin.nodes.messages import crank_message, message_class, seconds_to_stamp
@@ -73,6 +76,8 @@ def test_tray_outputs_equal_the_model_at_every_crank_stamp(processes, probe):
     outputs = {(tray, kind): probe.record(f'trays/{tray}/{kind}', message_type)
                for tray in TRAYS for kind, message_type in (
                    ('pose', PoseStamped), ('twist', TwistStamped), ('accel', AccelStamped))}
+    for kind in ('crank_wrench', 'frame_wrench'):
+        outputs[('drive', kind)] = probe.record(f'drive/{kind}', WrenchStamped)
     assert probe.spin_until(lambda: all(r.raw for r in outputs.values()) and crank.raw, 20.0), \
         processes.output('kinematics')
     probe.spin_for(0.5)
@@ -90,6 +95,7 @@ def test_tray_outputs_equal_the_model_at_every_crank_stamp(processes, probe):
         assert len(inside) > 1500
     # the values are the pure model's, fed with the same samples and the same estimator
     linkage, stream = Linkage(Geometry.paper()), CrankStream(0.02, 0.1)
+    drive = DriveModel(linkage, MassModel())
     origin = crank_stamps[0]
     # compare once the node's estimator window (20 ms) holds the same samples as ours: the
     # node's first sample is at or before the first output seen on any topic
@@ -99,8 +105,10 @@ def test_tray_outputs_equal_the_model_at_every_crank_stamp(processes, probe):
     for message, stamp in zip(crank_messages, crank_stamps):
         sample = stream.accept((stamp - origin) * 1e-9, message.position[0], message.velocity[0])
         if stamp > compare_from:
-            expected[stamp] = linkage.solve_sample(sample.angle, sample.speed,
-                                                   sample.acceleration)
+            expected[stamp] = (*linkage.solve_sample(sample.angle, sample.speed,
+                                                     sample.acceleration),
+                               *drive.loads_sample(sample.angle, sample.speed,
+                                                   sample.acceleration))
     compared = 0
     for index, tray in enumerate(TRAYS):
         for message in outputs[(tray, 'accel')].messages():
@@ -118,6 +126,23 @@ def test_tray_outputs_equal_the_model_at_every_crank_stamp(processes, probe):
                 values[6 * index:6 * index + 2], abs=1e-15)
             assert message.header.frame_id == 'machine_frame'
     assert compared > 3 * 1500
+    # the drive's loads: torque driving the crank and the frame's shaking force and moment,
+    # planar moments (x towards z) being -y
+    compared = 0
+    for crank_wrench, frame_wrench in zip(outputs[('drive', 'crank_wrench')].messages(),
+                                          outputs[('drive', 'frame_wrench')].messages()):
+        assert stamp_ns(crank_wrench) == stamp_ns(frame_wrench)
+        values = expected.get(stamp_ns(crank_wrench))
+        if values is None:
+            continue
+        torque, _, force_x, force_z, moment = values[18:]
+        np.testing.assert_allclose(
+            [crank_wrench.wrench.torque.y, frame_wrench.wrench.force.x,
+             frame_wrench.wrench.force.z, frame_wrench.wrench.torque.y],
+            [-torque, force_x, force_z, -moment], rtol=1e-12, atol=1e-12)
+        assert crank_wrench.wrench.force.x == 0.0 and frame_wrench.wrench.force.y == 0.0
+        compared += 1
+    assert compared > 1500
 
 
 def test_a_frequency_change_ramps_and_bad_values_are_refused(processes, probe):
@@ -160,7 +185,7 @@ def _levels_of(diagnostics, tray):
 def test_diagnostics_follow_the_speed_and_go_stale(processes, probe):
     processes.node('crank_driver', '-p', 'ramp_time_s:=0.3')
     processes.node('kinematics')
-    processes.node('monitor')
+    processes.node('monitor', '-p', 'limits.drive.crank_torque.warn_max:=0.3')
     diagnostics = probe.record('/diagnostics', DiagnosticArray)
 
     def upper_is(level, hold=0.0):
@@ -183,6 +208,25 @@ def test_diagnostics_follow_the_speed_and_go_stale(processes, probe):
     values = {v.key: v.value for v in message.values}
     assert float(values['peak_horizontal_g']) == pytest.approx(2.891, abs=0.01)
     assert message.hardware_id == 'shaker_twin/upper_tray'
+    # what the motion means for the material, at the model's figures for 10 Hz
+    figures = cycle_figures(Linkage(Geometry.paper()), 10.0)['upper']
+    assert values['regime'] == 'throwing'
+    assert float(values['throw_number']) == pytest.approx(figures.throw_number, abs=0.01)
+    assert float(values['vibration_angle_deg']) == pytest.approx(figures.path_slope, abs=0.5)
+    assert float(values['ideal_conveying_speed_mps']) == pytest.approx(
+        float(ideal_speed(figures.throw_number, math.radians(figures.path_slope), 0.0, 10.0)[0]),
+        rel=0.05)
+    # the drive: its peaks, and the torque limit the test set
+    drive_statuses = [s for m in diagnostics.messages() for s in m.status
+                      if s.name == 'monitor: drive']
+    assert drive_statuses and drive_statuses[-1].hardware_id == 'shaker_twin/drive'
+    drive_values = {v.key: v.value for v in drive_statuses[-1].values}
+    cycle = drive_cycle(DriveModel(Linkage(Geometry.paper()), MassModel()), 10.0)
+    assert float(drive_values['peak_crank_torque_nm']) == pytest.approx(cycle.peak_torque,
+                                                                        rel=0.02)
+    assert float(drive_values['peak_drive_power_w']) == pytest.approx(cycle.peak_power, rel=0.02)
+    assert ord(drive_statuses[-1].level) == 1
+    assert 'peak crank torque' in drive_statuses[-1].message
     processes.stop('crank_driver')
     assert probe.spin_until(lambda: all(_levels_of(diagnostics, tray)[-1:] == [3]
                                         for tray in TRAYS), 5.0)
@@ -315,8 +359,8 @@ def test_record_the_twin_then_validate_the_bag(processes, tmp_path):
     bag = tmp_path / 'twin_bag'
     recorder = processes.command('record', sys.executable, '-m', 'shaker_twin.cli.record',
                                  '-o', str(bag))
-    # the twin's 12 topics (kinematics also reports its input on /diagnostics)
-    assert processes.wait_for_output('record', 'on 12 topics', 30.0), processes.output('record')
+    # the twin's 14 topics (kinematics also reports its input on /diagnostics)
+    assert processes.wait_for_output('record', 'on 14 topics', 30.0), processes.output('record')
     time.sleep(2.0)
     # SIGTERM, as a service manager stops it: the bag must still be complete
     assert processes.stop('record', signal.SIGTERM, timeout=15.0) == 0, \
@@ -407,7 +451,7 @@ def test_a_killed_recorders_bag_is_repaired(processes, tmp_path):
     processes.node('kinematics')
     bag = tmp_path / 'killed'
     processes.command('record', sys.executable, '-m', 'shaker_twin.cli.record', '-o', str(bag))
-    assert processes.wait_for_output('record', 'on 12 topics', 30.0), processes.output('record')
+    assert processes.wait_for_output('record', 'on 14 topics', 30.0), processes.output('record')
     time.sleep(3.0)
     assert processes.stop('record', signal.SIGKILL) == -signal.SIGKILL
     assert not (bag / 'metadata.yaml').exists()

@@ -9,7 +9,9 @@ from pathlib import Path
 import pytest
 
 from shaker_twin.cli.common import linkage_from_params_file
+from shaker_twin.model.conveying import CONVEYING_PARAMETERS
 from shaker_twin.model.drive import DRIVE_PARAMETERS
+from shaker_twin.model.dynamics import DYNAMICS_PARAMETERS
 from shaker_twin.model.errors import GeometryError
 from shaker_twin.model.geometry import Geometry, GEOMETRY_PARAMETERS, TRAY_PARAMETERS
 from shaker_twin.model.limits import LIMIT_PARAMETERS
@@ -21,7 +23,8 @@ SHIPPED = Path(__file__).resolve().parent.parent / 'config' / 'shaker_twin.yaml'
 
 NODE_SCHEMAS = {
     'crank_driver': DRIVE_PARAMETERS,
-    'kinematics': (*GEOMETRY_PARAMETERS, *TRAY_PARAMETERS, *KINEMATICS_PARAMETERS),
+    'kinematics': (*GEOMETRY_PARAMETERS, *TRAY_PARAMETERS, *DYNAMICS_PARAMETERS,
+                   *KINEMATICS_PARAMETERS),
     'monitor': (*TRAY_PARAMETERS, *LIMIT_PARAMETERS),
 }
 
@@ -35,10 +38,11 @@ def _unlimited(spec):
 def test_shipped_yaml_holds_exactly_the_schema_defaults(node):
     parameters = load_parameters(SHIPPED, node)
     schema = {spec.name: spec for spec in NODE_SCHEMAS[node]}
-    geometry_and_decks = {s.name for s in (*GEOMETRY_PARAMETERS, *TRAY_PARAMETERS)}
+    shared = {s.name for s in (*GEOMETRY_PARAMETERS, *TRAY_PARAMETERS, *DYNAMICS_PARAMETERS,
+                               *CONVEYING_PARAMETERS)}
     for name, value in parameters.items():
-        if name in geometry_and_decks and name not in schema:
-            continue  # /** gives every node the geometry; this one does not use it
+        if name in shared and name not in schema:
+            continue  # /** gives every node the machine; this one does not use all of it
         assert name in schema, f'{node}: {name} in the YAML is no parameter of the node'
         default = schema[name].default
         assert value == default and type(value) is type(default), name

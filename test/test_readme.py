@@ -49,14 +49,18 @@ def _node_row(spec):
 
 
 def test_node_parameter_tables_are_the_schemas():
+    from shaker_twin.model.conveying import CONVEYING_PARAMETERS
     from shaker_twin.model.drive import DRIVE_PARAMETERS
-    from shaker_twin.model.geometry import TRAY_PARAMETERS
+    from shaker_twin.model.dynamics import DYNAMICS_PARAMETERS
+    from shaker_twin.model.geometry import TRAY_PARAMETERS, TRAYS
     from shaker_twin.model.limits import LIMIT_PARAMETERS
     from shaker_twin.nodes.kinematics import KINEMATICS_PARAMETERS
-    bands = [s for s in LIMIT_PARAMETERS if s.name.startswith('limits.')
-             and s.name != 'limits.hysteresis']
+    # the trays' bands are in the band table (test_band_table_is_the_default_bands)
+    bands = [s for s in LIMIT_PARAMETERS if s.name.split('.')[:2] in
+             [['limits', tray] for tray in TRAYS]]
     documented = [s for s in (*DRIVE_PARAMETERS, *KINEMATICS_PARAMETERS, *TRAY_PARAMETERS,
-                              *LIMIT_PARAMETERS) if s not in bands]
+                              *DYNAMICS_PARAMETERS, *CONVEYING_PARAMETERS, *LIMIT_PARAMETERS)
+                  if s not in bands]
     missing = [_node_row(s) for s in documented if _node_row(s) not in README]
     assert not missing, '\n'.join(missing)
 

@@ -21,9 +21,14 @@ from shaker_twin.params_file import default_params_file, load_parameters, Params
 #: Exit codes of every command: 0 success, 1 a check failed, 2 unusable input.
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_USAGE = 0, 1, 2
 
+
+class CommandError(ValueError):
+    """A command line that cannot be carried out; the message says what to change."""
+
+
 #: The errors that mean the user gave something wrong; anything else is a bug and keeps its
 #: traceback.
-USER_ERRORS = (ModelError, ParamsFileError, BagError)
+USER_ERRORS = (ModelError, ParamsFileError, BagError, CommandError)
 
 
 def run_command(prog: str, body: Callable[[Sequence[str] | None], int],
@@ -34,15 +39,15 @@ def run_command(prog: str, body: Callable[[Sequence[str] | None], int],
     except USER_ERRORS as error:
         print(f'{prog}: error: {error}', file=sys.stderr)
         return EXIT_USAGE
+    except BrokenPipeError:
+        # Output piped into head and closed: not an error of ours; keep Python quiet at exit.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_OK
     except OSError as error:
         # a file or folder the user named cannot be read or written
         where = f': {error.filename}' if error.filename else ''
         print(f'{prog}: error: {error.strerror or error}{where}', file=sys.stderr)
         return EXIT_USAGE
-    except BrokenPipeError:
-        # Output piped into head and closed: not an error of ours; keep Python quiet at exit.
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return EXIT_OK
 
 
 def resolve_params_file(path: str | os.PathLike | None) -> Path:

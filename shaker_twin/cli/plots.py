@@ -1,32 +1,36 @@
 # Copyright 2026 shaker_twin maintainers
 # Licensed under the Apache License, Version 2.0 (see package.xml).
 
-"""PNG figures for ``validate --plots``, in the manner of the paper's Figs. 3 and 4.
+"""PNG figures of ``validate --plots`` and ``sweep --plot``, drawn without a display.
 
-``motion.png``: displacement about the mean, velocity and acceleration of the three hinges over
-the last half second of the recording; ``trajectories.png``: each hinge's path in the x-z
-plane; ``measured_<tray>.png``: the model's and the accelerometer's acceleration, overlaid.
-Drawn with matplotlib (the ``plots`` extra), without a display.
+``validate``, in the manner of the paper's Figs. 3 and 4: ``motion.png``, displacement about
+the mean, velocity and acceleration of the three hinges over the last half second of the
+recording; ``trajectories.png``, each hinge's path in the x-z plane; ``measured_<tray>.png``,
+the model's and the accelerometer's acceleration, overlaid. ``sweep``: g-levels, throw number,
+conveying speed and drive loads against crank frequency, with the monitor's bands. Drawn with
+matplotlib (the ``plots`` extra).
 """
 
 from pathlib import Path
 
 import numpy as np
 
-from shaker_twin.bags.errors import BagError
+from shaker_twin.cli.common import CommandError
+from shaker_twin.model.conveying import ONE_HOP_LIMIT
 from shaker_twin.model.geometry import TRAY_HINGES, TRAYS
+from shaker_twin.model.limits import ERROR, WARN
 
 WINDOW_S = 0.5
 
 
-def _pyplot():
+def _pyplot(option: str):
     try:
         import matplotlib
         matplotlib.use('Agg')
         from matplotlib import pyplot
     except ImportError:
-        raise BagError('--plots needs matplotlib: pip install matplotlib (the plots '
-                       'extra)') from None
+        raise CommandError(f'{option} needs matplotlib: pip install matplotlib (the plots '
+                           'extra)') from None
     return pyplot
 
 
@@ -37,7 +41,7 @@ def write_plots(folder: str | Path, seconds: np.ndarray, motion, measured: dict)
     (position, velocity, acceleration), each (N, 2), at them;
     ``measured`` maps a tray to (times [s], model acceleration (N, 2), measured (N, 3)).
     """
-    pyplot = _pyplot()
+    pyplot = _pyplot('--plots')
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     last = seconds >= seconds[-1] - WINDOW_S
@@ -96,3 +100,82 @@ def write_plots(folder: str | Path, seconds: np.ndarray, motion, measured: dict)
         figure.savefig(written[-1], dpi=110)
         pyplot.close(figure)
     return written
+
+
+_LEVEL_COLOURS = {WARN: '#ffe9a8', ERROR: '#f6b3b3'}
+
+
+def write_sweep_plot(path: str | Path, sweep, tray_bands: dict) -> Path:
+    """Write the sweep's figure to ``path`` (PNG) and return it.
+
+    Rows: peak horizontal and vertical g per tray, with each tray's warn (dashed) and error
+    (dotted) limits; throw number with lift-off (1) and the end of one hop (3.30); conveying
+    speed, point mass (solid) and ideal adhesion (dashed); the drive's peak torque and power.
+    The background is shaded where the monitor would warn (yellow) or err (red), and green
+    over the recommended window.
+    """
+    pyplot = _pyplot('--plot')
+    points = sweep.points
+    frequencies = np.array([p.frequency_hz for p in points])
+    figure, axes = pyplot.subplots(5, 1, figsize=(10, 13), sharex=True)
+    colours = dict(zip(TRAYS, ('tab:blue', 'tab:orange', 'tab:green')))
+    step = np.diff(frequencies).min() if len(frequencies) > 1 else 1.0
+    for axis in axes:
+        for point in points:
+            if point.level in _LEVEL_COLOURS:
+                axis.axvspan(point.frequency_hz - step / 2, point.frequency_hz + step / 2,
+                             color=_LEVEL_COLOURS[point.level], linewidth=0, zorder=0)
+        window = sweep.recommended_window()
+        if window:
+            axis.axvspan(window[0] - step / 2, window[1] + step / 2, color='#c9efc9',
+                         linewidth=0, zorder=0)
+        axis.grid(True, alpha=0.3)
+    for row, (quantity, label) in enumerate((('horizontal_g', 'peak horizontal [g]'),
+                                             ('vertical_g', 'peak vertical [g]'))):
+        for tray in TRAYS:
+            values = [getattr(p.trays[tray], f'peak_{quantity}') for p in points]
+            axes[row].plot(frequencies, values, color=colours[tray], label=tray)
+            band = tray_bands.get(tray, {}).get(quantity)
+            for limit, style in ((getattr(band, 'warn_max', np.inf), '--'),
+                                 (getattr(band, 'error_max', np.inf), ':')):
+                if np.isfinite(limit):
+                    axes[row].axhline(limit, color=colours[tray], linestyle=style, linewidth=1)
+        axes[row].set_ylabel(label)
+    axes[0].legend(loc='upper left', fontsize=8)
+    for tray in TRAYS:
+        axes[2].plot(frequencies, [p.trays[tray].conveying.throw_number for p in points],
+                     color=colours[tray], label=tray)
+        minimum = getattr(tray_bands.get(tray, {}).get('throw_number'), 'warn_min', 0.0)
+        if minimum > 0.0:
+            axes[2].axhline(minimum, color=colours[tray], linestyle='--', linewidth=1)
+        conveying = [p.trays[tray].conveying for p in points]
+        axes[3].plot(frequencies, [c.particle_speed for c in conveying], color=colours[tray],
+                     label=f'{tray}, point mass')
+        axes[3].plot(frequencies, [np.nan if c.ideal_speed is None else c.ideal_speed
+                                   for c in conveying], color=colours[tray], linestyle='--',
+                     label=f'{tray}, ideal adhesion')
+    for level, text in ((1.0, 'lift-off'), (ONE_HOP_LIMIT, 'one hop ends')):
+        axes[2].axhline(level, color='grey', linewidth=1)
+        axes[2].annotate(text, (frequencies[0], level), fontsize=8, color='grey',
+                         xytext=(2, 2), textcoords='offset points')
+    axes[2].set_ylabel('throw number')
+    axes[3].set_ylabel('conveying speed [m/s]')
+    axes[3].legend(loc='upper left', fontsize=7, ncol=3)
+    axes[4].plot(frequencies, [p.drive.peak_torque for p in points], color='black',
+                 label='peak torque')
+    axes[4].set_ylabel('peak crank torque [N m]')
+    power = axes[4].twinx()
+    power.plot(frequencies, [p.drive.peak_power for p in points], color='tab:red',
+               label='peak power')
+    power.set_ylabel('peak drive power [W]', color='tab:red')
+    axes[4].set_xlabel('crank frequency [Hz]')
+    window = sweep.recommended_window()
+    title = 'no frequency keeps every tray inside its bands' if window is None else \
+        f'recommended window {window[0]:g}-{window[1]:g} Hz (green)'
+    figure.suptitle(f'Operating-point sweep: {title}; yellow WARN, red ERROR')
+    figure.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(path, dpi=100)
+    pyplot.close(figure)
+    return path

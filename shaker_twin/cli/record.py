@@ -37,7 +37,7 @@ PROG = 'record'
 #: The twin's own topics, recorded when none are named.
 TWIN_TOPICS = ['crank/joint_state', *(f'trays/{tray}/{kind}' for tray in TRAYS
                                       for kind in ('pose', 'twist', 'accel')),
-               'linkage/markers', '/diagnostics']
+               'drive/crank_wrench', 'drive/frame_wrench', 'linkage/markers', '/diagnostics']
 DISCOVERY_PERIOD_S = 0.5
 RECORDER_DEPTH = 10000
 

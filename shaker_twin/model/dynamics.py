@@ -219,8 +219,13 @@ class DriveModel:
         Crank torque [N m], drive power [W], shaking force x, z [N], shaking moment about O
         [N m].
         """
-        terms = self._terms(self.linkage.sample_coefficients(crank_angle))
-        return self._compose(terms, crank_speed, crank_acceleration)
+        return self.sample_loads(self.linkage.sample_coefficients(crank_angle), crank_speed,
+                                 crank_acceleration)
+
+    def sample_loads(self, coefficients: tuple[float, ...], crank_speed: float,
+                     crank_acceleration: float = 0.0) -> tuple[float, float, float, float, float]:
+        """Return :meth:`loads_sample`'s floats from :meth:`Linkage.sample_coefficients`."""
+        return self._compose(self._terms(coefficients), crank_speed, crank_acceleration)
 
     def loads(self, crank_angle, crank_speed, crank_acceleration=0.0) -> 'DriveLoads':
         """Return the loads for crank samples (scalars or 1-D arrays, broadcast together)."""

@@ -210,7 +210,17 @@ class Linkage:
         acceleration x, z [m/s^2] -- the same formulas as :meth:`solve` (tested equal). The
         input is assumed finite (the caller has checked it).
         """
-        a_x, a_z, u_x, u_z, db_x, db_z, ddb_x, ddb_z = self.sample_coefficients(crank_angle)
+        return self.sample_motion(self.sample_coefficients(crank_angle), crank_speed,
+                                  crank_acceleration)
+
+    def sample_motion(self, coefficients: tuple[float, ...], crank_speed: float,
+                      crank_acceleration: float = 0.0) -> tuple[float, ...]:
+        """Return :meth:`solve_sample`'s 18 floats from :meth:`sample_coefficients`' values.
+
+        For a caller that needs the coefficients too (the live drive loads), without solving
+        the linkage twice.
+        """
+        a_x, a_z, u_x, u_z, db_x, db_z, ddb_x, ddb_z = coefficients
         omega, epsilon = crank_speed, crank_acceleration
         omega_sq = omega * omega
         b = (a_x + u_x, a_z + u_z, db_x * omega, db_z * omega,

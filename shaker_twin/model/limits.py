@@ -117,25 +117,22 @@ class Verdict:
 
 
 class _WindowPeak:
-    """The largest value of a stamped stream over a trailing window (a monotonic deque).
-
-    Each value may carry a payload (what else was true at that instant), returned with it.
-    """
+    """The largest value of a stamped stream over a trailing window (a monotonic deque)."""
 
     def __init__(self):
-        self._queue: deque[tuple[float, float, object]] = deque()
+        self._queue: deque[tuple[float, float]] = deque()
 
-    def add(self, stamp: float, value: float, payload: object = None) -> None:
+    def add(self, stamp: float, value: float) -> None:
         queue = self._queue
         while queue and queue[-1][1] <= value:
             queue.pop()
-        queue.append((stamp, value, payload))
+        queue.append((stamp, value))
 
-    def peak(self, since: float) -> tuple[float, object] | None:
+    def peak(self, since: float) -> float | None:
         queue = self._queue
         while queue and queue[0][0] < since:
             queue.popleft()
-        return queue[0][1:] if queue else None
+        return queue[0][1] if queue else None
 
     def clear(self) -> None:
         self._queue.clear()
@@ -160,24 +157,28 @@ class PeakRule:
         self.last_received: float | None = None
         self.samples = 0
 
-    def add_values(self, stamp: float, values: dict[str, tuple[float, object]],
+    def add_values(self, stamp: float, values: dict[str, float],
                    received: float | None = None) -> None:
-        """Feed one sample: ``values`` maps quantities to (value, payload); all finite.
+        """Feed one sample: ``values`` maps quantities to finite values.
 
         ``received`` is the clock time of arrival, for staleness (default: the stamp).
         """
         if self.last_stamp is not None and stamp < self.last_stamp:
             # time went backwards (a replay restarted, a driver restarted): start over
-            for peak in self._peaks.values():
-                peak.clear()
-        for quantity, (value, payload) in values.items():
-            self._peaks[quantity].add(stamp, value, payload)
+            self.restart()
+        for quantity, value in values.items():
+            self._peaks[quantity].add(stamp, value)
         self.last_stamp = stamp
         self.last_received = stamp if received is None else received
         self.samples += 1
 
-    def peak(self, quantity: str, window: float) -> tuple[float, object] | None:
-        """Return the peak of ``quantity`` and its payload over the trailing ``window``."""
+    def restart(self) -> None:
+        """Forget the samples so far (time went back)."""
+        for peak in self._peaks.values():
+            peak.clear()
+
+    def peak(self, quantity: str, window: float) -> float | None:
+        """Return the peak of ``quantity`` over the trailing ``window`` [s], or None."""
         if self.last_stamp is None:
             return None
         return self._peaks[quantity].peak(self.last_stamp - window)
@@ -190,10 +191,7 @@ class PeakRule:
             # fresh data is judged afresh, not held at the level it had before the gap
             self._levels = {quantity: OK for quantity in self.quantities}
             return Verdict(STALE, age, {})
-        values = {}
-        for quantity in self.quantities:
-            peak = self.peak(quantity, window)
-            values[quantity] = None if peak is None else peak[0]
+        values = {quantity: self.peak(quantity, window) for quantity in self.quantities}
         worst, reasons = OK, []
         for quantity, value in values.items():
             if value is None:
@@ -214,11 +212,15 @@ class PeakRule:
         return Verdict(worst, '; '.join(reasons) if reasons else 'within limits', values)
 
 
+#: How much acceleration history a tray rule keeps for the vibration line [s].
+VIBRATION_HORIZON_S = 1.0
+
+
 class TrayRule(PeakRule):
     """One tray's peak g-levels and throw number: feed accelerations, ask for the verdict.
 
-    The throw number's payload is the acceleration at its peak, whose direction is the
-    vibration line's (:meth:`vibration_angle`).
+    It also keeps the last :data:`VIBRATION_HORIZON_S` of accelerations, whose principal axis
+    is the vibration line (:meth:`vibration_angle`).
     """
 
     def __init__(self, tray: str, bands: dict[str, Band], deck_angle: float = 0.0,
@@ -230,6 +232,7 @@ class TrayRule(PeakRule):
         self._normal = (-math.sin(deck_angle), math.cos(deck_angle))
         self._tangent = (math.cos(deck_angle), math.sin(deck_angle))
         self._throw_scale = 1.0 / (STANDARD_GRAVITY * math.cos(deck_angle))
+        self._recent: deque[tuple[float, float, float]] = deque()
 
     def add(self, stamp: float, acceleration_x: float, acceleration_z: float,
             received: float | None = None) -> bool:
@@ -241,23 +244,44 @@ class TrayRule(PeakRule):
                 and math.isfinite(acceleration_z)):
             return False
         normal = acceleration_x * self._normal[0] + acceleration_z * self._normal[1]
-        self.add_values(stamp, {
-            'horizontal_g': (abs(acceleration_x) / STANDARD_GRAVITY, None),
-            'vertical_g': (abs(acceleration_z) / STANDARD_GRAVITY, None),
-            'throw_number': (-normal * self._throw_scale, (acceleration_x, acceleration_z))},
-            received)
+        self.add_values(stamp, {'horizontal_g': abs(acceleration_x) / STANDARD_GRAVITY,
+                                'vertical_g': abs(acceleration_z) / STANDARD_GRAVITY,
+                                'throw_number': -normal * self._throw_scale}, received)
+        recent = self._recent
+        recent.append((stamp, acceleration_x, acceleration_z))
+        while recent[0][0] < stamp - VIBRATION_HORIZON_S:
+            recent.popleft()
         return True
+
+    def restart(self) -> None:
+        """Forget the samples so far (time went back)."""
+        super().restart()
+        self._recent.clear()
 
     def vibration_angle(self, window: float) -> float | None:
         """Return the vibration line's angle from the deck [rad, 0..pi], or None.
 
-        At the throw number's peak the deck is at the top of its stroke and accelerates back
-        down along the line, so the line's upward direction is minus that acceleration.
+        The line is the principal axis of the accelerations over the trailing ``window`` (at
+        most :data:`VIBRATION_HORIZON_S`), the same as the path's for a sinusoid (for the
+        linkage's hinges within 0.02 deg), taken in its upward-pointing sense.
         """
-        peak = self.peak('throw_number', window)
-        if peak is None or peak[0] <= 0.0:
+        if self.last_stamp is None:
             return None
-        line_x, line_z = -peak[1][0], -peak[1][1]
+        samples = [(x, z) for stamp, x, z in self._recent if stamp >= self.last_stamp - window]
+        if len(samples) < 3:
+            return None
+        count = len(samples)
+        mean_x = sum(x for x, _ in samples) / count
+        mean_z = sum(z for _, z in samples) / count
+        spread_xx = sum((x - mean_x) ** 2 for x, _ in samples)
+        spread_zz = sum((z - mean_z) ** 2 for _, z in samples)
+        spread_xz = sum((x - mean_x) * (z - mean_z) for x, z in samples)
+        if spread_xx + spread_zz == 0.0:
+            return None
+        axis = 0.5 * math.atan2(2.0 * spread_xz, spread_xx - spread_zz)
+        line_x, line_z = math.cos(axis), math.sin(axis)
+        if line_z < 0.0 or (line_z == 0.0 and line_x < 0.0):
+            line_x, line_z = -line_x, -line_z
         return math.atan2(line_x * self._normal[0] + line_z * self._normal[1],
                           line_x * self._tangent[0] + line_z * self._tangent[1])
 
@@ -274,9 +298,8 @@ class DriveRule(PeakRule):
         if not (math.isfinite(stamp) and math.isfinite(crank_torque)
                 and math.isfinite(crank_speed)):
             return False
-        self.add_values(stamp, {'crank_torque': (abs(crank_torque), None),
-                                'drive_power': (abs(crank_torque * crank_speed), None)},
-                        received)
+        self.add_values(stamp, {'crank_torque': abs(crank_torque),
+                                'drive_power': abs(crank_torque * crank_speed)}, received)
         return True
 
 

@@ -4,8 +4,10 @@
 """``kinematics``: crank state in, tray poses, twists and accelerations out.
 
 For every usable sample on ``crank/joint_state`` it publishes ``trays/<tray>/pose``, ``twist``
-and ``accel`` for the three trays, stamped with the sample's own stamp and computed by the pure
-model (:meth:`Linkage.solve_sample`); the angular acceleration comes from the stream
+and ``accel`` for the three trays, and the drive's loads (:mod:`shaker_twin.model.dynamics`):
+``drive/crank_wrench`` (the torque driving the crank) and ``drive/frame_wrench`` (the shaking
+force and moment on the frame at O), all stamped with the sample's own stamp and computed by the
+pure model; the angular acceleration comes from the stream
 (:class:`shaker_twin.model.crank_stream.CrankStream`). ``linkage/markers`` shows the mechanism
 at ``marker_rate_hz``. Unusable samples are dropped, counted and reported (a throttled warning,
 and the ``kinematics: crank input`` status on ``/diagnostics``); nothing non-finite is ever
@@ -17,12 +19,13 @@ import math
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped
+from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped, WrenchStamped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
 from shaker_twin.model.crank_stream import CrankStream
+from shaker_twin.model.dynamics import DriveModel, DYNAMICS_PARAMETERS, MassModel
 from shaker_twin.model.geometry import (Geometry, GEOMETRY_PARAMETERS, TRAY_HINGES,
                                         TRAY_PARAMETERS, TRAYS)
 from shaker_twin.model.kinematics import Linkage
@@ -58,13 +61,15 @@ KINEMATICS_PARAMETERS: tuple[ParameterSpec, ...] = (
 
 
 class KinematicsNode(Node):
-    """The twin's kinematics: one crank sample in, nine tray messages out."""
+    """The twin's kinematics: one crank sample in, nine tray and two drive messages out."""
 
     def __init__(self, **kwargs):
         super().__init__(NAME, **kwargs)
         geometry_values = declare(self, GEOMETRY_PARAMETERS)
-        self._values = declare(self, (*TRAY_PARAMETERS, *KINEMATICS_PARAMETERS))
+        self._values = declare(self, (*TRAY_PARAMETERS, *DYNAMICS_PARAMETERS,
+                                      *KINEMATICS_PARAMETERS))
         self._linkage = Linkage(Geometry.from_parameters(geometry_values))
+        self._drive = DriveModel(self._linkage, MassModel.from_parameters(self._values))
         self._stream = CrankStream(self._values['crank_acceleration_window_s'],
                                    self._values['crank_max_gap_s'],
                                    reset_after=self._values['crank_reset_after_s'])
@@ -76,6 +81,11 @@ class KinematicsNode(Node):
              self.create_publisher(TwistStamped, f'trays/{tray}/twist', STREAM_PUBLISHER),
              self.create_publisher(AccelStamped, f'trays/{tray}/accel', STREAM_PUBLISHER))
             for tray in TRAYS]
+        self._wrench_encoder = FrameEncoder(frame_id)
+        self._crank_wrench = self.create_publisher(WrenchStamped, 'drive/crank_wrench',
+                                                   STREAM_PUBLISHER)
+        self._frame_wrench = self.create_publisher(WrenchStamped, 'drive/frame_wrench',
+                                                   STREAM_PUBLISHER)
         self._origin_ns: int | None = None
         self._latest = None
         self.received = 0
@@ -124,8 +134,11 @@ class KinematicsNode(Node):
         if self._stream.resets != resets:
             self.get_logger().warning('crank stamps jumped back: the clock restarted, '
                                       'starting the stream again')
-        values = self._linkage.solve_sample(sample.angle, sample.speed, sample.acceleration)
-        if not all(math.isfinite(value) for value in values):
+        coefficients = self._linkage.sample_coefficients(sample.angle)
+        values = self._linkage.sample_motion(coefficients, sample.speed, sample.acceleration)
+        torque, _, force_x, force_z, moment = self._drive.sample_loads(
+            coefficients, sample.speed, sample.acceleration)
+        if not all(math.isfinite(value) for value in (*values, torque, force_x, force_z, moment)):
             self._drop(NON_FINITE_RESULT)
             return
         sec, nanosec = stamp.sec, stamp.nanosec
@@ -135,6 +148,9 @@ class KinematicsNode(Node):
             pose.publish(encoder.pose(sec, nanosec, x, z))
             twist.publish(encoder.twist(sec, nanosec, vx, vz))
             accel.publish(encoder.accel(sec, nanosec, ax, az))
+        self._crank_wrench.publish(self._wrench_encoder.wrench(sec, nanosec, 0.0, 0.0, torque))
+        self._frame_wrench.publish(self._wrench_encoder.wrench(sec, nanosec, force_x, force_z,
+                                                               moment))
         self.published += 1
         self._latest = (stamp, sample.angle)
 

@@ -8,19 +8,28 @@ hysteresis, STALE after ``stale_timeout_s`` without data); this node only feeds 
 publishes what they say: about once a second, and at once when a tray's level changes (levels
 are evaluated every :data:`CHECK_PERIOD`). Every time it uses is the node clock's, so it follows
 ``/clock`` under ``use_sim_time``.
+
+Each tray's status also carries what its motion means for the material
+(:mod:`shaker_twin.model.conveying`): the vibration angle (the direction of the acceleration at
+the throw number's peak), the regime, and the ideal-adhesion conveying speed at the crank's
+frequency. Once ``drive/crank_wrench`` has been heard, a ``monitor: drive`` status judges the
+peak crank torque and drive power (torque times the latest crank speed) against
+``limits.drive.*``; a monitor watching only a rig's trays publishes none.
 """
 
 import math
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import AccelStamped
+from geometry_msgs.msg import AccelStamped, WrenchStamped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
+from shaker_twin.model.conveying import ideal_speed, ONE_HOP_LIMIT, regime
 from shaker_twin.model.geometry import TRAY_PARAMETERS, TRAYS
-from shaker_twin.model.limits import (bands_from_parameters, cycle_window, LIMIT_PARAMETERS,
-                                      OK, TrayRule)
+from shaker_twin.model.limits import (bands_from_parameters, cycle_window,
+                                      drive_bands_from_parameters, DriveRule, LIMIT_PARAMETERS,
+                                      OK, PeakRule, TrayRule)
 from shaker_twin.nodes.messages import (crank_state, diagnostic_array, diagnostic_status,
                                         stamp_to_seconds)
 from shaker_twin.nodes.params import declare
@@ -47,6 +56,7 @@ class MonitorNode(Node):
         self._rules = {tray: TrayRule(tray, bands[tray],
                                       self._values[f'trays.{tray}.deck_angle'],
                                       self._values['limits.hysteresis']) for tray in TRAYS}
+        self._drive_rule = DriveRule(*drive_bands_from_parameters(self._values))
         self._verdicts = {}
         self._crank_speed: float | None = None
         self._last_published = -math.inf
@@ -58,6 +68,8 @@ class MonitorNode(Node):
                 lambda message, tray=tray: self._on_accel(tray, message), STREAM_SUBSCRIBER)
         self._crank_subscription = self.create_subscription(
             JointState, 'crank/joint_state', self._on_crank, STREAM_SUBSCRIBER)
+        self._wrench_subscription = self.create_subscription(
+            WrenchStamped, 'drive/crank_wrench', self._on_wrench, STREAM_SUBSCRIBER)
         self.create_timer(CHECK_PERIOD, self._check)
 
     def _now(self) -> float:
@@ -79,17 +91,34 @@ class MonitorNode(Node):
                 self.get_logger().warning(f'{tray} tray: dropped a non-finite acceleration',
                                           throttle_duration_sec=1.0)
 
-    def _evaluate(self, tray: str) -> bool:
-        """Update the tray's verdict; publish at once if its level changed."""
-        verdict = self._rules[tray].verdict(
+    def _on_wrench(self, message: WrenchStamped) -> None:
+        now = self._now()
+        for queued in (message, *take_queued(self._wrench_subscription, DRAIN_LIMIT)):
+            # the torque driving the crank is a planar moment from x towards z: -y
+            if self._crank_speed is None or not self._drive_rule.add(
+                    stamp_to_seconds(queued.header.stamp), -queued.wrench.torque.y,
+                    self._crank_speed, received=now):
+                self.get_logger().warning('drive: dropped a crank torque (non-finite, or no '
+                                          'crank speed yet)', throttle_duration_sec=1.0)
+
+    def _subjects(self) -> dict[str, tuple[PeakRule, str]]:
+        # what is judged: every tray, and the drive once it has been heard
+        subjects = {tray: (rule, f'{tray} tray') for tray, rule in self._rules.items()}
+        if self._drive_rule.samples:
+            subjects['drive'] = (self._drive_rule, 'drive')
+        return subjects
+
+    def _evaluate(self, subject: str, rule: PeakRule, label: str) -> bool:
+        """Update the subject's verdict; publish at once if its level changed."""
+        verdict = rule.verdict(
             self._now(), cycle_window(self._crank_speed, self._values['window_s']),
             self._values['stale_timeout_s'])
-        previous = self._verdicts.get(tray)
-        self._verdicts[tray] = verdict
+        previous = self._verdicts.get(subject)
+        self._verdicts[subject] = verdict
         if previous is not None and previous.level == verdict.level:
             return False
         before = 'none' if previous is None else previous.level_name
-        change = f'{tray} tray: {before} -> {verdict.level_name}: {verdict.message}'
+        change = f'{label}: {before} -> {verdict.level_name}: {verdict.message}'
         # rclpy wants one severity per call site; waiting for the first data is no fault
         if verdict.level == OK or previous is None:
             self.get_logger().info(change)
@@ -100,30 +129,52 @@ class MonitorNode(Node):
 
     def _check(self) -> None:
         changed = False
-        for tray in TRAYS:
-            changed |= self._evaluate(tray)
+        for subject, (rule, label) in self._subjects().items():
+            changed |= self._evaluate(subject, rule, label)
         if not changed and self._now() - self._last_published >= PUBLISH_PERIOD:
             self._publish()
 
     def _publish(self) -> None:
         now = self.get_clock().now()
         window = cycle_window(self._crank_speed, self._values['window_s'])
+        frequency = None if self._crank_speed is None else self._crank_speed / (2 * math.pi)
         statuses = []
-        for tray in TRAYS:
-            verdict = self._verdicts.get(tray)
+        for subject, (rule, label) in self._subjects().items():
+            verdict = self._verdicts.get(subject)
             if verdict is None:
                 continue
-            rule = self._rules[tray]
-            values = {'peak_horizontal_g': verdict.values.get('horizontal_g'),
-                      'peak_vertical_g': verdict.values.get('vertical_g'),
-                      'throw_number': verdict.values.get('throw_number'),
-                      'window_s': window, 'samples': rule.samples,
-                      'crank_frequency_hz': None if self._crank_speed is None
-                      else self._crank_speed / (2.0 * math.pi)}
-            statuses.append(diagnostic_status(f'{NAME}: {tray} tray', f'shaker_twin/{tray}_tray',
+            if subject == 'drive':
+                values = {'peak_crank_torque_nm': verdict.values.get('crank_torque'),
+                          'peak_drive_power_w': verdict.values.get('drive_power')}
+            else:
+                values = {'peak_horizontal_g': verdict.values.get('horizontal_g'),
+                          'peak_vertical_g': verdict.values.get('vertical_g'),
+                          'throw_number': verdict.values.get('throw_number'),
+                          **self._conveying(rule, verdict.values.get('throw_number'),
+                                            None if frequency is None else abs(frequency),
+                                            window)}
+            values.update({'window_s': window, 'samples': rule.samples,
+                           'crank_frequency_hz': frequency})
+            hardware = 'drive' if subject == 'drive' else f'{subject}_tray'
+            statuses.append(diagnostic_status(f'{NAME}: {label}', f'shaker_twin/{hardware}',
                                               verdict.level, verdict.message, values))
         self._publisher.publish(diagnostic_array(now.to_msg(), statuses))
         self._last_published = now.nanoseconds * 1e-9
+
+    @staticmethod
+    def _conveying(rule: TrayRule, throw_number: float | None, frequency: float | None,
+                   window: float) -> dict[str, object]:
+        """Return the tray's vibration angle, regime and ideal-adhesion speed, where known."""
+        angle = rule.vibration_angle(window)
+        if throw_number is None:
+            return {}
+        values = {'regime': regime(throw_number),
+                  'vibration_angle_deg': None if angle is None else math.degrees(angle)}
+        speed = None
+        if angle is not None and frequency and throw_number <= ONE_HOP_LIMIT:
+            speed = float(ideal_speed(throw_number, angle, rule.deck_angle, frequency)[0])
+        values['ideal_conveying_speed_mps'] = speed
+        return values
 
 
 def main(args=None) -> int:

@@ -1,0 +1,158 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""``sweep``: every operating point over a range of crank frequencies, and where to run.
+
+For each frequency, per tray: peak horizontal and vertical g, throw number, regime and the
+predicted conveying speed (point mass, and ideal adhesion in the JSON and the plot); for the
+drive: peak torque and power. Levels use the monitor's bands from the parameters file; the
+recommended window is the widest run of frequencies where everything is OK. The model is
+:mod:`shaker_twin.model.sweep`.
+"""
+
+import argparse
+import json
+import math
+import sys
+import time
+from typing import Sequence
+
+from shaker_twin.cli.common import (CommandError, EXIT_OK, linkage_from_params_file,
+                                    resolve_params_file, run_command)
+from shaker_twin.model.conveying import BEYOND_ONE_HOP, CONVEYING_PARAMETERS, REST, SLIDING, \
+    THROWING
+from shaker_twin.model.dynamics import DriveModel, DynamicsError, MassModel
+from shaker_twin.model.geometry import TRAY_PARAMETERS, TRAYS
+from shaker_twin.model.limits import (bands_from_parameters, drive_bands_from_parameters,
+                                      LEVEL_NAMES, LIMIT_PARAMETERS)
+from shaker_twin.model.schema import values_from
+from shaker_twin.model.sweep import frequency_grid, sweep, SweepModel
+from shaker_twin.params_file import load_parameters, ParamsFileError
+
+PROG = 'sweep'
+REGIME_CODES = {REST: 'R', SLIDING: 'S', THROWING: 'T', BEYOND_ONE_HOP: 'B'}
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog=PROG, description='Sweep the crank frequency: g-levels, throw number, regime and '
+        "conveying speed per tray, the drive's torque and power, the monitor's verdict, and "
+        'the recommended window of frequencies.')
+    parser.add_argument('--from', dest='start', type=float, default=4.0, metavar='HZ',
+                        help='lowest crank frequency (default: %(default)s)')
+    parser.add_argument('--to', dest='stop', type=float, default=20.0, metavar='HZ',
+                        help='highest crank frequency (default: %(default)s)')
+    parser.add_argument('--step', type=float, default=0.25, metavar='HZ',
+                        help='frequency step (default: %(default)s)')
+    parser.add_argument('--plot', metavar='FILE.png', help='write the sweep as a PNG figure')
+    parser.add_argument('--json', metavar='FILE', help='write every figure, SI units, as JSON')
+    parser.add_argument('--params-file', metavar='FILE',
+                        help='ros__parameters YAML: geometry, decks, masses, friction and the '
+                        "monitor's bands (default: the package's config/shaker_twin.yaml)")
+    parser.add_argument('--friction', type=float, metavar='MU',
+                        help='friction coefficient of the material (default: conveying.friction '
+                        'from the parameters file)')
+    return parser
+
+
+def sweep_model(params_file, friction: float | None = None) -> SweepModel:
+    """Return the sweep model the parameters file describes (default: the package's).
+
+    Raises an error naming the file and the parameter when a value cannot be used.
+    """
+    path = resolve_params_file(params_file)
+    linkage = linkage_from_params_file(path)
+    machine = load_parameters(path, 'kinematics')
+    try:
+        masses = MassModel.from_parameters(machine)
+        values = values_from((*TRAY_PARAMETERS, *CONVEYING_PARAMETERS), machine)
+        limits = values_from((*TRAY_PARAMETERS, *LIMIT_PARAMETERS),
+                             load_parameters(path, 'monitor'))
+        if friction is not None:
+            values['conveying.friction'] = CONVEYING_PARAMETERS[0].accept(friction)
+    except DynamicsError as error:
+        raise DynamicsError(f'{path}: {error}') from None
+    except ValueError as error:
+        raise ParamsFileError(f'{path}: {error}') from None
+    drive_bands, _ = drive_bands_from_parameters(limits)
+    return SweepModel(DriveModel(linkage, masses),
+                      {tray: values[f'trays.{tray}.deck_angle'] for tray in TRAYS},
+                      values['conveying.friction'], bands_from_parameters(limits), drive_bands)
+
+
+def _table(result) -> list[str]:
+    window = result.recommended_window()
+    tray_header = f'{"h g":>6s}{"v g":>6s}{"throw":>7s}{"":2s}{"m/s":>7s}'
+    lines = [f'{"":>8s} |' + ' |'.join(f'{tray + " tray":^29s}' for tray in TRAYS)
+             + f' | {"drive":^14s} |',
+             f'{"f [Hz]":>8s} |' + ' |'.join(f' {tray_header}' for _ in TRAYS)
+             + f' | {"T N m":>7s}{"P W":>7s} | level']
+    for point in result.points:
+        cells = []
+        for tray in TRAYS:
+            figures = point.trays[tray]
+            conveying = figures.conveying
+            cells.append(f' {figures.peak_horizontal_g:6.2f}{figures.peak_vertical_g:6.2f}'
+                         f'{conveying.throw_number:7.2f} {REGIME_CODES[conveying.regime]}'
+                         f'{conveying.particle_speed:7.3f}')
+        inside = window is not None and window[0] <= point.frequency_hz <= window[1]
+        lines.append(f'{point.frequency_hz:8.2f} |' + ' |'.join(cells)
+                     + f' | {point.drive.peak_torque:7.3f}{point.drive.peak_power:7.1f} | '
+                     + f'{LEVEL_NAMES[point.level]}{" *" if inside else ""}')
+    return lines
+
+
+def _main(argv: Sequence[str] | None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        frequencies = frequency_grid(args.start, args.stop, args.step)
+    except ValueError as error:
+        _parser().error(str(error))
+    if args.friction is not None and not (math.isfinite(args.friction) and args.friction >= 0):
+        _parser().error(f'--friction must be a number >= 0, got {args.friction}')
+    started = time.perf_counter()
+    model = sweep_model(args.params_file, args.friction)
+    result = sweep(model, frequencies)
+    elapsed = time.perf_counter() - started
+    masses = ', '.join(f'{tray} {model.drive.masses.tray_mass(tray):g} kg' for tray in TRAYS)
+    print(f'shaker_twin sweep: {len(frequencies)} crank frequencies, {args.start:g} to '
+          f'{args.stop:g} Hz; friction {model.friction:g}; tray masses {masses}')
+    for line in _table(result):
+        print(line)
+    print('throw: throw number; then the regime (R rest, S sliding, T throwing, B beyond one '
+          'hop) and the point-mass conveying speed along the deck (+: towards +x).')
+    print('T, P: peak crank torque and drive power (the model has no losses: the cycle mean '
+          'is zero). * marks the recommended window.')
+    window = result.recommended_window()
+    if window is None:
+        print('recommended window: none -- no frequency keeps every tray and the drive inside '
+              'its bands')
+    else:
+        print(f'recommended window: {window[0]:g} to {window[1]:g} Hz (every tray and the drive '
+              f'inside its bands)')
+    print(f'computed in {elapsed:.2f} s')
+    report = {'command': ['sweep', *(argv if argv is not None else sys.argv[1:])],
+              'params_file': str(resolve_params_file(args.params_file)),
+              'friction': model.friction,
+              'tray_masses_kg': dict(zip(TRAYS, model.drive.masses.tray_masses)),
+              **result.as_dict()}
+    if args.json:
+        with open(args.json, 'w', encoding='utf-8') as stream:
+            json.dump(report, stream, indent=2)
+        print(f'wrote {args.json}')
+    if args.plot:
+        from shaker_twin.cli.plots import write_sweep_plot
+        if not args.plot.lower().endswith('.png'):
+            raise CommandError(f'--plot writes a PNG: name the file *.png, got {args.plot}')
+        print(f'wrote {write_sweep_plot(args.plot, result, model.tray_bands)}')
+    sys.stdout.flush()
+    return EXIT_OK
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``sweep``; see ``sweep --help``."""
+    return run_command(PROG, _main, argv)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
