@@ -19,7 +19,7 @@ import tempfile
 import time
 
 from benchmarks.report import publish
-from shaker_twin.cli.sweep import sweep_model
+from shaker_twin.cli.common import sweep_model
 from shaker_twin.model.sweep import frequency_grid, operating_point, sweep
 
 SECTION = 'sweep'

@@ -7,7 +7,8 @@ import json
 
 import pytest
 
-from shaker_twin.cli.sweep import main, sweep_model
+from shaker_twin.cli.common import sweep_model
+from shaker_twin.cli.sweep import main
 from shaker_twin.model.sweep import frequency_grid, sweep
 
 

@@ -34,12 +34,14 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from shaker_twin.bags.errors import BagError
-from shaker_twin.cli.common import (EXIT_CHECK_FAILED, EXIT_OK, EXIT_USAGE,
-                                    linkage_from_params_file, run_command, StopRequest)
+from shaker_twin.cli.common import (EXIT_CHECK_FAILED, EXIT_OK, EXIT_USAGE, run_command,
+                                    StopRequest, sweep_model)
 from shaker_twin.cli.terminal import LiveBlock
+from shaker_twin.model.dynamics import drive_cycle, EXAMPLE_TRAY_MASSES
 from shaker_twin.model.figures import cycle_figures
 from shaker_twin.model.geometry import TRAYS
 from shaker_twin.model.limits import LEVEL_NAMES
+from shaker_twin.model.sweep import SweepModel
 from shaker_twin.nodes.qos import STATUS
 from shaker_twin.params_file import default_params_file
 
@@ -68,7 +70,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 class TrayTable:
-    """The monitor's latest status per tray, as the live table and the final report show it."""
+    """The monitor's latest status per tray and of the drive, for the live table and report."""
 
     def __init__(self):
         self.statuses: dict[str, dict] = {}
@@ -76,8 +78,9 @@ class TrayTable:
     def update(self, message: DiagnosticArray) -> None:
         """Take the monitor's tray statuses out of a DiagnosticArray."""
         for status in message.status:
-            for tray in TRAYS:
-                if status.name == f'monitor: {tray} tray':
+            for tray in (*TRAYS, 'drive'):
+                if status.name == (f'monitor: {tray} tray' if tray != 'drive' else
+                                   'monitor: drive'):
                     values = {item.key: item.value for item in status.values}
                     self.statuses[tray] = {'level': ord(status.level) if isinstance(
                         status.level, bytes) else int(status.level),
@@ -109,6 +112,12 @@ class TrayTable:
             lines.append(f'{tray:14s}{self.value(tray, "peak_horizontal_g"):11.3f}'
                          f'{self.value(tray, "peak_vertical_g"):11.3f}'
                          f'{self.value(tray, "throw_number"):8.3f}  {level}{note}')
+        if 'drive' in self.statuses:
+            status = self.statuses['drive']
+            torque = self.value('drive', 'peak_crank_torque_nm')
+            lines.append(f'{"drive":14s}peak torque {torque:.3f} N m, power '
+                         f'{self.value("drive", "peak_drive_power_w"):.1f} W  '
+                         f'{LEVEL_NAMES.get(status["level"], str(status["level"]))}')
         return lines
 
 
@@ -194,14 +203,17 @@ def _spin_in_thread(node: Node, stop: StopRequest) -> threading.Thread:
     return thread
 
 
-def _report(table: TrayTable, linkage, elapsed: float, problems: list[str]) -> list[str]:
+def _report(table: TrayTable, machine: SweepModel, elapsed: float,
+            problems: list[str]) -> list[str]:
     frequency = table.crank_frequency()
     lines = ['', f'bringup: ran {elapsed:.1f} s; ' + (
         '; '.join(problems) if problems else 'all nodes stopped cleanly.')]
     if not table.statuses:
         lines.append('no tray diagnostics were received.')
         return lines
-    model = cycle_figures(linkage, frequency) if frequency > 0.0 else None
+    linkage = machine.drive.linkage
+    model = cycle_figures(linkage, frequency, deck_angles=machine.deck_angles) \
+        if frequency > 0.0 else None
     lines.append(f'{"":14s}{"measured by the monitor":^32s}  '
                  + (f'{f"model at {frequency:.2f} Hz":^30s}' if model else ''))
     lines.append(f'{"tray":14s}{"peak x [g]":>11s}{"peak z [g]":>11s}{"throw":>8s}  '
@@ -218,6 +230,29 @@ def _report(table: TrayTable, linkage, elapsed: float, problems: list[str]) -> l
                         f'{figures.peak_acceleration_g[1]:11.3f}{figures.throw_number:8.3f}')
         lines.append(f'{tray:14s}{measured}  {expected}  '
                      f'{LEVEL_NAMES.get(status["level"], "none")}')
+    lines.append('')
+    conveying = machine.conveying(frequency) if model else {}
+    lines.append(f'{"conveying":14s}monitor: regime, vibration angle, ideal-adhesion speed; '
+                 + (f'model: point mass at friction {machine.friction:g}' if model else ''))
+    for tray in TRAYS:
+        values = table.statuses.get(tray, {}).get('values', {})
+        speed = table.value(tray, 'ideal_conveying_speed_mps')
+        predicted = conveying[tray][0] if tray in conveying else None
+        lines.append(f'{tray:14s}{values.get("regime", "-")}, '
+                     f'{table.value(tray, "vibration_angle_deg"):.1f} deg, '
+                     + (f'{speed:.3f} m/s' if math.isfinite(speed) else '-')
+                     + (f'; model: {predicted.regime}, {predicted.particle_speed:.3f} m/s'
+                        if predicted else ''))
+    if 'drive' in table.statuses and model:
+        cycle = drive_cycle(machine.drive, frequency)
+        lines.append(f'{"drive":14s}peak torque {table.value("drive", "peak_crank_torque_nm"):.3f}'
+                     f' N m (model {cycle.peak_torque:.3f}), peak power '
+                     f'{table.value("drive", "peak_drive_power_w"):.1f} W (model '
+                     f'{cycle.peak_power:.1f})')
+        examples = machine.drive.masses.tray_masses == tuple(EXAMPLE_TRAY_MASSES[t] for t in TRAYS)
+        lines.append(f'{"":14s}' + ('with the example tray masses (the paper gives none; set '
+                                    'trays.<tray>.mass)' if examples else
+                                    'with the tray masses of the parameters file'))
     return lines
 
 
@@ -226,7 +261,7 @@ def _main(argv: Sequence[str] | None) -> int:
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         _parser().error(f'--duration must be a positive number of seconds, got {args.duration}')
     # check the parameters here, so a bad file is one clear message before anything starts
-    linkage = linkage_from_params_file(args.params_file)
+    machine = sweep_model(args.params_file)
     if args.record and os.path.exists(args.record):
         raise BagError(f'{args.record}: exists already; choose a new folder for --record')
     params_files = [str(default_params_file())] + ([args.params_file] if args.params_file
@@ -294,7 +329,7 @@ def _main(argv: Sequence[str] | None) -> int:
             node.destroy_node()
         rclpy.try_shutdown()
         screen.close()
-    for line in _report(table, linkage, elapsed, problems):
+    for line in _report(table, machine, elapsed, problems):
         print(line)
     return EXIT_CHECK_FAILED if problems else EXIT_OK
 

@@ -13,9 +13,15 @@ import threading
 from typing import Callable, Sequence
 
 from shaker_twin.bags.errors import BagError
+from shaker_twin.model.conveying import CONVEYING_PARAMETERS
+from shaker_twin.model.dynamics import DriveModel, DynamicsError, MassModel
 from shaker_twin.model.errors import GeometryError, ModelError
-from shaker_twin.model.geometry import Geometry, TRAYS
+from shaker_twin.model.geometry import Geometry, TRAY_PARAMETERS, TRAYS
 from shaker_twin.model.kinematics import Linkage
+from shaker_twin.model.limits import (bands_from_parameters, drive_bands_from_parameters,
+                                      LIMIT_PARAMETERS)
+from shaker_twin.model.schema import values_from
+from shaker_twin.model.sweep import SweepModel
 from shaker_twin.params_file import default_params_file, load_parameters, ParamsFileError
 
 #: Exit codes of every command: 0 success, 1 a check failed, 2 unusable input.
@@ -68,6 +74,31 @@ def linkage_from_params_file(path: str | os.PathLike | None,
             {k: v for k, v in parameters.items() if k.startswith('geometry.')}))
     except GeometryError as error:
         raise GeometryError(f'{path}: {error}', error.parameters) from None
+
+
+def sweep_model(params_file, friction: float | None = None) -> SweepModel:
+    """Return the sweep model the parameters file describes (default: the package's).
+
+    Raises an error naming the file and the parameter when a value cannot be used.
+    """
+    path = resolve_params_file(params_file)
+    linkage = linkage_from_params_file(path)
+    machine = load_parameters(path, 'kinematics')
+    try:
+        masses = MassModel.from_parameters(machine)
+        values = values_from((*TRAY_PARAMETERS, *CONVEYING_PARAMETERS), machine)
+        limits = values_from((*TRAY_PARAMETERS, *LIMIT_PARAMETERS),
+                             load_parameters(path, 'monitor'))
+        if friction is not None:
+            values['conveying.friction'] = CONVEYING_PARAMETERS[0].accept(friction)
+    except DynamicsError as error:
+        raise DynamicsError(f'{path}: {error}') from None
+    except ValueError as error:
+        raise ParamsFileError(f'{path}: {error}') from None
+    drive_bands, _ = drive_bands_from_parameters(limits)
+    return SweepModel(DriveModel(linkage, masses),
+                      {tray: values[f'trays.{tray}.deck_angle'] for tray in TRAYS},
+                      values['conveying.friction'], bands_from_parameters(limits), drive_bands)
 
 
 class StopRequest:

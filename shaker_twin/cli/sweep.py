@@ -17,17 +17,12 @@ import sys
 import time
 from typing import Sequence
 
-from shaker_twin.cli.common import (CommandError, EXIT_OK, linkage_from_params_file,
-                                    resolve_params_file, run_command)
-from shaker_twin.model.conveying import BEYOND_ONE_HOP, CONVEYING_PARAMETERS, REST, SLIDING, \
-    THROWING
-from shaker_twin.model.dynamics import DriveModel, DynamicsError, MassModel
-from shaker_twin.model.geometry import TRAY_PARAMETERS, TRAYS
-from shaker_twin.model.limits import (bands_from_parameters, drive_bands_from_parameters,
-                                      LEVEL_NAMES, LIMIT_PARAMETERS)
-from shaker_twin.model.schema import values_from
-from shaker_twin.model.sweep import frequency_grid, sweep, SweepModel
-from shaker_twin.params_file import load_parameters, ParamsFileError
+from shaker_twin.cli.common import (CommandError, EXIT_OK, resolve_params_file, run_command,
+                                    sweep_model)
+from shaker_twin.model.conveying import BEYOND_ONE_HOP, REST, SLIDING, THROWING
+from shaker_twin.model.geometry import TRAYS
+from shaker_twin.model.limits import LEVEL_NAMES
+from shaker_twin.model.sweep import frequency_grid, sweep
 
 PROG = 'sweep'
 REGIME_CODES = {REST: 'R', SLIDING: 'S', THROWING: 'T', BEYOND_ONE_HOP: 'B'}
@@ -53,31 +48,6 @@ def _parser() -> argparse.ArgumentParser:
                         help='friction coefficient of the material (default: conveying.friction '
                         'from the parameters file)')
     return parser
-
-
-def sweep_model(params_file, friction: float | None = None) -> SweepModel:
-    """Return the sweep model the parameters file describes (default: the package's).
-
-    Raises an error naming the file and the parameter when a value cannot be used.
-    """
-    path = resolve_params_file(params_file)
-    linkage = linkage_from_params_file(path)
-    machine = load_parameters(path, 'kinematics')
-    try:
-        masses = MassModel.from_parameters(machine)
-        values = values_from((*TRAY_PARAMETERS, *CONVEYING_PARAMETERS), machine)
-        limits = values_from((*TRAY_PARAMETERS, *LIMIT_PARAMETERS),
-                             load_parameters(path, 'monitor'))
-        if friction is not None:
-            values['conveying.friction'] = CONVEYING_PARAMETERS[0].accept(friction)
-    except DynamicsError as error:
-        raise DynamicsError(f'{path}: {error}') from None
-    except ValueError as error:
-        raise ParamsFileError(f'{path}: {error}') from None
-    drive_bands, _ = drive_bands_from_parameters(limits)
-    return SweepModel(DriveModel(linkage, masses),
-                      {tray: values[f'trays.{tray}.deck_angle'] for tray in TRAYS},
-                      values['conveying.friction'], bands_from_parameters(limits), drive_bands)
 
 
 def _table(result) -> list[str]:

@@ -165,7 +165,8 @@ class MonitorNode(Node):
     def _conveying(rule: TrayRule, throw_number: float | None, frequency: float | None,
                    window: float) -> dict[str, object]:
         """Return the tray's vibration angle, regime and ideal-adhesion speed, where known."""
-        angle = rule.vibration_angle(window)
+        # the principal axis over a whole number of cycles: one period when it is known
+        angle = rule.vibration_angle(1.0 / frequency if frequency else window)
         if throw_number is None:
             return {}
         values = {'regime': regime(throw_number),
