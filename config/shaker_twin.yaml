@@ -56,6 +56,7 @@ kinematics:
     crank_acceleration_window_s: 0.02   # least-squares fit of omega that estimates epsilon
     crank_max_gap_s: 0.1                # a longer gap restarts that fit
     crank_reset_after_s: 1.0            # a stamp this much older than the last: clock restart
+    crank_max_frequency_hz: 100.0       # a faster crank sample is dropped as implausible
 
 monitor:
   ros__parameters:

@@ -8,7 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from shaker_twin.model.crank_stream import CrankStream, NON_FINITE, NOT_NEWER
+from shaker_twin.model.crank_stream import (ANGLE_OUT_OF_RANGE, CrankStream, NON_FINITE, NOT_NEWER,
+                                            SPEED_OUT_OF_RANGE)
 from shaker_twin.model.drive import DriveProfile
 from shaker_twin.model.geometry import Geometry
 from shaker_twin.model.kinematics import Linkage
@@ -79,3 +80,13 @@ def test_a_large_step_back_is_a_clock_restart():
     # and one sample stamped far in the future does not block the stream for good
     stream.accept(1e9, 0.0, 1.0)
     assert stream.accept(3.001, 0.0, 1.0).stamp == 3.001
+
+
+def test_implausible_speeds_and_angles_are_dropped_and_leave_the_fit_alone():
+    stream = CrankStream(max_speed=2 * math.pi * 100)
+    for index in range(10):
+        stream.accept(index * 1e-3, index * 0.0628, 62.8)
+    assert stream.accept(0.0105, 0.66, 1e300) == SPEED_OUT_OF_RANGE
+    assert stream.accept(0.0106, 1e300, 62.8) == ANGLE_OUT_OF_RANGE
+    # the next good sample sees only the good ones: epsilon stays exactly 0
+    assert stream.accept(0.011, 0.69, 62.8).acceleration == 0.0

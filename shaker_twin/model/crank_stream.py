@@ -15,13 +15,16 @@ as the least-squares slope of omega over the samples of the last ``window`` seco
 - speed noise sigma on n samples spread over the window w gives a slope noise of about
   sigma * sqrt(12 / n) / w.
 
-A gap longer than ``max_gap`` seconds (a paused stream, a restarted driver) starts the fit
-afresh, so no acceleration is invented across it. A stamp not newer than the last is dropped,
-unless it is older by more than ``reset_after`` seconds: then the clock itself was restarted (a
-replay looping, a driver restarted under sim time, or one sample stamped far in the future) and
-the stream starts again from that sample. Even a large error matters little: at the
-paper's 10 Hz the epsilon term is ``epsilon / omega**2`` of the centripetal one, 0.25 % for a
-10 rad/s^2 ramp.
+A sample faster than ``max_speed`` (default 100 turns a second, twice the simulated drive's limit)
+or with an angle beyond :data:`MAX_ANGLE` (where a double no longer resolves a milliradian) is
+dropped as implausible: such a sample would otherwise sit in the fit and give the samples after it
+a bogus epsilon. A gap longer than ``max_gap`` seconds (a paused stream, a restarted driver) starts
+the fit afresh, so no acceleration is invented across it. A stamp not newer than the last is
+dropped, unless it is older by more than ``reset_after`` seconds: then the clock itself was
+restarted (a replay looping, a driver restarted under sim time, or one sample stamped far in the
+future) and the stream starts again from that sample. Even a large error matters little: at the
+paper's 10 Hz the epsilon term is ``epsilon / omega**2`` of the centripetal one, 0.25 % for a 10
+rad/s^2 ramp.
 """
 
 from collections import deque
@@ -29,10 +32,16 @@ from dataclasses import dataclass
 import math
 
 _STAMP_RESOLUTION = 1e-9
+#: Largest crank angle magnitude accepted [rad]: a double's spacing there is 1.2e-4 rad.
+MAX_ANGLE = 1e12
+#: Default largest crank speed magnitude accepted [rad/s]: 100 turns a second.
+DEFAULT_MAX_SPEED = 2.0 * math.pi * 100.0
 
 #: Why a sample was dropped; the nodes count each reason.
 NON_FINITE = 'non-finite angle or speed'
 NOT_NEWER = 'stamp not newer than the last'
+ANGLE_OUT_OF_RANGE = 'angle beyond 1e12 rad'
+SPEED_OUT_OF_RANGE = 'speed beyond crank_max_frequency_hz'
 
 
 @dataclass(frozen=True)
@@ -49,11 +58,13 @@ class CrankStream:
     """Accepts crank samples in stamp order and estimates the angular acceleration."""
 
     def __init__(self, window: float = 0.02, max_gap: float = 0.1, max_samples: int = 64,
-                 reset_after: float = 1.0):
-        if not (window > 0.0 and max_gap > 0.0 and reset_after > 0.0 and max_samples >= 2):
-            raise ValueError('window, max_gap and reset_after must be positive and '
+                 reset_after: float = 1.0, max_speed: float = DEFAULT_MAX_SPEED):
+        if not (window > 0.0 and max_gap > 0.0 and reset_after > 0.0 and max_samples >= 2
+                and max_speed > 0.0):
+            raise ValueError('window, max_gap, reset_after and max_speed must be positive and '
                              'max_samples at least 2')
         self.window = window
+        self.max_speed = max_speed
         self.max_gap = max_gap
         self.reset_after = reset_after
         #: How many times the clock was seen to restart.
@@ -73,6 +84,10 @@ class CrankStream:
         """
         if not (math.isfinite(stamp) and math.isfinite(angle) and math.isfinite(speed)):
             return NON_FINITE
+        if abs(angle) > MAX_ANGLE:
+            return ANGLE_OUT_OF_RANGE
+        if abs(speed) > self.max_speed:
+            return SPEED_OUT_OF_RANGE
         if self.last_stamp is not None and stamp <= self.last_stamp:
             if self.last_stamp - stamp <= self.reset_after:
                 return NOT_NEWER

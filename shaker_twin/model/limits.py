@@ -244,6 +244,8 @@ class TrayRule(PeakRule):
                 and math.isfinite(acceleration_z)):
             return False
         normal = acceleration_x * self._normal[0] + acceleration_z * self._normal[1]
+        if not math.isfinite(normal):  # finite parts near the float limit can overflow
+            return False
         self.add_values(stamp, {'horizontal_g': abs(acceleration_x) / STANDARD_GRAVITY,
                                 'vertical_g': abs(acceleration_z) / STANDARD_GRAVITY,
                                 'throw_number': -normal * self._throw_scale}, received)
@@ -276,7 +278,7 @@ class TrayRule(PeakRule):
         spread_xx = sum((x - mean_x) ** 2 for x, _ in samples)
         spread_zz = sum((z - mean_z) ** 2 for _, z in samples)
         spread_xz = sum((x - mean_x) * (z - mean_z) for x, z in samples)
-        if spread_xx + spread_zz == 0.0:
+        if spread_xx + spread_zz == 0.0 or not math.isfinite(spread_xx + spread_zz + spread_xz):
             return None
         axis = 0.5 * math.atan2(2.0 * spread_xz, spread_xx - spread_zz)
         line_x, line_z = math.cos(axis), math.sin(axis)
@@ -296,7 +298,7 @@ class DriveRule(PeakRule):
             received: float | None = None) -> bool:
         """Feed one torque [N m] with the crank speed [rad/s]; False if unusable."""
         if not (math.isfinite(stamp) and math.isfinite(crank_torque)
-                and math.isfinite(crank_speed)):
+                and math.isfinite(crank_speed) and math.isfinite(crank_torque * crank_speed)):
             return False
         self.add_values(stamp, {'crank_torque': abs(crank_torque),
                                 'drive_power': abs(crank_torque * crank_speed)}, received)

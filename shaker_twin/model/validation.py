@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from shaker_twin.model.crank_stream import CrankStream
+from shaker_twin.model.crank_stream import CrankStream, DEFAULT_MAX_SPEED
 from shaker_twin.model.figures import STANDARD_GRAVITY
 from shaker_twin.model.kinematics import Linkage
 
@@ -47,8 +47,9 @@ class CrankReplay:
     accepted samples and their epsilon do not depend on how the recording is cut into blocks.
     """
 
-    def __init__(self, window: float = 0.02, max_gap: float = 0.1, reset_after: float = 1.0):
-        self._stream = CrankStream(window, max_gap, reset_after=reset_after)
+    def __init__(self, window: float = 0.02, max_gap: float = 0.1, reset_after: float = 1.0,
+                 max_speed: float = DEFAULT_MAX_SPEED):
+        self._stream = CrankStream(window, max_gap, reset_after=reset_after, max_speed=max_speed)
         self._origin: int | None = None
 
     def accept(self, stamps: np.ndarray, angle: np.ndarray, speed: np.ndarray) -> CrankSamples:

@@ -57,6 +57,8 @@ KINEMATICS_PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec('crank_reset_after_s', 1.0, 's', 'a stamp older than the last by more than '
                   'this means the clock restarted: the stream starts again', minimum=1e-3,
                   maximum=1e9),
+    ParameterSpec('crank_max_frequency_hz', 100.0, 'Hz', 'a crank sample turning faster than '
+                  'this (either way) is dropped as implausible', minimum=1e-3, maximum=1e4),
 )
 
 
@@ -70,9 +72,10 @@ class KinematicsNode(Node):
                                       *KINEMATICS_PARAMETERS))
         self._linkage = Linkage(Geometry.from_parameters(geometry_values))
         self._drive = DriveModel(self._linkage, MassModel.from_parameters(self._values))
-        self._stream = CrankStream(self._values['crank_acceleration_window_s'],
-                                   self._values['crank_max_gap_s'],
-                                   reset_after=self._values['crank_reset_after_s'])
+        self._stream = CrankStream(
+            self._values['crank_acceleration_window_s'], self._values['crank_max_gap_s'],
+            reset_after=self._values['crank_reset_after_s'],
+            max_speed=2.0 * math.pi * self._values['crank_max_frequency_hz'])
         frame_id = self._values['frame_id']
         self._deck_angles = {tray: self._values[f'trays.{tray}.deck_angle'] for tray in TRAYS}
         self._encoders = [FrameEncoder(frame_id, self._deck_angles[tray]) for tray in TRAYS]

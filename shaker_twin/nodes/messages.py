@@ -151,8 +151,9 @@ def diagnostic_status(name: str, hardware_id: str, level: int, message: str,
 
 
 def _format(value: object) -> str:
+    # an unknown or non-finite value is an empty string: a status never carries NaN or inf
     if isinstance(value, float):
-        return f'{value:.4f}' if math.isfinite(value) else str(value)
+        return f'{value:.4f}' if math.isfinite(value) else ''
     return '' if value is None else str(value)
 
 

@@ -17,6 +17,7 @@ peak crank torque and drive power (torque times the latest crank speed) against
 ``limits.drive.*``; a monitor watching only a rig's trays publishes none.
 """
 
+from collections import Counter
 import math
 import sys
 
@@ -58,6 +59,8 @@ class MonitorNode(Node):
                                       self._values['limits.hysteresis']) for tray in TRAYS}
         self._drive_rule = DriveRule(*drive_bands_from_parameters(self._values))
         self._verdicts = {}
+        #: samples refused per subject (tray or drive): non-finite, or overflowing
+        self._dropped: Counter[str] = Counter()
         self._crank_speed: float | None = None
         self._last_published = -math.inf
         self._publisher = self.create_publisher(DiagnosticArray, '/diagnostics', STATUS)
@@ -88,7 +91,9 @@ class MonitorNode(Node):
             linear = queued.accel.linear
             if not rule.add(stamp_to_seconds(queued.header.stamp), linear.x, linear.z,
                             received=now):
-                self.get_logger().warning(f'{tray} tray: dropped a non-finite acceleration',
+                self._dropped[tray] += 1
+                self.get_logger().warning(f'{tray} tray: dropped a non-finite acceleration '
+                                          f'({self._dropped[tray]} so far)',
                                           throttle_duration_sec=1.0)
 
     def _on_wrench(self, message: WrenchStamped) -> None:
@@ -98,6 +103,7 @@ class MonitorNode(Node):
             if self._crank_speed is None or not self._drive_rule.add(
                     stamp_to_seconds(queued.header.stamp), -queued.wrench.torque.y,
                     self._crank_speed, received=now):
+                self._dropped['drive'] += 1
                 self.get_logger().warning('drive: dropped a crank torque (non-finite, or no '
                                           'crank speed yet)', throttle_duration_sec=1.0)
 
@@ -154,7 +160,7 @@ class MonitorNode(Node):
                                             None if frequency is None else abs(frequency),
                                             window)}
             values.update({'window_s': window, 'samples': rule.samples,
-                           'crank_frequency_hz': frequency})
+                           'dropped': self._dropped[subject], 'crank_frequency_hz': frequency})
             hardware = 'drive' if subject == 'drive' else f'{subject}_tray'
             statuses.append(diagnostic_status(f'{NAME}: {label}', f'shaker_twin/{hardware}',
                                               verdict.level, verdict.message, values))
