@@ -122,3 +122,11 @@ def test_the_drive_rule_judges_peak_torque_and_power():
     assert levels[1].message.startswith('peak crank torque 1.50 N m above the warn limit 1.00')
     assert 'peak drive power 94.25 W' not in levels[1].message  # under its own limit
     assert not rule.add(9.0, math.nan, omega)
+
+
+def test_accelerations_near_the_float_limit_give_no_angle_and_no_error():
+    rule = TrayRule('upper', BANDS['upper'])
+    for step, value in enumerate((1.7e308, -1.7e308, 1e308, 0.0)):
+        assert rule.add(step * 1e-3, value, value)
+    assert rule.vibration_angle(1.0) is None
+    assert not rule.add(1.0, 1.7e308, 1.7e308 * 0 + math.inf)

@@ -275,8 +275,9 @@ class TrayRule(PeakRule):
         count = len(samples)
         mean_x = sum(x for x, _ in samples) / count
         mean_z = sum(z for _, z in samples) / count
-        spread_xx = sum((x - mean_x) ** 2 for x, _ in samples)
-        spread_zz = sum((z - mean_z) ** 2 for _, z in samples)
+        # products, not powers: a float power raises on overflow, a product gives inf
+        spread_xx = sum((x - mean_x) * (x - mean_x) for x, _ in samples)
+        spread_zz = sum((z - mean_z) * (z - mean_z) for _, z in samples)
         spread_xz = sum((x - mean_x) * (z - mean_z) for x, z in samples)
         if spread_xx + spread_zz == 0.0 or not math.isfinite(spread_xx + spread_zz + spread_xz):
             return None
