@@ -8,6 +8,7 @@ them from the same files, with the same rules: the ``/**`` section applies to ev
 node's own section overrides it, and nested keys flatten to dotted names (``geometry.l_oa``).
 """
 
+import difflib
 import math
 import os
 from pathlib import Path
@@ -15,6 +16,8 @@ import sys
 from typing import Any
 
 import yaml
+
+from shaker_twin.node_parameters import ALL_PARAMETERS, NODE_PARAMETERS, ROS_PARAMETERS
 
 PACKAGE = 'shaker_twin'
 DEFAULT_PARAMS_FILE_NAME = 'shaker_twin.yaml'
@@ -50,6 +53,8 @@ def _flatten(prefix: str, tree: dict, path: Path, out: dict[str, Any]) -> None:
         if isinstance(value, dict):
             _flatten(f'{name}.', value, path, out)
         else:
+            if value is None:
+                raise ParamsFileError(f'{path}: {name} has no value')
             if isinstance(value, float) and math.isnan(value):
                 raise ParamsFileError(f'{path}: {name}: value {value!r} is not a number')
             out[name] = value
@@ -87,4 +92,39 @@ def load_parameters(path: str | os.PathLike, node: str = '') -> dict[str, Any]:
         if not isinstance(body['ros__parameters'], dict):
             raise ParamsFileError(f'{path}: {section}.ros__parameters is not a mapping')
         _flatten('', body['ros__parameters'], path, parameters)
+    return parameters
+
+
+def _namespaces() -> set[str]:
+    return {name.split('.', 1)[0] for name in ALL_PARAMETERS if '.' in name}
+
+
+def check_parameters_file(path: str | os.PathLike, node: str) -> dict[str, Any]:
+    """Return what :func:`load_parameters` does, after checking every key ``node`` gets.
+
+    Refused, with :class:`ParamsFileError` naming the file, the key and why: a value of the
+    wrong type or out of its range (the parameter's schema), and an unknown key -- one in
+    shaker_twin's namespaces (``geometry.``, ``trays.``, ``limits.``, ...) that no part of
+    shaker_twin reads, or one in the node's own section that the node does not take -- with the
+    nearest known name as a suggestion. Other keys of the ``/**`` section are left alone (other
+    nodes may take them).
+    """
+    parameters = load_parameters(path, node)
+    own = set(load_parameters(path, node)) - set(load_parameters(path, ''))
+    node_names = {spec.name for spec in NODE_PARAMETERS.get(node, ())}
+    namespaces = _namespaces()
+    for key, value in parameters.items():
+        spec = ALL_PARAMETERS.get(key)
+        if spec is None:
+            ours = key.split('.', 1)[0] in namespaces
+            foreign = key in ROS_PARAMETERS or key.startswith('qos_overrides.')
+            if ours or (key in own and not foreign and node in NODE_PARAMETERS):
+                known = sorted(node_names if key in own and node_names else ALL_PARAMETERS)
+                close = difflib.get_close_matches(key, known, n=1)
+                raise ParamsFileError(f'{path}: unknown parameter {key}' + (
+                    f'; did you mean {close[0]}?' if close else ''))
+            continue
+        problem = spec.check(value)
+        if problem:
+            raise ParamsFileError(f'{path}: {problem}')
     return parameters

@@ -10,23 +10,17 @@ import pytest
 
 from shaker_twin.cli.common import linkage_from_params_file
 from shaker_twin.model.conveying import CONVEYING_PARAMETERS
-from shaker_twin.model.drive import DRIVE_PARAMETERS
 from shaker_twin.model.dynamics import DYNAMICS_PARAMETERS
 from shaker_twin.model.errors import GeometryError
 from shaker_twin.model.geometry import Geometry, GEOMETRY_PARAMETERS, TRAY_PARAMETERS
-from shaker_twin.model.limits import LIMIT_PARAMETERS
-from shaker_twin.nodes.kinematics import KINEMATICS_PARAMETERS
-from shaker_twin.params_file import default_params_file, load_parameters, ParamsFileError
+from shaker_twin.node_parameters import NODE_PARAMETERS
+from shaker_twin.params_file import (check_parameters_file, default_params_file, load_parameters,
+                                     ParamsFileError)
 
 SHIPPED = Path(__file__).resolve().parent.parent / 'config' / 'shaker_twin.yaml'
 
 
-NODE_SCHEMAS = {
-    'crank_driver': DRIVE_PARAMETERS,
-    'kinematics': (*GEOMETRY_PARAMETERS, *TRAY_PARAMETERS, *DYNAMICS_PARAMETERS,
-                   *KINEMATICS_PARAMETERS),
-    'monitor': (*TRAY_PARAMETERS, *LIMIT_PARAMETERS),
-}
+NODE_SCHEMAS = NODE_PARAMETERS
 
 
 def _unlimited(spec):
@@ -92,3 +86,42 @@ def test_unassemblable_geometry_from_a_file_names_file_and_parameters(tmp_path):
     assert str(path) in str(caught.value)
     assert 'geometry.l_ab' in caught.value.parameters
     assert Geometry.paper().l_ab != 0.1
+
+
+@pytest.mark.parametrize('node, body, says', [
+    ('kinematics', '/**:\n  ros__parameters:\n    geometry:\n      l_oa:\n',
+     'geometry.l_oa has no value'),
+    ('kinematics', '/**:\n  ros__parameters:\n    geometry:\n      l_oa: abc\n',
+     "geometry.l_oa must be a number in m, got 'abc'"),
+    ('kinematics', 'kinematics:\n  ros__parameters:\n    marker_rate_hz: 5000.0\n',
+     'marker_rate_hz = 5000 is above the maximum of 1000 Hz'),
+    ('kinematics', '/**:\n  ros__parameters:\n    geometry:\n      l_0a: 0.003\n',
+     'unknown parameter geometry.l_0a; did you mean geometry.l_oa?'),
+    ('kinematics', 'kinematics:\n  ros__parameters:\n    marker_rate: 5.0\n',
+     'unknown parameter marker_rate; did you mean marker_rate_hz?'),
+    ('monitor', 'monitor:\n  ros__parameters:\n    limits:\n      upper:\n        horizontal_g:'
+     '\n          warn_maximum: 3.0\n', 'unknown parameter limits.upper.horizontal_g.warn_maximum;'
+     ' did you mean limits.upper.horizontal_g.warn_max?'),
+    ('crank_driver', 'crank_driver:\n  ros__parameters:\n    frequency_hz: 80.0\n',
+     'frequency_hz = 80 is above the maximum of 50 Hz'),
+    ('monitor', '/**:\n  ros__parameters:\n    trays:\n      upper: {mass: true}\n',
+     'trays.upper.mass must be a number in kg, got True'),
+])
+def test_checked_files_name_the_file_the_key_and_why(tmp_path, node, body, says):
+    path = tmp_path / 'rig.yaml'
+    path.write_text(body)
+    with pytest.raises(ParamsFileError) as caught:
+        check_parameters_file(path, node)
+    assert str(caught.value) == f'{path}: {says}'
+
+
+def test_checks_leave_other_nodes_and_ros_keys_alone(tmp_path):
+    path = tmp_path / 'rig.yaml'
+    path.write_text('/**:\n  ros__parameters:\n    use_sim_time: true\n    robot_name: x\n'
+                    'kinematics:\n  ros__parameters:\n    use_sim_time: true\n'
+                    '    qos_overrides:\n      /clock: {depth: 1}\n'
+                    'my_other_node:\n  ros__parameters:\n    anything: 1\n')
+    assert check_parameters_file(path, 'kinematics')['use_sim_time'] is True
+    # and the shipped file passes for every node
+    for node in NODE_SCHEMAS:
+        check_parameters_file(SHIPPED, node)

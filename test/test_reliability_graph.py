@@ -301,3 +301,37 @@ def test_a_paused_crank_goes_stale_and_resumes_without_a_bogus_acceleration(proc
         expected = linkage.solve_sample(angle + omega * 1.5 + omega * (stamp - resume), omega)
         assert (message.accel.linear.x, message.accel.linear.z) == pytest.approx(
             expected[16:18], abs=1e-6)
+
+
+@pytest.mark.parametrize('node, body, says', [
+    ('kinematics', '/**:\n  ros__parameters:\n    geometry:\n      l_oa:\n',
+     'geometry.l_oa has no value'),
+    ('kinematics', '/**:\n  ros__parameters:\n    geometry:\n      l_oa: abc\n',
+     "geometry.l_oa must be a number in m, got 'abc'"),
+    ('kinematics', '/**:\n  ros__parameters:\n    geometry:\n      l_0a: 0.003\n',
+     'unknown parameter geometry.l_0a; did you mean geometry.l_oa?'),
+    ('kinematics', '/**:\n  ros__parameters:\n    geometry:\n      l_ab: 0.1\n',
+     'the crank loop O-A-B-B1 cannot close'),
+    ('kinematics', 'kinematics:\n  ros__parameters:\n    geometry: [1\n', 'not valid YAML'),
+    ('monitor', 'monitor:\n  ros__parameters:\n    stale_timeout_s: -1.0\n',
+     'stale_timeout_s = -1 is below the minimum of 0.001 s'),
+    ('crank_driver', 'crank_driver:\n  ros__parameters:\n    frequency_hz: 80.0\n',
+     'frequency_hz = 80 is above the maximum of 50 Hz'),
+])
+def test_a_bad_params_file_stops_the_node_at_start_up_naming_file_and_key(
+        processes, tmp_path, node, body, says):
+    path = tmp_path / 'rig.yaml'
+    path.write_text(body)
+    process = processes.node(node, '--params-file', str(path))
+    assert process.wait(timeout=30.0) == 2, processes.output(node)
+    output = processes.output(node)
+    assert output.startswith(f'{node}: error: {path}: ') and says in output, output
+    assert output.count('\n') == 1 and 'Traceback' not in output
+
+
+def test_a_missing_params_file_stops_the_node(processes, tmp_path):
+    process = processes.node('monitor', '--params-file', str(tmp_path / 'nowhere.yaml'))
+    assert process.wait(timeout=30.0) == 2
+    assert processes.output('monitor') == \
+        f'monitor: error: {tmp_path / "nowhere.yaml"}: cannot read parameters file: No such ' \
+        'file or directory\n'

@@ -22,7 +22,7 @@ from shaker_twin.model.limits import (bands_from_parameters, drive_bands_from_pa
                                       LIMIT_PARAMETERS)
 from shaker_twin.model.schema import values_from
 from shaker_twin.model.sweep import SweepModel
-from shaker_twin.params_file import default_params_file, load_parameters, ParamsFileError
+from shaker_twin.params_file import check_parameters_file, default_params_file, ParamsFileError
 
 #: Exit codes of every command: 0 success, 1 a check failed, 2 unusable input.
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_USAGE = 0, 1, 2
@@ -68,7 +68,7 @@ def linkage_from_params_file(path: str | os.PathLike | None,
     A geometry error keeps the parameters it names and gains the file's path.
     """
     path = resolve_params_file(path)
-    parameters = load_parameters(path, node)
+    parameters = check_parameters_file(path, node)
     try:
         return Linkage(Geometry.from_parameters(
             {k: v for k, v in parameters.items() if k.startswith('geometry.')}))
@@ -83,12 +83,12 @@ def sweep_model(params_file, friction: float | None = None) -> SweepModel:
     """
     path = resolve_params_file(params_file)
     linkage = linkage_from_params_file(path)
-    machine = load_parameters(path, 'kinematics')
+    machine = check_parameters_file(path, 'kinematics')
     try:
         masses = MassModel.from_parameters(machine)
         values = values_from((*TRAY_PARAMETERS, *CONVEYING_PARAMETERS), machine)
         limits = values_from((*TRAY_PARAMETERS, *LIMIT_PARAMETERS),
-                             load_parameters(path, 'monitor'))
+                             check_parameters_file(path, 'monitor'))
         if friction is not None:
             values['conveying.friction'] = CONVEYING_PARAMETERS[0].accept(friction)
     except DynamicsError as error:

@@ -22,7 +22,8 @@ import sys
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from shaker_twin.model.drive import DRIVE_PARAMETERS, DriveProfile
+from shaker_twin.model.drive import DriveProfile
+from shaker_twin.node_parameters import NODE_PARAMETERS
 from shaker_twin.nodes.messages import crank_state_bytes
 from shaker_twin.nodes.params import checker, declare
 from shaker_twin.nodes.qos import STREAM_PUBLISHER
@@ -41,7 +42,7 @@ class CrankDriver(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NAME, **kwargs)
-        self._values = declare(self, DRIVE_PARAMETERS)
+        self._values = declare(self, NODE_PARAMETERS[NAME])
         self._publisher = self.create_publisher(JointState, 'crank/joint_state',
                                                 STREAM_PUBLISHER)
         self._period_ns = max(1, round(1e9 / self._values['publish_rate_hz']))
@@ -49,7 +50,7 @@ class CrankDriver(Node):
         self._origin_ns: int | None = None
         self._profile: DriveProfile | None = None
         self._sweep_pending = False
-        self.add_on_set_parameters_callback(checker(DRIVE_PARAMETERS))
+        self.add_on_set_parameters_callback(checker(NODE_PARAMETERS[NAME]))
         self.add_post_set_parameters_callback(self._on_parameters_set)
         self._timer = self.create_timer(
             1.0 / min(self._values['publish_rate_hz'], TICK_RATE_HZ), self._tick)

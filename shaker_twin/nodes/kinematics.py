@@ -25,12 +25,11 @@ from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
 from shaker_twin.model.crank_stream import CrankStream
-from shaker_twin.model.dynamics import DriveModel, DYNAMICS_PARAMETERS, MassModel
-from shaker_twin.model.geometry import (Geometry, GEOMETRY_PARAMETERS, TRAY_HINGES,
-                                        TRAY_PARAMETERS, TRAYS)
+from shaker_twin.model.dynamics import DriveModel, MassModel
+from shaker_twin.model.geometry import Geometry, TRAY_HINGES, TRAYS
 from shaker_twin.model.kinematics import Linkage
 from shaker_twin.model.limits import OK, STALE, WARN
-from shaker_twin.model.schema import ParameterSpec
+from shaker_twin.node_parameters import NODE_PARAMETERS
 from shaker_twin.nodes.messages import (crank_state, diagnostic_array, diagnostic_status,
                                         FrameEncoder, linkage_markers)
 from shaker_twin.nodes.params import declare
@@ -43,33 +42,15 @@ NON_FINITE_RESULT = 'model gave a non-finite result'
 #: Most queued crank samples processed in one callback (see shaker_twin.nodes.queued).
 DRAIN_LIMIT = 200
 
-#: The kinematics node's own parameters (besides the geometry and the decks).
-KINEMATICS_PARAMETERS: tuple[ParameterSpec, ...] = (
-    ParameterSpec('frame_id', 'machine_frame', '', 'frame of every pose, twist, accel and '
-                  'marker'),
-    ParameterSpec('marker_rate_hz', 30.0, 'Hz', 'rate of linkage/markers (0: none)',
-                  minimum=0.0, maximum=1000.0),
-    ParameterSpec('crank_acceleration_window_s', 0.02, 's', 'window of the least-squares fit '
-                  'of the crank speed that estimates its angular acceleration',
-                  minimum=1e-4, maximum=10.0),
-    ParameterSpec('crank_max_gap_s', 0.1, 's', 'a gap in the crank stream longer than this '
-                  'restarts the angular-acceleration fit', minimum=1e-4, maximum=3600.0),
-    ParameterSpec('crank_reset_after_s', 1.0, 's', 'a stamp older than the last by more than '
-                  'this means the clock restarted: the stream starts again', minimum=1e-3,
-                  maximum=1e9),
-    ParameterSpec('crank_max_frequency_hz', 100.0, 'Hz', 'a crank sample turning faster than '
-                  'this (either way) is dropped as implausible', minimum=1e-3, maximum=1e4),
-)
-
 
 class KinematicsNode(Node):
     """The twin's kinematics: one crank sample in, nine tray and two drive messages out."""
 
     def __init__(self, **kwargs):
         super().__init__(NAME, **kwargs)
-        geometry_values = declare(self, GEOMETRY_PARAMETERS)
-        self._values = declare(self, (*TRAY_PARAMETERS, *DYNAMICS_PARAMETERS,
-                                      *KINEMATICS_PARAMETERS))
+        values = declare(self, NODE_PARAMETERS[NAME])
+        geometry_values = {k: v for k, v in values.items() if k.startswith('geometry.')}
+        self._values = values
         self._linkage = Linkage(Geometry.from_parameters(geometry_values))
         self._drive = DriveModel(self._linkage, MassModel.from_parameters(self._values))
         self._stream = CrankStream(

@@ -27,10 +27,11 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from shaker_twin.model.conveying import ideal_speed, ONE_HOP_LIMIT, regime
-from shaker_twin.model.geometry import TRAY_PARAMETERS, TRAYS
+from shaker_twin.model.geometry import TRAYS
 from shaker_twin.model.limits import (bands_from_parameters, cycle_window,
-                                      drive_bands_from_parameters, DriveRule, LIMIT_PARAMETERS,
-                                      OK, PeakRule, TrayRule)
+                                      drive_bands_from_parameters, DriveRule, OK, PeakRule,
+                                      TrayRule)
+from shaker_twin.node_parameters import NODE_PARAMETERS
 from shaker_twin.nodes.messages import (crank_state, diagnostic_array, diagnostic_status,
                                         stamp_to_seconds)
 from shaker_twin.nodes.params import declare
@@ -52,7 +53,7 @@ class MonitorNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NAME, **kwargs)
-        self._values = declare(self, (*LIMIT_PARAMETERS, *TRAY_PARAMETERS))
+        self._values = declare(self, NODE_PARAMETERS[NAME])
         bands = bands_from_parameters(self._values)
         self._rules = {tray: TrayRule(tray, bands[tray],
                                       self._values[f'trays.{tray}.deck_angle'],

@@ -13,7 +13,14 @@ from shaker_twin.model.schema import ParameterSpec
 
 
 class ParameterError(ValueError):
-    """A parameter given at start-up that the node cannot use; the message names it."""
+    """A parameter given at start-up that the node cannot use; the message names it.
+
+    ``parameter`` is its name.
+    """
+
+    def __init__(self, message: str, parameter: str = ''):
+        super().__init__(message)
+        self.parameter = parameter
 
 
 def declare(node: Node, specs: Iterable[ParameterSpec]) -> dict[str, Any]:
@@ -33,11 +40,11 @@ def declare(node: Node, specs: Iterable[ParameterSpec]) -> dict[str, Any]:
         try:
             value = node.declare_parameter(spec.name, spec.default, descriptor).value
         except Exception as error:  # noqa: B902 - rclpy raises several types for a bad override
-            raise ParameterError(f'parameter {spec.name}: {error}') from None
+            raise ParameterError(f'parameter {spec.name}: {error}', spec.name) from None
         try:
             values[spec.name] = spec.accept(value)
         except ValueError as error:
-            raise ParameterError(str(error)) from None
+            raise ParameterError(str(error), spec.name) from None
     return values
 
 
