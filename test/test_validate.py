@@ -17,6 +17,7 @@ from rclpy.serialization import deserialize_message
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import get_typestore, Stores
 
+from shaker_twin.bags.cdr import crank_state_bytes, FrameEncoder
 from shaker_twin.bags.reader import Bag
 from shaker_twin.bags.writer import BagWriter
 from shaker_twin.cli.rig_sim import main as rig_sim
@@ -147,7 +148,7 @@ def test_every_message_decodes_strictly_with_rosbags_rclpy_and_mcap(rig_bag):
 
 @pytest.mark.parametrize('make, says', [
     (lambda p: None, 'no such bag'),
-    (lambda p: p.mkdir(), 'not a readable rosbag2 bag'),
+    (lambda p: p.mkdir(), 'not a rosbag2 bag (no metadata.yaml)'),
     (lambda p: (p.mkdir(), (p / 'metadata.yaml').write_text('rosbag2_bagfile_information: 7')),
      'not a readable rosbag2 bag'),
 ])
@@ -164,6 +165,7 @@ def test_a_bag_without_the_crank_topic_is_refused(tmp_path, capsys):
     path = tmp_path / 'nocrank'
     with BagWriter(path) as writer:
         writer.add_topic('/other', 'geometry_msgs/msg/AccelStamped')
+        writer.write('/other', 1, FrameEncoder('machine_frame').accel(0, 1, 0.0, 9.8))
     assert validate([str(path)]) == 2
     assert 'no crank/joint_state topic' in capsys.readouterr().err
 
@@ -214,6 +216,7 @@ def test_reader_finds_topics_under_a_namespace(tmp_path):
     path = tmp_path / 'ns'
     with BagWriter(path) as writer:
         writer.add_topic('/rig1/crank/joint_state', 'sensor_msgs/msg/JointState')
+        writer.write('/rig1/crank/joint_state', 1, crank_state_bytes(0, 1, 0.0, 62.8))
     with Bag(path, '/rig1') as bag:
         assert bag.topic('crank/joint_state') == '/rig1/crank/joint_state'
     with Bag(path) as bag:

@@ -28,6 +28,12 @@ class Bag:
         self.namespace = '/' + namespace.strip('/') if namespace.strip('/') else ''
         if not self.path.exists():
             raise BagError(f'{self.path}: no such bag')
+        if self.path.is_dir() and not (self.path / 'metadata.yaml').exists():
+            if any(p.suffix in ('.mcap', '.db3') for p in self.path.iterdir()):
+                raise BagError(f'{self.path}: no metadata.yaml: the recorder did not close the '
+                               f'bag (killed?); "repair {self.path} -o NEW" recovers its '
+                               'messages')
+            raise BagError(f'{self.path}: not a rosbag2 bag (no metadata.yaml)')
         try:
             self._reader = AnyReader([self.path])
             self._reader.open()
@@ -39,6 +45,9 @@ class Bag:
         for connection in self._reader.connections:
             counts[connection.topic] = counts.get(connection.topic, 0) + connection.msgcount
         self.counts = counts
+        if not sum(counts.values()):
+            self._reader.close()
+            raise BagError(f'{self.path}: the bag holds no messages')
 
     def close(self) -> None:
         """Close the bag's files."""
@@ -70,13 +79,21 @@ class Bag:
     def raw_messages(self, connections):
         """Yield (connection, receive time [ns], serialized bytes) in time order.
 
-        A corrupt or truncated bag raises :class:`BagError` when the reading reaches it.
+        A corrupt or truncated bag raises :class:`BagError` when the reading reaches it, and
+        so does, at the end, a topic with fewer or more messages than metadata.yaml says.
         """
+        seen = {id(connection): 0 for connection in connections}
         try:
             for connection, timestamp, data in self._reader.messages(connections=connections):
+                seen[id(connection)] = seen.get(id(connection), 0) + 1
                 yield connection, timestamp, data
         except Exception as error:  # noqa: B902 - a corrupt chunk surfaces as many types
             raise BagError(f'{self.path}: the bag is corrupt or truncated: {error}') from None
+        for connection in connections:
+            if seen[id(connection)] != connection.msgcount:
+                raise BagError(f'{self.path}: metadata.yaml says {connection.msgcount} messages '
+                               f'on {connection.topic}, the storage holds '
+                               f'{seen[id(connection)]}: the bag is inconsistent')
 
     def topic(self, relative: str) -> str | None:
         """Return the bag's full name of topic ``relative`` under the namespace, or None."""

@@ -42,18 +42,46 @@ def _mcap_records(path: Path):
                 yield topic, msgtype, offers, record.log_time, record.data
 
 
+#: Rows read per query from a damaged sqlite3 bag; a range that fails is split down to rows.
+_ROWS_PER_QUERY = 512
+
+
+def _sqlite_rows(connection, low: int, high: int):
+    """Yield the readable rows with ids in [low, high), splitting around damaged pages."""
+    try:
+        rows = connection.execute('SELECT topic_id, timestamp, data FROM messages WHERE '
+                                  'id >= ? AND id < ? ORDER BY id', (low, high)).fetchall()
+    except sqlite3.DatabaseError:
+        if high - low <= 1:
+            return  # this row sits on a damaged page: lost
+        middle = (low + high) // 2
+        yield from _sqlite_rows(connection, low, middle)
+        yield from _sqlite_rows(connection, middle, high)
+        return
+    yield from rows
+
+
 def _sqlite_records(path: Path):
-    """Yield (topic, msgtype, offers, timestamp, data) from a rosbag2 sqlite3 database."""
+    """Yield (topic, msgtype, offers, timestamp, data) from a rosbag2 sqlite3 database.
+
+    Rows come in the order they were written (the recorder's receive order), range by range
+    of ids, so a damaged page loses only the rows on it.
+    """
     try:
         connection = sqlite3.connect(f'file:{path}?mode=ro', uri=True)
-        topics = {row[0]: row[1:] for row in connection.execute(
-            'SELECT id, name, type, offered_qos_profiles FROM topics')}
-        for topic_id, timestamp, data in connection.execute(
-                'SELECT topic_id, timestamp, data FROM messages ORDER BY timestamp'):
-            name, msgtype, offers = topics[topic_id]
-            yield name, msgtype, parse_qos(offers or ''), timestamp, data
+        # the offers parsed once per topic: parsing them per message made repair slow
+        topics = {row[0]: (row[1], row[2], parse_qos(row[3] or '')) for row in
+                  connection.execute('SELECT id, name, type, offered_qos_profiles FROM topics')}
+        last = connection.execute('SELECT max(id) FROM messages').fetchone()[0] or 0
     except sqlite3.DatabaseError as error:
         raise BagError(f'{path}: the database cannot be read: {error}') from None
+    for low in range(0, last + 1, _ROWS_PER_QUERY):
+        for topic_id, timestamp, data in _sqlite_rows(connection, low, low + _ROWS_PER_QUERY):
+            if topic_id not in topics or not isinstance(data, bytes) \
+                    or not isinstance(timestamp, int) or timestamp < 0:
+                continue  # a damaged row: no topic to put it on, or no time
+            name, msgtype, offers = topics[topic_id]
+            yield name, msgtype, offers, timestamp, data
 
 
 def recover(bag: str | Path, output: str | Path, storage: str = 'mcap') -> dict[str, int]:

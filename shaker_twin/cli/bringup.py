@@ -35,7 +35,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from shaker_twin.bags.errors import BagError
 from shaker_twin.cli.common import (EXIT_CHECK_FAILED, EXIT_OK, EXIT_USAGE, run_command,
-                                    StopRequest, sweep_model)
+                                    StopRequest, sweep_model, user_error_line)
 from shaker_twin.cli.terminal import LiveBlock
 from shaker_twin.model.dynamics import drive_cycle, EXAMPLE_TRAY_MASSES
 from shaker_twin.model.figures import cycle_figures
@@ -287,7 +287,7 @@ def _main(argv: Sequence[str] | None) -> int:
             try:
                 nodes = [CrankDriver(), KinematicsNode(), MonitorNode()]
             except STARTUP_ERRORS as error:
-                print(f'{PROG}: error: {error}', file=sys.stderr)
+                print(user_error_line(PROG, error), file=sys.stderr)
                 return EXIT_USAGE
             node_threads = [_spin_in_thread(node, stop_requested) for node in nodes]
         else:

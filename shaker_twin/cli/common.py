@@ -37,13 +37,18 @@ class CommandError(ValueError):
 USER_ERRORS = (ModelError, ParamsFileError, BagError, CommandError)
 
 
+def user_error_line(prog: str, error: Exception) -> str:
+    """Return ``prog: error: ...`` on one line, whatever line breaks the error's text has."""
+    return f'{prog}: error: {" ".join(str(error).split())}'
+
+
 def run_command(prog: str, body: Callable[[Sequence[str] | None], int],
                 argv: Sequence[str] | None) -> int:
     """Run ``body(argv)``; a user error becomes ``prog: error: ...`` on stderr and exit 2."""
     try:
         return body(argv)
     except USER_ERRORS as error:
-        print(f'{prog}: error: {error}', file=sys.stderr)
+        print(user_error_line(prog, error), file=sys.stderr)
         return EXIT_USAGE
     except BrokenPipeError:
         # Output piped into head and closed: not an error of ours; keep Python quiet at exit.

@@ -69,10 +69,14 @@ def _main(argv: Sequence[str] | None) -> int:
         reader.close()
         known = ', '.join(sorted({c.topic for c in reader.connections}))
         raise BagError(f'{args.bag}: none of the topics asked for is in the bag; it has {known}')
-    try:
-        classes = {c.topic: message_class(c.msgtype) for c in connections}
-    except LookupError as error:
-        raise BagError(f'{args.bag}: {error.args[0]}') from None
+    classes = {}
+    for connection in connections:
+        try:
+            classes[connection.topic] = message_class(connection.msgtype)
+        except LookupError:
+            reader.close()
+            raise BagError(f'{args.bag}: topic {connection.topic} is {connection.msgtype}, '
+                           'which is not installed here; leave it out with --topics') from None
     stop = StopRequest()
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     screen = LiveBlock()

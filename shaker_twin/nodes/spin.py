@@ -19,7 +19,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from shaker_twin.cli.common import EXIT_USAGE, StopRequest, USER_ERRORS
+from shaker_twin.cli.common import EXIT_USAGE, StopRequest, user_error_line, USER_ERRORS
 from shaker_twin.model.errors import GeometryError
 from shaker_twin.nodes.params import ParameterError
 from shaker_twin.params_file import check_parameters_file, load_parameters, ParamsFileError
@@ -68,7 +68,7 @@ def spin_node(prog: str, factory: Callable[[], Node], args: Sequence[str] | None
             check_parameters_file(path, prog)
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except ParamsFileError as error:
-        print(f'{prog}: error: {error}', file=sys.stderr)
+        print(user_error_line(prog, error), file=sys.stderr)
         return EXIT_USAGE
     except RCLError as error:
         # what rcl refuses that the check above let through: its own words, on one line
@@ -80,7 +80,7 @@ def spin_node(prog: str, factory: Callable[[], Node], args: Sequence[str] | None
     except STARTUP_ERRORS as error:
         where = _named_in(files, prog, error) if isinstance(
             error, (ParameterError, GeometryError)) else []
-        print(f'{prog}: error: {", ".join(where) + ": " if where else ""}{error}',
+        print(user_error_line(prog, f'{", ".join(where) + ": " if where else ""}{error}'),
               file=sys.stderr)
         rclpy.try_shutdown()
         return EXIT_USAGE

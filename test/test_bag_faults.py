@@ -1,0 +1,183 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""Damaged bags: validate and replay refuse them in one line, repair keeps what is readable.
+
+Bags are cut at random offsets, have bytes flipped, lose or garble their metadata, hold no
+messages, no crank topic, or a message type that is not installed. Whatever the damage, no
+command raises: exit 0 or 1 for a bag that still reads (a flipped payload byte is a wrong
+value, which validate's checks report), 2 with ``<command>: error: ...`` on one line otherwise.
+"""
+
+import shutil
+
+from hypothesis import given, HealthCheck, settings
+from hypothesis import strategies as st
+import pytest
+from rosbags.highlevel import AnyReader
+import yaml
+
+from shaker_twin.bags.writer import BagWriter
+from shaker_twin.cli.repair import main as repair
+from shaker_twin.cli.replay import main as replay
+from shaker_twin.cli.rig_sim import main as rig_sim
+from shaker_twin.cli.validate import main as validate
+
+DAMAGE = settings(max_examples=30, deadline=None,
+                  suppress_health_check=[HealthCheck.function_scoped_fixture])
+
+
+@pytest.fixture(scope='module', params=['mcap', 'sqlite3'])
+def source(tmp_path_factory, request):
+    path = tmp_path_factory.mktemp(request.param) / 'bag'
+    assert rig_sim(['-o', str(path), '--duration', '1.5', '--with-twin',
+                    '--storage', request.param]) == 0
+    return path
+
+
+def _messages(path):
+    with AnyReader([path]) as reader:
+        return [(c.topic, t, bytes(d)) for c, t, d in reader.messages()]
+
+
+def _damaged(source, tmp_path, damage):
+    """Copy ``source`` and apply ``damage(bytes) -> bytes`` to its storage file."""
+    target = tmp_path / 'damaged'
+    if target.exists():
+        shutil.rmtree(target)
+    shutil.copytree(source, target)
+    storage = next(p for p in target.iterdir() if p.suffix in ('.mcap', '.db3'))
+    storage.write_bytes(damage(storage.read_bytes()))
+    return target
+
+
+def _run(command, prog, argv, capsys):
+    code = command([str(a) for a in argv])
+    err = capsys.readouterr().err
+    assert 'Traceback' not in err
+    if code == 2:
+        assert err.startswith(f'{prog}: error: ') and err.count('\n') == 1, err
+    return code, err
+
+
+def _repaired_is_a_subset(original, repaired):
+    # every message repair kept is one of the original's, byte for byte
+    assert set(_messages(repaired)) <= set(original)
+
+
+@DAMAGE
+@given(fraction=st.floats(0.0, 0.999))
+def test_a_bag_cut_anywhere(source, tmp_path, capsys, fraction):
+    damaged = _damaged(source, tmp_path, lambda data: data[:int(len(data) * fraction)])
+    code, _ = _run(validate, 'validate', [damaged], capsys)
+    # an sqlite3 file cut only in its free pages still holds every message (validate checks
+    # them against the metadata's counts): then it is not damaged
+    assert code == 2 or (code == 0 and _messages(damaged) == _messages(source))
+    output = tmp_path / 'repaired'
+    shutil.rmtree(output, ignore_errors=True)
+    code, _ = _run(repair, 'repair', [damaged, '-o', output], capsys)
+    assert code in (0, 2)
+    if code == 0:
+        _repaired_is_a_subset(_messages(source), output)
+
+
+@DAMAGE
+@given(flips=st.lists(st.tuples(st.floats(0.0, 0.999), st.integers(1, 255)), min_size=1,
+                      max_size=8))
+def test_a_bag_with_bytes_flipped(source, tmp_path, capsys, flips):
+    def flip(data):
+        data = bytearray(data)
+        for where, mask in flips:
+            data[int(len(data) * where)] ^= mask
+        return bytes(data)
+
+    damaged = _damaged(source, tmp_path, flip)
+    code, _ = _run(validate, 'validate', [damaged], capsys)
+    assert code in (0, 1, 2)
+    output = tmp_path / 'repaired'
+    shutil.rmtree(output, ignore_errors=True)
+    code, _ = _run(repair, 'repair', [damaged, '-o', output], capsys)
+    assert code in (0, 2)
+
+
+@settings(DAMAGE, max_examples=8)
+@given(fraction=st.floats(0.05, 0.95), mask=st.integers(1, 255))
+def test_replay_of_a_damaged_bag(source, tmp_path, capsys, fraction, mask):
+    def damage(data):
+        data = bytearray(data[:int(len(data) * (0.5 + fraction / 2))])
+        data[int(len(data) * fraction)] ^= mask
+        return bytes(data)
+
+    code, _ = _run(replay, 'replay', [_damaged(source, tmp_path, damage), '--rate', '1000'],
+                   capsys)
+    assert code in (0, 2)
+
+
+def _edit_metadata(source, tmp_path, edit):
+    target = tmp_path / 'edited'
+    shutil.copytree(source, target)
+    metadata = target / 'metadata.yaml'
+    edit(metadata)
+    return target
+
+
+def _yaml_edit(change):
+    def edit(path):
+        document = yaml.safe_load(path.read_text())
+        change(document['rosbag2_bagfile_information'])
+        path.write_text(yaml.safe_dump(document))
+    return edit
+
+
+def _retype_crank(info):
+    for topic in info['topics_with_message_count']:
+        if topic['topic_metadata']['name'] == '/crank/joint_state':
+            topic['topic_metadata']['type'] = 'foo_msgs/msg/Bar'
+
+
+def _miscount(info):
+    info['topics_with_message_count'][0]['message_count'] += 7
+    info['message_count'] += 7
+
+
+@pytest.mark.parametrize('edit, says', [
+    (lambda path: path.unlink(), 'no metadata.yaml'),
+    (lambda path: path.write_text(path.read_text()[:200]), 'not a readable rosbag2 bag'),
+    (lambda path: path.write_text('rosbag2_bagfile_information: [1, 2]\n'),
+     'not a readable rosbag2 bag'),
+    (_yaml_edit(lambda info: info.update(relative_file_paths=['elsewhere.mcap'])),
+     'elsewhere.mcap'),
+    (_yaml_edit(_retype_crank), 'foo_msgs/msg/Bar'),
+    (_yaml_edit(_miscount), 'metadata.yaml says'),
+])
+def test_missing_or_inconsistent_metadata(source, tmp_path, capsys, edit, says):
+    damaged = _edit_metadata(source, tmp_path, edit)
+    for command, prog in ((validate, 'validate'), (replay, 'replay')):
+        code, err = _run(command, prog, [damaged, '--rate', '1000'] if prog == 'replay'
+                         else [damaged], capsys)
+        assert code == 2 and says in err, (prog, err)
+
+
+def test_an_empty_bag(tmp_path, capsys):
+    empty = tmp_path / 'empty'
+    with BagWriter(empty) as writer:
+        writer.add_topic('/crank/joint_state', 'sensor_msgs/msg/JointState')
+    for command, prog in ((validate, 'validate'), (replay, 'replay')):
+        code, err = _run(command, prog, [empty], capsys)
+        assert code == 2 and 'the bag holds no messages' in err, (prog, err)
+
+
+def test_a_topic_of_a_type_not_installed(source, tmp_path, capsys):
+    def retype(info):
+        for topic in info['topics_with_message_count']:
+            if topic['topic_metadata']['name'] == '/rig/lower/imu':
+                topic['topic_metadata']['type'] = 'foo_msgs/msg/Bar'
+
+    damaged = _edit_metadata(source, tmp_path, _yaml_edit(retype))
+    for command, prog in ((validate, 'validate'), (replay, 'replay')):
+        code, err = _run(command, prog, [damaged], capsys)
+        assert code == 2 and '/rig/lower/imu' in err and 'foo_msgs/msg/Bar' in err, (prog, err)
+    # what can be used still is: replay the other topics
+    code, _ = _run(replay, 'replay', [damaged, '--rate', '1000', '--topics',
+                                      '/crank/joint_state'], capsys)
+    assert code == 0
