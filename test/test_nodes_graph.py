@@ -291,8 +291,14 @@ def _bringup(processes, *args):
 
 
 def _node_children(process):
-    return [child for child in psutil.Process(process.pid).children(recursive=True)
-            if any('shaker_twin.nodes.' in part for part in child.cmdline())]
+    children = []
+    for child in psutil.Process(process.pid).children(recursive=True):
+        try:
+            if any('shaker_twin.nodes.' in part for part in child.cmdline()):
+                children.append(child)
+        except psutil.Error:  # gone, or a zombie not yet reaped
+            pass
+    return children
 
 
 def _running(children):
@@ -341,6 +347,54 @@ def test_bringup_reports_a_killed_node_and_stops_the_rest(processes):
     output = processes.output('bringup')
     assert 'kinematics was killed by SIGKILL' in output, output
     assert not _running(children), output
+
+
+def test_bringup_respawns_a_killed_node_and_the_twin_carries_on(processes, probe):
+    diagnostics = probe.record('/diagnostics', DiagnosticArray)
+    process = _bringup(processes, '--respawn', '--duration', '30')
+    _wait_for_table(processes)
+    victim = next(c for c in _node_children(process)
+                  if 'shaker_twin.nodes.kinematics' in c.cmdline())
+    start = len(diagnostics.raw)
+    victim.kill()
+    # without kinematics the monitor's trays go STALE; once it is back, OK again
+    assert probe.spin_until(lambda: 3 in _levels_of_since(diagnostics, 'upper', start), 15.0), \
+        processes.output('bringup')
+    stale = len(diagnostics.raw)
+    assert probe.spin_until(lambda: 0 in _levels_of_since(diagnostics, 'upper', stale), 20.0), \
+        processes.output('bringup')
+    assert not victim.is_running() or victim.status() == psutil.STATUS_ZOMBIE
+    assert len(_running(_node_children(process))) == 3
+    process.send_signal(signal.SIGTERM)
+    assert process.wait(timeout=20.0) == 0, processes.output('bringup')
+    output = processes.output('bringup')
+    assert 'kinematics was killed by SIGKILL; restarting it (restart 1)' in output, output
+    assert 'respawn: kinematics restarted 1 time (was killed by SIGKILL)' in output, output
+
+
+def test_respawn_gives_up_on_a_node_that_keeps_dying(processes):
+    # a monitor killed three times, each time within 5 s of its start: a crash loop
+    process = _bringup(processes, '--respawn', '--duration', '30')
+    _wait_for_table(processes)
+    # four kills: the first may come more than 5 s after the start, and then does not count
+    for attempt in range(4):
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline and process.poll() is None:
+            monitors = [c for c in _running(_node_children(process))
+                        if 'shaker_twin.nodes.monitor' in c.cmdline()]
+            if monitors:
+                monitors[0].kill()
+                break
+            time.sleep(0.05)
+    assert process.wait(timeout=30.0) == 1, processes.output('bringup')
+    output = processes.output('bringup')
+    assert 'monitor was killed by SIGKILL 3 times within 5 s of starting; not restarting it' \
+        in output, output
+
+
+def _levels_of_since(diagnostics, tray, start):
+    return [ord(s.level) for m in diagnostics.messages()[start:] for s in m.status
+            if s.name == f'monitor: {tray} tray']
 
 
 def test_single_process_bringup_runs_the_twin(processes):

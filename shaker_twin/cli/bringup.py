@@ -50,6 +50,9 @@ NODES = ('crank_driver', 'kinematics', 'monitor')
 #: How long the nodes get to stop after SIGINT, and then after SIGTERM [s].
 STOP_GRACE_S, TERMINATE_GRACE_S = 5.0, 2.0
 TABLE_PERIOD_S = 1.0
+#: --respawn gives up on a node that dies this many times in a row, each time within this many
+#: seconds of being started.
+CRASH_LOOP, CRASH_LOOP_S = 3, 5.0
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -66,6 +69,9 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--single-process', action='store_true',
                         help='run the three nodes in this process, each on its own executor '
                         'thread')
+    parser.add_argument('--respawn', action='store_true',
+                        help='restart a node that dies, and carry on (not with '
+                        '--single-process); the report lists every restart')
     return parser
 
 
@@ -170,6 +176,48 @@ class Child:
         self._relay.join(timeout=2.0)
 
 
+class Respawner:
+    """Restarts the nodes that die, in place in ``children``, unless one keeps dying.
+
+    A node that dies again within :data:`CRASH_LOOP_S` of being started, :data:`CRASH_LOOP`
+    times in a row, is given up on (it cannot start: restarting it would only hide that).
+    """
+
+    def __init__(self, children: list[Child], arguments: list[str], screen: LiveBlock):
+        self.children, self.arguments, self.screen = children, arguments, screen
+        self.restarts: dict[str, list[str]] = {}
+        self._started = {child.name: time.monotonic() for child in children}
+        self._quick_deaths: dict[str, int] = {}
+
+    def restart(self, child: Child) -> bool:
+        """Restart ``child`` if it is a node that may be; False to give up on it."""
+        if child.name not in NODES:
+            return False
+        quick = time.monotonic() - self._started[child.name] < CRASH_LOOP_S
+        self._quick_deaths[child.name] = self._quick_deaths.get(child.name, 0) + 1 if quick \
+            else 0
+        if self._quick_deaths[child.name] >= CRASH_LOOP:
+            self.screen.log(f'{PROG}: {child.name} {child.describe_exit()} {CRASH_LOOP} times '
+                            f'within {CRASH_LOOP_S:g} s of starting; not restarting it')
+            return False
+        how = child.describe_exit()
+        child.finish()
+        self.restarts.setdefault(child.name, []).append(how)
+        self.screen.log(f'{PROG}: {child.name} {how}; restarting it '
+                        f'(restart {len(self.restarts[child.name])})')
+        self.children[self.children.index(child)] = Child(child.name, self.arguments,
+                                                          self.screen)
+        self._started[child.name] = time.monotonic()
+        return True
+
+    def summary(self) -> list[str]:
+        """Return the restarts, for the final report."""
+        if not self.restarts:
+            return ['respawn: no node needed restarting.']
+        return [f'respawn: {name} restarted {len(hows)} time{"s" if len(hows) > 1 else ""} '
+                f'({"; ".join(hows)})' for name, hows in self.restarts.items()]
+
+
 def stop_children(children: list[Child]) -> None:
     """SIGINT every child, then SIGTERM and SIGKILL those still running after the graces."""
     for grace, number in ((STOP_GRACE_S, signal.SIGINT), (TERMINATE_GRACE_S, signal.SIGTERM),
@@ -258,6 +306,9 @@ def _report(table: TrayTable, machine: SweepModel, elapsed: float,
 
 def _main(argv: Sequence[str] | None) -> int:
     args = _parser().parse_args(argv)
+    if args.respawn and args.single_process:
+        _parser().error('--respawn restarts node processes: it does not go with '
+                        '--single-process')
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         _parser().error(f'--duration must be a positive number of seconds, got {args.duration}')
     # check the parameters here, so a bad file is one clear message before anything starts
@@ -292,6 +343,7 @@ def _main(argv: Sequence[str] | None) -> int:
             node_threads = [_spin_in_thread(node, stop_requested) for node in nodes]
         else:
             children = [Child(name, ros_args, screen) for name in NODES]
+            respawner = Respawner(children, ros_args, screen)
         if args.record:
             children.append(Child('record', ['-o', args.record], screen,
                                   module='shaker_twin.cli.record'))
@@ -303,6 +355,8 @@ def _main(argv: Sequence[str] | None) -> int:
             executor.spin_once(timeout_sec=0.05)
             now = time.monotonic()
             dead = [child for child in children if child.process.poll() is not None]
+            if args.respawn:
+                dead = [child for child in dead if not respawner.restart(child)]
             if dead:
                 for child in dead:
                     problems.append(f'{child.name} {child.describe_exit()}')
@@ -331,6 +385,9 @@ def _main(argv: Sequence[str] | None) -> int:
         screen.close()
     for line in _report(table, machine, elapsed, problems):
         print(line)
+    if args.respawn:
+        for line in respawner.summary():
+            print(line)
     return EXIT_CHECK_FAILED if problems else EXIT_OK
 
 
