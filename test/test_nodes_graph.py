@@ -384,6 +384,7 @@ def test_respawn_gives_up_on_a_node_that_keeps_dying(processes):
                         if 'shaker_twin.nodes.monitor' in c.cmdline()]
             if monitors:
                 monitors[0].kill()
+                psutil.wait_procs(monitors[:1], timeout=5.0)  # gone before the next one
                 break
             time.sleep(0.05)
     assert process.wait(timeout=30.0) == 1, processes.output('bringup')
