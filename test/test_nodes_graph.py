@@ -498,24 +498,47 @@ def test_replay_refuses_an_unusable_bag(processes, tmp_path):
     assert 'replay: error:' in output and 'Traceback' not in output
 
 
-def test_a_killed_recorders_bag_is_repaired(processes, tmp_path):
+def test_a_killed_recorders_bag_is_repaired(processes, probe, tmp_path):
     from shaker_twin.bags.reader import Bag
     from shaker_twin.cli.repair import main as repair
     from shaker_twin.cli.validate import main as validate
     processes.node('crank_driver', '-p', 'ramp_time_s:=0.3')
     processes.node('kinematics')
+    published = probe.record('crank/joint_state', JointState)   # what went out, to count
     bag = tmp_path / 'killed'
     processes.command('record', sys.executable, '-m', 'shaker_twin.cli.record', '-o', str(bag))
-    assert processes.wait_for_output('record', 'on 14 topics', 30.0), processes.output('record')
-    time.sleep(3.0)
+    assert probe.spin_until(lambda: 'on 14 topics' in processes.output('record'), 30.0), \
+        processes.output('record')
+    probe.spin_for(3.0)
     assert processes.stop('record', signal.SIGKILL) == -signal.SIGKILL
     assert not (bag / 'metadata.yaml').exists()
+    probe.spin_for(0.5)
     fixed = tmp_path / 'fixed'
     assert repair([str(bag), '-o', str(fixed)]) == 0
     with Bag(fixed) as repaired:
-        stamps = repaired.read(['crank/joint_state'])['crank/joint_state']['stamps']
+        arrays = repaired.read(['crank/joint_state', 'trays/upper/accel', 'drive/frame_wrench'])
+    stamps = np.sort(arrays['crank/joint_state']['stamps'])
     assert len(stamps) > 1000
-    assert set(np.diff(np.sort(stamps)).tolist()) == {1_000_000}   # complete: no gaps
+    assert set(np.diff(stamps).tolist()) == {1_000_000}   # complete: no gaps
+    # against what was published: every kept sample is one, byte for byte in value, and the
+    # kept ones are all the samples between the first and the last kept
+    # (the probe may have matched the driver a little after the recorder: compare from there)
+    sent = {stamp_ns(m): m.position[0] for m in published.messages()}
+    kept = [s for s in stamps.tolist() if s >= min(sent)]
+    assert len(kept) > 1000 and set(kept) <= set(sent), (len(kept), len(sent))
+    assert len([s for s in sent if kept[0] <= s <= kept[-1]]) == len(kept)
+    kept_angles = dict(zip(arrays['crank/joint_state']['stamps'].tolist(),
+                           arrays['crank/joint_state']['position'].tolist()))
+    assert all(kept_angles[s] == sent[s] for s in kept)
+    # the tray and drive outputs of every kept crank sample, from when the recorder had found
+    # their topics to the end of what it kept
+    for topic in ('trays/upper/accel', 'drive/frame_wrench'):
+        outputs = arrays[topic]['stamps']
+        inside = [s for s in stamps.tolist() if outputs.min() <= s <= outputs.max()]
+        assert len(inside) > 1000 and set(inside) <= set(outputs.tolist()), topic
+    lost_tail = len([s for s in sent if s > stamps[-1]])
+    print(f'killed recorder: {len(stamps)} crank samples kept, {lost_tail} published after the '
+          'last complete chunk (lost with it)')
     assert validate([str(fixed)]) == 0
 
 
