@@ -1,0 +1,145 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""Soak: the twin through ``bringup --record`` for minutes at 1000 Hz; losses, memory, CPU.
+
+Starts ``bringup --record`` (crank_driver at its default 1 kHz, kinematics, monitor, and the
+recorder, each its own process), samples every process's resident memory and CPU time every
+few seconds, stops it with SIGINT, and reads the bag:
+
+- loss: every crank sample on the driver's exact 1 ms grid (no gaps), and for every crank sample
+  after the recorder had found all topics, each of the 11 outputs (9 tray messages, 2 drive
+  wrenches) with its stamp;
+- memory: each process's RSS growth from the end of the warm-up to the end (goal under 5 %);
+- CPU: each process's CPU time over the run, as a share of one core.
+
+Not part of the test suite (it runs for minutes). From the repository's top:
+
+    python -m benchmarks.soak [--minutes 10] [--update BENCHMARKS.md]
+"""
+
+import argparse
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+import psutil
+
+from benchmarks.report import publish
+from shaker_twin.bags.reader import Bag
+from shaker_twin.model.geometry import TRAYS
+
+SECTION = 'soak'
+SAMPLE_PERIOD_S = 5.0
+WARM_UP_S = 60.0
+GOAL_GROWTH = 0.05
+OUTPUTS = [f'trays/{tray}/{kind}' for tray in TRAYS for kind in ('pose', 'twist', 'accel')] + \
+    ['drive/crank_wrench', 'drive/frame_wrench']
+
+
+def _role(process: psutil.Process) -> str | None:
+    line = ' '.join(process.cmdline())
+    for role in ('crank_driver', 'kinematics', 'monitor'):
+        if f'shaker_twin.nodes.{role}' in line:
+            return role
+    return 'record' if 'shaker_twin.cli.record' in line else None
+
+
+def _sample(bringup: psutil.Process) -> dict[str, tuple[int, float]]:
+    """Return {role: (rss bytes, cpu seconds)} of bringup and its children."""
+    found = {'bringup': bringup}
+    for child in bringup.children(recursive=True):
+        try:
+            role = _role(child)
+        except psutil.Error:
+            continue
+        if role:
+            found[role] = child
+    sample = {}
+    for role, process in found.items():
+        try:
+            times = process.cpu_times()
+            sample[role] = (process.memory_info().rss, times.user + times.system)
+        except psutil.Error:
+            pass
+    return sample
+
+
+def run(minutes: float) -> list[str]:
+    """Run the soak and return its section of BENCHMARKS.md, as lines."""
+    duration = minutes * 60.0
+    with tempfile.TemporaryDirectory() as folder:
+        bag = Path(folder) / 'soak'
+        process = subprocess.Popen([sys.executable, '-m', 'shaker_twin.cli.bringup', '--record',
+                                    str(bag)], stdout=subprocess.DEVNULL,
+                                   stderr=subprocess.STDOUT, start_new_session=True)
+        bringup = psutil.Process(process.pid)
+        started = time.monotonic()
+        samples: list[tuple[float, dict]] = []
+        try:
+            while time.monotonic() - started < duration:
+                time.sleep(SAMPLE_PERIOD_S)
+                samples.append((time.monotonic() - started, _sample(bringup)))
+                if process.poll() is not None:
+                    raise RuntimeError(f'bringup ended early with code {process.returncode}')
+        finally:
+            if process.poll() is None:
+                process.send_signal(signal.SIGINT)
+            code = process.wait(timeout=60.0)
+        elapsed = time.monotonic() - started
+        with Bag(bag) as recorded:
+            arrays = recorded.read(['crank/joint_state', *OUTPUTS])
+            size = sum(f.stat().st_size for f in bag.iterdir())
+    crank = np.sort(arrays['crank/joint_state']['stamps'])
+    gaps = int(np.sum(np.diff(crank) != 1_000_000))
+    first_complete = max(arrays[topic]['stamps'].min() for topic in OUTPUTS)
+    last_complete = min(arrays[topic]['stamps'].max() for topic in OUTPUTS)
+    covered = crank[(crank >= first_complete) & (crank <= last_complete)]
+    missing = {topic: int(len(np.setdiff1d(covered, arrays[topic]['stamps'])))
+               for topic in OUTPUTS}
+    lost = sum(missing.values())
+    lines = [f'Ran {elapsed / 60:.1f} min; bringup exited {code}; bag {size / 1e6:.0f} MB.', '',
+             f'- crank samples in the bag: {len(crank):,}, gaps in the 1 ms grid: {gaps}',
+             f'- crank samples with all 11 outputs expected (after the recorder found every '
+             f'topic): {len(covered):,}; outputs missing: {lost} '
+             f'({"none lost" if lost == 0 and gaps == 0 else "LOSS"})', '',
+             '| process | RSS after warm-up [MiB] | RSS at end [MiB] | growth | '
+             'CPU [% of a core] |',
+             '| --- | ---: | ---: | ---: | ---: |']
+    warm = next((s for t, s in samples if t >= WARM_UP_S), samples[0][1])
+    end_time, end = samples[-1]
+    worst = 0.0
+    for role in ('crank_driver', 'kinematics', 'monitor', 'record', 'bringup'):
+        if role not in warm or role not in end:
+            continue
+        growth = end[role][0] / warm[role][0] - 1.0
+        worst = max(worst, growth)
+        lines.append(f'| {role} | {warm[role][0] / 2 ** 20:.1f} | {end[role][0] / 2 ** 20:.1f} | '
+                     f'{growth:+.1%} | {100 * end[role][1] / end_time:.0f} |')
+    met = lost == 0 and gaps == 0 and worst < GOAL_GROWTH
+    lines += ['', f'Goals: zero loss end to end and RSS growth under {GOAL_GROWTH:.0%} after '
+              f'{WARM_UP_S:.0f} s of warm-up: {"met" if met else "NOT met"} in this run '
+              f'(largest growth {worst:+.1%}).']
+    return lines
+
+
+def main() -> None:
+    """Print the results; with --update, also write them into BENCHMARKS.md."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--minutes', type=float, default=10.0)
+    parser.add_argument('--update', metavar='FILE', type=Path,
+                        help="replace this benchmark's section of FILE (BENCHMARKS.md)")
+    args = parser.parse_args()
+    publish(SECTION, f'The twin through `bringup --record` for {args.minutes:g} minutes at the '
+            "crank driver's default 1000 Hz: every process sampled every "
+            f'{SAMPLE_PERIOD_S:g} s; the bag read afterwards.', run(args.minutes),
+            f'python -m benchmarks.soak --minutes {args.minutes:g} --update BENCHMARKS.md',
+            args.update)
+
+
+if __name__ == '__main__':
+    main()
