@@ -106,7 +106,8 @@ def run(minutes: float) -> list[str]:
              f'- crank samples in the bag: {len(crank):,}, gaps in the 1 ms grid: {gaps}',
              f'- crank samples with all 11 outputs expected (after the recorder found every '
              f'topic): {len(covered):,}; outputs missing: {lost} '
-             f'({"none lost" if lost == 0 and gaps == 0 else "LOSS"})', '',
+             f'({"none lost" if lost == 0 and gaps == 0 else "LOSS"})'
+             + ''.join(f'; {topic} {count}' for topic, count in missing.items() if count), '',
              '| process | RSS after warm-up [MiB] | RSS at end [MiB] | growth | '
              'CPU [% of a core] |',
              '| --- | ---: | ---: | ---: | ---: |']

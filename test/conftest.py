@@ -10,7 +10,36 @@ runs on one machine (or a developer's twin beside the tests) never see each othe
 import os
 import random
 
+import pytest
+
 # Domain IDs 1-101 are valid on Linux with the default port mapping; 0 is everybody's default.
 os.environ['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(1, 101))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.pop('ROS_STATIC_PEERS', None)
+
+
+@pytest.fixture(scope='module')
+def ros_context():
+    """Initialise rclpy for the module's tests (the ROS-graph modules use it)."""
+    from graph import init_rclpy, shutdown_rclpy
+    init_rclpy()
+    yield
+    shutdown_rclpy()
+
+
+@pytest.fixture
+def processes(tmp_path):
+    """Start processes for a test; every one is stopped (and killed if need be) after it."""
+    from graph import Processes
+    started = Processes(tmp_path)
+    yield started
+    started.close()
+
+
+@pytest.fixture
+def probe(ros_context):
+    """A node in the test process that records topics and waits, bounded."""
+    from graph import Probe
+    node = Probe()
+    yield node
+    node.close()

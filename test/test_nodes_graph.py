@@ -12,7 +12,7 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped, WrenchStamped
-from graph import init_rclpy, Probe, Processes, shutdown_rclpy, stamp_ns
+from graph import stamp_ns
 import numpy as np
 import psutil
 import pytest
@@ -28,28 +28,8 @@ from shaker_twin.model.geometry import Geometry, TRAYS
 from shaker_twin.model.kinematics import Linkage
 from shaker_twin.nodes.messages import crank_message, message_class, seconds_to_stamp
 
-pytestmark = pytest.mark.ros_graph
-
-
-@pytest.fixture(scope='module', autouse=True)
-def ros_context():
-    init_rclpy()
-    yield
-    shutdown_rclpy()
-
-
-@pytest.fixture
-def processes(tmp_path):
-    started = Processes(tmp_path)
-    yield started
-    started.close()
-
-
-@pytest.fixture
-def probe():
-    node = Probe()
-    yield node
-    node.close()
+# the fixtures ros_context, processes and probe: conftest.py
+pytestmark = [pytest.mark.ros_graph, pytest.mark.usefixtures('ros_context')]
 
 
 def _set_frequency(probe, value, ramp_time=None):

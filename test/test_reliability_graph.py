@@ -11,7 +11,7 @@ import math
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped, WrenchStamped
-from graph import init_rclpy, Probe, Processes, shutdown_rclpy, stamp_ns
+from graph import stamp_ns
 from hypothesis import given, HealthCheck, settings
 from hypothesis import strategies as st
 import numpy as np
@@ -26,7 +26,8 @@ from shaker_twin.model.geometry import Geometry, TRAYS
 from shaker_twin.model.kinematics import Linkage
 from shaker_twin.nodes.messages import seconds_to_stamp
 
-pytestmark = pytest.mark.ros_graph
+# the fixtures ros_context, processes and probe: conftest.py
+pytestmark = [pytest.mark.ros_graph, pytest.mark.usefixtures('ros_context')]
 FUZZ = settings(max_examples=40, deadline=None,
                 suppress_health_check=[HealthCheck.function_scoped_fixture,
                                        HealthCheck.too_slow])
@@ -42,27 +43,6 @@ OUTPUTS = {**{f'trays/{tray}/{kind}': (message, f'geometry_msgs/msg/{message.__n
                                                       ('accel', AccelStamped))},
            'drive/crank_wrench': (WrenchStamped, 'geometry_msgs/msg/WrenchStamped'),
            'drive/frame_wrench': (WrenchStamped, 'geometry_msgs/msg/WrenchStamped')}
-
-
-@pytest.fixture(scope='module', autouse=True)
-def ros_context():
-    init_rclpy()
-    yield
-    shutdown_rclpy()
-
-
-@pytest.fixture
-def processes(tmp_path):
-    started = Processes(tmp_path)
-    yield started
-    started.close()
-
-
-@pytest.fixture
-def probe():
-    node = Probe()
-    yield node
-    node.close()
 
 
 def _joint_state(seconds, names, positions, velocities):

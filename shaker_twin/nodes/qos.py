@@ -10,14 +10,17 @@ alike (a real encoder driver is often best-effort); their deep queues ride out a
 
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-#: crank/joint_state, trays/*/{pose,twist,accel} as published. A reliable subscriber is only
-#: as safe as the publisher's history: one that falls behind by more than ``depth`` samples
-#: loses the oldest. 1000 is a second at 1 kHz; at 100 a recorder held up for a tenth of a
-#: second on a busy machine was seen losing crank samples.
-STREAM_PUBLISHER = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+#: The streams' history: 5 s at 1 kHz. A reliable subscriber is only as safe as the
+#: publisher's history: one that falls behind by more than ``depth`` samples loses the oldest.
+#: At 100 a recorder held up for a tenth of a second on a busy machine was seen losing crank
+#: samples; at 1000, a 10-minute soak of the whole twin with recording on two loaded cores
+#: lost 151 of 6.6 million outputs (BENCHMARKS.md, "soak"). About 100 bytes a message.
+STREAM_DEPTH = 5000
+#: crank/joint_state, trays/*/{pose,twist,accel}, drive/* as published.
+STREAM_PUBLISHER = QoSProfile(depth=STREAM_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
                               history=HistoryPolicy.KEEP_LAST)
-#: crank/joint_state and trays/*/accel as subscribed by the twin's nodes.
-STREAM_SUBSCRIBER = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT,
+#: crank/joint_state, trays/*/accel and drive/crank_wrench as subscribed by the twin's nodes.
+STREAM_SUBSCRIBER = QoSProfile(depth=STREAM_DEPTH, reliability=ReliabilityPolicy.BEST_EFFORT,
                                history=HistoryPolicy.KEEP_LAST)
 #: linkage/markers and /diagnostics (low rate; a late subscriber gets the next one).
 STATUS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
