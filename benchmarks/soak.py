@@ -108,19 +108,23 @@ def run(minutes: float) -> list[str]:
              f'topic): {len(covered):,}; outputs missing: {lost} '
              f'({"none lost" if lost == 0 and gaps == 0 else "LOSS"})'
              + ''.join(f'; {topic} {count}' for topic, count in missing.items() if count), '',
-             '| process | RSS after warm-up [MiB] | RSS at end [MiB] | growth | '
-             'CPU [% of a core] |',
-             '| --- | ---: | ---: | ---: | ---: |']
+             '| process | RSS after warm-up [MiB] | at half time | at end | growth | '
+             'growth in the second half | peak | CPU [% of a core] |',
+             '| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |']
     warm = next((s for t, s in samples if t >= WARM_UP_S), samples[0][1])
+    half = next((s for t, s in samples if t >= elapsed / 2), samples[-1][1])
     end_time, end = samples[-1]
     worst = 0.0
     for role in ('crank_driver', 'kinematics', 'monitor', 'record', 'bringup'):
-        if role not in warm or role not in end:
+        if role not in warm or role not in end or role not in half:
             continue
         growth = end[role][0] / warm[role][0] - 1.0
         worst = max(worst, growth)
-        lines.append(f'| {role} | {warm[role][0] / 2 ** 20:.1f} | {end[role][0] / 2 ** 20:.1f} | '
-                     f'{growth:+.1%} | {100 * end[role][1] / end_time:.0f} |')
+        peak = max(s[role][0] for _, s in samples if role in s)
+        lines.append(f'| {role} | {warm[role][0] / 2 ** 20:.1f} | {half[role][0] / 2 ** 20:.1f} '
+                     f'| {end[role][0] / 2 ** 20:.1f} | {growth:+.1%} | '
+                     f'{end[role][0] / half[role][0] - 1.0:+.1%} | {peak / 2 ** 20:.1f} | '
+                     f'{100 * end[role][1] / end_time:.0f} |')
     met = lost == 0 and gaps == 0 and worst < GOAL_GROWTH
     lines += ['', f'Goals: zero loss end to end and RSS growth under {GOAL_GROWTH:.0%} after '
               f'{WARM_UP_S:.0f} s of warm-up: {"met" if met else "NOT met"} in this run '
