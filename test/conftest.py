@@ -29,7 +29,7 @@ def ros_context():
 
 @pytest.fixture
 def processes(tmp_path):
-    """Start processes for a test; every one is stopped (and killed if need be) after it."""
+    """Yield a starter of processes; every one is stopped (killed if need be) after the test."""
     from graph import Processes
     started = Processes(tmp_path)
     yield started
@@ -38,7 +38,7 @@ def processes(tmp_path):
 
 @pytest.fixture
 def probe(ros_context):
-    """A node in the test process that records topics and waits, bounded."""
+    """Yield a node in the test process that records topics and waits, bounded."""
     from graph import Probe
     node = Probe()
     yield node

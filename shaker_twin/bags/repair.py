@@ -19,6 +19,14 @@ from shaker_twin.bags.errors import BagError
 from shaker_twin.bags.writer import BagWriter
 
 
+def _offers(text: str):
+    """Return the QoS offers recorded as ``text``; none when the text is damaged."""
+    try:
+        return parse_qos(text or '')
+    except Exception:  # noqa: B902 - rosbags raises its ReaderError, YAML errors, and more
+        return None
+
+
 def _mcap_records(path: Path):
     """Yield (topic, msgtype, offers, log_time, data); stop quietly at a truncation."""
     schemas, channels = {}, {}
@@ -35,7 +43,7 @@ def _mcap_records(path: Path):
             if kind == 'Schema':
                 schemas[record.id] = record.name
             elif kind == 'Channel':
-                offers = parse_qos(record.metadata.get('offered_qos_profiles', ''))
+                offers = _offers(record.metadata.get('offered_qos_profiles', ''))
                 channels[record.id] = (record.topic, schemas.get(record.schema_id), offers)
             elif kind == 'Message' and record.channel_id in channels:
                 topic, msgtype, offers = channels[record.channel_id]
@@ -70,7 +78,7 @@ def _sqlite_records(path: Path):
     try:
         connection = sqlite3.connect(f'file:{path}?mode=ro', uri=True)
         # the offers parsed once per topic: parsing them per message made repair slow
-        topics = {row[0]: (row[1], row[2], parse_qos(row[3] or '')) for row in
+        topics = {row[0]: (row[1], row[2], _offers(row[3])) for row in
                   connection.execute('SELECT id, name, type, offered_qos_profiles FROM topics')}
         last = connection.execute('SELECT max(id) FROM messages').fetchone()[0] or 0
     except sqlite3.DatabaseError as error:
