@@ -110,7 +110,7 @@ def check_parameters_file(path: str | os.PathLike, node: str) -> dict[str, Any]:
     nodes may take them).
     """
     parameters = load_parameters(path, node)
-    own = set(load_parameters(path, node)) - set(load_parameters(path, ''))
+    own = set(parameters) - set(load_parameters(path, ''))
     node_names = {spec.name for spec in NODE_PARAMETERS.get(node, ())}
     namespaces = _namespaces()
     for key, value in parameters.items():

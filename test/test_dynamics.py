@@ -211,3 +211,12 @@ def test_masses_from_parameters_and_defaults():
     assert masses.tray_masses == (7.0, EXAMPLE_TRAY_MASSES['intermediate'],
                                   EXAMPLE_TRAY_MASSES['upper'])
     assert masses.rocker_mass == 0.5 and masses.connecting_rod_mass == 0.0
+
+
+def test_an_undefined_ratio_is_none_in_the_report():
+    # nothing swings with the lower tray when it has no mass: the ratio is infinite
+    cycle = drive_cycle(DriveModel(LINKAGE, MassModel(tray_masses=(0.0, 1.0, 1.0))), 10.0)
+    assert cycle.counter_phase_mass_ratio == math.inf
+    report = cycle.as_dict()
+    assert report['counter_phase_mass_ratio'] is None
+    assert report['peak_torque'] == cycle.peak_torque

@@ -73,7 +73,11 @@ def linkage_from_params_file(path: str | os.PathLike | None,
     A geometry error keeps the parameters it names and gains the file's path.
     """
     path = resolve_params_file(path)
-    parameters = check_parameters_file(path, node)
+    return _linkage(path, check_parameters_file(path, node))
+
+
+def _linkage(path: Path, parameters: dict) -> Linkage:
+    """Return the checked linkage of the file's ``parameters``; errors gain the file's path."""
     try:
         return Linkage(Geometry.from_parameters(
             {k: v for k, v in parameters.items() if k.startswith('geometry.')}))
@@ -87,8 +91,8 @@ def sweep_model(params_file, friction: float | None = None) -> SweepModel:
     Raises an error naming the file and the parameter when a value cannot be used.
     """
     path = resolve_params_file(params_file)
-    linkage = linkage_from_params_file(path)
     machine = check_parameters_file(path, 'kinematics')
+    linkage = _linkage(path, machine)
     try:
         masses = MassModel.from_parameters(machine)
         values = values_from((*TRAY_PARAMETERS, *CONVEYING_PARAMETERS), machine)

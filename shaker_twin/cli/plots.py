@@ -120,12 +120,12 @@ def write_sweep_plot(path: str | Path, sweep, tray_bands: dict) -> Path:
     figure, axes = pyplot.subplots(5, 1, figsize=(10, 13), sharex=True)
     colours = dict(zip(TRAYS, ('tab:blue', 'tab:orange', 'tab:green')))
     step = np.diff(frequencies).min() if len(frequencies) > 1 else 1.0
+    window = sweep.recommended_window()
     for axis in axes:
         for point in points:
             if point.level in _LEVEL_COLOURS:
                 axis.axvspan(point.frequency_hz - step / 2, point.frequency_hz + step / 2,
                              color=_LEVEL_COLOURS[point.level], linewidth=0, zorder=0)
-        window = sweep.recommended_window()
         if window:
             axis.axvspan(window[0] - step / 2, window[1] + step / 2, color='#c9efc9',
                          linewidth=0, zorder=0)
@@ -169,7 +169,6 @@ def write_sweep_plot(path: str | Path, sweep, tray_bands: dict) -> Path:
                label='peak power')
     power.set_ylabel('peak drive power [W]', color='tab:red')
     axes[4].set_xlabel('crank frequency [Hz]')
-    window = sweep.recommended_window()
     title = 'no frequency keeps every tray inside its bands' if window is None else \
         f'recommended window {window[0]:g}-{window[1]:g} Hz (green)'
     figure.suptitle(f'Operating-point sweep: {title}; yellow WARN, red ERROR')

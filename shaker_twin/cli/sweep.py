@@ -80,6 +80,9 @@ def _main(argv: Sequence[str] | None) -> int:
         _parser().error(str(error))
     if args.friction is not None and not (math.isfinite(args.friction) and args.friction >= 0):
         _parser().error(f'--friction must be a number >= 0, got {args.friction}')
+    if args.plot and not args.plot.lower().endswith('.png'):
+        # before the work, so a mistyped name costs nothing
+        raise CommandError(f'--plot writes a PNG: name the file *.png, got {args.plot}')
     started = time.perf_counter()
     model = sweep_model(args.params_file, args.friction)
     result = sweep(model, frequencies)
@@ -112,8 +115,6 @@ def _main(argv: Sequence[str] | None) -> int:
         print(f'wrote {args.json}')
     if args.plot:
         from shaker_twin.cli.plots import write_sweep_plot
-        if not args.plot.lower().endswith('.png'):
-            raise CommandError(f'--plot writes a PNG: name the file *.png, got {args.plot}')
         print(f'wrote {write_sweep_plot(args.plot, result, model.tray_bands)}')
     sys.stdout.flush()
     return EXIT_OK

@@ -288,8 +288,13 @@ class DriveCycle:
     residual_first_harmonic_force: float
 
     def as_dict(self) -> dict:
-        """Return the figures as plain Python numbers."""
-        return dict(self.__dict__)
+        """Return the figures as plain Python numbers; an undefined one (inf) as None.
+
+        The counter-phase ratio is infinite when nothing swings with the lower tray (no lower
+        tray mass); JSON has no infinity, and a report must stay readable by strict parsers.
+        """
+        return {key: None if isinstance(value, float) and not math.isfinite(value) else value
+                for key, value in self.__dict__.items()}
 
 
 def _first_harmonic(crank_angle: np.ndarray, values: np.ndarray) -> np.ndarray:
