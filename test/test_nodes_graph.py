@@ -26,7 +26,9 @@ from shaker_twin.model.dynamics import drive_cycle, DriveModel, MassModel
 from shaker_twin.model.figures import cycle_figures
 from shaker_twin.model.geometry import Geometry, TRAYS
 from shaker_twin.model.kinematics import Linkage
-from shaker_twin.nodes.messages import crank_message, message_class, seconds_to_stamp
+from shaker_twin.model.limits import OK, STALE
+from shaker_twin.nodes.messages import (
+    crank_message, message_class, seconds_to_stamp, stamp_to_seconds)
 
 # the fixtures ros_context, processes and probe: conftest.py
 pytestmark = [pytest.mark.ros_graph, pytest.mark.usefixtures('ros_context')]
@@ -335,13 +337,15 @@ def test_bringup_respawns_a_killed_node_and_the_twin_carries_on(processes, probe
     _wait_for_table(processes)
     victim = next(c for c in _node_children(process)
                   if 'shaker_twin.nodes.kinematics' in c.cmdline())
-    start = len(diagnostics.raw)
+    killed_at = time.time()
     victim.kill()
-    # without kinematics the monitor's trays go STALE; once it is back, OK again
-    assert probe.spin_until(lambda: 3 in _levels_of_since(diagnostics, 'upper', start), 15.0), \
+    # without kinematics the monitor's trays go STALE; once it is back, OK again. Judged by
+    # the statuses' stamps, not their order of arrival: the probe may still hold statuses from
+    # before the kill (the start-up's own STALE among them) when it is first spun.
+    assert probe.spin_until(lambda: _first_stamp(diagnostics, 'upper', STALE, killed_at), 15.0), \
         processes.output('bringup')
-    stale = len(diagnostics.raw)
-    assert probe.spin_until(lambda: 0 in _levels_of_since(diagnostics, 'upper', stale), 20.0), \
+    stale_at = _first_stamp(diagnostics, 'upper', STALE, killed_at)
+    assert probe.spin_until(lambda: _first_stamp(diagnostics, 'upper', OK, stale_at), 20.0), \
         processes.output('bringup')
     assert not victim.is_running() or victim.status() == psutil.STATUS_ZOMBIE
     assert len(_running(_node_children(process))) == 3
@@ -350,6 +354,24 @@ def test_bringup_respawns_a_killed_node_and_the_twin_carries_on(processes, probe
     output = processes.output('bringup')
     assert 'kinematics was killed by SIGKILL; restarting it (restart 1)' in output, output
     assert 'respawn: kinematics restarted 1 time (was killed by SIGKILL)' in output, output
+
+
+def test_bringup_stopped_while_a_respawned_node_starts_stops_cleanly(processes):
+    # SIGTERM while the new kinematics is still importing (before it takes signals itself):
+    # a stop as asked, not a death by SIGINT with a KeyboardInterrupt traceback
+    process = _bringup(processes, '--respawn', '--duration', '30')
+    _wait_for_table(processes)
+    victim = next(c for c in _node_children(process)
+                  if 'shaker_twin.nodes.kinematics' in c.cmdline())
+    victim.kill()
+    deadline = time.monotonic() + 10.0
+    while 'restarting it (restart 1)' not in processes.output('bringup'):
+        assert time.monotonic() < deadline, processes.output('bringup')
+        time.sleep(0.01)
+    process.send_signal(signal.SIGTERM)
+    assert process.wait(timeout=20.0) == 0, processes.output('bringup')
+    output = processes.output('bringup')
+    assert 'all nodes stopped cleanly' in output and 'Traceback' not in output, output
 
 
 def test_respawn_gives_up_on_a_node_that_keeps_dying(processes):
@@ -373,9 +395,11 @@ def test_respawn_gives_up_on_a_node_that_keeps_dying(processes):
         in output, output
 
 
-def _levels_of_since(diagnostics, tray, start):
-    return [ord(s.level) for m in diagnostics.messages()[start:] for s in m.status
-            if s.name == f'monitor: {tray} tray']
+def _first_stamp(diagnostics, tray, level, after):
+    """Return the first stamp [s] after ``after`` of a status of ``tray`` at ``level``."""
+    stamps = [stamp_to_seconds(m.header.stamp) for m in diagnostics.messages() for s in m.status
+              if s.name == f'monitor: {tray} tray' and ord(s.level) == level]
+    return min((stamp for stamp in stamps if stamp > after), default=None)
 
 
 def test_single_process_bringup_runs_the_twin(processes):

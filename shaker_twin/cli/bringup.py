@@ -53,6 +53,18 @@ TABLE_PERIOD_S = 1.0
 #: --respawn gives up on a node that dies this many times in a row, each time within this many
 #: seconds of being started.
 CRASH_LOOP, CRASH_LOOP_S = 3, 5.0
+#: The exit code of a child stopped by Ctrl-C before it could take the signal itself: 128 + 2,
+#: the shell's code for "interrupted".
+EXIT_INTERRUPTED = 128 + signal.SIGINT
+#: Runs a child's module as ``python -m`` would. A node takes SIGINT itself only once it spins;
+#: one stopped while still importing (just respawned, say) would otherwise end in a
+#: KeyboardInterrupt traceback and a death by SIGINT, where it simply stopped as asked.
+_CHILD_LAUNCHER = ('import runpy, sys\n'
+                   'module = sys.argv.pop(1)\n'
+                   'try:\n'
+                   '    runpy.run_module(module, run_name="__main__", alter_sys=True)\n'
+                   'except KeyboardInterrupt:\n'
+                   f'    sys.exit({EXIT_INTERRUPTED})\n')
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -143,7 +155,8 @@ class Child:
         self.name = name
         env = dict(os.environ, PYTHONUNBUFFERED='1')
         self.process = subprocess.Popen(
-            [sys.executable, '-m', module or f'shaker_twin.nodes.{name}', *arguments],
+            [sys.executable, '-c', _CHILD_LAUNCHER, module or f'shaker_twin.nodes.{name}',
+             *arguments],
             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
             text=True, bufsize=1, env=env, start_new_session=True, preexec_fn=_die_with_parent)
         self.stopping = False
@@ -162,6 +175,17 @@ class Child:
         if code < 0:
             return f'was killed by {signal.Signals(-code).name}'
         return f'exited with code {code}'
+
+    def stopped_cleanly(self) -> bool:
+        """Tell whether the process ended well: code 0, or stopped by the SIGINT it was sent.
+
+        A node takes SIGINT itself, and exits 0, once it spins. Before that (a node just
+        respawned, still starting) the same SIGINT ends it, with code 130 from the launcher or,
+        earlier still in the interpreter's start, as a death by SIGINT: either way stopped as
+        asked, not a fault.
+        """
+        code = self.process.returncode
+        return code == 0 or (self.stopping and code in (EXIT_INTERRUPTED, -signal.SIGINT))
 
     def signal(self, number: int) -> None:
         """Send ``number`` to the process if it still runs."""
@@ -377,7 +401,7 @@ def _main(argv: Sequence[str] | None) -> int:
         stop_children(children)
         for child in children:
             if not any(p.startswith(child.name + ' ') for p in problems) and \
-                    child.process.returncode != 0:
+                    not child.stopped_cleanly():
                 problems.append(f'{child.name} {child.describe_exit()} while stopping')
         for node in nodes:
             node.destroy_node()
