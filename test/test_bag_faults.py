@@ -23,6 +23,8 @@ from shaker_twin.cli.replay import main as replay
 from shaker_twin.cli.rig_sim import main as rig_sim
 from shaker_twin.cli.validate import main as validate
 
+#: replay as fast as it goes: no wait for discovery (nothing listens), bag time at 1000x
+FAST_REPLAY = ('--rate', '1000', '--delay', '0')
 DAMAGE = settings(max_examples=30, deadline=None,
                   suppress_health_check=[HealthCheck.function_scoped_fixture])
 
@@ -108,8 +110,7 @@ def test_replay_of_a_damaged_bag(source, tmp_path, capsys, fraction, mask):
         data[int(len(data) * fraction)] ^= mask
         return bytes(data)
 
-    code, _ = _run(replay, 'replay', [_damaged(source, tmp_path, damage), '--rate', '1000'],
-                   capsys)
+    code, _ = _run(replay, 'replay', [_damaged(source, tmp_path, damage), *FAST_REPLAY], capsys)
     assert code in (0, 2)
 
 
@@ -153,7 +154,7 @@ def _miscount(info):
 def test_missing_or_inconsistent_metadata(source, tmp_path, capsys, edit, says):
     damaged = _edit_metadata(source, tmp_path, edit)
     for command, prog in ((validate, 'validate'), (replay, 'replay')):
-        code, err = _run(command, prog, [damaged, '--rate', '1000'] if prog == 'replay'
+        code, err = _run(command, prog, [damaged, *FAST_REPLAY] if prog == 'replay'
                          else [damaged], capsys)
         assert code == 2 and says in err, (prog, err)
 
@@ -178,6 +179,16 @@ def test_a_topic_of_a_type_not_installed(source, tmp_path, capsys):
         code, err = _run(command, prog, [damaged], capsys)
         assert code == 2 and '/rig/lower/imu' in err and 'foo_msgs/msg/Bar' in err, (prog, err)
     # what can be used still is: replay the other topics
-    code, _ = _run(replay, 'replay', [damaged, '--rate', '1000', '--topics',
+    code, _ = _run(replay, 'replay', [damaged, *FAST_REPLAY, '--topics',
                                       '/crank/joint_state'], capsys)
     assert code == 0
+
+
+@pytest.mark.parametrize('option, value', [('--delay', '-1'), ('--delay', 'nan'),
+                                           ('--rate', '0'), ('--rate', 'inf')])
+def test_replay_refuses_an_unusable_option(source, capsys, option, value):
+    # a usage error, argparse's way: the usage, then one line naming the option; exit 2
+    with pytest.raises(SystemExit) as exited:
+        replay([str(source), option, value])
+    last = capsys.readouterr().err.strip().splitlines()[-1]
+    assert exited.value.code == 2 and last.startswith(f'replay: error: {option} '), last

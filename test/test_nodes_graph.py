@@ -483,7 +483,7 @@ def test_replay_with_clock_reproduces_the_monitors_verdicts(processes, probe, tm
     diagnostics = probe.record('/diagnostics', DiagnosticArray)
     probe.spin_for(1.0)
     player = processes.command('replay', sys.executable, '-m', 'shaker_twin.cli.replay',
-                               str(bag), '--clock')
+                               str(bag), '--clock', '--delay', '2')
     assert probe.spin_until(lambda: player.poll() is not None, 30.0), processes.output('replay')
     assert player.returncode == 0 and 'played' in processes.output('replay')
     for tray in TRAYS:
@@ -595,9 +595,11 @@ def test_replay_publishes_padded_payloads_that_subscribers_decode(processes, pro
             writer.write(connection.topic, timestamp, bytes(data) + b'\x00' * 4)
     received = []
     probe.node.create_subscription(AccelStamped, 'trays/upper/accel', received.append, 1000)
-    player = processes.command('replay', sys.executable, '-m', 'shaker_twin.cli.replay',
-                               str(padded))
-    assert probe.spin_until(lambda: player.poll() is not None and len(received) >= 500, 30.0), \
+    # looped, so that what this test sees does not hang on how soon discovery matches it
+    processes.command('replay', sys.executable, '-m', 'shaker_twin.cli.replay', str(padded),
+                      '--loop')
+    assert probe.spin_until(lambda: len(received) >= 500, 30.0), \
         (len(received), processes.output('replay'))
+    assert processes.stop('replay', signal.SIGINT, timeout=15.0) == 0, processes.output('replay')
     assert all(math.isfinite(m.accel.linear.x) for m in received)
     assert received[0].header.frame_id == 'machine_frame'

@@ -33,6 +33,8 @@ from shaker_twin.nodes.messages import message_class
 
 PROG = 'replay'
 CLOCK_PERIOD_NS = 1_000_000
+#: How long replay waits, by default, before the first message, for discovery [s].
+DISCOVERY_DELAY_S = 0.5
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -44,6 +46,9 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--clock', action='store_true', help='publish /clock with bag time')
     parser.add_argument('--loop', action='store_true', help='start again at the end')
     parser.add_argument('--topics', nargs='+', metavar='TOPIC', help='only these topics')
+    parser.add_argument('--delay', type=float, default=DISCOVERY_DELAY_S, metavar='SECONDS',
+                        help='wait this long before playing, for subscribers to discover the '
+                        f'publishers (default {DISCOVERY_DELAY_S:g}; more on a busy machine)')
     return parser
 
 
@@ -63,6 +68,8 @@ def _main(argv: Sequence[str] | None) -> int:
     args = _parser().parse_args(argv)
     if not (math.isfinite(args.rate) and args.rate > 0):
         _parser().error(f'--rate must be a positive factor, got {args.rate}')
+    if not (math.isfinite(args.delay) and args.delay >= 0):
+        _parser().error(f'--delay must be a number of seconds, 0 or more, got {args.delay}')
     reader = Bag(args.bag)
     connections = [c for c in reader.connections if not args.topics or c.topic in args.topics]
     if not connections:
@@ -87,7 +94,8 @@ def _main(argv: Sequence[str] | None) -> int:
                       for c in connections}
         clock = node.create_publisher(Clock, '/clock', 10) if args.clock else None
         start_ns, total = reader.start_time, (reader.end_time - reader.start_time) * 1e-9
-        time.sleep(0.5)   # let subscribers discover the publishers before the first message
+        # a volatile topic's messages published before a subscriber has matched are not its
+        stop.event.wait(args.delay)
         while not stop.is_set():
             wall_start = time.monotonic()
             last_clock = -CLOCK_PERIOD_NS
