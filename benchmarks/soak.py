@@ -15,7 +15,7 @@ few seconds, stops it with SIGINT, and reads the bag:
 
 Not part of the test suite (it runs for minutes). From the repository's top:
 
-    python -m benchmarks.soak [--minutes 10] [--update BENCHMARKS.md]
+    python -m benchmarks.soak [--minutes 10] [--no-preallocate] [--update BENCHMARKS.md]
 """
 
 import argparse
@@ -31,14 +31,12 @@ import psutil
 
 from benchmarks.report import publish
 from shaker_twin.bags.reader import Bag
-from shaker_twin.model.geometry import TRAYS
+from shaker_twin.nodes.qos import OUTPUT_STREAMS
 
 SECTION = 'soak'
 SAMPLE_PERIOD_S = 5.0
 WARM_UP_S = 60.0
 GOAL_GROWTH = 0.05
-OUTPUTS = [f'trays/{tray}/{kind}' for tray in TRAYS for kind in ('pose', 'twist', 'accel')] + \
-    ['drive/crank_wrench', 'drive/frame_wrench']
 
 
 def _role(process: psutil.Process) -> str | None:
@@ -69,13 +67,14 @@ def _sample(bringup: psutil.Process) -> dict[str, tuple[int, float]]:
     return sample
 
 
-def run(minutes: float) -> list[str]:
+def run(minutes: float, preallocate: bool) -> list[str]:
     """Run the soak and return its section of BENCHMARKS.md, as lines."""
     duration = minutes * 60.0
     with tempfile.TemporaryDirectory() as folder:
         bag = Path(folder) / 'soak'
         process = subprocess.Popen([sys.executable, '-m', 'shaker_twin.cli.bringup', '--record',
-                                    str(bag)], stdout=subprocess.DEVNULL,
+                                    str(bag), *([] if preallocate else ['--no-preallocate'])],
+                                   stdout=subprocess.DEVNULL,
                                    stderr=subprocess.STDOUT, start_new_session=True)
         bringup = psutil.Process(process.pid)
         started = time.monotonic()
@@ -92,17 +91,20 @@ def run(minutes: float) -> list[str]:
             code = process.wait(timeout=60.0)
         elapsed = time.monotonic() - started
         with Bag(bag) as recorded:
-            arrays = recorded.read(['crank/joint_state', *OUTPUTS])
+            arrays = recorded.read(['crank/joint_state', *OUTPUT_STREAMS])
             size = sum(f.stat().st_size for f in bag.iterdir())
     crank = np.sort(arrays['crank/joint_state']['stamps'])
     gaps = int(np.sum(np.diff(crank) != 1_000_000))
-    first_complete = max(arrays[topic]['stamps'].min() for topic in OUTPUTS)
-    last_complete = min(arrays[topic]['stamps'].max() for topic in OUTPUTS)
+    first_complete = max(arrays[topic]['stamps'].min() for topic in OUTPUT_STREAMS)
+    last_complete = min(arrays[topic]['stamps'].max() for topic in OUTPUT_STREAMS)
     covered = crank[(crank >= first_complete) & (crank <= last_complete)]
     missing = {topic: int(len(np.setdiff1d(covered, arrays[topic]['stamps'])))
-               for topic in OUTPUTS}
+               for topic in OUTPUT_STREAMS}
     lost = sum(missing.values())
-    lines = [f'Ran {elapsed / 60:.1f} min; bringup exited {code}; bag {size / 1e6:.0f} MB.', '',
+    histories = ("allocated at their depths when created (bringup's default)" if preallocate
+                 else 'grown by Fast DDS on demand (`--no-preallocate`)')
+    lines = [f'Ran {elapsed / 60:.1f} min; bringup exited {code}; bag {size / 1e6:.0f} MB; '
+             f'stream histories {histories}.', '',
              f'- crank samples in the bag: {len(crank):,}, gaps in the 1 ms grid: {gaps}',
              f'- crank samples with all 11 outputs expected (after the recorder found every '
              f'topic): {len(covered):,}; outputs missing: {lost} '
@@ -136,13 +138,19 @@ def main() -> None:
     """Print the results; with --update, also write them into BENCHMARKS.md."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--minutes', type=float, default=10.0)
+    parser.add_argument('--no-preallocate', action='store_true',
+                        help="run bringup --no-preallocate (the baseline: Fast DDS's own "
+                        'growth of the histories); its own section')
     parser.add_argument('--update', metavar='FILE', type=Path,
                         help="replace this benchmark's section of FILE (BENCHMARKS.md)")
     args = parser.parse_args()
-    publish(SECTION, f'The twin through `bringup --record` for {args.minutes:g} minutes at the '
+    flag = ' --no-preallocate' if args.no_preallocate else ''
+    publish(SECTION + flag.replace(' --', '-'),
+            f'The twin through `bringup --record{flag}` for {args.minutes:g} minutes at the '
             "crank driver's default 1000 Hz: every process sampled every "
-            f'{SAMPLE_PERIOD_S:g} s; the bag read afterwards.', run(args.minutes),
-            f'python -m benchmarks.soak --minutes {args.minutes:g} --update BENCHMARKS.md',
+            f'{SAMPLE_PERIOD_S:g} s; the bag read afterwards.',
+            run(args.minutes, not args.no_preallocate),
+            f'python -m benchmarks.soak --minutes {args.minutes:g}{flag} --update BENCHMARKS.md',
             args.update)
 
 

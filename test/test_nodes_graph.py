@@ -5,6 +5,7 @@
 
 import json
 import math
+from pathlib import Path
 import re
 import signal
 import sys
@@ -29,6 +30,7 @@ from shaker_twin.model.kinematics import Linkage
 from shaker_twin.model.limits import OK, STALE
 from shaker_twin.nodes.messages import (
     crank_message, message_class, seconds_to_stamp, stamp_to_seconds)
+from shaker_twin.nodes.qos import preallocated_histories
 
 # the fixtures ros_context, processes and probe: conftest.py
 pytestmark = [pytest.mark.ros_graph, pytest.mark.usefixtures('ros_context')]
@@ -317,6 +319,34 @@ def test_bringup_stops_every_node_on_sigterm(processes):
     assert not _running(children), output
     assert 'SIGTERM received, stopping' in output and 'all nodes stopped cleanly' in output, \
         output
+
+
+@pytest.mark.parametrize('how', ['default', '--no-preallocate', 'own profiles file'])
+def test_bringup_preallocates_each_nodes_stream_histories(processes, monkeypatch, tmp_path, how):
+    # by default each node gets a Fast DDS profiles file of its own streams, removed at the
+    # end; --no-preallocate, or a profiles file of the user's own, leaves Fast DDS to itself
+    own = tmp_path / 'mine.xml'
+    if how == 'own profiles file':
+        own.write_text(preallocated_histories([]))
+        monkeypatch.setenv('FASTRTPS_DEFAULT_PROFILES_FILE', str(own))
+    process = _bringup(processes, '--duration', '30', *([how] if how.startswith('--') else []))
+    _wait_for_table(processes)
+    given = {}
+    for child in _node_children(process):
+        role = next(part for part in child.cmdline() if part.startswith('shaker_twin.nodes.'))
+        given[role.rsplit('.', 1)[1]] = child.environ().get('FASTRTPS_DEFAULT_PROFILES_FILE')
+    assert sorted(given) == ['crank_driver', 'kinematics', 'monitor']
+    if how == 'default':
+        for role, path in given.items():
+            assert Path(path).read_text() == preallocated_histories([role])
+    else:
+        assert set(given.values()) == {str(own) if how == 'own profiles file' else None}
+    assert processes.stop('bringup', signal.SIGTERM, timeout=15.0) == 0
+    output = processes.output('bringup')
+    assert 'XMLPARSER' not in output, output    # Fast DDS took every file
+    assert ('the stream histories are left to it' in output) == (how == 'own profiles file')
+    if how == 'default':
+        assert not any(Path(path).exists() for path in given.values())
 
 
 def test_bringup_reports_a_killed_node_and_stops_the_rest(processes):

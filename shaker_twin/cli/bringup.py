@@ -10,7 +10,10 @@ used 107 % CPU and delivered half the crank samples, where one SingleThreadedExe
 each on its thread, used 54 % and delivered all.) A live table shows, once a second, each tray's
 peak g (horizontal, vertical), throw number and diagnostic level, as the monitor reports them on
 ``/diagnostics``. With ``--record DIR`` a recorder of all their topics (``record``, in its own
-process) runs beside them. Ctrl-C, SIGTERM or the end of ``--duration`` stops everything: SIGINT to
+process) runs beside them. Each process gets a Fast DDS profiles file that allocates its stream
+histories at their depth up front (:class:`HistoryProfiles`), so memory stays flat however far a
+reader falls behind; ``--no-preallocate`` leaves the growth on demand to Fast DDS. Ctrl-C,
+SIGTERM or the end of ``--duration`` stops everything: SIGINT to
 each node, then SIGTERM and SIGKILL for any that do not stop in time. The nodes are started in
 their own sessions and die with this process, so none is left behind. Exit code 0 after a clean
 run, 1 when a node died (or did not stop cleanly), 2 for unusable input.
@@ -20,9 +23,12 @@ import argparse
 import ctypes
 import math
 import os
+from pathlib import Path
+import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from typing import Sequence
@@ -42,7 +48,7 @@ from shaker_twin.model.figures import cycle_figures
 from shaker_twin.model.geometry import TRAYS
 from shaker_twin.model.limits import LEVEL_NAMES
 from shaker_twin.model.sweep import SweepModel
-from shaker_twin.nodes.qos import STATUS
+from shaker_twin.nodes.qos import preallocated_histories, STATUS
 from shaker_twin.params_file import default_params_file
 
 PROG = 'bringup'
@@ -84,7 +90,44 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--respawn', action='store_true',
                         help='restart a node that dies, and carry on (not with '
                         '--single-process); the report lists every restart')
+    parser.add_argument('--no-preallocate', action='store_true',
+                        help='let Fast DDS grow the stream histories on demand (less memory '
+                        'at first; resident memory then steps up when a reader falls behind)')
     return parser
+
+
+#: The environment variable Fast DDS 2 (Jazzy's) reads its XML profiles file from.
+PROFILES_VARIABLE = 'FASTRTPS_DEFAULT_PROFILES_FILE'
+
+
+class HistoryProfiles:
+    """Fast DDS profiles files that allocate each process's stream histories up front.
+
+    One file per role (:func:`~shaker_twin.nodes.qos.preallocated_histories`), in a folder of
+    their own that :meth:`close` removes. Off (no files, Fast DDS's own growth on demand) with
+    ``--no-preallocate``, or when the user names a profiles file of their own in
+    ``FASTRTPS_DEFAULT_PROFILES_FILE``: theirs is left to rule.
+    """
+
+    def __init__(self, enabled: bool):
+        self.enabled = enabled
+        self.folder: Path | None = None
+
+    def environment(self, roles: list[str]) -> dict[str, str]:
+        """Return the environment variables that give a process of ``roles`` its profiles."""
+        if not self.enabled:
+            return {}
+        if self.folder is None:
+            self.folder = Path(tempfile.mkdtemp(prefix='shaker_twin-fastdds-'))
+        path = self.folder / f'{"+".join(roles)}.xml'
+        if not path.exists():
+            path.write_text(preallocated_histories(roles))
+        return {PROFILES_VARIABLE: str(path)}
+
+    def close(self) -> None:
+        """Remove the files."""
+        if self.folder is not None:
+            shutil.rmtree(self.folder, ignore_errors=True)
 
 
 class TrayTable:
@@ -151,9 +194,9 @@ class Child:
     """One process (a node, or the recorder), its output relayed line by line with a prefix."""
 
     def __init__(self, name: str, arguments: list[str], screen: LiveBlock,
-                 module: str | None = None):
+                 profiles: HistoryProfiles, module: str | None = None):
         self.name = name
-        env = dict(os.environ, PYTHONUNBUFFERED='1')
+        env = dict(os.environ, PYTHONUNBUFFERED='1', **profiles.environment([name]))
         self.process = subprocess.Popen(
             [sys.executable, '-c', _CHILD_LAUNCHER, module or f'shaker_twin.nodes.{name}',
              *arguments],
@@ -207,8 +250,10 @@ class Respawner:
     times in a row, is given up on (it cannot start: restarting it would only hide that).
     """
 
-    def __init__(self, children: list[Child], arguments: list[str], screen: LiveBlock):
+    def __init__(self, children: list[Child], arguments: list[str], screen: LiveBlock,
+                 profiles: HistoryProfiles):
         self.children, self.arguments, self.screen = children, arguments, screen
+        self.profiles = profiles
         self.restarts: dict[str, list[str]] = {}
         self._started = {child.name: time.monotonic() for child in children}
         self._quick_deaths: dict[str, int] = {}
@@ -230,7 +275,7 @@ class Respawner:
         self.screen.log(f'{PROG}: {child.name} {how}; restarting it '
                         f'(restart {len(self.restarts[child.name])})')
         self.children[self.children.index(child)] = Child(child.name, self.arguments,
-                                                          self.screen)
+                                                          self.screen, self.profiles)
         self._started[child.name] = time.monotonic()
         return True
 
@@ -348,10 +393,16 @@ def _main(argv: Sequence[str] | None) -> int:
 
     screen = LiveBlock()
     table = TrayTable()
-    rclpy.init(args=ros_args if args.single_process else None,
-               signal_handler_options=SignalHandlerOptions.NO)
+    own_profiles = PROFILES_VARIABLE in os.environ
+    profiles = HistoryProfiles(not (args.no_preallocate or own_profiles))
+    if own_profiles and not args.no_preallocate:
+        screen.log(f'{PROG}: {PROFILES_VARIABLE} is set; the stream histories are left to it')
     nodes, node_threads, children, problems = [], [], [], []
     try:
+        if args.single_process:
+            os.environ.update(profiles.environment(list(NODES)))   # read when rclpy starts
+        rclpy.init(args=ros_args if args.single_process else None,
+                   signal_handler_options=SignalHandlerOptions.NO)
         viewer = Node('bringup')
         viewer.create_subscription(DiagnosticArray, '/diagnostics', table.update, STATUS)
         if args.single_process:
@@ -366,10 +417,10 @@ def _main(argv: Sequence[str] | None) -> int:
                 return EXIT_USAGE
             node_threads = [_spin_in_thread(node, stop_requested) for node in nodes]
         else:
-            children = [Child(name, ros_args, screen) for name in NODES]
-            respawner = Respawner(children, ros_args, screen)
+            children = [Child(name, ros_args, screen, profiles) for name in NODES]
+            respawner = Respawner(children, ros_args, screen, profiles)
         if args.record:
-            children.append(Child('record', ['-o', args.record], screen,
+            children.append(Child('record', ['-o', args.record], screen, profiles,
                                   module='shaker_twin.cli.record'))
         executor = SingleThreadedExecutor()
         executor.add_node(viewer)
@@ -406,6 +457,7 @@ def _main(argv: Sequence[str] | None) -> int:
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
+        profiles.close()
         screen.close()
     for line in _report(table, machine, elapsed, problems):
         print(line)

@@ -29,17 +29,14 @@ from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, Q
 from shaker_twin.bags.writer import BagWriter
 from shaker_twin.cli.common import EXIT_OK, run_command, StopRequest
 from shaker_twin.cli.terminal import LiveBlock
-from shaker_twin.model.geometry import TRAYS
 from shaker_twin.nodes.messages import message_class
+from shaker_twin.nodes.qos import CRANK_STREAM, OUTPUT_STREAMS, RECORDER_DEPTH
 from shaker_twin.nodes.queued import take_queued
 
 PROG = 'record'
 #: The twin's own topics, recorded when none are named.
-TWIN_TOPICS = ['crank/joint_state', *(f'trays/{tray}/{kind}' for tray in TRAYS
-                                      for kind in ('pose', 'twist', 'accel')),
-               'drive/crank_wrench', 'drive/frame_wrench', 'linkage/markers', '/diagnostics']
+TWIN_TOPICS = [CRANK_STREAM, *OUTPUT_STREAMS, 'linkage/markers', '/diagnostics']
 DISCOVERY_PERIOD_S = 0.5
-RECORDER_DEPTH = 10000
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -102,8 +99,6 @@ class Recorder:
                 continue
             profiles = [info.qos_profile for info in offers]
             reliable = all(p.reliability == ReliabilityPolicy.RELIABLE for p in profiles)
-            # ten seconds of a 1 kHz topic: a recorder held up by a busy machine catches up
-            # instead of losing what the publisher's keep-last history no longer holds
             qos = QoSProfile(depth=RECORDER_DEPTH, reliability=ReliabilityPolicy.RELIABLE
                              if reliable else ReliabilityPolicy.BEST_EFFORT)
             self.writer.add_topic(topic, msgtype, [_offer(p) for p in profiles])

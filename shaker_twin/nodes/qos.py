@@ -8,7 +8,11 @@ Subscribers of streams are BEST_EFFORT, so they connect to reliable and best-eff
 alike (a real encoder driver is often best-effort); their deep queues ride out a busy moment.
 """
 
+from xml.sax.saxutils import quoteattr
+
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from shaker_twin.model.geometry import TRAYS
 
 #: The streams' history: 5 s at 1 kHz. A reliable subscriber is only as safe as the
 #: publisher's history: one that falls behind by more than ``depth`` samples loses the oldest.
@@ -22,6 +26,52 @@ STREAM_PUBLISHER = QoSProfile(depth=STREAM_DEPTH, reliability=ReliabilityPolicy.
 #: crank/joint_state, trays/*/accel and drive/crank_wrench as subscribed by the twin's nodes.
 STREAM_SUBSCRIBER = QoSProfile(depth=STREAM_DEPTH, reliability=ReliabilityPolicy.BEST_EFFORT,
                                history=HistoryPolicy.KEEP_LAST)
+#: The recorder's subscriptions: ten seconds of a 1 kHz topic, so that a recorder held up by a
+#: busy machine catches up instead of losing what the publishers' histories no longer hold.
+RECORDER_DEPTH = 10000
+
+#: The twin's high-rate topics, as published: crank input, tray outputs, drive outputs.
+CRANK_STREAM = 'crank/joint_state'
+OUTPUT_STREAMS = ([f'trays/{tray}/{kind}' for tray in TRAYS for kind in ('pose', 'twist', 'accel')]
+                  + ['drive/crank_wrench', 'drive/frame_wrench'])
+#: The high-rate endpoints of each process of the twin: (topics written, topics read, depth
+#: of what it reads). The monitor reads no pose or twist; the recorder reads everything.
+STREAM_ENDPOINTS = {
+    'crank_driver': ([CRANK_STREAM], [], STREAM_DEPTH),
+    'kinematics': (OUTPUT_STREAMS, [CRANK_STREAM], STREAM_DEPTH),
+    'monitor': ([], [CRANK_STREAM, 'drive/crank_wrench',
+                     *(f'trays/{tray}/accel' for tray in TRAYS)], STREAM_DEPTH),
+    'record': ([], [CRANK_STREAM, *OUTPUT_STREAMS], RECORDER_DEPTH),
+}
+
+
+def preallocated_histories(roles: list[str]) -> str:
+    """Return a Fast DDS profiles file (XML) that allocates the stream histories of ``roles``.
+
+    Fast DDS grows each history on demand, up to its depth, and never gives the memory back:
+    every time a reader falls further behind than ever before (a busy moment), resident memory
+    steps up. Allocating every history at its depth when the endpoint is created makes memory
+    flat from the start, at a cost known up front (about 0.45 KiB a sample written and 0.55 KiB
+    a sample read, measured), and takes allocation out of the 1 kHz path. rmw_fastrtps applies a
+    ``<data_writer>`` or ``<data_reader>`` profile named after the fully qualified topic; the
+    ROS QoS (depth, reliability, durability) still comes from the code. Topics are taken in
+    the root namespace, as ``bringup`` runs them.
+    """
+    endpoints = []
+    for role in roles:
+        written, read, read_depth = STREAM_ENDPOINTS[role]
+        endpoints += [('data_writer', topic, STREAM_DEPTH) for topic in written]
+        endpoints += [('data_reader', topic, read_depth) for topic in read]
+    profiles = '\n'.join(
+        f'    <{kind} profile_name={quoteattr("/" + topic)}>\n'
+        f'      <topic><resourceLimitsQos><allocated_samples>{depth}</allocated_samples>'
+        f'</resourceLimitsQos></topic>\n'
+        f'    </{kind}>' for kind, topic, depth in dict.fromkeys(endpoints))
+    return ('<?xml version="1.0" encoding="UTF-8"?>\n'
+            '<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">\n'
+            f'  <profiles>\n{profiles}\n  </profiles>\n</dds>\n')
+
+
 #: linkage/markers and /diagnostics (low rate; a late subscriber gets the next one).
 STATUS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                     history=HistoryPolicy.KEEP_LAST)

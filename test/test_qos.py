@@ -1,0 +1,66 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""The Fast DDS profiles that allocate stream histories up front match what the nodes create."""
+
+import xml.etree.ElementTree as ElementTree
+
+import pytest
+
+from shaker_twin.cli.record import TWIN_TOPICS
+from shaker_twin.nodes.qos import (CRANK_STREAM, OUTPUT_STREAMS, preallocated_histories,
+                                   RECORDER_DEPTH, STREAM_DEPTH, STREAM_ENDPOINTS)
+
+FASTDDS = '{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}'
+
+
+def _profiles(roles):
+    """Return {(kind, topic): allocated samples} of the profiles file for ``roles``."""
+    root = ElementTree.fromstring(preallocated_histories(roles))
+    assert root.tag == f'{FASTDDS}dds'
+    found = {}
+    for profile in root.find(f'{FASTDDS}profiles'):
+        kind = profile.tag.removeprefix(FASTDDS)
+        allocated = profile.find(f'{FASTDDS}topic/{FASTDDS}resourceLimitsQos/'
+                                 f'{FASTDDS}allocated_samples')
+        assert (kind, profile.get('profile_name')) not in found
+        found[kind, profile.get('profile_name')] = int(allocated.text)
+    return found
+
+
+@pytest.mark.ros_graph
+@pytest.mark.usefixtures('ros_context')
+@pytest.mark.parametrize('role', ['crank_driver', 'kinematics', 'monitor'])
+def test_profiles_name_every_stream_endpoint_a_node_creates(role):
+    # rmw_fastrtps applies a profile only to the endpoint of exactly that topic name: each
+    # stream a node creates (a history of STREAM_DEPTH) must have one, and no profile may be
+    # for a topic the node does not have
+    from shaker_twin.nodes.crank_driver import CrankDriver
+    from shaker_twin.nodes.kinematics import KinematicsNode
+    from shaker_twin.nodes.monitor import MonitorNode
+    node = {'crank_driver': CrankDriver, 'kinematics': KinematicsNode,
+            'monitor': MonitorNode}[role]()
+    try:
+        created = {('data_writer', p.topic_name): p.qos_profile.depth for p in node.publishers
+                   if p.qos_profile.depth >= STREAM_DEPTH}
+        created.update({('data_reader', s.topic_name): s.qos_profile.depth
+                        for s in node.subscriptions if s.qos_profile.depth >= STREAM_DEPTH})
+    finally:
+        node.destroy_node()
+    assert created and _profiles([role]) == created
+
+
+def test_recorder_profiles_cover_its_streams_at_its_depth():
+    streams = [topic for topic in TWIN_TOPICS if topic in (CRANK_STREAM, *OUTPUT_STREAMS)]
+    assert len(streams) == 12
+    assert _profiles(['record']) == {('data_reader', '/' + topic): RECORDER_DEPTH
+                                     for topic in streams}
+
+
+def test_one_process_of_several_roles_gets_each_endpoint_once():
+    # bringup --single-process: kinematics and monitor both read the crank in one process
+    together = _profiles(list(STREAM_ENDPOINTS)[:3])
+    separate = {}
+    for role in list(STREAM_ENDPOINTS)[:3]:
+        separate.update(_profiles([role]))
+    assert together == separate
