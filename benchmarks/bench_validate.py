@@ -91,9 +91,10 @@ def main() -> None:
     args = parser.parse_args()
     if args.child:
         return _child(*args.child)
-    publish(SECTION, 'validate on twin bags (crank and the nine tray topics, 1 kHz, mcap) made '
-            'by rig_sim --twin-only, against plain iteration over the raw messages and '
-            'per-message deserialize_cdr with rosbags, each in a fresh process.', run(),
+    publish(SECTION, 'validate on twin bags (crank, the nine tray topics and the two drive '
+            'wrenches, 1 kHz, mcap) made by rig_sim --twin-only, against plain iteration over '
+            'the raw messages and per-message deserialize_cdr with rosbags, each in a fresh '
+            'process.', run(),
             'python -m benchmarks.bench_validate --update BENCHMARKS.md', args.update)
 
 

@@ -473,6 +473,10 @@ def test_record_the_twin_then_validate_the_bag(processes, tmp_path):
     for entry in result['trays'].values():
         assert entry['model']['max_acceleration_error_mps2'] == 0.0
         assert entry['model']['acceleration_unmatched'] == 0
+    # the live node's drive wrenches are the offline recomputation's, exactly
+    drive = result['drive']['model']
+    assert drive['max_crank_torque_error_nm'] == 0.0 and drive['max_frame_force_error_n'] == 0.0
+    assert drive['crank_torque_unmatched'] == 0 and drive['crank_torque_matched'] > 1500
     assert recorder.returncode == 0
 
 

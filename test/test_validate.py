@@ -70,6 +70,34 @@ def test_twin_outputs_recompute_exactly(rig_bag, tmp_path):
         assert model['acceleration_outside'] <= 25 and model['acceleration_unmatched'] == 0
     levels = report['trays']['upper']['g_levels']
     assert levels['peak_horizontal_g'] == pytest.approx(2.89, abs=0.05)
+    drive = report['drive']['model']
+    assert report['drive']['pass'] is True
+    assert drive['max_crank_torque_error_nm'] == 0.0
+    assert drive['max_frame_force_error_n'] == 0.0 and drive['max_frame_moment_error_nm'] == 0.0
+    for prefix in ('crank_torque', 'frame'):
+        assert drive[f'{prefix}_matched'] + drive[f'{prefix}_outside'] == 8000
+        assert drive[f'{prefix}_unmatched'] == 0 and drive[f'{prefix}_outside'] <= 25
+
+
+def test_tampered_drive_wrench_fails_the_drive_check(rig_bag, tmp_path):
+    tampered = tmp_path / 'tampered'
+    _copy(rig_bag, tampered, edit={'/drive/frame_wrench': 700})
+    code, report = _report(tmp_path, tampered)
+    assert code == 1 and report['drive']['pass'] is False
+    assert report['drive']['model']['max_frame_moment_error_nm'] == pytest.approx(1.0, rel=1e-6)
+    assert report['drive']['model']['max_crank_torque_error_nm'] == 0.0
+
+
+def test_other_masses_than_the_recordings_fail_only_the_drive_check(rig_bag, tmp_path):
+    # the geometry is the same, so the trays still recompute exactly; the loads do not
+    params = tmp_path / 'heavier.yaml'
+    params.write_text('kinematics:\n  ros__parameters:\n    trays.upper.mass: 3.0\n')
+    code, report = _report(tmp_path, rig_bag, '--params-file', params)
+    assert code == 1 and report['drive']['pass'] is False
+    for entry in report['trays'].values():
+        assert entry['model']['max_position_error_m'] == 0.0
+        assert entry['model']['max_acceleration_error_mps2'] == 0.0
+    assert report['drive']['model']['max_crank_torque_error_nm'] > 0.01
 
 
 def test_a_rig_that_matches_the_model_passes(tmp_path):
@@ -126,7 +154,10 @@ def _copy(source, target, pad=False, edit=None):
             counts[connection.topic] = counts.get(connection.topic, 0) + 1
             if counts[connection.topic] == edit.get(connection.topic):
                 message = TYPESTORE.deserialize_cdr(data, connection.msgtype)
-                message.accel.linear.x += 1.0
+                if hasattr(message, 'wrench'):
+                    message.wrench.torque.y += 1.0
+                else:
+                    message.accel.linear.x += 1.0
                 data = bytes(TYPESTORE.serialize_cdr(message, connection.msgtype))
             writer.write(connection.topic, timestamp, data + (b'\x00' * 4 if pad else b''))
 
@@ -138,7 +169,7 @@ def test_every_message_decodes_strictly_with_rosbags_rclpy_and_mcap(rig_bag):
             TYPESTORE.deserialize_cdr(data, connection.msgtype)     # strict: no trailing bytes
             deserialize_message(bytes(data), message_class(connection.msgtype))
             count += 1
-    assert count == 8000 * (1 + 3 + 9)
+    assert count == 8000 * (1 + 3 + 9 + 2)
     mcap_file = next(rig_bag.glob('*.mcap'))
     with open(mcap_file, 'rb') as stream:
         decoded = sum(1 for _ in make_reader(stream, decoder_factories=[DecoderFactory()])
@@ -249,6 +280,7 @@ def test_the_report_does_not_depend_on_the_window(rig_bag, tmp_path, window):
         for key, value in entry['measured'].items():
             assert other['measured'][key] == (pytest.approx(value, rel=1e-9)
                                               if isinstance(value, float) else value), key
+    assert windowed['drive'] == whole['drive']
 
 
 def test_an_unwritable_report_is_one_line_and_exit_2(rig_bag, tmp_path, capsys):

@@ -10,7 +10,8 @@ acceleration delayed by ``--lag-ms`` and scaled by ``1 + --amplitude-error``, as
 (REP 145: +g0 up at rest), rotated into its sensor frame by ``--mounting`` (roll, pitch, yaw),
 with white noise; its orientation field carries the mounting, or is marked unknown with
 ``--unknown-orientation``. ``--with-twin`` also writes the tray outputs the live twin would
-have published for that crank stream.
+have published for that crank stream: tray poses, twists and accelerations, and the drive
+wrenches (with the parameters file's masses).
 """
 
 import argparse
@@ -22,8 +23,8 @@ import numpy as np
 
 from shaker_twin.bags.cdr import crank_state_bytes, FrameEncoder, imu_bytes
 from shaker_twin.bags.writer import BagWriter
-from shaker_twin.cli.common import (EXIT_OK, linkage_from_params_file, per_tray_option,
-                                    run_command)
+from shaker_twin.cli.common import EXIT_OK, per_tray_option, run_command, sweep_model
+from shaker_twin.model.dynamics import DriveModel
 from shaker_twin.model.figures import STANDARD_GRAVITY
 from shaker_twin.model.geometry import TRAYS
 from shaker_twin.model.validation import crank_samples, quaternion_matrices, rpy_quaternion
@@ -61,7 +62,8 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--twin-only', action='store_true',
                         help='write the crank and the twin outputs only, no accelerometers '
                         '(a bag as record makes of the twin)')
-    parser.add_argument('--params-file', metavar='FILE', help="geometry (default: the paper's)")
+    parser.add_argument('--params-file', metavar='FILE', help='geometry and masses (default: the '
+                        "package's config/shaker_twin.yaml)")
     parser.add_argument('--seed', type=int, default=0)
     return parser
 
@@ -71,7 +73,8 @@ def _main(argv: Sequence[str] | None) -> int:
     for name in ('duration', 'frequency', 'rate'):
         if not (math.isfinite(getattr(args, name)) and getattr(args, name) > 0):
             _parser().error(f'--{name} must be a positive number')
-    linkage = linkage_from_params_file(args.params_file)
+    drive = sweep_model(args.params_file).drive
+    linkage = drive.linkage
     rng = np.random.default_rng(args.seed)
     omega = 2 * math.pi * args.frequency
     count = int(args.duration * args.rate)
@@ -109,7 +112,7 @@ def _main(argv: Sequence[str] | None) -> int:
                           imu_bytes(*divmod(stamp, 1_000_000_000), frame, quaternion,
                                     sensed[index], not args.unknown_orientation))
         if args.with_twin or args.twin_only:
-            _write_twin(bag, linkage, stamps, angle, speed)
+            _write_twin(bag, drive, stamps, angle, speed)
     print(f'{PROG}: wrote {args.output}: {args.duration:g} s at {args.frequency:g} Hz, '
           f'{count} samples per topic'
           + (', the twin outputs only' if args.twin_only else
@@ -117,22 +120,31 @@ def _main(argv: Sequence[str] | None) -> int:
     return EXIT_OK
 
 
-def _write_twin(bag: BagWriter, linkage, stamps, angle, speed) -> None:
+def _write_twin(bag: BagWriter, drive: DriveModel, stamps, angle, speed) -> None:
+    # what the kinematics node publishes for these crank samples, computed the same way
     crank = crank_samples(stamps, angle, speed)
     encoders = [FrameEncoder('machine_frame') for _ in TRAYS]
     for tray in TRAYS:
         for kind, msgtype in (('pose', 'PoseStamped'), ('twist', 'TwistStamped'),
                               ('accel', 'AccelStamped')):
             bag.add_topic(f'/trays/{tray}/{kind}', f'geometry_msgs/msg/{msgtype}')
+    for topic in ('/drive/crank_wrench', '/drive/frame_wrench'):
+        bag.add_topic(topic, 'geometry_msgs/msg/WrenchStamped')
     for stamp, phi, omega, epsilon in zip(crank.stamps.tolist(), crank.angle.tolist(),
                                           crank.speed.tolist(), crank.acceleration.tolist()):
-        values = linkage.solve_sample(phi, omega, epsilon)
+        coefficients = drive.linkage.sample_coefficients(phi)
+        values = drive.linkage.sample_motion(coefficients, omega, epsilon)
+        torque, _, force_x, force_z, moment = drive.sample_loads(coefficients, omega, epsilon)
         sec, nanosec = divmod(stamp, 1_000_000_000)
         for index, (tray, encoder) in enumerate(zip(TRAYS, encoders)):
             x, z, vx, vz, ax, az = values[6 * index:6 * index + 6]
             bag.write(f'/trays/{tray}/pose', stamp, encoder.pose(sec, nanosec, x, z))
             bag.write(f'/trays/{tray}/twist', stamp, encoder.twist(sec, nanosec, vx, vz))
             bag.write(f'/trays/{tray}/accel', stamp, encoder.accel(sec, nanosec, ax, az))
+        bag.write('/drive/crank_wrench', stamp, encoders[0].wrench(sec, nanosec, 0.0, 0.0,
+                                                                   torque))
+        bag.write('/drive/frame_wrench', stamp, encoders[0].wrench(sec, nanosec, force_x,
+                                                                   force_z, moment))
 
 
 def main(argv: Sequence[str] | None = None) -> int:

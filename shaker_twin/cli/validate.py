@@ -16,6 +16,10 @@ Needs no ROS graph. Per tray found in the bag:
   recomputed model);
 - ``pass``: against the thresholds below.
 
+And, where the bag has the twin's ``drive/crank_wrench`` or ``drive/frame_wrench``, a ``drive``
+entry: those wrenches against the drive loads recomputed with the parameters file's masses
+(largest torque, frame force and moment errors), with its own ``pass``.
+
 Exit code 0 when every check passes, 1 when one fails, 2 when the bag cannot be used.
 """
 
@@ -26,14 +30,15 @@ from typing import Sequence
 
 from shaker_twin.bags.errors import BagError
 from shaker_twin.bags.reader import Bag
-from shaker_twin.cli.common import (EXIT_CHECK_FAILED, EXIT_OK, linkage_from_params_file,
-                                    per_tray_option, run_command)
+from shaker_twin.cli.common import (EXIT_CHECK_FAILED, EXIT_OK, per_tray_option, run_command,
+                                    sweep_model)
 from shaker_twin.cli.terminal import LiveBlock, progress_bar
 from shaker_twin.model.geometry import TRAYS
 from shaker_twin.model.validation import orientation_unknown, rpy_quaternion, Validation
 
 PROG = 'validate'
 CRANK_TOPIC = 'crank/joint_state'
+DRIVE_TOPICS = ['drive/crank_wrench', 'drive/frame_wrench']
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -44,7 +49,8 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--plots', metavar='DIR', help="write PNG figures like the paper's "
                         'Figs. 3-4, and model-against-measured overlays, into DIR')
     parser.add_argument('--params-file', metavar='FILE',
-                        help="geometry (default: the package's config/shaker_twin.yaml)")
+                        help="geometry and masses (default: the package's "
+                        'config/shaker_twin.yaml)')
     parser.add_argument('--namespace', default='/', help="the topics' namespace in the bag")
     parser.add_argument('--mounting', action='append', default=[], metavar='TRAY=R,P,Y',
                         type=lambda t: per_tray_option(t, 3, '--mounting'),
@@ -59,17 +65,21 @@ def _parser() -> argparse.ArgumentParser:
                         help='largest |measured/model - 1| (default 0.05)')
     limits.add_argument('--max-phase-lag-ms', type=float, default=2.0, metavar='MS')
     limits.add_argument('--max-rms-error', type=float, default=1.0, metavar='MPS2')
+    limits.add_argument('--max-torque-error', type=float, default=1e-6, metavar='NM',
+                        help='recorded crank torque and frame moment against the model')
+    limits.add_argument('--max-force-error', type=float, default=1e-6, metavar='N',
+                        help='recorded frame force against the model')
     return parser
 
 
 def _main(argv: Sequence[str] | None) -> int:
     args = _parser().parse_args(argv)
-    linkage = linkage_from_params_file(args.params_file)
+    drive = sweep_model(args.params_file).drive
     mounting = {tray: rpy_quaternion(*values) for tray, values in args.mounting}
     relatives = [CRANK_TOPIC] + [f'trays/{tray}/{kind}' for tray in TRAYS
                                  for kind in ('pose', 'accel')] + [
-        f'rig/{tray}/imu' for tray in TRAYS]
-    validation = Validation(linkage, TRAYS)
+        f'rig/{tray}/imu' for tray in TRAYS] + DRIVE_TOPICS
+    validation = Validation(drive.linkage, TRAYS, drive=drive)
     with Bag(args.bag, args.namespace) as bag:
         if bag.topic(CRANK_TOPIC) is None:
             raise BagError(f'{args.bag}: no {CRANK_TOPIC} topic under namespace '
@@ -122,6 +132,17 @@ def _main(argv: Sequence[str] | None) -> int:
         passed &= entry['pass']
     if not report['trays']:
         raise BagError(f'{args.bag}: no tray outputs and no rig/<tray>/imu to compare')
+    drive_report = validation.drive_report()
+    if drive_report is not None:
+        checks = [drive_report.get('crank_torque_unmatched', 0) == 0,
+                  drive_report.get('frame_unmatched', 0) == 0]
+        for key, limit in (('max_crank_torque_error_nm', args.max_torque_error),
+                           ('max_frame_moment_error_nm', args.max_torque_error),
+                           ('max_frame_force_error_n', args.max_force_error)):
+            if drive_report.get(key) is not None:
+                checks.append(drive_report[key] <= limit)
+        report['drive'] = {'model': drive_report, 'pass': bool(all(checks))}
+        passed &= report['drive']['pass']
     report['pass'] = bool(passed)
     if args.plots:
         from shaker_twin.cli.plots import write_plots
@@ -153,6 +174,14 @@ def _print(report: dict) -> None:
         parts.append(f'{levels["peak_horizontal_g"]:.3f} g / {levels["peak_vertical_g"]:.3f} g,'
                      f' throw {levels["throw_number"]:.3f}')
         print(f'  {tray:13s}{"PASS" if entry["pass"] else "FAIL"}  ' + '; '.join(parts))
+    drive = report.get('drive')
+    if drive is not None:
+        model = drive['model']
+        parts = [f'{label} {model[key]} {unit}' for label, key, unit in (
+            ('crank torque', 'max_crank_torque_error_nm', 'N m'),
+            ('frame force', 'max_frame_force_error_n', 'N'),
+            ('frame moment', 'max_frame_moment_error_nm', 'N m')) if key in model]
+        print(f'  {"drive":13s}{"PASS" if drive["pass"] else "FAIL"}  model: ' + ', '.join(parts))
     print(f'{PROG}: {"PASS" if report["pass"] else "FAIL"}')
 
 

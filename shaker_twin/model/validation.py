@@ -9,8 +9,9 @@ a bag nor a ROS graph:
 - :func:`crank_samples` runs the recorded crank states through the same
   :class:`~shaker_twin.model.crank_stream.CrankStream` the kinematics node uses, so the angular
   acceleration, and therefore every recomputed output, is the node's own;
-- :class:`Validation` matches recorded tray outputs to crank samples by their exact stamps,
-  window by window of a recording, so memory stays flat;
+- :class:`Validation` matches recorded tray outputs (and, given a drive model, the recorded
+  drive wrenches) to crank samples by their exact stamps, window by window of a recording, so
+  memory stays flat;
 - :func:`machine_acceleration` turns accelerometer readings into tray accelerations in
   machine_frame, honouring REP 145: an accelerometer measures specific force, so at rest it
   reads +g0 along the sensor's up axis;
@@ -25,6 +26,7 @@ import math
 import numpy as np
 
 from shaker_twin.model.crank_stream import CrankStream, DEFAULT_MAX_SPEED
+from shaker_twin.model.dynamics import DriveModel
 from shaker_twin.model.figures import STANDARD_GRAVITY
 from shaker_twin.model.kinematics import Linkage
 
@@ -201,15 +203,19 @@ class Validation:
     """
 
     def __init__(self, linkage: Linkage, trays, window: float = 0.02, max_gap: float = 0.1,
-                 reset_after: float = 1.0, carry: float = 1.0):
+                 reset_after: float = 1.0, carry: float = 1.0, drive: DriveModel | None = None):
         self.linkage, self.trays, self.warm_up = linkage, tuple(trays), window
+        #: recomputes the drive loads, for the recorded drive wrenches (None: not compared)
+        self.drive = drive
         self._replay = CrankReplay(window, max_gap, reset_after)
         self._carry_ns = int(carry * 1e9)
         self._crank = None        # stamps, angle, speed, acceleration of the carried samples
         self._motion = {}         # tray -> (position, velocity, acceleration), each (N, 2)
+        self._loads = None        # (N, 4) crank torque, frame force x and z, frame moment
         self.crank_count, self.dropped, self._speed_sum = 0, 0, 0.0
         self.first_stamp = None
         self._errors = {tray: {} for tray in self.trays}
+        self._drive_errors = {}
         self._pending = {}
         # peak |x|, |z| and downward z: from recorded outputs where the bag has them
         self._levels = {tray: [0.0, 0.0, -math.inf] for tray in self.trays}
@@ -251,15 +257,18 @@ class Validation:
                 acceleration = new_motion[tray][2]
                 self._note_levels(self._model_levels[tray], acceleration[:, 0],
                                   acceleration[:, 1])
+            new_loads = self._drive_loads(new) if self.drive is not None else None
             if self._crank is None:
                 self._crank_stamps, self._crank = new_stamps, new[:, 1:]
-                self._motion = new_motion
+                self._motion, self._loads = new_motion, new_loads
             else:
                 self._crank_stamps = np.concatenate([self._crank_stamps, new_stamps])
                 self._crank = np.concatenate([self._crank, new[:, 1:]])
                 self._motion = {tray: tuple(np.concatenate([old, fresh]) for old, fresh in
                                             zip(self._motion[tray], new_motion[tray]))
                                 for tray in self.trays}
+                if new_loads is not None:
+                    self._loads = np.concatenate([self._loads, new_loads])
         if self._crank is None:
             return
         crank = CrankSamples(self._crank_stamps, self._crank[:, 0], self._crank[:, 1],
@@ -279,6 +288,8 @@ class Validation:
                 overlay = self._compare_imu(tray, imu['stamps'], measured, crank)
                 if overlay is not None:
                     overlays[tray] = overlay
+        if self.drive is not None:
+            self._compare_drive(data, crank)
         seconds = (self._crank_stamps - self.first_stamp) * 1e-9
         self.last_window = (seconds, {tray: self._motion[tray] for tray in self.trays},
                             overlays)
@@ -287,6 +298,14 @@ class Validation:
         self._crank_stamps, self._crank = self._crank_stamps[keep], self._crank[keep]
         self._motion = {tray: tuple(array[keep] for array in self._motion[tray])
                         for tray in self.trays}
+        if self._loads is not None:
+            self._loads = self._loads[keep]
+
+    def _drive_loads(self, crank: np.ndarray) -> np.ndarray:
+        """Return the (N, 4) drive loads at crank samples (stamp, angle, speed, acceleration)."""
+        loads = self.drive.loads(crank[:, 1], crank[:, 2], crank[:, 3])
+        return np.column_stack([loads.crank_torque, loads.shaking_force,
+                                loads.shaking_moment])
 
     def _split_pending(self, key, stamps, values, newest):
         pending = self._pending.pop(key, None)
@@ -299,26 +318,62 @@ class Validation:
         return stamps[~later], values[~later]
 
     def _compare_outputs(self, tray, kind, arrays, field, motion_index, crank) -> None:
-        name = 'position' if kind == 'pose' else 'acceleration'
         if arrays is None:
             return
-        errors = self._errors[tray].setdefault(name, {'matched': 0, 'unmatched': 0,
-                                                      'outside': 0, 'max': None})
         stamps, values = self._split_pending((tray, kind), arrays['stamps'], arrays[field],
                                              int(crank.stamps[-1]))
         if kind == 'accel' and len(values):
             self._note_levels(self._levels[tray], values[:, 0], values[:, 2])
             self._level_source[tray] = 'recorded'
+        model = self._motion[tray][motion_index]
+        # machine_frame x and z: the recorded y is compared with 0
+        expected = np.column_stack([model[:, 0], np.zeros(len(model)), model[:, 1]])
+        self._match(self._errors[tray], 'position' if kind == 'pose' else 'acceleration',
+                    stamps, values, expected, crank)
+
+    def _compare_drive(self, data: dict, crank: CrankSamples) -> None:
+        # the wrenches as the kinematics node publishes them: force (x, 0, z), a planar
+        # moment as -y; the crank wrench carries no force
+        loads = self._loads
+        zeros = np.zeros(len(loads))
+        for topic, columns in (('drive/crank_wrench', (zeros, zeros, zeros, zeros, -loads[:, 0],
+                                                       zeros)),
+                               ('drive/frame_wrench', (loads[:, 1], zeros, loads[:, 2], zeros,
+                                                       -loads[:, 3], zeros))):
+            arrays = data.get(topic)
+            if arrays is None:
+                continue
+            stamps, values = self._split_pending(('drive', topic), arrays['stamps'],
+                                                 np.hstack([arrays['force'], arrays['torque']]),
+                                                 int(crank.stamps[-1]))
+            expected = np.column_stack(columns)
+            if topic == 'drive/crank_wrench':
+                self._match(self._drive_errors, 'crank_torque', stamps, values, expected,
+                            crank)
+            else:
+                self._match(self._drive_errors, 'frame_force', stamps, values[:, :3],
+                            expected[:, :3], crank)
+                self._match(self._drive_errors, 'frame_moment', stamps, values[:, 3:],
+                            expected[:, 3:], crank, count=False)
+
+    def _match(self, table: dict, name: str, stamps, values, expected, crank,
+               count: bool = True) -> None:
+        """Compare recorded ``values`` with ``expected`` (one row per carried crank sample).
+
+        Matched by exact stamp; what is stamped within the warm-up (the node's ε fit was still
+        filling) is counted as outside, what matches no crank sample as unmatched. ``count``
+        False: the same messages as another figure's, so only the largest error is kept.
+        """
+        errors = table.setdefault(name, {'matched': 0, 'unmatched': 0, 'outside': 0,
+                                         'max': None})
         early = stamps < self.first_stamp + int(self.warm_up * 1e9)
-        errors['outside'] += int(np.count_nonzero(early))
         stamps, values = stamps[~early], values[~early]
         model_index, recorded_index = match_stamps(crank.stamps, stamps)
-        model = self._motion[tray][motion_index]
-        expected = np.zeros((len(model_index), 3))
-        expected[:, 0], expected[:, 2] = model[model_index, 0], model[model_index, 1]
-        error = np.abs(values[recorded_index] - expected)
-        errors['matched'] += int(len(recorded_index))
-        errors['unmatched'] += int(len(stamps) - len(recorded_index))
+        error = np.abs(values[recorded_index] - expected[model_index])
+        if count:
+            errors['outside'] += int(np.count_nonzero(early))
+            errors['matched'] += int(len(recorded_index))
+            errors['unmatched'] += int(len(stamps) - len(recorded_index))
         if error.size:
             errors['max'] = max(errors['max'] or 0.0, float(error.max()))
 
@@ -340,12 +395,45 @@ class Validation:
         levels[1] = max(levels[1], float(np.max(np.abs(z))))
         levels[2] = max(levels[2], float(np.max(-z)))
 
+    def _settle_pending(self) -> None:
+        # outputs stamped after the last crank sample match none: counted as outside, once
+        for (owner, kind), (stamps, _) in self._pending.items():
+            if owner == 'drive':
+                name = 'crank_torque' if kind == 'drive/crank_wrench' else 'frame_force'
+                self._drive_errors[name]['outside'] += len(stamps)
+            elif kind != 'imu':
+                name = 'position' if kind == 'pose' else 'acceleration'
+                self._errors[owner][name]['outside'] += len(stamps)
+        self._pending = {key: value for key, value in self._pending.items() if key[1] == 'imu'}
+
+    def drive_report(self) -> dict | None:
+        """Return the recorded drive wrenches against the recomputed loads (None: none seen).
+
+        ``crank_torque_*`` counts the crank wrenches matched, unmatched and outside, with the
+        largest torque error [N m]; ``frame_*`` the frame wrenches, with the largest force
+        component error [N] and moment error [N m].
+        """
+        self._settle_pending()
+        if not self._drive_errors:
+            return None
+        report = {}
+        # (key prefix, the figure whose counts these are, the figures with their units)
+        groups = (('crank_torque', 'crank_torque', [('crank_torque', 'nm')]),
+                  ('frame', 'frame_force', [('frame_force', 'n'), ('frame_moment', 'nm')]))
+        for prefix, counted, figures in groups:
+            counts = self._drive_errors.get(counted)
+            if counts is None:
+                continue
+            report.update({f'{prefix}_matched': counts['matched'],
+                           f'{prefix}_unmatched': counts['unmatched'],
+                           f'{prefix}_outside': counts['outside']})
+            for figure, unit in figures:
+                report[f'max_{figure}_error_{unit}'] = self._drive_errors[figure]['max']
+        return report
+
     def report(self) -> dict:
         """Return the per-tray figures: ``model``, ``measured``, ``g_levels``."""
-        for (tray, kind), (stamps, _) in self._pending.items():
-            if kind != 'imu':
-                name = 'position' if kind == 'pose' else 'acceleration'
-                self._errors[tray][name]['outside'] += len(stamps)
+        self._settle_pending()
         trays = {}
         for tray in self.trays:
             entry = {}
