@@ -161,7 +161,9 @@ class TrayTable:
 
     def lines(self, elapsed: float) -> list[str]:
         """Return the live table."""
-        lines = [f'shaker_twin  t = {elapsed:5.1f} s  crank {self.crank_frequency():6.2f} Hz',
+        frequency = self.crank_frequency()
+        shown = f'{frequency:6.2f}' if math.isfinite(frequency) else f'{"-":>6s}'
+        lines = [f'shaker_twin  t = {elapsed:5.1f} s  crank {shown} Hz',
                  f'{"tray":14s}{"peak x [g]":>11s}{"peak z [g]":>11s}{"throw":>8s}  level']
         for tray in TRAYS:
             if tray not in self.statuses:

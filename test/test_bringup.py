@@ -1,0 +1,42 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""bringup's pieces without a graph: the live table, and the Fast DDS profiles it hands out."""
+
+from pathlib import Path
+
+from shaker_twin.cli.bringup import HistoryProfiles, PROFILES_VARIABLE, TrayTable
+from shaker_twin.nodes.messages import diagnostic_array, diagnostic_status, seconds_to_stamp
+from shaker_twin.nodes.qos import preallocated_histories
+
+
+def test_the_table_says_waiting_until_the_monitor_reports_and_never_nan():
+    table = TrayTable()
+    before = table.lines(1.0)
+    assert 'nan' not in ' '.join(before).lower()
+    assert before[0].endswith('crank      - Hz') and before[2].endswith('waiting')
+    status = diagnostic_status('monitor: upper tray', 'shaker_twin/upper', 0, 'within limits',
+                               {'peak_horizontal_g': 2.891, 'peak_vertical_g': 1.376,
+                                'throw_number': 1.194, 'crank_frequency_hz': 10.0})
+    table.update(diagnostic_array(seconds_to_stamp(1.0), [status]))
+    after = table.lines(2.0)
+    assert after[0].endswith('crank  10.00 Hz')
+    assert after[4].split() == ['upper', '2.891', '1.376', '1.194', 'OK']
+
+
+def test_profiles_are_written_once_per_role_and_removed():
+    profiles = HistoryProfiles(True)
+    given = profiles.environment(['kinematics'])
+    path = Path(given[PROFILES_VARIABLE])
+    assert path.read_text() == preallocated_histories(['kinematics'])
+    assert profiles.environment(['kinematics']) == given      # the respawned node: same file
+    assert profiles.environment(['record']) != given
+    profiles.close()
+    assert not path.parent.exists()
+
+
+def test_disabled_profiles_give_no_environment_and_no_files():
+    profiles = HistoryProfiles(False)
+    assert profiles.environment(['kinematics']) == {}
+    profiles.close()
+    assert profiles.folder is None
