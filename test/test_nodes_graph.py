@@ -543,6 +543,9 @@ def test_a_killed_recorders_bag_is_repaired(processes, probe, tmp_path):
     processes.node('crank_driver', '-p', 'ramp_time_s:=0.3')
     processes.node('kinematics')
     published = probe.record('crank/joint_state', JointState)   # what went out, to count
+    # the probe hears the driver before the recorder starts, so it saw all the recorder could
+    # (discovery takes from under 2 s to about 4 s here)
+    assert probe.spin_until(lambda: published.raw, 20.0), processes.output('crank_driver')
     bag = tmp_path / 'killed'
     processes.command('record', sys.executable, '-m', 'shaker_twin.cli.record', '-o', str(bag))
     assert probe.spin_until(lambda: 'on 14 topics' in processes.output('record'), 30.0), \
@@ -560,7 +563,6 @@ def test_a_killed_recorders_bag_is_repaired(processes, probe, tmp_path):
     assert set(np.diff(stamps).tolist()) == {1_000_000}   # complete: no gaps
     # against what was published: every kept sample is one, byte for byte in value, and the
     # kept ones are all the samples between the first and the last kept
-    # (the probe may have matched the driver a little after the recorder: compare from there)
     sent = {stamp_ns(m): m.position[0] for m in published.messages()}
     kept = [s for s in stamps.tolist() if s >= min(sent)]
     assert len(kept) > 1000 and set(kept) <= set(sent), (len(kept), len(sent))
