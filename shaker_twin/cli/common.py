@@ -85,6 +85,24 @@ def _linkage(path: Path, parameters: dict) -> Linkage:
         raise GeometryError(f'{path}: {error}', error.parameters) from None
 
 
+def drive_from_params_file(path: str | os.PathLike | None) -> DriveModel:
+    """Return the drive model (geometry and masses) of ``path`` (default: the package's).
+
+    Raises an error naming the file and the parameter when a value cannot be used.
+    """
+    path = resolve_params_file(path)
+    return _drive(path, check_parameters_file(path, 'kinematics'))
+
+
+def _drive(path: Path, parameters: dict) -> DriveModel:
+    """Return the drive model of the file's kinematics ``parameters``; errors gain the path."""
+    linkage = _linkage(path, parameters)
+    try:
+        return DriveModel(linkage, MassModel.from_parameters(parameters))
+    except DynamicsError as error:
+        raise DynamicsError(f'{path}: {error}') from None
+
+
 def sweep_model(params_file, friction: float | None = None) -> SweepModel:
     """Return the sweep model the parameters file describes (default: the package's).
 
@@ -92,20 +110,17 @@ def sweep_model(params_file, friction: float | None = None) -> SweepModel:
     """
     path = resolve_params_file(params_file)
     machine = check_parameters_file(path, 'kinematics')
-    linkage = _linkage(path, machine)
+    drive = _drive(path, machine)
     try:
-        masses = MassModel.from_parameters(machine)
         values = values_from((*TRAY_PARAMETERS, *CONVEYING_PARAMETERS), machine)
         limits = values_from((*TRAY_PARAMETERS, *LIMIT_PARAMETERS),
                              check_parameters_file(path, 'monitor'))
         if friction is not None:
             values['conveying.friction'] = CONVEYING_PARAMETERS[0].accept(friction)
-    except DynamicsError as error:
-        raise DynamicsError(f'{path}: {error}') from None
     except ValueError as error:
         raise ParamsFileError(f'{path}: {error}') from None
     drive_bands, _ = drive_bands_from_parameters(limits)
-    return SweepModel(DriveModel(linkage, masses),
+    return SweepModel(drive,
                       {tray: values[f'trays.{tray}.deck_angle'] for tray in TRAYS},
                       values['conveying.friction'], bands_from_parameters(limits), drive_bands)
 

@@ -23,7 +23,7 @@ import numpy as np
 
 from shaker_twin.bags.cdr import crank_state_bytes, FrameEncoder, imu_bytes
 from shaker_twin.bags.writer import BagWriter
-from shaker_twin.cli.common import EXIT_OK, per_tray_option, run_command, sweep_model
+from shaker_twin.cli.common import drive_from_params_file, EXIT_OK, per_tray_option, run_command
 from shaker_twin.model.dynamics import DriveModel
 from shaker_twin.model.figures import STANDARD_GRAVITY
 from shaker_twin.model.geometry import TRAYS
@@ -73,7 +73,7 @@ def _main(argv: Sequence[str] | None) -> int:
     for name in ('duration', 'frequency', 'rate'):
         if not (math.isfinite(getattr(args, name)) and getattr(args, name) > 0):
             _parser().error(f'--{name} must be a positive number')
-    drive = sweep_model(args.params_file).drive
+    drive = drive_from_params_file(args.params_file)
     linkage = drive.linkage
     rng = np.random.default_rng(args.seed)
     omega = 2 * math.pi * args.frequency

@@ -30,8 +30,8 @@ from typing import Sequence
 
 from shaker_twin.bags.errors import BagError
 from shaker_twin.bags.reader import Bag
-from shaker_twin.cli.common import (EXIT_CHECK_FAILED, EXIT_OK, per_tray_option, run_command,
-                                    sweep_model)
+from shaker_twin.cli.common import (drive_from_params_file, EXIT_CHECK_FAILED, EXIT_OK,
+                                    per_tray_option, run_command)
 from shaker_twin.cli.terminal import LiveBlock, progress_bar
 from shaker_twin.model.geometry import TRAYS
 from shaker_twin.model.validation import orientation_unknown, rpy_quaternion, Validation
@@ -74,7 +74,7 @@ def _parser() -> argparse.ArgumentParser:
 
 def _main(argv: Sequence[str] | None) -> int:
     args = _parser().parse_args(argv)
-    drive = sweep_model(args.params_file).drive
+    drive = drive_from_params_file(args.params_file)
     mounting = {tray: rpy_quaternion(*values) for tray, values in args.mounting}
     relatives = [CRANK_TOPIC] + [f'trays/{tray}/{kind}' for tray in TRAYS
                                  for kind in ('pose', 'accel')] + [
