@@ -151,6 +151,10 @@ class StopRequest:
         """Ask for a stop from the program itself (end of --duration, a node died)."""
         self.event.set()
 
+    def wait(self, seconds: float) -> bool:
+        """Wait up to ``seconds`` for a stop; return whether one was asked for."""
+        return self.event.wait(seconds)
+
 
 def per_tray_option(text: str, count: int, option: str) -> tuple[str, list[float]]:
     """Parse ``TRAY=X,Y,...`` (``count`` numbers) for ``option``; argparse errors name it."""

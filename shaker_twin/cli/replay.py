@@ -95,19 +95,17 @@ def _main(argv: Sequence[str] | None) -> int:
         clock = node.create_publisher(Clock, '/clock', 10) if args.clock else None
         start_ns, total = reader.start_time, (reader.end_time - reader.start_time) * 1e-9
         # a volatile topic's messages published before a subscriber has matched are not its
-        stop.event.wait(args.delay)
+        stop.wait(args.delay)
         while not stop.is_set():
             wall_start = time.monotonic()
             last_clock = -CLOCK_PERIOD_NS
             next_bar = wall_start
             for connection, timestamp, data in reader.raw_messages(connections):
                 due = wall_start + (timestamp - start_ns) * 1e-9 / args.rate
-                while not stop.is_set():
-                    wait = due - time.monotonic()
-                    if wait <= 0:
-                        break
-                    time.sleep(min(wait, 0.05))
-                if stop.is_set():
+                # a stop wakes the wait at once, however far off the next message is; a message
+                # already due costs only the flag's check
+                wait = due - time.monotonic()
+                if (wait > 0 and stop.wait(wait)) or stop.is_set():
                     break
                 if clock is not None and timestamp - last_clock >= CLOCK_PERIOD_NS:
                     sec, nanosec = divmod(timestamp, 1_000_000_000)
