@@ -12,14 +12,12 @@ several runs, on one core. Run from the repository's top:
     python -m benchmarks.bench_kinematics [--update BENCHMARKS.md]
 """
 
-import argparse
 import math
-from pathlib import Path
 import time
 
 import numpy as np
 
-from benchmarks.report import publish
+from benchmarks.report import benchmark_parser, publish
 from shaker_twin.model.geometry import Geometry
 from shaker_twin.model.kinematics import Linkage
 
@@ -82,9 +80,7 @@ def run() -> list[str]:
 
 def main() -> None:
     """Print the results; with --update, also write them into BENCHMARKS.md."""
-    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    parser.add_argument('--update', metavar='FILE', type=Path,
-                        help="replace this benchmark's section of FILE (BENCHMARKS.md)")
+    parser = benchmark_parser(__doc__)
     args = parser.parse_args()
     publish(SECTION, 'Positions, velocities and accelerations of all three trays (B, K, Q) '
             'from crank angle, speed and acceleration, `Linkage.solve` against the same '

@@ -17,7 +17,6 @@ the rclpy floor. Run from the repository's top:
 import argparse
 import math
 import os
-from pathlib import Path
 import random
 import struct
 import subprocess
@@ -27,7 +26,7 @@ import time
 import numpy as np
 import psutil
 
-from benchmarks.report import publish
+from benchmarks.report import benchmark_parser, publish
 
 RATES_HZ = tuple(int(rate) for rate in os.environ.get(
     'SHAKER_BENCH_RATES', '500,1000,2000,4000').split(','))
@@ -209,9 +208,8 @@ def run(seconds: float) -> list[str]:
 
 def main() -> None:
     """Run the benchmark (or, with --feed / --pass-through, one of its processes)."""
-    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser = benchmark_parser(__doc__)
     parser.add_argument('--seconds', type=float, default=10.0)
-    parser.add_argument('--update', metavar='FILE', type=Path)
     parser.add_argument('--feed', type=float, help=argparse.SUPPRESS)
     parser.add_argument('--pass-through', action='store_true', help=argparse.SUPPRESS)
     args = parser.parse_args()

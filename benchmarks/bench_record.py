@@ -11,7 +11,6 @@ from the repository's top:
     python -m benchmarks.bench_record [--seconds 10] [--update BENCHMARKS.md]
 """
 
-import argparse
 import os
 from pathlib import Path
 import random
@@ -21,7 +20,7 @@ import sys
 import tempfile
 import time
 
-from benchmarks.report import publish
+from benchmarks.report import benchmark_parser, publish
 from shaker_twin.bags.reader import Bag
 from shaker_twin.model.geometry import TRAYS
 
@@ -67,9 +66,8 @@ def run(seconds: float) -> list[str]:
 
 def main() -> None:
     """Run the benchmark."""
-    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser = benchmark_parser(__doc__)
     parser.add_argument('--seconds', type=float, default=10.0)
-    parser.add_argument('--update', metavar='FILE', type=Path)
     args = parser.parse_args()
     publish(SECTION, f'record on the twin fed crank states at {RATE_HZ} Hz for '
             f'{args.seconds:g} s (feeder, kinematics node and recorder in three processes on '

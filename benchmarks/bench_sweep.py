@@ -11,14 +11,12 @@ in a fresh process, without and with ``--plot``. Run from the repository's top:
     python -m benchmarks.bench_sweep [--update BENCHMARKS.md]
 """
 
-import argparse
-from pathlib import Path
 import subprocess
 import sys
 import tempfile
 import time
 
-from benchmarks.report import publish
+from benchmarks.report import benchmark_parser, publish
 from shaker_twin.cli.common import sweep_model
 from shaker_twin.model.sweep import frequency_grid, operating_point, sweep
 
@@ -69,9 +67,7 @@ def run() -> list[str]:
 
 def main() -> None:
     """Print the results; with --update, also write them into BENCHMARKS.md."""
-    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    parser.add_argument('--update', metavar='FILE', type=Path,
-                        help="replace this benchmark's section of FILE (BENCHMARKS.md)")
+    parser = benchmark_parser(__doc__)
     args = parser.parse_args()
     publish(SECTION, 'The default operating-point sweep, 65 crank frequencies from 4 to 20 Hz: '
             'per tray peak g, throw number, regime, point-mass and ideal conveying speeds, and '

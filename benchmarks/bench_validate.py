@@ -18,7 +18,7 @@ import sys
 import tempfile
 import time
 
-from benchmarks.report import publish
+from benchmarks.report import benchmark_parser, publish
 
 SECTION = 'validate'
 DURATIONS_S = (60, 600)
@@ -85,8 +85,7 @@ def run() -> list[str]:
 
 def main() -> None:
     """Run the benchmark (or, with --child, one reader in its own process)."""
-    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    parser.add_argument('--update', metavar='FILE', type=Path)
+    parser = benchmark_parser(__doc__)
     parser.add_argument('--child', nargs=2, metavar=('KIND', 'BAG'), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:

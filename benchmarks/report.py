@@ -3,6 +3,7 @@
 
 """What every benchmark shares: the machine's description and BENCHMARKS.md's sections."""
 
+import argparse
 import os
 from pathlib import Path
 import platform
@@ -55,3 +56,11 @@ def publish(section: str, description: str, results: list[str], reproduce: str,
     print('\n'.join(lines))
     if update:
         update_section(update, section, lines)
+
+
+def benchmark_parser(doc: str) -> argparse.ArgumentParser:
+    """Return a benchmark's parser: described by ``doc``'s first line, with ``--update FILE``."""
+    parser = argparse.ArgumentParser(description=doc.split('\n')[0])
+    parser.add_argument('--update', metavar='FILE', type=Path,
+                        help="replace this benchmark's section of FILE (BENCHMARKS.md)")
+    return parser

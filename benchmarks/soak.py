@@ -18,7 +18,6 @@ Not part of the test suite (it runs for minutes). From the repository's top:
     python -m benchmarks.soak [--minutes 10] [--no-preallocate] [--update BENCHMARKS.md]
 """
 
-import argparse
 from pathlib import Path
 import signal
 import subprocess
@@ -29,11 +28,13 @@ import time
 import numpy as np
 import psutil
 
-from benchmarks.report import publish
+from benchmarks.report import benchmark_parser, publish
 from shaker_twin.bags.reader import Bag
 from shaker_twin.nodes.qos import OUTPUT_STREAMS
 
 SECTION = 'soak'
+#: the run with bringup --no-preallocate
+BASELINE_SECTION = 'soak-no-preallocate'
 SAMPLE_PERIOD_S = 5.0
 WARM_UP_S = 60.0
 GOAL_GROWTH = 0.05
@@ -136,16 +137,14 @@ def run(minutes: float, preallocate: bool) -> list[str]:
 
 def main() -> None:
     """Print the results; with --update, also write them into BENCHMARKS.md."""
-    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser = benchmark_parser(__doc__)
     parser.add_argument('--minutes', type=float, default=10.0)
     parser.add_argument('--no-preallocate', action='store_true',
                         help="run bringup --no-preallocate (the baseline: Fast DDS's own "
                         'growth of the histories); its own section')
-    parser.add_argument('--update', metavar='FILE', type=Path,
-                        help="replace this benchmark's section of FILE (BENCHMARKS.md)")
     args = parser.parse_args()
     flag = ' --no-preallocate' if args.no_preallocate else ''
-    publish(SECTION + flag.replace(' --', '-'),
+    publish(BASELINE_SECTION if args.no_preallocate else SECTION,
             f'The twin through `bringup --record{flag}` for {args.minutes:g} minutes at the '
             "crank driver's default 1000 Hz: every process sampled every "
             f'{SAMPLE_PERIOD_S:g} s; the bag read afterwards.',
