@@ -13,25 +13,15 @@ several runs, on one core. Run from the repository's top:
 """
 
 import math
-import time
 
 import numpy as np
 
-from benchmarks.report import benchmark_parser, publish
+from benchmarks.report import benchmark_parser, best_of, publish
 from shaker_twin.model.geometry import Geometry
 from shaker_twin.model.kinematics import Linkage
 
 SIZES = (1_000, 100_000, 1_000_000)
 SECTION = 'kinematics'
-
-
-def _best_of(function, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        function()
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 def _check_baseline_agrees(linkage: Linkage, phi, omega, epsilon) -> None:
@@ -60,14 +50,14 @@ def run() -> list[str]:
         epsilon = rng.normal(0.0, 100.0, size)
         _check_baseline_agrees(linkage, phi, omega, epsilon)
         linkage.solve(phi, omega, epsilon)  # warm-up
-        vectorised = _best_of(lambda: linkage.solve(phi, omega, epsilon),
-                              repeats=20 if size < 1e6 else 7)
+        vectorised = best_of(lambda: linkage.solve(phi, omega, epsilon),
+                             repeats=20 if size < 1e6 else 7)
         # the loop's rate does not depend on N; 100 000 samples time it well enough
         loop_count = min(size, 100_000)
         samples = list(zip(phi[:loop_count].tolist(), omega[:loop_count].tolist(),
                            epsilon[:loop_count].tolist()))
         solve_sample = linkage.solve_sample
-        loop = _best_of(lambda: [solve_sample(*s) for s in samples], repeats=3)
+        loop = best_of(lambda: [solve_sample(*s) for s in samples], repeats=3)
         vector_rate, loop_rate = size / vectorised, loop_count / loop
         lines.append(f'| {size:,} | {vector_rate:,.0f} | {loop_rate:,.0f} | '
                      f'{vector_rate / loop_rate:.0f}x |')

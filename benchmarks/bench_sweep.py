@@ -16,21 +16,12 @@ import sys
 import tempfile
 import time
 
-from benchmarks.report import benchmark_parser, publish
+from benchmarks.report import benchmark_parser, best_of, publish
 from shaker_twin.cli.common import sweep_model
 from shaker_twin.model.sweep import frequency_grid, operating_point, sweep
 
 SECTION = 'sweep'
 GOAL_S = 2.0
-
-
-def _best_of(function, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        function()
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 def _command_seconds(*extra: str) -> float:
@@ -47,8 +38,8 @@ def run() -> list[str]:
     batched = sweep(model, frequencies)
     single = [operating_point(model, f) for f in frequencies]
     assert [p.as_dict() for p in batched.points] == [p.as_dict() for p in single]
-    sweep_s = _best_of(lambda: sweep(model, frequencies), 5)
-    baseline_s = _best_of(lambda: [operating_point(model, f) for f in frequencies], 2)
+    sweep_s = best_of(lambda: sweep(model, frequencies), 5)
+    baseline_s = best_of(lambda: [operating_point(model, f) for f in frequencies], 2)
     command_s = min(_command_seconds() for _ in range(3))
     with tempfile.TemporaryDirectory() as folder:
         plot_s = min(_command_seconds('--plot', f'{folder}/sweep.png') for _ in range(3))

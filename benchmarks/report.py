@@ -7,6 +7,8 @@ import argparse
 import os
 from pathlib import Path
 import platform
+import time
+from typing import Callable
 
 import numpy as np
 
@@ -64,3 +66,13 @@ def benchmark_parser(doc: str) -> argparse.ArgumentParser:
     parser.add_argument('--update', metavar='FILE', type=Path,
                         help="replace this benchmark's section of FILE (BENCHMARKS.md)")
     return parser
+
+
+def best_of(function: Callable[[], object], repeats: int) -> float:
+    """Return the shortest of ``repeats`` timed calls of ``function`` [s]: the least disturbed."""
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        function()
+        times.append(time.perf_counter() - start)
+    return min(times)
