@@ -40,3 +40,21 @@ def test_disabled_profiles_give_no_environment_and_no_files():
     assert profiles.environment(['kinematics']) == {}
     profiles.close()
     assert profiles.folder is None
+
+
+def test_unknown_values_show_as_dashes_in_the_table_and_the_report():
+    # the monitor sends an empty value for what it does not know (a STALE tray, a drive not
+    # heard yet): the user sees a dash, never nan
+    from shaker_twin.cli.bringup import _report
+    from shaker_twin.cli.common import sweep_model
+    table = TrayTable()
+    statuses = [diagnostic_status('monitor: upper tray', 'shaker_twin/upper', 3, 'no data',
+                                  {'peak_horizontal_g': '', 'vibration_angle_deg': '',
+                                   'ideal_conveying_speed_mps': '', 'crank_frequency_hz': 10.0}),
+                diagnostic_status('monitor: drive', 'shaker_twin/drive', 0, 'within limits',
+                                  {'peak_crank_torque_nm': '', 'peak_drive_power_w': ''})]
+    table.update(diagnostic_array(seconds_to_stamp(1.0), statuses))
+    lines = table.lines(2.0) + _report(table, sweep_model(None), 2.0, [])
+    assert 'nan' not in '\n'.join(lines).lower(), '\n'.join(lines)
+    assert next(line for line in lines if line.startswith('upper')).split()[1] == '-'
+    assert any(line.startswith('drive') and 'peak torque - N m' in line for line in lines)

@@ -130,6 +130,11 @@ class HistoryProfiles:
             shutil.rmtree(self.folder, ignore_errors=True)
 
 
+def _shown(value: float, width: int, decimals: int) -> str:
+    """Return ``value`` in ``width`` columns, or a dash where it is unknown (never ``nan``)."""
+    return f'{value:{width}.{decimals}f}' if math.isfinite(value) else f'{"-":>{width}s}'
+
+
 class TrayTable:
     """The monitor's latest status per tray and of the drive, for the live table and report."""
 
@@ -161,9 +166,8 @@ class TrayTable:
 
     def lines(self, elapsed: float) -> list[str]:
         """Return the live table."""
-        frequency = self.crank_frequency()
-        shown = f'{frequency:6.2f}' if math.isfinite(frequency) else f'{"-":>6s}'
-        lines = [f'shaker_twin  t = {elapsed:5.1f} s  crank {shown} Hz',
+        lines = [f'shaker_twin  t = {elapsed:5.1f} s  crank '
+                 f'{_shown(self.crank_frequency(), 6, 2)} Hz',
                  f'{"tray":14s}{"peak x [g]":>11s}{"peak z [g]":>11s}{"throw":>8s}  level']
         for tray in TRAYS:
             if tray not in self.statuses:
@@ -172,14 +176,14 @@ class TrayTable:
             status = self.statuses[tray]
             level = LEVEL_NAMES.get(status['level'], str(status['level']))
             note = '' if status['level'] == 0 else f' ({status["message"]})'
-            lines.append(f'{tray:14s}{self.value(tray, "peak_horizontal_g"):11.3f}'
-                         f'{self.value(tray, "peak_vertical_g"):11.3f}'
-                         f'{self.value(tray, "throw_number"):8.3f}  {level}{note}')
+            lines.append(f'{tray:14s}{_shown(self.value(tray, "peak_horizontal_g"), 11, 3)}'
+                         f'{_shown(self.value(tray, "peak_vertical_g"), 11, 3)}'
+                         f'{_shown(self.value(tray, "throw_number"), 8, 3)}  {level}{note}')
         if 'drive' in self.statuses:
             status = self.statuses['drive']
-            torque = self.value('drive', 'peak_crank_torque_nm')
-            lines.append(f'{"drive":14s}peak torque {torque:.3f} N m, power '
-                         f'{self.value("drive", "peak_drive_power_w"):.1f} W  '
+            lines.append(f'{"drive":14s}peak torque '
+                         f'{_shown(self.value("drive", "peak_crank_torque_nm"), 0, 3)} N m, power '
+                         f'{_shown(self.value("drive", "peak_drive_power_w"), 0, 1)} W  '
                          f'{LEVEL_NAMES.get(status["level"], str(status["level"]))}')
         return lines
 
@@ -340,7 +344,7 @@ def _report(table: TrayTable, machine: SweepModel, elapsed: float,
                  + '  level')
     for tray in TRAYS:
         status = table.statuses.get(tray, {'level': -1})
-        measured = ''.join(f'{table.value(tray, key):{width}.3f}' for key, width in (
+        measured = ''.join(_shown(table.value(tray, key), width, 3) for key, width in (
             ('peak_horizontal_g', 11), ('peak_vertical_g', 11), ('throw_number', 8)))
         expected = ''
         if model:
@@ -355,18 +359,18 @@ def _report(table: TrayTable, machine: SweepModel, elapsed: float,
                  + (f'model: point mass at friction {machine.friction:g}' if model else ''))
     for tray in TRAYS:
         values = table.statuses.get(tray, {}).get('values', {})
-        speed = table.value(tray, 'ideal_conveying_speed_mps')
         predicted = conveying[tray][0] if tray in conveying else None
         lines.append(f'{tray:14s}{values.get("regime", "-")}, '
-                     f'{table.value(tray, "vibration_angle_deg"):.1f} deg, '
-                     + (f'{speed:.3f} m/s' if math.isfinite(speed) else '-')
+                     f'{_shown(table.value(tray, "vibration_angle_deg"), 0, 1)} deg, '
+                     f'{_shown(table.value(tray, "ideal_conveying_speed_mps"), 0, 3)} m/s'
                      + (f'; model: {predicted.regime}, {predicted.particle_speed:.3f} m/s'
                         if predicted else ''))
     if 'drive' in table.statuses and model:
         cycle = drive_cycle(machine.drive, frequency)
-        lines.append(f'{"drive":14s}peak torque {table.value("drive", "peak_crank_torque_nm"):.3f}'
+        lines.append(f'{"drive":14s}peak torque '
+                     f'{_shown(table.value("drive", "peak_crank_torque_nm"), 0, 3)}'
                      f' N m (model {cycle.peak_torque:.3f}), peak power '
-                     f'{table.value("drive", "peak_drive_power_w"):.1f} W (model '
+                     f'{_shown(table.value("drive", "peak_drive_power_w"), 0, 1)} W (model '
                      f'{cycle.peak_power:.1f})')
         examples = machine.drive.masses.tray_masses == tuple(EXAMPLE_TRAY_MASSES[t] for t in TRAYS)
         lines.append(f'{"":14s}' + ('with the example tray masses (the paper gives none; set '
