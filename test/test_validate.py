@@ -288,3 +288,18 @@ def test_an_unwritable_report_is_one_line_and_exit_2(rig_bag, tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.startswith('validate: error: No such file or directory: ')
     assert 'Traceback' not in err
+
+
+def test_a_largest_error_with_nothing_compared_says_so(capsys):
+    from shaker_twin.cli.validate import _print
+    report = {'bag': 'b', 'crank_samples': 10, 'crank_dropped': 0, 'crank_frequency_hz': 10.0,
+              'pass': False,
+              'trays': {'upper': {'model': {'max_position_error_m': None,
+                                            'max_acceleration_error_mps2': 0.0},
+                                  'g_levels': {'peak_horizontal_g': 1.0, 'peak_vertical_g': 0.5,
+                                               'throw_number': 0.4}, 'pass': False}},
+              'drive': {'model': {'max_crank_torque_error_nm': None}, 'pass': False}}
+    _print(report)
+    out = capsys.readouterr().out
+    assert 'position none matched, accel 0.0 m/s^2' in out
+    assert 'crank torque none matched' in out and 'None' not in out

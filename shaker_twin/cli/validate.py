@@ -155,6 +155,11 @@ def _main(argv: Sequence[str] | None) -> int:
     return EXIT_OK if passed else EXIT_CHECK_FAILED
 
 
+def _largest(error: float | None, unit: str) -> str:
+    """Return a largest error with its unit, or say that no message was matched to compare."""
+    return 'none matched' if error is None else f'{error} {unit}'
+
+
 def _print(report: dict) -> None:
     print(f'{PROG}: {report["bag"]}: {report["crank_samples"]} crank samples '
           f'({report["crank_dropped"]} dropped) at {report["crank_frequency_hz"]:.3f} Hz')
@@ -162,8 +167,8 @@ def _print(report: dict) -> None:
         parts = []
         model = entry.get('model')
         if model:
-            parts.append(f'model: position {model.get("max_position_error_m")} m, accel '
-                         f'{model.get("max_acceleration_error_mps2")} m/s^2')
+            parts.append(f'model: position {_largest(model.get("max_position_error_m"), "m")}, '
+                         f'accel {_largest(model.get("max_acceleration_error_mps2"), "m/s^2")}')
         measured = entry.get('measured')
         if measured and 'phase_lag_ms' in measured:
             parts.append(f'measured: amplitude x {measured["amplitude_ratio_x"]:.4f} z '
@@ -177,7 +182,7 @@ def _print(report: dict) -> None:
     drive = report.get('drive')
     if drive is not None:
         model = drive['model']
-        parts = [f'{label} {model[key]} {unit}' for label, key, unit in (
+        parts = [f'{label} {_largest(model[key], unit)}' for label, key, unit in (
             ('crank torque', 'max_crank_torque_error_nm', 'N m'),
             ('frame force', 'max_frame_force_error_n', 'N'),
             ('frame moment', 'max_frame_moment_error_nm', 'N m')) if key in model]
