@@ -10,8 +10,8 @@ are evaluated every :data:`CHECK_PERIOD`). Every time it uses is the node clock'
 ``/clock`` under ``use_sim_time``.
 
 Each tray's status also carries what its motion means for the material
-(:mod:`shaker_twin.model.conveying`): the vibration angle (the direction of the acceleration at
-the throw number's peak), the regime, and the ideal-adhesion conveying speed at the crank's
+(:mod:`shaker_twin.model.conveying`): the vibration angle (the principal axis of its recent
+accelerations), the regime, and the ideal-adhesion conveying speed at the crank's
 frequency. Once ``drive/crank_wrench`` has been heard, a ``monitor: drive`` status judges the
 peak crank torque and drive power (torque times the latest crank speed) against
 ``limits.drive.*``; a monitor watching only a rig's trays publishes none.
@@ -172,10 +172,10 @@ class MonitorNode(Node):
     def _conveying(rule: TrayRule, throw_number: float | None, frequency: float | None,
                    window: float) -> dict[str, object]:
         """Return the tray's vibration angle, regime and ideal-adhesion speed, where known."""
-        # the principal axis over a whole number of cycles: one period when it is known
-        angle = rule.vibration_angle(1.0 / frequency if frequency else window)
         if throw_number is None:
             return {}
+        # the principal axis over a whole number of cycles: one period when it is known
+        angle = rule.vibration_angle(1.0 / frequency if frequency else window)
         values = {'regime': regime(throw_number),
                   'vibration_angle_deg': None if angle is None else math.degrees(angle)}
         speed = None
