@@ -1,15 +1,16 @@
 # Copyright 2026 shaker_twin maintainers
 # Licensed under the Apache License, Version 2.0 (see package.xml).
 
-"""Benchmark: the input rate the kinematics node keeps up with, against a pass-through node.
+"""Benchmark: the kinematics node's CPU and highest rate, against the rclpy floor node.
 
 A feeder process publishes crank states at each rate for a fixed time, each stamped with the
 wall clock just before it is sent; this process records every ``trays/upper/accel`` on arrival.
 Reported per rate: the delivered fraction (upper accels received / crank states sent), the
 latency from a sample's stamp to the receipt of its upper accel (p50, p99), and the CPU of the
-node under test. The pass-through node, in the same harness, takes each crank state the same way
-(subscription, queue draining) and publishes nine messages with its stamp, computing nothing:
-the rclpy floor. Run from the repository's top:
+node under test, in all and per crank sample. The floor node, in the same harness and on the
+same executor, is the cheapest rclpy node that could do the job: raw crank bytes in, the eleven
+output messages out, pre-serialized, with the crank's stamp spliced in, computing nothing.
+Run from the repository's top:
 
     python -m benchmarks.bench_kinematics_node [--seconds 10] [--update BENCHMARKS.md]
 """
@@ -29,9 +30,11 @@ import psutil
 from benchmarks.report import benchmark_parser, publish
 
 RATES_HZ = tuple(int(rate) for rate in os.environ.get(
-    'SHAKER_BENCH_RATES', '500,1000,2000,4000').split(','))
+    'SHAKER_BENCH_RATES', '1000,2000,4000,8000').split(','))
 SECTION = 'kinematics-node'
-GOAL_LOSSLESS_HZ, GOAL_P99_MS, GOAL_FRACTION = 2000, 2.0, 0.8
+#: Goals against the floor measured in the same run: CPU per sample at 1 kHz, highest lossless
+#: rate, p50 latency at 1 kHz.
+GOAL_CPU_RATIO, GOAL_RATE_FRACTION, GOAL_P50_MS = 1.5, 0.8, 0.2
 
 
 def feed(rate: float, seconds: float) -> None:
@@ -69,9 +72,9 @@ def feed(rate: float, seconds: float) -> None:
     rclpy.shutdown()
 
 
-def pass_through() -> None:
-    """In the node process: the floor node, nine messages out per crank state in."""
-    from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped
+def floor_node() -> None:
+    """In the node process: the floor, eleven pre-serialized messages out per crank state in."""
+    from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped, WrenchStamped
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
 
@@ -81,25 +84,31 @@ def pass_through() -> None:
     from shaker_twin.nodes.queued import take_queued
     from shaker_twin.nodes.spin import spin_node
 
-    class PassThrough(Node):
+    class Floor(Node):
         def __init__(self):
             super().__init__('kinematics')
             encoder = FrameEncoder('machine_frame')
-            self.encode = (encoder.pose, encoder.twist, encoder.accel)
-            self.outputs = [self.create_publisher(kind, f'trays/{tray}/{name}', STREAM_PUBLISHER)
-                            for tray in TRAYS for kind, name in (
-                                (PoseStamped, 'pose'), (TwistStamped, 'twist'),
-                                (AccelStamped, 'accel'))]
+            kinds = [(PoseStamped, 'pose', encoder.pose(0, 0, 0.0, 0.0)),
+                     (TwistStamped, 'twist', encoder.twist(0, 0, 0.0, 0.0)),
+                     (AccelStamped, 'accel', encoder.accel(0, 0, 0.0, 0.0))]
+            wrench = encoder.wrench(0, 0, 0.0, 0.0, 0.0)
+            outputs = [(f'trays/{tray}/{name}', kind, template) for tray in TRAYS
+                       for kind, name, template in kinds]
+            outputs += [('drive/crank_wrench', WrenchStamped, wrench),
+                        ('drive/frame_wrench', WrenchStamped, wrench)]
+            # each message as the bytes before and after the stamp (bytes 4 to 12)
+            self.outputs = [(self.create_publisher(kind, topic, STREAM_PUBLISHER).publish,
+                             template[:4], template[12:]) for topic, kind, template in outputs]
             self.input = self.create_subscription(JointState, 'crank/joint_state', self.on_crank,
-                                                  STREAM_SUBSCRIBER)
+                                                  STREAM_SUBSCRIBER, raw=True)
 
-        def on_crank(self, message):
-            for taken in (message, *take_queued(self.input, 200)):
-                sec, nanosec = taken.header.stamp.sec, taken.header.stamp.nanosec
-                for index, publisher in enumerate(self.outputs):
-                    publisher.publish(self.encode[index % 3](sec, nanosec, 0.0, 0.0))
+        def on_crank(self, payload):
+            for taken in (payload, *take_queued(self.input, 200)):
+                stamp = taken[4:12]
+                for send, head, tail in self.outputs:
+                    send(head + stamp + tail)
 
-    sys.exit(spin_node('pass_through', PassThrough, None))
+    sys.exit(spin_node('floor', Floor, None))
 
 
 def _measure(command: list[str], rate: int, seconds: float) -> dict:
@@ -154,6 +163,7 @@ def _measure(command: list[str], rate: int, seconds: float) -> dict:
         cpu = 100.0 * used / (wall_after - before[1])
     return {'rate': rate, 'sent': sent, 'received': len(arrivals),
             'fraction': len(arrivals) / sent if sent else 0.0,
+            'cpu_per_sample_us': 1e6 * cpu / 100.0 / rate if rate else math.nan,
             'p50': float(np.percentile(latencies, 50)) if len(latencies) else math.nan,
             'p99': float(np.percentile(latencies, 99)) if len(latencies) else math.nan,
             'over_2ms': float(np.mean(latencies > 2.0)) if len(latencies) else math.nan,
@@ -168,41 +178,47 @@ def run(seconds: float) -> list[str]:
     rclpy.init()
     subjects = {
         'kinematics': [sys.executable, '-m', 'shaker_twin.nodes.kinematics'],
-        'pass-through': [sys.executable, '-m', 'benchmarks.bench_kinematics_node',
-                         '--pass-through'],
+        'floor': [sys.executable, '-m', 'benchmarks.bench_kinematics_node', '--floor'],
     }
-    results = {name: [_measure(command, rate, seconds) for rate in RATES_HZ]
-               for name, command in subjects.items()}
+    # interleaved, rate by rate, so that a slow minute of the shared machine hits both
+    results = {name: [] for name in subjects}
+    for rate in RATES_HZ:
+        for name, command in subjects.items():
+            results[name].append(_measure(command, rate, seconds))
     rclpy.shutdown()
-    lines = ['| node | rate [Hz] | sent | delivered | latency p50 [ms] | p99 [ms] | over 2 ms '
-             '| CPU [%] |', '| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |']
+    lines = ['| node | rate [Hz] | sent | delivered | latency p50 [ms] | p99 [ms] | CPU [%] '
+             '| CPU per sample [us] |', '| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |']
     for name, rows in results.items():
         for row in rows:
             lines.append(f'| {name} | {row["rate"]} | {row["sent"]} | {row["fraction"]:.4f} | '
-                         f'{row["p50"]:.2f} | {row["p99"]:.2f} | {row["over_2ms"]:.1%} | '
-                         f'{row["cpu"]:.0f} |')
+                         f'{row["p50"]:.2f} | {row["p99"]:.2f} | {row["cpu"]:.0f} | '
+                         f'{row["cpu_per_sample_us"]:.0f} |')
 
     def highest_lossless(rows):
         return max([row['rate'] for row in rows if row['received'] >= row['sent']], default=0)
     ours = highest_lossless(results['kinematics'])
-    floor = highest_lossless(results['pass-through'])
-    at_goal = next(row for row in results['kinematics'] if row['rate'] == GOAL_LOSSLESS_HZ)
-    met = (at_goal['received'] >= at_goal['sent'] and at_goal['p99'] < GOAL_P99_MS
-           and floor and ours >= GOAL_FRACTION * floor)
-    tail = {name: max(row['over_2ms'] for row in rows) for name, rows in results.items()}
-    floor_p99 = min(row['p99'] for row in results['pass-through'])
-    lines += ['', f'Samples later than 2 ms, worst rate: kinematics {tail["kinematics"]:.1%}, '
-              f'pass-through {tail["pass-through"]:.1%}; the pass-through p99 is '
-              f'{floor_p99:.1f} ms at best' + (
-                  ', so no node in this harness on this machine meets a 2 ms p99: the tail is '
-                  "rclpy's, DDS's and the shared machine's scheduling."
-                  if floor_p99 >= GOAL_P99_MS else '.')]
-    lines += ['', f'Highest lossless rate tested: kinematics {ours} Hz, pass-through {floor} Hz '
-              f'({ours / floor:.0%} of the floor).' if floor else 'The pass-through node lost '
-              'samples at every rate.',
-              f'Goal: no loss at {GOAL_LOSSLESS_HZ} Hz, p99 below {GOAL_P99_MS:g} ms, at least '
-              f"{GOAL_FRACTION:.0%} of the pass-through node's highest lossless rate: "
-              f'{"met" if met else "NOT met"} in this run.']
+    floor = highest_lossless(results['floor'])
+    base_rate = RATES_HZ[0]
+    at_base = {name: next(row for row in rows if row['rate'] == base_rate)
+               for name, rows in results.items()}
+    cpu_ratio = at_base['kinematics']['cpu'] / at_base['floor']['cpu'] \
+        if at_base['floor']['cpu'] else math.inf
+    p50_gap = at_base['kinematics']['p50'] - at_base['floor']['p50']
+    rate_fraction = ours / floor if floor else 0.0
+    goals = {f'CPU per sample at {base_rate} Hz at most {GOAL_CPU_RATIO:g}x the floor':
+             cpu_ratio <= GOAL_CPU_RATIO,
+             f"highest lossless rate at least {GOAL_RATE_FRACTION:.0%} of the floor's":
+             rate_fraction >= GOAL_RATE_FRACTION,
+             f"p50 latency at {base_rate} Hz within {GOAL_P50_MS:g} ms of the floor's":
+             p50_gap <= GOAL_P50_MS}
+    lines += ['', f'At {base_rate} Hz the kinematics node uses {cpu_ratio:.2f}x the CPU of the '
+              f'floor ({at_base["kinematics"]["cpu_per_sample_us"]:.0f} against '
+              f'{at_base["floor"]["cpu_per_sample_us"]:.0f} us per sample), and its p50 latency '
+              f"is {p50_gap:+.2f} ms from the floor's.",
+              f'Highest lossless rate tested: kinematics {ours} Hz, floor {floor} Hz '
+              f'({rate_fraction:.0%} of the floor).',
+              'Goals: ' + '; '.join(f'{goal}: {"met" if met else "NOT met"}'
+                                    for goal, met in goals.items()) + '.']
     return lines
 
 
@@ -211,17 +227,19 @@ def main() -> None:
     parser = benchmark_parser(__doc__)
     parser.add_argument('--seconds', type=float, default=10.0)
     parser.add_argument('--feed', type=float, help=argparse.SUPPRESS)
-    parser.add_argument('--pass-through', action='store_true', help=argparse.SUPPRESS)
+    parser.add_argument('--floor', action='store_true', help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.feed:
         return feed(args.feed, args.seconds)
-    if args.pass_through:
-        return pass_through()
+    if args.floor:
+        return floor_node()
     publish(SECTION, f'The kinematics node fed crank states for {args.seconds:g} s at each rate '
-            'by a feeder process, against a pass-through node in the same harness (same '
-            'subscription and queue draining, nine messages out per input, no computing). '
+            'by a feeder process, against the floor node in the same harness and on the same '
+            'executor (raw crank bytes in, the eleven outputs out pre-serialized with the '
+            "crank's stamp spliced in, computing nothing; the two interleaved rate by rate). "
             "Latency: stamp (wall clock at sending) to receipt of the upper tray's accel in the "
-            'benchmark process. Three processes share the two cores.', run(args.seconds),
+            'benchmark process. Three processes share the two cores. CPU per sample is the '
+            "node's CPU time over the samples sent.", run(args.seconds),
             'python -m benchmarks.bench_kinematics_node --update BENCHMARKS.md', args.update)
 
 

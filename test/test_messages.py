@@ -144,3 +144,77 @@ def test_message_class_finds_installed_types_and_names_missing_ones():
     assert message_class('sensor_msgs/msg/JointState') is JointState
     with pytest.raises(LookupError, match='message type nope_msgs/msg/Thing is not installed'):
         message_class('nope_msgs/msg/Thing')
+
+
+def _hinges(linkage, angle):
+    motion = linkage.solve(angle, 0.0)
+    return {name: tuple(motion.hinge(name).position[0]) for name in 'ABCKQ'}
+
+
+def test_moved_markers_equal_markers_built_afresh():
+    from shaker_twin.cli.common import linkage_from_params_file
+    from shaker_twin.model.geometry import TRAY_HINGES
+    from shaker_twin.nodes.messages import linkage_markers, LinkageMarkers
+    linkage = linkage_from_params_file(None)
+    g = linkage.geometry
+    pivots = {'O': (0.0, 0.0), 'F': (g.x_f, g.y_f), 'L': (g.x_l, g.y_l)}
+    decks = {'lower': 0.1, 'intermediate': 0.0, 'upper': -0.1}
+    markers = LinkageMarkers(pivots, 'machine_frame', decks, TRAY_HINGES)
+    markers.message(_hinges(linkage, 0.0), Time(sec=1))
+    moved = markers.message(_hinges(linkage, 2.0), Time(sec=2, nanosec=5))
+    fresh = linkage_markers(_hinges(linkage, 2.0), pivots, Time(sec=2, nanosec=5),
+                            'machine_frame', decks, TRAY_HINGES)
+    assert serialize_message(moved) == serialize_message(fresh)
+
+
+@given(STAMPS, FINITE, FINITE)
+@settings(max_examples=50, deadline=None)
+def test_joint_state_sample_reads_the_crank_layout_and_any_joint_state(stamp, angle, speed):
+    from shaker_twin.bags.cdr import joint_state_sample
+    sec, nanosec = stamp
+    expected = (sec * 1_000_000_000 + nanosec, True, angle, speed)
+    assert joint_state_sample(crank_state_bytes(sec, nanosec, angle, speed), 'crank') == expected
+    message = JointState(name=['wheel', 'crank'], position=[0.0, angle], velocity=[1.0])
+    message.header.stamp = Time(sec=sec, nanosec=nanosec)
+    message.header.frame_id = 'encoder'
+    assert joint_state_sample(serialize_message(message), 'crank') == (
+        expected[0], True, angle, None)
+    assert joint_state_sample(serialize_message(message), 'other')[1] is False
+
+
+def _big_endian(msgtype, message):
+    return bytes(TYPESTORE.serialize_cdr(message, msgtype, little_endian=False))
+
+
+def test_big_endian_payloads_are_refused_by_the_layouts_and_read_by_the_fallback():
+    from shaker_twin.bags.cdr import decode_fixed, decode_joint_states, fixed_sample
+    from shaker_twin.bags.errors import BagError
+    accel_type = 'geometry_msgs/msg/AccelStamped'
+    classes = TYPESTORE.types
+    header = classes['std_msgs/msg/Header'](
+        stamp=classes['builtin_interfaces/msg/Time'](sec=7, nanosec=9), frame_id='machine_frame')
+    vector = classes['geometry_msgs/msg/Vector3']
+    accel = classes[accel_type](header=header, accel=classes['geometry_msgs/msg/Accel'](
+        linear=vector(x=1.5, y=0.0, z=-2.5), angular=vector(x=0.0, y=0.0, z=0.0)))
+    payload = _big_endian(accel_type, accel)
+    assert payload[:2] == b'\x00\x00'
+    with pytest.raises(BagError, match='big-endian CDR'):
+        fixed_sample(accel_type, payload)
+    with pytest.raises(BagError, match='big-endian CDR'):
+        decode_fixed(accel_type, [payload])
+
+    def fallback(msgtype, data):
+        message = TYPESTORE.deserialize_cdr(data, msgtype)
+        linear = message.accel.linear
+        return (message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec,
+                (linear.x, linear.y, linear.z, 0.0, 0.0, 0.0))
+    little = FrameEncoder('machine_frame').accel(7, 9, 1.5, -2.5)
+    decoded = decode_fixed(accel_type, [little, payload, little], fallback)
+    assert decoded['stamps'].tolist() == [7_000_000_009] * 3
+    assert decoded['linear'][:, [0, 2]].tolist() == [[1.5, -2.5]] * 3
+    joint = classes['sensor_msgs/msg/JointState'](
+        header=header, name=['crank'], position=np.array([1.0]), velocity=np.array([2.0]),
+        effort=np.array([], dtype=np.float64))
+    big_joint = _big_endian('sensor_msgs/msg/JointState', joint)
+    with pytest.raises(BagError, match='big-endian CDR'):
+        decode_joint_states([big_joint], 'crank')

@@ -143,7 +143,19 @@ def test_padded_payloads_from_other_recorders_are_read(rig_bag, tmp_path):
     assert code == 1 and report['trays'] == original['trays']
 
 
-def _copy(source, target, pad=False, edit=None):
+def test_big_endian_bags_validate_as_the_little_endian_original(rig_bag, tmp_path):
+    # a recorder on a big-endian machine: every payload re-serialized big-endian by rosbags,
+    # so the fast layouts refuse them all and rosbags' decoder reads them
+    big = tmp_path / 'big'
+    _copy(rig_bag, big, big_endian=True)
+    with AnyReader([big]) as reader:
+        assert {bytes(data[:2]) for _, _, data in reader.messages()} == {b'\x00\x00'}
+    code, report = _report(tmp_path, big)
+    _, original = _report(tmp_path, rig_bag)
+    assert code == 1 and report['trays'] == original['trays']
+
+
+def _copy(source, target, pad=False, edit=None, big_endian=False):
     edit = edit or {}
     with AnyReader([source]) as reader, BagWriter(target) as writer:
         for connection in reader.connections:
@@ -159,6 +171,10 @@ def _copy(source, target, pad=False, edit=None):
                 else:
                     message.accel.linear.x += 1.0
                 data = bytes(TYPESTORE.serialize_cdr(message, connection.msgtype))
+            if big_endian:
+                data = bytes(TYPESTORE.serialize_cdr(
+                    TYPESTORE.deserialize_cdr(data, connection.msgtype), connection.msgtype,
+                    little_endian=False))
             writer.write(connection.topic, timestamp, data + (b'\x00' * 4 if pad else b''))
 
 

@@ -18,10 +18,18 @@ other recorders decode too. JointState (variable-length names) is parsed per mes
 
 Every decoder returns ``stamps`` (int64 nanoseconds) and named float64 arrays; a payload too
 short for its type raises :class:`~shaker_twin.bags.errors.BagError`.
+
+The fixed layouts are little-endian plain CDR (encapsulation ``00 01``, what every ROS 2
+middleware on a little-endian machine writes). A payload with another encapsulation header
+(big-endian CDR ``00 00``, parameter lists, XCDR2) is not read by these layouts: the decoders
+hand it to the ``fallback`` their caller gives (the bag reader passes rosbags' own decoder, the
+kinematics node rclpy's), or refuse it with a :class:`BagError` that names the header, so a
+result is right or refused, never silently wrong.
 """
 
 import math
 import struct
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -29,7 +37,28 @@ from shaker_twin.bags.errors import BagError
 
 _U32 = struct.Struct('<I')
 _CDR_LE = b'\x00\x01\x00\x00'
+#: The representation identifier of little-endian plain CDR (the first two payload bytes).
+PLAIN_CDR_LE = b'\x00\x01'
 CRANK_JOINT = 'crank'
+
+#: A decoder for what the fast layouts do not read: (msgtype, payload) -> (stamp [ns], values),
+#: values as the layout's doubles (fixed types) or (position, velocity) (JointState).
+Fallback = Callable[[str, bytes], tuple[int, Sequence[float]]]
+
+
+def is_plain_cdr_le(payload: bytes) -> bool:
+    """Tell whether ``payload`` starts with the little-endian plain CDR encapsulation header."""
+    return payload[:2] == PLAIN_CDR_LE
+
+
+def encapsulation_error(msgtype: str, payload: bytes) -> BagError:
+    """Return the error for a payload whose encapsulation the fast layouts do not read."""
+    names = {b'\x00\x00': 'big-endian CDR', b'\x00\x02': 'big-endian parameter-list CDR',
+             b'\x00\x03': 'little-endian parameter-list CDR', b'\x00\x06': 'big-endian XCDR2',
+             b'\x00\x07': 'little-endian XCDR2'}
+    header = payload[:2]
+    what = names.get(header, f'an unknown encapsulation (header {header.hex() or "missing"})')
+    return BagError(f'a {msgtype} payload is {what}, which needs a full decoder')
 
 
 def deck_quaternion(deck_angle: float) -> tuple[float, float, float, float]:
@@ -85,6 +114,11 @@ class FrameEncoder:
 # stamp, frame_id (length 1: the NUL, padded), the name sequence (padded to 8 for the
 # doubles), position, velocity, effort (count 0).
 _CRANK_STATE = struct.Struct('<4siI I1s3x I I6s2x I4xd I4xd I')
+#: What lies between the stamp and the position in that layout: frame_id "", name ["crank"].
+_CRANK_NAMES = struct.pack('<I1s3x I I6s2x', 1, b'\x00', 1, 6, b'crank\x00')
+#: The stamp, position and velocity of that layout, read in one call.
+_CRANK_FIELDS = struct.Struct('<4xiI24x8xd8xd4x')
+JOINT_STATE = 'sensor_msgs/msg/JointState'
 
 
 def crank_state_bytes(sec: int, nanosec: int, angle: float, speed: float) -> bytes:
@@ -133,14 +167,50 @@ def _doubles_offset(frame_length: int) -> int:
     return end + (-(end - 4)) % 8
 
 
-def decode_fixed(msgtype: str, payloads: list[bytes]) -> dict[str, np.ndarray]:
-    """Decode payloads of one fixed-layout type: ``stamps`` [ns] and its fields (N, k)."""
+_LAYOUT_STRUCTS: dict[tuple[str, int], struct.Struct] = {}
+
+
+def fixed_sample(msgtype: str, payload: bytes) -> tuple[int, tuple[float, ...]]:
+    """Return (stamp [ns], the layout's doubles) of one payload of a fixed-layout type.
+
+    The per-message twin of :func:`decode_fixed`, for a node's callback. Raises
+    :class:`BagError` when the payload is not little-endian plain CDR or is too short.
+    """
+    if not is_plain_cdr_le(payload):
+        raise encapsulation_error(msgtype, payload)
+    if len(payload) < 16:
+        raise BagError(f'a {msgtype} payload of {len(payload)} bytes is too short')
+    frame_length = _U32.unpack_from(payload, 12)[0]
+    layout = _LAYOUT_STRUCTS.get((msgtype, frame_length))
+    if layout is None:
+        offset = _doubles_offset(frame_length)
+        layout = struct.Struct(f'<4xiI{offset - 12}x{_DOUBLES[msgtype]}d')
+        if len(_LAYOUT_STRUCTS) < 256:   # a few frame_ids in practice; never grow unbounded
+            _LAYOUT_STRUCTS[(msgtype, frame_length)] = layout
+    if len(payload) < layout.size:
+        raise BagError(f'a {msgtype} payload is shorter than its layout ({layout.size} bytes)')
+    sec, nanosec, *doubles = layout.unpack_from(payload)
+    return sec * 1_000_000_000 + nanosec, tuple(doubles)
+
+
+def decode_fixed(msgtype: str, payloads: list[bytes],
+                 fallback: Fallback | None = None) -> dict[str, np.ndarray]:
+    """Decode payloads of one fixed-layout type: ``stamps`` [ns] and its fields (N, k).
+
+    A payload that is not little-endian plain CDR goes to ``fallback``; without one it raises
+    :class:`BagError` naming its encapsulation.
+    """
     count = len(payloads)
     width = _DOUBLES[msgtype]
     stamps = np.empty(count, dtype=np.int64)
     doubles = np.empty((count, width))
     groups: dict[int, list[int]] = {}
     for index, payload in enumerate(payloads):
+        if not is_plain_cdr_le(payload):
+            if fallback is None:
+                raise encapsulation_error(msgtype, payload)
+            stamps[index], doubles[index] = fallback(msgtype, payload)
+            continue
         if len(payload) < 16:
             raise BagError(f'a {msgtype} payload of {len(payload)} bytes is too short')
         groups.setdefault(_U32.unpack_from(payload, 12)[0], []).append(index)
@@ -172,42 +242,71 @@ def _string(payload: bytes, offset: int) -> tuple[str, int]:
 
 def _doubles(payload: bytes, offset: int) -> tuple[tuple[float, ...], int]:
     count = _U32.unpack_from(payload, offset)[0]
+    if 8 * count > len(payload):
+        raise struct.error('a sequence longer than the payload')
     offset += 4
     offset += (-(offset - 4)) % 8 if count else 0
     values = struct.unpack_from(f'<{count}d', payload, offset)
     return values, offset + 8 * count
 
 
-def decode_joint_states(payloads: list[bytes], joint: str) -> dict[str, np.ndarray]:
+def joint_state_sample(payload: bytes,
+                       joint: str) -> tuple[int, bool, float | None, float | None]:
+    """Return (stamp [ns], joint found, position, velocity) of ``joint`` in a JointState.
+
+    Position and velocity are None where the message has none for the joint. Raises
+    :class:`BagError` when the payload is not little-endian plain CDR or is truncated. The
+    crank driver's own layout (one joint, ``crank``) is read with one :mod:`struct` call;
+    anything else is parsed field by field.
+    """
+    if len(payload) == _CRANK_STATE.size and joint == CRANK_JOINT and \
+            payload[:4] == _CDR_LE and payload[12:36] == _CRANK_NAMES:
+        sec, nanosec, position, velocity = _CRANK_FIELDS.unpack(payload)
+        return sec * 1_000_000_000 + nanosec, True, position, velocity
+    if not is_plain_cdr_le(payload):
+        raise encapsulation_error(JOINT_STATE, payload)
+    try:
+        sec, nanosec = _STAMP.unpack_from(payload, 4)
+        _, offset = _string(payload, 12)
+        names_count = _U32.unpack_from(payload, offset)[0]
+        if 4 * names_count > len(payload):
+            raise struct.error('a sequence longer than the payload')
+        offset += 4
+        names = []
+        for _ in range(names_count):
+            name, offset = _string(payload, offset)
+            names.append(name)
+        positions, offset = _doubles(payload, offset)
+        velocities, offset = _doubles(payload, offset)
+    except struct.error:
+        raise BagError(f'a {JOINT_STATE} payload of {len(payload)} bytes is truncated') from None
+    stamp = sec * 1_000_000_000 + nanosec
+    if joint not in names:
+        return stamp, False, None, None
+    at = names.index(joint)
+    return (stamp, True, positions[at] if at < len(positions) else None,
+            velocities[at] if at < len(velocities) else None)
+
+
+def decode_joint_states(payloads: list[bytes], joint: str,
+                        fallback: Fallback | None = None) -> dict[str, np.ndarray]:
     """Decode JointState payloads: ``stamps`` [ns], ``position``, ``velocity`` of ``joint``.
 
     Messages without that joint, or without its position or velocity, get NaN (the caller
-    drops them, as the kinematics node does).
+    drops them, as the kinematics node does). A payload that is not little-endian plain CDR
+    goes to ``fallback``, which returns (stamp, (position, velocity)); without one it raises.
     """
     count = len(payloads)
     stamps = np.empty(count, dtype=np.int64)
     position = np.full(count, np.nan)
     velocity = np.full(count, np.nan)
     for index, payload in enumerate(payloads):
-        try:
-            sec, nanosec = _STAMP.unpack_from(payload, 4)
-            _, offset = _string(payload, 12)
-            names_count = _U32.unpack_from(payload, offset)[0]
-            offset += 4
-            names = []
-            for _ in range(names_count):
-                name, offset = _string(payload, offset)
-                names.append(name)
-            positions, offset = _doubles(payload, offset)
-            velocities, offset = _doubles(payload, offset)
-        except struct.error:
-            raise BagError(f'a sensor_msgs/msg/JointState payload of {len(payload)} bytes is '
-                           'truncated') from None
-        stamps[index] = sec * 1_000_000_000 + nanosec
-        if joint in names:
-            at = names.index(joint)
-            if at < len(positions):
-                position[index] = positions[at]
-            if at < len(velocities):
-                velocity[index] = velocities[at]
+        if fallback is not None and not is_plain_cdr_le(payload):
+            stamps[index], (position[index], velocity[index]) = fallback(JOINT_STATE, payload)
+            continue
+        stamps[index], _, at, speed = joint_state_sample(payload, joint)
+        if at is not None:
+            position[index] = at
+        if speed is not None:
+            velocity[index] = speed
     return {'stamps': stamps, 'position': position, 'velocity': velocity}

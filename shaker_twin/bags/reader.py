@@ -5,19 +5,61 @@
 
 Topics are found by their name relative to a namespace (``crank/joint_state`` matches
 ``/crank/joint_state`` and ``/rig1/crank/joint_state`` under namespace ``/rig1``). The twin's
-fixed-layout types decode in bulk (:mod:`shaker_twin.bags.cdr`).
+fixed-layout types decode in bulk (:mod:`shaker_twin.bags.cdr`); a payload those layouts do not
+read (big-endian CDR, say, from a recorder on another machine) is decoded by rosbags instead
+(:func:`rosbags_fallback`), and one rosbags cannot read either is refused with its reason.
 """
 
+import math
 from pathlib import Path
 
 import numpy as np
 from rosbags.highlevel import AnyReader
+from rosbags.typesys import get_typestore, Stores
 
 from shaker_twin.bags.cdr import CRANK_JOINT, decode_fixed, decode_joint_states, LAYOUTS
 from shaker_twin.bags.errors import BagError
 
 JOINT_STATE = 'sensor_msgs/msg/JointState'
 DECODABLE = (*LAYOUTS, JOINT_STATE)
+#: The fields of each fixed-layout type in the order of its doubles (shaker_twin.bags.cdr).
+_FIELD_PATHS = {
+    'geometry_msgs/msg/PoseStamped': (('pose', 'position', 'xyz'),
+                                      ('pose', 'orientation', 'xyzw')),
+    'geometry_msgs/msg/TwistStamped': (('twist', 'linear', 'xyz'), ('twist', 'angular', 'xyz')),
+    'geometry_msgs/msg/AccelStamped': (('accel', 'linear', 'xyz'), ('accel', 'angular', 'xyz')),
+    'geometry_msgs/msg/WrenchStamped': (('wrench', 'force', 'xyz'), ('wrench', 'torque', 'xyz')),
+}
+_TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+
+
+def rosbags_fallback(msgtype: str, payload: bytes) -> tuple[int, tuple[float, ...]]:
+    """Decode one payload with rosbags (any CDR encapsulation) into the fast layouts' values.
+
+    Returns (stamp [ns], the layout's doubles), or for a JointState (stamp, (position,
+    velocity)) of the crank joint (NaN where missing). Raises :class:`BagError` with rosbags'
+    reason when it cannot decode the payload either.
+    """
+    try:
+        message = _TYPESTORE.deserialize_cdr(payload, msgtype)
+    except Exception as error:  # noqa: B902 - rosbags raises several types for bad bytes
+        raise BagError(f'a {msgtype} payload cannot be decoded: {error}') from None
+    stamp = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
+    if msgtype == JOINT_STATE:
+        names = list(message.name)
+        at = names.index(CRANK_JOINT) if CRANK_JOINT in names else None
+        return stamp, tuple(float(values[at]) if at is not None and at < len(values)
+                            else math.nan for values in (message.position, message.velocity))
+    if msgtype == 'sensor_msgs/msg/Imu':
+        o, v, a = message.orientation, message.angular_velocity, message.linear_acceleration
+        return stamp, (o.x, o.y, o.z, o.w, *message.orientation_covariance, v.x, v.y, v.z,
+                       *message.angular_velocity_covariance, a.x, a.y, a.z,
+                       *message.linear_acceleration_covariance)
+    values = []
+    for body, part, axes in _FIELD_PATHS[msgtype]:
+        vector = getattr(getattr(message, body), part)
+        values += [float(getattr(vector, axis)) for axis in axes]
+    return stamp, tuple(values)
 
 
 class Bag:
@@ -138,9 +180,10 @@ class Bag:
         for full, relative in wanted.items():
             msgtype = self.topics[full]
             if msgtype == JOINT_STATE:
-                arrays[relative] = decode_joint_states(payloads[full], CRANK_JOINT)
+                arrays[relative] = decode_joint_states(payloads[full], CRANK_JOINT,
+                                                       rosbags_fallback)
             else:
-                arrays[relative] = decode_fixed(msgtype, payloads[full])
+                arrays[relative] = decode_fixed(msgtype, payloads[full], rosbags_fallback)
         return arrays
 
     def read(self, relatives: list[str]) -> dict[str, dict[str, np.ndarray]]:

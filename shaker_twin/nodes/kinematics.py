@@ -12,26 +12,38 @@ pure model; the angular acceleration comes from the stream
 at ``marker_rate_hz``. Unusable samples are dropped, counted and reported (a throttled warning,
 and the ``kinematics: crank input`` status on ``/diagnostics``); nothing non-finite is ever
 published. A geometry that cannot assemble ends the node at start-up (exit code 2).
+
+The crank stream is taken raw (serialized bytes) and read with the fixed-layout decoder of
+:mod:`shaker_twin.bags.cdr`, several times cheaper than rclpy's typed deserialization; a message
+that decoder does not read (another encapsulation, say big-endian) goes through rclpy's own
+decoder instead, so every JointState is understood. Per sample the work is then a few
+microseconds of model: the node's cost is that of rclpy's publishing, measured against a node
+that computes nothing in BENCHMARKS.md ("kinematics-node").
 """
 
 from collections import Counter
 import math
 import sys
 
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped, WrenchStamped
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
-from shaker_twin.model.crank_stream import CrankStream
+from shaker_twin.bags.cdr import CRANK_JOINT, joint_state_sample
+from shaker_twin.bags.errors import BagError
+from shaker_twin.model.crank_stream import CrankStream, NON_FINITE
 from shaker_twin.model.dynamics import DriveModel, MassModel
 from shaker_twin.model.geometry import Geometry, TRAY_HINGES, TRAYS
 from shaker_twin.model.kinematics import Linkage
 from shaker_twin.model.limits import OK, STALE, WARN
 from shaker_twin.node_parameters import NODE_PARAMETERS
 from shaker_twin.nodes.messages import (crank_state, diagnostic_array, diagnostic_status,
-                                        FrameEncoder, linkage_markers)
+                                        FrameEncoder, LinkageMarkers, NO_CRANK_JOINT,
+                                        NO_POSITION, NO_VELOCITY, UNREADABLE)
 from shaker_twin.nodes.params import declare
 from shaker_twin.nodes.qos import STATUS, STREAM_PUBLISHER, STREAM_SUBSCRIBER
 from shaker_twin.nodes.queued import take_queued
@@ -78,11 +90,15 @@ class KinematicsNode(Node):
         self._dropped_reported: Counter[str] = Counter()
         self._received_reported = 0
         self._crank_subscription = self.create_subscription(
-            JointState, 'crank/joint_state', self._on_crank, STREAM_SUBSCRIBER)
+            JointState, 'crank/joint_state', self._on_crank, STREAM_SUBSCRIBER, raw=True)
         self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', STATUS)
         self.create_timer(1.0, self._report)
         if self._values['marker_rate_hz'] > 0.0:
             self._markers = self.create_publisher(MarkerArray, 'linkage/markers', STATUS)
+            g = self._linkage.geometry
+            self._marker_array = LinkageMarkers(
+                {'O': (0.0, 0.0), 'F': (g.x_f, g.y_f), 'L': (g.x_l, g.y_l)}, frame_id,
+                self._deck_angles, TRAY_HINGES)
             self.create_timer(1.0 / self._values['marker_rate_hz'], self._publish_markers)
         margin = self._linkage.assembly.transmission_margin
         self.get_logger().info(f'geometry assembles (closest to a toggle by {margin * 1e3:.1f} '
@@ -94,38 +110,68 @@ class KinematicsNode(Node):
                                   f'({sum(self.dropped.values())} dropped so far)',
                                   throttle_duration_sec=1.0)
 
-    def _on_crank(self, message: JointState) -> None:
-        self._process(message)
+    def _on_crank(self, payload: bytes) -> None:
+        self._process(payload)
+        self.drain()
+
+    def drain(self) -> None:
+        """Process the crank samples already queued (see shaker_twin.nodes.queued)."""
         for queued in take_queued(self._crank_subscription, DRAIN_LIMIT):
             self._process(queued)
 
-    def _process(self, message: JointState) -> None:
+    @staticmethod
+    def _crank_sample(payload: bytes) -> tuple[int, int, float, float] | str:
+        """Return (sec, nanosec, angle, speed) of a serialized crank state, or why not."""
+        try:
+            stamp_ns, found, angle, speed = joint_state_sample(payload, CRANK_JOINT)
+        except BagError:
+            # not little-endian plain CDR (or damaged): rclpy's own decoder has the last word
+            try:
+                message = deserialize_message(payload, JointState)
+            except Exception:  # noqa: B902 - rclpy raises several types for bad bytes
+                return UNREADABLE
+            state = crank_state(message)
+            if isinstance(state, str):
+                return state
+            return (message.header.stamp.sec, message.header.stamp.nanosec, *state)
+        if not found:
+            return NO_CRANK_JOINT
+        if angle is None:
+            return NO_POSITION
+        if speed is None:
+            return NO_VELOCITY
+        if not (math.isfinite(angle) and math.isfinite(speed)):
+            return NON_FINITE
+        sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+        return sec, nanosec, angle, speed
+
+    def _process(self, payload: bytes) -> None:
         self.received += 1
-        state = crank_state(message)
+        state = self._crank_sample(payload)
         if isinstance(state, str):
             self._drop(state)
             return
-        stamp = message.header.stamp
-        stamp_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+        sec, nanosec, angle, speed = state
+        stamp_ns = sec * 1_000_000_000 + nanosec
         if self._origin_ns is None:
             self._origin_ns = stamp_ns
         resets = self._stream.resets
         # seconds since the first sample: exact to the nanosecond, unlike epoch seconds
-        sample = self._stream.accept((stamp_ns - self._origin_ns) * 1e-9, *state)
+        sample = self._stream.accept((stamp_ns - self._origin_ns) * 1e-9, angle, speed)
         if isinstance(sample, str):
             self._drop(sample)
             return
         if self._stream.resets != resets:
             self.get_logger().warning('crank stamps jumped back: the clock restarted, '
                                       'starting the stream again')
-        coefficients = self._linkage.sample_coefficients(sample.angle)
-        values = self._linkage.sample_motion(coefficients, sample.speed, sample.acceleration)
+        acceleration = sample.acceleration
+        coefficients = self._linkage.sample_coefficients(angle)
+        values = self._linkage.sample_motion(coefficients, speed, acceleration)
         torque, _, force_x, force_z, moment = self._drive.sample_loads(
-            coefficients, sample.speed, sample.acceleration)
+            coefficients, speed, acceleration)
         if not all(math.isfinite(value) for value in (*values, torque, force_x, force_z, moment)):
             self._drop(NON_FINITE_RESULT)
             return
-        sec, nanosec = stamp.sec, stamp.nanosec
         for index, (encoder, (pose, twist, accel)) in enumerate(zip(self._encoders,
                                                                     self._tray_publishers)):
             x, z, vx, vz, ax, az = values[6 * index:6 * index + 6]
@@ -136,18 +182,18 @@ class KinematicsNode(Node):
         self._frame_wrench.publish(self._wrench_encoder.wrench(sec, nanosec, force_x, force_z,
                                                                moment))
         self.published += 1
-        self._latest = (stamp, sample.angle)
+        self._latest = (sec, nanosec, coefficients, values)
 
     def _publish_markers(self) -> None:
         if self._latest is None:
             return
-        stamp, angle = self._latest
-        motion = self._linkage.solve(angle, 0.0)
-        hinges = {name: tuple(motion.hinge(name).position[0]) for name in 'ABCKQ'}
-        g = self._linkage.geometry
-        pivots = {'O': (0.0, 0.0), 'F': (g.x_f, g.y_f), 'L': (g.x_l, g.y_l)}
-        self._markers.publish(linkage_markers(hinges, pivots, stamp, self._values['frame_id'],
-                                              self._deck_angles, TRAY_HINGES))
+        # the hinges of the latest sample, as computed for it: no second solve
+        sec, nanosec, coefficients, values = self._latest
+        hinges = {'A': coefficients[:2], 'B': values[0:2],
+                  'C': (values[0] - self._linkage.geometry.l_bc, values[1]),
+                  'K': values[6:8], 'Q': values[12:14]}
+        self._markers.publish(self._marker_array.message(hinges, Time(sec=sec,
+                                                                      nanosec=nanosec)))
 
     def _report(self) -> None:
         new_drops = self.dropped - self._dropped_reported

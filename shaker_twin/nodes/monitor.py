@@ -15,6 +15,10 @@ accelerations), the regime, and the ideal-adhesion conveying speed at the crank'
 frequency. Once ``drive/crank_wrench`` has been heard, a ``monitor: drive`` status judges the
 peak crank torque and drive power (torque times the latest crank speed) against
 ``limits.drive.*``; a monitor watching only a rig's trays publishes none.
+
+Its five streams (three trays, the crank, the torque) are taken raw and read with the
+fixed-layout decoders of :mod:`shaker_twin.bags.cdr`; a payload those do not read (another
+encapsulation) goes through rclpy's own decoder.
 """
 
 from collections import Counter
@@ -24,7 +28,11 @@ import sys
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import AccelStamped, WrenchStamped
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
+
+from shaker_twin.bags.cdr import CRANK_JOINT, fixed_sample, joint_state_sample
+from shaker_twin.bags.errors import BagError
 
 from shaker_twin.model.conveying import ideal_speed, ONE_HOP_LIMIT, regime
 from shaker_twin.model.geometry import TRAYS
@@ -32,14 +40,17 @@ from shaker_twin.model.limits import (bands_from_parameters, cycle_window,
                                       drive_bands_from_parameters, DriveRule, OK, PeakRule,
                                       TrayRule)
 from shaker_twin.node_parameters import NODE_PARAMETERS
-from shaker_twin.nodes.messages import (crank_state, diagnostic_array, diagnostic_status,
-                                        stamp_to_seconds)
+from shaker_twin.nodes.messages import crank_state, diagnostic_array, diagnostic_status
 from shaker_twin.nodes.params import declare
 from shaker_twin.nodes.qos import STATUS, STREAM_SUBSCRIBER
 from shaker_twin.nodes.queued import take_queued
 from shaker_twin.nodes.spin import spin_node
 
 NAME = 'monitor'
+ACCEL = 'geometry_msgs/msg/AccelStamped'
+WRENCH = 'geometry_msgs/msg/WrenchStamped'
+#: Where the fields the monitor reads lie among each layout's doubles (shaker_twin.bags.cdr).
+LINEAR_X, LINEAR_Z, TORQUE_Y = 0, 2, 4
 #: How often levels and staleness are evaluated [s]; the diagnostics go out about once a
 #: second, and at once (within this period) on a level change.
 CHECK_PERIOD = 0.05
@@ -69,44 +80,80 @@ class MonitorNode(Node):
         for tray in TRAYS:
             self._accel_subscriptions[tray] = self.create_subscription(
                 AccelStamped, f'trays/{tray}/accel',
-                lambda message, tray=tray: self._on_accel(tray, message), STREAM_SUBSCRIBER)
+                lambda message, tray=tray: self._on_accel(tray, message), STREAM_SUBSCRIBER,
+                raw=True)
         self._crank_subscription = self.create_subscription(
-            JointState, 'crank/joint_state', self._on_crank, STREAM_SUBSCRIBER)
+            JointState, 'crank/joint_state', self._on_crank, STREAM_SUBSCRIBER, raw=True)
         self._wrench_subscription = self.create_subscription(
-            WrenchStamped, 'drive/crank_wrench', self._on_wrench, STREAM_SUBSCRIBER)
+            WrenchStamped, 'drive/crank_wrench', self._on_wrench, STREAM_SUBSCRIBER, raw=True)
         self.create_timer(CHECK_PERIOD, self._check)
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def _on_crank(self, message: JointState) -> None:
+    def _on_crank(self, payload: bytes) -> None:
         # only the newest speed matters: take what is queued, keep the last usable one
-        for latest in (message, *take_queued(self._crank_subscription, DRAIN_LIMIT)):
-            state = crank_state(latest)
-            if not isinstance(state, str):
-                self._crank_speed = state[1]
+        for latest in reversed((payload, *take_queued(self._crank_subscription, DRAIN_LIMIT))):
+            speed = self._crank_speed_of(latest)
+            if speed is not None:
+                self._crank_speed = speed
+                return
 
-    def _on_accel(self, tray: str, message: AccelStamped) -> None:
+    @staticmethod
+    def _crank_speed_of(payload: bytes) -> float | None:
+        """Return the crank speed a serialized JointState gives, or None if it gives none."""
+        try:
+            _, _, angle, speed = joint_state_sample(payload, CRANK_JOINT)
+        except BagError:
+            try:
+                state = crank_state(deserialize_message(payload, JointState))
+            except Exception:  # noqa: B902 - rclpy raises several types for bad bytes
+                return None
+            return None if isinstance(state, str) else state[1]
+        if angle is None or speed is None or not (math.isfinite(angle) and
+                                                  math.isfinite(speed)):
+            return None
+        return speed
+
+    @staticmethod
+    def _sample(msgtype: str, message_class, payload: bytes) -> tuple[float, tuple] | None:
+        """Return (stamp [s], the layout's doubles) of a serialized message, or None."""
+        try:
+            stamp_ns, doubles = fixed_sample(msgtype, payload)
+        except BagError:
+            try:
+                message = deserialize_message(payload, message_class)
+            except Exception:  # noqa: B902 - rclpy raises several types for bad bytes
+                return None
+            stamp = message.header.stamp
+            stamp_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+            first, second = (message.accel.linear, message.accel.angular) \
+                if msgtype == ACCEL else (message.wrench.force, message.wrench.torque)
+            doubles = (first.x, first.y, first.z, second.x, second.y, second.z)
+        return stamp_ns * 1e-9, doubles
+
+    def _on_accel(self, tray: str, payload: bytes) -> None:
         rule, now = self._rules[tray], self._now()
-        for queued in (message, *take_queued(self._accel_subscriptions[tray], DRAIN_LIMIT)):
-            linear = queued.accel.linear
-            if not rule.add(stamp_to_seconds(queued.header.stamp), linear.x, linear.z,
-                            received=now):
+        for queued in (payload, *take_queued(self._accel_subscriptions[tray], DRAIN_LIMIT)):
+            sample = self._sample(ACCEL, AccelStamped, queued)
+            if sample is None or not rule.add(sample[0], sample[1][LINEAR_X],
+                                              sample[1][LINEAR_Z], received=now):
                 self._dropped[tray] += 1
-                self.get_logger().warning(f'{tray} tray: dropped a non-finite acceleration '
-                                          f'({self._dropped[tray]} so far)',
+                self.get_logger().warning(f'{tray} tray: dropped an unreadable or non-finite '
+                                          f'acceleration ({self._dropped[tray]} so far)',
                                           throttle_duration_sec=1.0)
 
-    def _on_wrench(self, message: WrenchStamped) -> None:
+    def _on_wrench(self, payload: bytes) -> None:
         now = self._now()
-        for queued in (message, *take_queued(self._wrench_subscription, DRAIN_LIMIT)):
+        for queued in (payload, *take_queued(self._wrench_subscription, DRAIN_LIMIT)):
+            sample = self._sample(WRENCH, WrenchStamped, queued)
             # the torque driving the crank is a planar moment from x towards z: -y
-            if self._crank_speed is None or not self._drive_rule.add(
-                    stamp_to_seconds(queued.header.stamp), -queued.wrench.torque.y,
-                    self._crank_speed, received=now):
+            if sample is None or self._crank_speed is None or not self._drive_rule.add(
+                    sample[0], -sample[1][TORQUE_Y], self._crank_speed, received=now):
                 self._dropped['drive'] += 1
-                self.get_logger().warning('drive: dropped a crank torque (non-finite, or no '
-                                          'crank speed yet)', throttle_duration_sec=1.0)
+                self.get_logger().warning('drive: dropped a crank torque (unreadable, '
+                                          'non-finite, or no crank speed yet)',
+                                          throttle_duration_sec=1.0)
 
     def _subjects(self) -> dict[str, tuple[PeakRule, str]]:
         # what is judged: every tray, and the drive once it has been heard

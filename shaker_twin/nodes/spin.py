@@ -8,14 +8,25 @@ be building a wait set or taking a message; both then raise (ros2/ros2cli#854 is
 report, and the test suite met two). The nodes therefore take Ctrl-C and SIGTERM themselves
 (:class:`~shaker_twin.cli.common.StopRequest`), spin until asked to stop, and shut down between
 callbacks.
+
+They spin on rclpy's EventsExecutor (:func:`new_executor`): its wait and dispatch are C++, where
+the SingleThreadedExecutor rebuilds a Python wait set for every callback (measured in
+BENCHMARKS.md, "kinematics-node"). Its ``spin()`` busy-loops in the rclpy 7.1 wheels, so every
+loop here calls ``spin_once`` with a timeout, which waits properly. Before a node goes, it
+finishes what it was given (:func:`finish_node`): what is still queued on its inputs is
+processed, and its reliable publishers wait, bounded, until their subscribers (a recorder) have
+acknowledged everything, so a clean stop loses nothing in flight.
 """
 
+import os
 import sys
+import time
 from typing import Callable, Sequence
 
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.duration import Duration
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
@@ -28,6 +39,51 @@ from shaker_twin.params_file import check_parameters_file, load_parameters, Para
 STARTUP_ERRORS = (*USER_ERRORS, ParameterError)
 #: Longest a stop waits for the executor to come back from waiting [s].
 STOP_LATENCY_S = 0.1
+#: Longest a stopping node waits for its subscribers to acknowledge what it published [s].
+FLUSH_TIMEOUT_S = 2.0
+#: ``SHAKER_TWIN_EXECUTOR=single`` picks rclpy's SingleThreadedExecutor instead of the
+#: EventsExecutor (to compare them, or where the EventsExecutor misbehaves).
+EXECUTOR_VARIABLE = 'SHAKER_TWIN_EXECUTOR'
+
+
+def new_executor() -> Executor:
+    """Return the executor the package spins its nodes on: rclpy's EventsExecutor if it has one.
+
+    ``SHAKER_TWIN_EXECUTOR=single`` asks for the SingleThreadedExecutor. Spin it with
+    ``spin_once(timeout_sec=...)`` only (see the module's docstring).
+    """
+    if os.environ.get(EXECUTOR_VARIABLE, 'events') != 'single':
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:   # an rclpy without it (before Jazzy's 7.1)
+            pass
+        else:
+            return EventsExecutor()
+    return SingleThreadedExecutor()
+
+
+def finish_node(node: Node, timeout: float = FLUSH_TIMEOUT_S) -> None:
+    """Let ``node`` process what is queued on its inputs, then flush its reliable outputs.
+
+    A node with a ``drain()`` method processes its queued inputs there. Each publisher then
+    waits until every reliable subscriber has acknowledged what it sent, all within ``timeout``
+    seconds (best-effort subscribers are not waited for; a subscriber that has gone is not).
+    """
+    drain = getattr(node, 'drain', None)
+    if drain is not None:
+        try:
+            drain()
+        except Exception as error:  # noqa: B902 - a failing drain must not block the stop
+            node.get_logger().warning(f'could not process the queued inputs: {error}')
+    deadline = time.monotonic() + timeout
+    for publisher in list(node.publishers):
+        left = deadline - time.monotonic()
+        if left <= 0.0:
+            break
+        try:
+            publisher.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
+        except Exception:  # noqa: B902 - destroyed or shut down meanwhile: nothing to wait for
+            pass
 
 
 def params_files(args: Sequence[str]) -> list[str]:
@@ -87,11 +143,13 @@ def spin_node(prog: str, factory: Callable[[], Node], args: Sequence[str] | None
     except KeyboardInterrupt:
         rclpy.try_shutdown()
         return 0
-    executor = SingleThreadedExecutor()
+    executor = new_executor()
     executor.add_node(node)
     try:
         while not stop.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=STOP_LATENCY_S)
+        if rclpy.ok():
+            finish_node(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
