@@ -91,9 +91,11 @@ MARKER_LINKS = (('O', 'A'), ('A', 'B'), ('C', 'F'), ('F', 'K'), ('L', 'Q'))
 
 
 class LinkageMarkers:
-    """``linkage/markers``, built once and then moved: each update sets only the stamps and the
-    moving points, a third of the cost of building the array afresh (measured: 300 us a
-    build), at the marker rate."""
+    """``linkage/markers``, built once and then moved.
+
+    Each update sets only the stamps and the moving points: a third of the cost of building
+    the array afresh (measured: 300 us a build), at the marker rate.
+    """
 
     def __init__(self, pivots: dict[str, tuple[float, float]], frame_id: str,
                  deck_angles: dict[str, float], tray_hinges: dict[str, str]):
