@@ -5,9 +5,9 @@
 
 from pathlib import Path
 
-from shaker_twin.cli.bringup import HistoryProfiles, PROFILES_VARIABLE, TrayTable
+from shaker_twin.cli.bringup import FastDdsProfiles, PROFILES_VARIABLE, TrayTable
 from shaker_twin.nodes.messages import diagnostic_array, diagnostic_status, seconds_to_stamp
-from shaker_twin.nodes.qos import preallocated_histories
+from shaker_twin.nodes.qos import fast_dds_profiles
 
 
 def test_the_table_says_waiting_until_the_monitor_reports_and_never_nan():
@@ -25,18 +25,26 @@ def test_the_table_says_waiting_until_the_monitor_reports_and_never_nan():
 
 
 def test_profiles_are_written_once_per_role_and_removed():
-    profiles = HistoryProfiles(True)
+    profiles = FastDdsProfiles(True)
     given = profiles.environment(['kinematics'])
     path = Path(given[PROFILES_VARIABLE])
-    assert path.read_text() == preallocated_histories(['kinematics'])
+    assert path.read_text() == fast_dds_profiles(['kinematics'])
     assert profiles.environment(['kinematics']) == given      # the respawned node: same file
     assert profiles.environment(['record']) != given
     profiles.close()
     assert not path.parent.exists()
 
 
+def test_profiles_without_preallocation_still_set_the_discovery():
+    profiles = FastDdsProfiles(True, preallocate=False)
+    path = Path(profiles.environment(['kinematics'])[PROFILES_VARIABLE])
+    assert path.read_text() == fast_dds_profiles(['kinematics'], False)
+    assert 'allocated_samples' not in path.read_text()
+    profiles.close()
+
+
 def test_disabled_profiles_give_no_environment_and_no_files():
-    profiles = HistoryProfiles(False)
+    profiles = FastDdsProfiles(False)
     assert profiles.environment(['kinematics']) == {}
     profiles.close()
     assert profiles.folder is None

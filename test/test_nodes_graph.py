@@ -30,7 +30,7 @@ from shaker_twin.model.kinematics import Linkage
 from shaker_twin.model.limits import OK, STALE
 from shaker_twin.nodes.messages import (
     crank_message, message_class, seconds_to_stamp, stamp_to_seconds)
-from shaker_twin.nodes.qos import preallocated_histories
+from shaker_twin.nodes.qos import fast_dds_profiles
 
 # the fixtures ros_context, processes and probe: conftest.py
 pytestmark = [pytest.mark.ros_graph, pytest.mark.usefixtures('ros_context')]
@@ -323,11 +323,12 @@ def test_bringup_stops_every_node_on_sigterm(processes):
 
 @pytest.mark.parametrize('how', ['default', '--no-preallocate', 'own profiles file'])
 def test_bringup_preallocates_each_nodes_stream_histories(processes, monkeypatch, tmp_path, how):
-    # by default each node gets a Fast DDS profiles file of its own streams, removed at the
-    # end; --no-preallocate, or a profiles file of the user's own, leaves Fast DDS to itself
+    # by default each node gets a Fast DDS profiles file of its own streams and the discovery
+    # settings, removed at the end; --no-preallocate leaves only the discovery settings, and a
+    # profiles file of the user's own is left to rule
     own = tmp_path / 'mine.xml'
     if how == 'own profiles file':
-        own.write_text(preallocated_histories([]))
+        own.write_text(fast_dds_profiles([]))
         monkeypatch.setenv('FASTRTPS_DEFAULT_PROFILES_FILE', str(own))
     process = _bringup(processes, '--duration', '30', *([how] if how.startswith('--') else []))
     _wait_for_table(processes)
@@ -336,16 +337,16 @@ def test_bringup_preallocates_each_nodes_stream_histories(processes, monkeypatch
         role = next(part for part in child.cmdline() if part.startswith('shaker_twin.nodes.'))
         given[role.rsplit('.', 1)[1]] = child.environ().get('FASTRTPS_DEFAULT_PROFILES_FILE')
     assert sorted(given) == ['crank_driver', 'kinematics', 'monitor']
-    if how == 'default':
-        for role, path in given.items():
-            assert Path(path).read_text() == preallocated_histories([role])
+    if how == 'own profiles file':
+        assert set(given.values()) == {str(own)}
     else:
-        assert set(given.values()) == {str(own) if how == 'own profiles file' else None}
+        for role, path in given.items():
+            assert Path(path).read_text() == fast_dds_profiles([role], how == 'default')
     assert processes.stop('bringup', signal.SIGTERM, timeout=15.0) == 0
     output = processes.output('bringup')
     assert 'XMLPARSER' not in output, output    # Fast DDS took every file
     assert ('the stream histories are left to it' in output) == (how == 'own profiles file')
-    if how == 'default':
+    if how != 'own profiles file':
         assert not any(Path(path).exists() for path in given.values())
 
 

@@ -8,19 +8,22 @@ import xml.etree.ElementTree as ElementTree
 import pytest
 
 from shaker_twin.cli.record import TWIN_TOPICS
-from shaker_twin.nodes.qos import (CRANK_STREAM, OUTPUT_STREAMS, preallocated_histories,
-                                   RECORDER_DEPTH, STREAM_DEPTH, STREAM_ENDPOINTS)
+from shaker_twin.nodes.qos import (ANNOUNCEMENT_PERIOD_S, CRANK_STREAM, fast_dds_profiles,
+                                   INITIAL_ANNOUNCEMENTS, OUTPUT_STREAMS, RECORDER_DEPTH,
+                                   STREAM_DEPTH, STREAM_ENDPOINTS)
 
 FASTDDS = '{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}'
 
 
-def _profiles(roles):
+def _profiles(roles, preallocate=True):
     """Return {(kind, topic): allocated samples} of the profiles file for ``roles``."""
-    root = ElementTree.fromstring(preallocated_histories(roles))
+    root = ElementTree.fromstring(fast_dds_profiles(roles, preallocate))
     assert root.tag == f'{FASTDDS}dds'
     found = {}
     for profile in root.find(f'{FASTDDS}profiles'):
         kind = profile.tag.removeprefix(FASTDDS)
+        if kind == 'participant':
+            continue
         allocated = profile.find(f'{FASTDDS}topic/{FASTDDS}resourceLimitsQos/'
                                  f'{FASTDDS}allocated_samples')
         assert (kind, profile.get('profile_name')) not in found
@@ -64,3 +67,16 @@ def test_one_process_of_several_roles_gets_each_endpoint_once():
     for role in list(STREAM_ENDPOINTS)[:3]:
         separate.update(_profiles([role]))
     assert together == separate
+
+
+@pytest.mark.parametrize('preallocate', [True, False])
+def test_every_profiles_file_sets_the_default_participants_initial_announcements(preallocate):
+    root = ElementTree.fromstring(fast_dds_profiles(['kinematics'], preallocate))
+    participant = root.find(f'{FASTDDS}profiles/{FASTDDS}participant')
+    assert participant.get('is_default_profile') == 'true'
+    announcements = participant.find(f'{FASTDDS}rtps/{FASTDDS}builtin/{FASTDDS}discovery_config/'
+                                     f'{FASTDDS}initialAnnouncements')
+    assert int(announcements.find(f'{FASTDDS}count').text) == INITIAL_ANNOUNCEMENTS
+    assert int(announcements.find(f'{FASTDDS}period/{FASTDDS}nanosec').text) == round(
+        ANNOUNCEMENT_PERIOD_S * 1e9)
+    assert bool(_profiles(['kinematics'], preallocate)) == preallocate

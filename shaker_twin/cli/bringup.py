@@ -11,8 +11,9 @@ each on its thread, used 54 % and delivered all.) A live table shows, once a sec
 peak g (horizontal, vertical), throw number and diagnostic level, as the monitor reports them on
 ``/diagnostics``. With ``--record DIR`` a recorder of all their topics (``record``, in its own
 process) runs beside them. Each process gets a Fast DDS profiles file that allocates its stream
-histories at their depth up front (:class:`HistoryProfiles`), so memory stays flat however far a
-reader falls behind; ``--no-preallocate`` leaves the growth on demand to Fast DDS. Ctrl-C,
+histories at their depth up front (:class:`FastDdsProfiles`), so memory stays flat however far a
+reader falls behind (``--no-preallocate`` leaves the growth on demand to Fast DDS), and
+announces itself often enough at start that the processes find each other at once. Ctrl-C,
 SIGTERM or the end of ``--duration`` stops everything: SIGINT to
 each node, then SIGTERM and SIGKILL for any that do not stop in time. The nodes are started in
 their own sessions and die with this process, so none is left behind. Exit code 0 after a clean
@@ -20,7 +21,6 @@ run, 1 when a node died (or did not stop cleanly), 2 for unusable input.
 """
 
 import argparse
-import ctypes
 import math
 import os
 from pathlib import Path
@@ -48,7 +48,7 @@ from shaker_twin.model.figures import cycle_figures
 from shaker_twin.model.geometry import TRAYS
 from shaker_twin.model.limits import LEVEL_NAMES
 from shaker_twin.model.sweep import SweepModel
-from shaker_twin.nodes.qos import preallocated_histories, STATUS
+from shaker_twin.nodes.qos import fast_dds_profiles, STATUS
 from shaker_twin.params_file import default_params_file
 
 PROG = 'bringup'
@@ -62,10 +62,23 @@ CRASH_LOOP, CRASH_LOOP_S = 3, 5.0
 #: The exit code of a child stopped by Ctrl-C before it could take the signal itself: 128 + 2,
 #: the shell's code for "interrupted".
 EXIT_INTERRUPTED = 128 + signal.SIGINT
-#: Runs a child's module as ``python -m`` would. A node takes SIGINT itself only once it spins;
-#: one stopped while still importing (just respawned, say) would otherwise end in a
-#: KeyboardInterrupt traceback and a death by SIGINT, where it simply stopped as asked.
-_CHILD_LAUNCHER = ('import runpy, sys\n'
+#: The variable that tells a child which process is its parent (see :data:`_CHILD_LAUNCHER`).
+PARENT_VARIABLE = 'SHAKER_TWIN_PARENT_PID'
+#: Runs a child's module as ``python -m`` would, after asking the kernel for SIGTERM when the
+#: parent dies (PR_SET_PDEATHSIG); a parent that died before that is caught by comparing the
+#: parent's pid. It is done here, in the child, and not with Popen's ``preexec_fn``: that
+#: forks a process whose DDS threads are running, which is unsafe (Python warns of it), and
+#: was measured to delay the discovery between bringup and its children by up to 4 s (the
+#: live table then waited). A node takes SIGINT itself only once it spins; one stopped while
+#: still importing (just respawned, say) would otherwise end in a KeyboardInterrupt traceback
+#: and a death by SIGINT, where it simply stopped as asked.
+_CHILD_LAUNCHER = ('import ctypes, os, runpy, signal, sys\n'
+                   'try:\n'
+                   '    ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)\n'
+                   'except (OSError, AttributeError):\n'
+                   '    pass\n'
+                   f'if str(os.getppid()) != os.environ.pop("{PARENT_VARIABLE}", ""):\n'
+                   '    sys.exit(1)  # the parent is gone already\n'
                    'module = sys.argv.pop(1)\n'
                    'try:\n'
                    '    runpy.run_module(module, run_name="__main__", alter_sys=True)\n'
@@ -100,17 +113,19 @@ def _parser() -> argparse.ArgumentParser:
 PROFILES_VARIABLE = 'FASTRTPS_DEFAULT_PROFILES_FILE'
 
 
-class HistoryProfiles:
-    """Fast DDS profiles files that allocate each process's stream histories up front.
+class FastDdsProfiles:
+    """Fast DDS profiles files for bringup's processes (``qos.fast_dds_profiles``).
 
-    One file per role (:func:`~shaker_twin.nodes.qos.preallocated_histories`), in a folder of
-    their own that :meth:`close` removes. Off (no files, Fast DDS's own growth on demand) with
-    ``--no-preallocate``, or when the user names a profiles file of their own in
-    ``FASTRTPS_DEFAULT_PROFILES_FILE``: theirs is left to rule.
+    One file per role, in a folder of their own that :meth:`close` removes: the discovery
+    settings that let processes started together find each other at once, and (unless
+    ``--no-preallocate``) the stream histories allocated up front. Off (no files) when the user
+    names a profiles file of their own in ``FASTRTPS_DEFAULT_PROFILES_FILE``: theirs is left to
+    rule.
     """
 
-    def __init__(self, enabled: bool):
+    def __init__(self, enabled: bool, preallocate: bool = True):
         self.enabled = enabled
+        self.preallocate = preallocate
         self.folder: Path | None = None
 
     def environment(self, roles: list[str]) -> dict[str, str]:
@@ -119,9 +134,9 @@ class HistoryProfiles:
             return {}
         if self.folder is None:
             self.folder = Path(tempfile.mkdtemp(prefix='shaker_twin-fastdds-'))
-        path = self.folder / f'{"+".join(roles)}.xml'
+        path = self.folder / f'{"+".join(roles) or "bringup"}.xml'
         if not path.exists():
-            path.write_text(preallocated_histories(roles))
+            path.write_text(fast_dds_profiles(roles, self.preallocate))
         return {PROFILES_VARIABLE: str(path)}
 
     def close(self) -> None:
@@ -140,6 +155,9 @@ class TrayTable:
 
     def __init__(self):
         self.statuses: dict[str, dict] = {}
+        #: Set when a tray or the drive is heard of for the first time or changes its level (the
+        #: table is redrawn at once then, not at its next second); the caller clears it.
+        self.news = False
 
     def update(self, message: DiagnosticArray) -> None:
         """Take the monitor's tray statuses out of a DiagnosticArray."""
@@ -148,9 +166,11 @@ class TrayTable:
                 if status.name == (f'monitor: {tray} tray' if tray != 'drive' else
                                    'monitor: drive'):
                     values = {item.key: item.value for item in status.values}
-                    self.statuses[tray] = {'level': ord(status.level) if isinstance(
-                        status.level, bytes) else int(status.level),
-                        'message': status.message, 'values': values}
+                    level = ord(status.level) if isinstance(status.level, bytes) \
+                        else int(status.level)
+                    self.news |= self.statuses.get(tray, {}).get('level') != level
+                    self.statuses[tray] = {'level': level, 'message': status.message,
+                                           'values': values}
 
     def value(self, tray: str, key: str) -> float:
         """Return a reported value as a float (NaN when absent)."""
@@ -188,26 +208,19 @@ class TrayTable:
         return lines
 
 
-def _die_with_parent() -> None:
-    """In the child, before exec: get SIGTERM when bringup dies, however it dies."""
-    try:
-        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        pass
-
-
 class Child:
     """One process (a node, or the recorder), its output relayed line by line with a prefix."""
 
     def __init__(self, name: str, arguments: list[str], screen: LiveBlock,
-                 profiles: HistoryProfiles, module: str | None = None):
+                 profiles: FastDdsProfiles, module: str | None = None):
         self.name = name
-        env = dict(os.environ, PYTHONUNBUFFERED='1', **profiles.environment([name]))
+        env = dict(os.environ, PYTHONUNBUFFERED='1', **profiles.environment([name]),
+                   **{PARENT_VARIABLE: str(os.getpid())})
         self.process = subprocess.Popen(
             [sys.executable, '-c', _CHILD_LAUNCHER, module or f'shaker_twin.nodes.{name}',
              *arguments],
             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-            text=True, bufsize=1, env=env, start_new_session=True, preexec_fn=_die_with_parent)
+            text=True, bufsize=1, env=env, start_new_session=True)
         self.stopping = False
         self._relay = threading.Thread(target=self._relay_output, args=(screen,), daemon=True)
         self._relay.start()
@@ -257,7 +270,7 @@ class Respawner:
     """
 
     def __init__(self, children: list[Child], arguments: list[str], screen: LiveBlock,
-                 profiles: HistoryProfiles):
+                 profiles: FastDdsProfiles):
         self.children, self.arguments, self.screen = children, arguments, screen
         self.profiles = profiles
         self.restarts: dict[str, list[str]] = {}
@@ -400,13 +413,17 @@ def _main(argv: Sequence[str] | None) -> int:
     screen = LiveBlock()
     table = TrayTable()
     own_profiles = PROFILES_VARIABLE in os.environ
-    profiles = HistoryProfiles(not (args.no_preallocate or own_profiles))
-    if own_profiles and not args.no_preallocate:
-        screen.log(f'{PROG}: {PROFILES_VARIABLE} is set; the stream histories are left to it')
+    profiles = FastDdsProfiles(not own_profiles, preallocate=not args.no_preallocate)
+    if own_profiles:
+        screen.log(f'{PROG}: {PROFILES_VARIABLE} is set; discovery and the stream histories '
+                   'are left to it')
     nodes, node_threads, children, problems = [], [], [], []
+    own_environment: dict[str, str] = {}
     try:
-        if args.single_process:
-            os.environ.update(profiles.environment(list(NODES)))   # read when rclpy starts
+        # read when rclpy starts: this process's participant (the table's) announces itself as
+        # the children's do
+        own_environment = profiles.environment(list(NODES) if args.single_process else [])
+        os.environ.update(own_environment)
         rclpy.init(args=ros_args if args.single_process else None,
                    signal_handler_options=SignalHandlerOptions.NO)
         viewer = Node('bringup')
@@ -445,9 +462,11 @@ def _main(argv: Sequence[str] | None) -> int:
                 break
             if args.duration is not None and now - started >= args.duration:
                 break
-            if now >= next_table:
+            if now >= next_table or table.news:
                 screen.show(table.lines(now - started))
-                next_table += TABLE_PERIOD_S
+                table.news = False
+                if now >= next_table:
+                    next_table += TABLE_PERIOD_S
         elapsed = time.monotonic() - started
         if stop_requested.signal_name:
             screen.log(f'{PROG}: {stop_requested.signal_name} received, stopping')
@@ -463,6 +482,8 @@ def _main(argv: Sequence[str] | None) -> int:
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
+        if own_environment:
+            os.environ.pop(PROFILES_VARIABLE, None)
         profiles.close()
         screen.close()
     for line in _report(table, machine, elapsed, problems):

@@ -27,6 +27,7 @@ import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import AccelStamped, WrenchStamped
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
@@ -75,7 +76,11 @@ class MonitorNode(Node):
         self._dropped: Counter[str] = Counter()
         self._crank_speed: float | None = None
         self._last_published = -math.inf
-        self._publisher = self.create_publisher(DiagnosticArray, '/diagnostics', STATUS)
+        # a subscriber that has just matched (bringup's table, rqt) gets the statuses at once,
+        # not at the next second: /diagnostics is volatile, so it missed the earlier ones
+        self._publisher = self.create_publisher(
+            DiagnosticArray, '/diagnostics', STATUS,
+            event_callbacks=PublisherEventCallbacks(matched=self._on_matched))
         self._accel_subscriptions = {}
         for tray in TRAYS:
             self._accel_subscriptions[tray] = self.create_subscription(
@@ -87,6 +92,10 @@ class MonitorNode(Node):
         self._wrench_subscription = self.create_subscription(
             WrenchStamped, 'drive/crank_wrench', self._on_wrench, STREAM_SUBSCRIBER, raw=True)
         self.create_timer(CHECK_PERIOD, self._check)
+
+    def _on_matched(self, status) -> None:
+        if status.current_count_change > 0 and self._verdicts:
+            self._publish()
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9

@@ -45,28 +45,46 @@ STREAM_ENDPOINTS = {
 }
 
 
-def preallocated_histories(roles: list[str]) -> str:
-    """Return a Fast DDS profiles file (XML) that allocates the stream histories of ``roles``.
+#: How many times, and how often [s], a starting participant announces itself. Fast DDS's
+#: default is 5 times in 0.5 s; processes started together (bringup's) were measured to miss
+#: one another's then, about one start in two, and to find each other only at the next periodic
+#: announcement, 3 to 4 s later (bringup's table waited that long). Twenty in 2 s cover a busy
+#: start; each is one small datagram.
+INITIAL_ANNOUNCEMENTS, ANNOUNCEMENT_PERIOD_S = 20, 0.1
 
-    Fast DDS grows each history on demand, up to its depth, and never gives the memory back:
-    every time a reader falls further behind than ever before (a busy moment), resident memory
-    steps up. Allocating every history at its depth when the endpoint is created makes memory
-    flat from the start, at a cost known up front (about 0.45 KiB a sample written and 0.55 KiB
-    a sample read, measured), and takes allocation out of the 1 kHz path. rmw_fastrtps applies a
+
+def fast_dds_profiles(roles: list[str], preallocate: bool = True) -> str:
+    """Return a Fast DDS profiles file (XML) for a process of the twin that has ``roles``.
+
+    It always holds the default participant profile, with more initial announcements
+    (:data:`INITIAL_ANNOUNCEMENTS`), so that processes started together discover each other at
+    once. With ``preallocate`` it also allocates the stream histories of ``roles``: Fast DDS
+    grows each history on demand, up to its depth, and never gives the memory back, so every
+    time a reader falls further behind than ever before (a busy moment), resident memory steps
+    up. Allocating every history at its depth when the endpoint is created makes memory flat
+    from the start, at a cost known up front (about 0.45 KiB a sample written and 0.55 KiB a
+    sample read, measured), and takes allocation out of the 1 kHz path. rmw_fastrtps applies a
     ``<data_writer>`` or ``<data_reader>`` profile named after the fully qualified topic; the
     ROS QoS (depth, reliability, durability) still comes from the code. Topics are taken in
     the root namespace, as ``bringup`` runs them.
     """
     endpoints = []
-    for role in roles:
+    for role in roles if preallocate else []:
         written, read, read_depth = STREAM_ENDPOINTS[role]
         endpoints += [('data_writer', topic, STREAM_DEPTH) for topic in written]
         endpoints += [('data_reader', topic, read_depth) for topic in read]
-    profiles = '\n'.join(
+    period_ns = round(ANNOUNCEMENT_PERIOD_S * 1e9)
+    participant = (
+        '    <participant profile_name="shaker_twin_participant" is_default_profile="true">\n'
+        '      <rtps><builtin><discovery_config><initialAnnouncements>'
+        f'<count>{INITIAL_ANNOUNCEMENTS}</count><period><nanosec>{period_ns}</nanosec>'
+        '</period></initialAnnouncements></discovery_config></builtin></rtps>\n'
+        '    </participant>')
+    profiles = '\n'.join([participant] + [
         f'    <{kind} profile_name={quoteattr("/" + topic)}>\n'
         f'      <topic><resourceLimitsQos><allocated_samples>{depth}</allocated_samples>'
         f'</resourceLimitsQos></topic>\n'
-        f'    </{kind}>' for kind, topic, depth in dict.fromkeys(endpoints))
+        f'    </{kind}>' for kind, topic, depth in dict.fromkeys(endpoints)])
     return ('<?xml version="1.0" encoding="UTF-8"?>\n'
             '<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">\n'
             f'  <profiles>\n{profiles}\n  </profiles>\n</dds>\n')
