@@ -48,6 +48,7 @@ crank_driver:
       start_hz: 0.0
       stop_hz: 0.0
       duration_s: 0.0        # 0: no sweep, run at frequency_hz
+    hold: false              # true: at rest, nothing published, until set false
 
 kinematics:
   ros__parameters:

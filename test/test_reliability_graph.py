@@ -315,3 +315,45 @@ def test_a_missing_params_file_stops_the_node(processes, tmp_path):
     assert processes.output('monitor') == \
         f'monitor: error: {tmp_path / "nowhere.yaml"}: cannot read parameters file: No such ' \
         'file or directory\n'
+
+
+def _missing_outputs(bag):
+    """Return the crank stamps (int ns, as recorded) and, per output, those it lacks."""
+    from shaker_twin.bags.reader import Bag
+    from shaker_twin.nodes.qos import CRANK_STREAM, OUTPUT_STREAMS
+    with Bag(bag) as recording:
+        data = recording.read([CRANK_STREAM, *OUTPUT_STREAMS])
+    crank = data[CRANK_STREAM]
+    return crank, {topic: np.setdiff1d(crank['stamps'], data[topic]['stamps']).size
+                   for topic in OUTPUT_STREAMS}
+
+
+def test_bringup_records_a_complete_bag_with_both_cores_busy(processes, tmp_path):
+    # two processes spinning keep both cores busy while the twin runs and records: the bag
+    # must begin with the crank's first sample, keep the 1 ms grid to the end of the run and
+    # hold all eleven outputs for every crank sample; or, where the machine cannot keep up,
+    # bringup must exit 1 naming exactly what the bag lacks
+    import sys
+    for index in range(2):
+        processes.command(f'busy{index}', sys.executable, '-c', 'while True: pass')
+    bag = tmp_path / 'loaded'
+    process = processes.command('bringup', sys.executable, '-m', 'shaker_twin.cli.bringup',
+                                '--duration', '10', '--record', str(bag))
+    code = process.wait(timeout=120.0)
+    output = processes.output('bringup')
+    crank, missing = _missing_outputs(bag)
+    stamps = crank['stamps']
+    if code == 0:
+        assert 'all nodes stopped cleanly' in output, output
+        assert crank['position'][0] == 0.0 and crank['velocity'][0] == 0.0   # from rest
+        assert set(np.diff(stamps).tolist()) == {1_000_000}, 'gaps in the crank grid'
+        assert (stamps[-1] - stamps[0]) * 1e-9 >= 9.9
+        assert missing == {topic: 0 for topic in missing}, missing
+    else:
+        import re
+        assert code == 1 and 'the bag is incomplete' in output, output
+        for topic, count in missing.items():
+            reported = sum(int(n) for n in re.findall(
+                rf'^\[record\] record: .*/{re.escape(topic)}: no message for (\d+) crank',
+                output, flags=re.MULTILINE))
+            assert reported == count, (topic, count, output)

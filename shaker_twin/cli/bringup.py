@@ -10,9 +10,15 @@ used 107 % CPU and delivered half the crank samples, where one SingleThreadedExe
 each on its thread, used 54 % and delivered all.) A live table shows, once a second, each tray's
 peak g (horizontal, vertical), throw number and diagnostic level, as the monitor reports them on
 ``/diagnostics``. With ``--record DIR`` a recorder of all their topics (``record``, in its own
-process) runs beside them. Each process gets a Fast DDS profiles file that allocates its stream
-histories at their depth up front (:class:`FastDdsProfiles`), so memory stays flat however far a
-reader falls behind (``--no-preallocate`` leaves the growth on demand to Fast DDS), and
+process) runs beside them, and the bag is complete or loud: the crank is held until the
+recorder hears every topic (:class:`CrankRelease`; ``--duration`` counts from then), so the bag
+begins with the first crank sample; at the end the processes stop in the data's order, the
+crank driver first and the recorder last, each finishing what it was given (its queued inputs
+processed, its outputs acknowledged by the recorder: ``shaker_twin.nodes.spin.finish_node``).
+What the bag still lacks, the recorder counts; bringup's report names it and the exit code is 1.
+Each process gets a Fast DDS profiles file that allocates its stream histories at their
+depth up front (:class:`FastDdsProfiles`), so memory stays flat however far a reader falls
+behind (``--no-preallocate`` leaves the growth on demand to Fast DDS), and
 announces itself often enough at start that the processes find each other at once. Ctrl-C,
 SIGTERM or the end of ``--duration`` stops everything: SIGINT to
 each node, then SIGTERM and SIGKILL for any that do not stop in time. The nodes are started in
@@ -35,13 +41,15 @@ from typing import Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
 from rclpy.signals import SignalHandlerOptions
 
 from shaker_twin.bags.errors import BagError
 from shaker_twin.cli.common import (EXIT_CHECK_FAILED, EXIT_OK, EXIT_USAGE, run_command,
                                     StopRequest, sweep_model, user_error_line)
+from shaker_twin.cli.record import READY_LINE
 from shaker_twin.cli.terminal import LiveBlock
 from shaker_twin.model.dynamics import drive_cycle, EXAMPLE_TRAY_MASSES
 from shaker_twin.model.figures import cycle_figures
@@ -49,6 +57,7 @@ from shaker_twin.model.geometry import TRAYS
 from shaker_twin.model.limits import LEVEL_NAMES
 from shaker_twin.model.sweep import SweepModel
 from shaker_twin.nodes.qos import fast_dds_profiles, STATUS
+from shaker_twin.nodes.spin import finish_node, new_executor
 from shaker_twin.params_file import default_params_file
 
 PROG = 'bringup'
@@ -56,6 +65,8 @@ NODES = ('crank_driver', 'kinematics', 'monitor')
 #: How long the nodes get to stop after SIGINT, and then after SIGTERM [s].
 STOP_GRACE_S, TERMINATE_GRACE_S = 5.0, 2.0
 TABLE_PERIOD_S = 1.0
+#: Longest bringup --record holds the crank waiting for the recorder to hear every topic [s].
+RECORD_READY_TIMEOUT_S = 30.0
 #: --respawn gives up on a node that dies this many times in a row, each time within this many
 #: seconds of being started.
 CRASH_LOOP, CRASH_LOOP_S = 3, 5.0
@@ -72,15 +83,16 @@ PARENT_VARIABLE = 'SHAKER_TWIN_PARENT_PID'
 #: live table then waited). A node takes SIGINT itself only once it spins; one stopped while
 #: still importing (just respawned, say) would otherwise end in a KeyboardInterrupt traceback
 #: and a death by SIGINT, where it simply stopped as asked.
-_CHILD_LAUNCHER = ('import ctypes, os, runpy, signal, sys\n'
+_CHILD_LAUNCHER = ('import sys\n'
                    'try:\n'
-                   '    ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)\n'
-                   'except (OSError, AttributeError):\n'
-                   '    pass\n'
-                   f'if str(os.getppid()) != os.environ.pop("{PARENT_VARIABLE}", ""):\n'
-                   '    sys.exit(1)  # the parent is gone already\n'
-                   'module = sys.argv.pop(1)\n'
-                   'try:\n'
+                   '    import ctypes, os, runpy, signal\n'
+                   '    try:\n'
+                   '        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)\n'
+                   '    except (OSError, AttributeError):\n'
+                   '        pass\n'
+                   f'    if str(os.getppid()) != os.environ.pop("{PARENT_VARIABLE}", ""):\n'
+                   '        sys.exit(1)  # the parent is gone already\n'
+                   '    module = sys.argv.pop(1)\n'
                    '    runpy.run_module(module, run_name="__main__", alter_sys=True)\n'
                    'except KeyboardInterrupt:\n'
                    f'    sys.exit({EXIT_INTERRUPTED})\n')
@@ -212,8 +224,15 @@ class Child:
     """One process (a node, or the recorder), its output relayed line by line with a prefix."""
 
     def __init__(self, name: str, arguments: list[str], screen: LiveBlock,
-                 profiles: FastDdsProfiles, module: str | None = None):
+                 profiles: FastDdsProfiles, module: str | None = None,
+                 ready_line: str | None = None, problem_prefixes: tuple[str, ...] = ()):
         self.name = name
+        #: Set once the child prints ``ready_line``.
+        self.ready = threading.Event()
+        self._ready_line = ready_line
+        self._problem_prefixes = problem_prefixes
+        #: The lines it printed that start with one of ``problem_prefixes``.
+        self.problems: list[str] = []
         env = dict(os.environ, PYTHONUNBUFFERED='1', **profiles.environment([name]),
                    **{PARENT_VARIABLE: str(os.getpid())})
         self.process = subprocess.Popen(
@@ -227,7 +246,12 @@ class Child:
 
     def _relay_output(self, screen: LiveBlock) -> None:
         for line in self.process.stdout:
-            screen.log(f'[{self.name}] {line.rstrip()}')
+            line = line.rstrip()
+            screen.log(f'[{self.name}] {line}')
+            if self._ready_line and self._ready_line in line:
+                self.ready.set()
+            if self._problem_prefixes and line.startswith(self._problem_prefixes):
+                self.problems.append(line)
 
     def describe_exit(self) -> str:
         """Return how the process ended, in words."""
@@ -306,6 +330,18 @@ class Respawner:
                 f'({"; ".join(hows)})' for name, hows in self.restarts.items()]
 
 
+def stop_in_order(children: list[Child], order: Sequence[str]) -> None:
+    """Stop the children named in ``order`` one after the other, then all the rest together.
+
+    With a recorder the order is the data's: the source first, so that each process, as it
+    stops, has had everything it is to pass on, and the recorder last (see the module's
+    docstring).
+    """
+    for name in order:
+        stop_children([child for child in children if child.name == name])
+    stop_children([child for child in children if child.name not in order])
+
+
 def stop_children(children: list[Child]) -> None:
     """SIGINT every child, then SIGTERM and SIGKILL those still running after the graces."""
     for grace, number in ((STOP_GRACE_S, signal.SIGINT), (TERMINATE_GRACE_S, signal.SIGTERM),
@@ -326,17 +362,28 @@ def stop_children(children: list[Child]) -> None:
         child.finish()
 
 
-def _spin_in_thread(node: Node, stop: StopRequest) -> threading.Thread:
-    """Spin ``node`` on its own executor in a thread of its own, until ``stop`` is set."""
-    def spin():
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        while not stop.is_set():
+class NodeThread:
+    """A node spun on its own executor in a thread of its own (``--single-process``)."""
+
+    def __init__(self, node: Node):
+        self.node = node
+        self.name = node.get_name()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin, name=self.name, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        executor = new_executor()
+        executor.add_node(self.node)
+        while not self._stop.is_set():
             executor.spin_once(timeout_sec=0.05)
-        executor.remove_node(node)
-    thread = threading.Thread(target=spin, name=node.get_name(), daemon=True)
-    thread.start()
-    return thread
+        finish_node(self.node)
+        executor.remove_node(self.node)
+
+    def stop(self) -> None:
+        """Stop spinning, once the node has finished what it was given; wait for it."""
+        self._stop.set()
+        self._thread.join(timeout=STOP_GRACE_S)
 
 
 def _report(table: TrayTable, machine: SweepModel, elapsed: float,
@@ -392,6 +439,54 @@ def _report(table: TrayTable, machine: SweepModel, elapsed: float,
     return lines
 
 
+class CrankRelease:
+    """Holds the crank until the recorder hears every topic, then releases it (``--record``).
+
+    The crank driver starts with ``hold: true`` (a parameters file of its own, given last so
+    that it wins over the user's); once the recorder prints :data:`record.READY_LINE`, ``hold``
+    is set false through the driver's parameter service, or directly on the node in one
+    process. A recorder that is not ready within :data:`RECORD_READY_TIMEOUT_S` is said so
+    loudly and the crank released all the same: what the bag then lacks, the recorder counts.
+    """
+
+    def __init__(self, viewer: Node, screen: LiveBlock, folder: Path):
+        self.screen = screen
+        self.hold_file = folder / 'hold.yaml'
+        self.hold_file.write_text('crank_driver:\n  ros__parameters:\n    hold: true\n')
+        self._client = AsyncParameterClient(viewer, 'crank_driver')
+        self._future = None
+        self._asked = 0.0
+        self.released_at: float | None = None
+
+    def poll(self, recorder_ready: bool, waited: float, node: Node | None = None) -> bool:
+        """Release the crank when it is time; return whether it runs."""
+        if self.released_at is not None:
+            return True
+        if not recorder_ready and waited < RECORD_READY_TIMEOUT_S:
+            return False
+        if not recorder_ready and self._future is None and node is None:
+            self.screen.log(f'{PROG}: the recorder has not heard every topic after '
+                            f'{RECORD_READY_TIMEOUT_S:g} s; starting the crank all the same '
+                            '(record will say what the bag lacks)')
+        release = [Parameter('hold', Parameter.Type.BOOL, False)]
+        if node is not None:
+            node.set_parameters(release)
+            self.released_at = time.monotonic()
+            return True
+        if self._future is not None and self._future.done():
+            result = self._future.result()
+            if result is not None and all(r.successful for r in result.results):
+                self.released_at = time.monotonic()
+                return True
+            self._future = None
+        now = time.monotonic()
+        if self._future is None and now - self._asked > 1.0 and \
+                self._client.services_are_ready():
+            self._future = self._client.set_parameters(release)
+            self._asked = now
+        return False
+
+
 def _main(argv: Sequence[str] | None) -> int:
     args = _parser().parse_args(argv)
     if args.respawn and args.single_process:
@@ -417,17 +512,22 @@ def _main(argv: Sequence[str] | None) -> int:
     if own_profiles:
         screen.log(f'{PROG}: {PROFILES_VARIABLE} is set; discovery and the stream histories '
                    'are left to it')
-    nodes, node_threads, children, problems = [], [], [], []
+    node_threads, children, problems = [], [], []
     own_environment: dict[str, str] = {}
+    folder = Path(tempfile.mkdtemp(prefix='shaker_twin-bringup-'))
+    recorder = release = None
     try:
         # read when rclpy starts: this process's participant (the table's) announces itself as
         # the children's do
         own_environment = profiles.environment(list(NODES) if args.single_process else [])
         os.environ.update(own_environment)
-        rclpy.init(args=ros_args if args.single_process else None,
-                   signal_handler_options=SignalHandlerOptions.NO)
+        rclpy.init(args=None if not args.single_process else ros_args + (
+            ['--params-file', str(folder / 'hold.yaml')] if args.record else []),
+            signal_handler_options=SignalHandlerOptions.NO)
         viewer = Node('bringup')
         viewer.create_subscription(DiagnosticArray, '/diagnostics', table.update, STATUS)
+        if args.record:
+            release = CrankRelease(viewer, screen, folder)
         if args.single_process:
             from shaker_twin.nodes.crank_driver import CrankDriver
             from shaker_twin.nodes.kinematics import KinematicsNode
@@ -438,14 +538,21 @@ def _main(argv: Sequence[str] | None) -> int:
             except STARTUP_ERRORS as error:
                 print(user_error_line(PROG, error), file=sys.stderr)
                 return EXIT_USAGE
-            node_threads = [_spin_in_thread(node, stop_requested) for node in nodes]
+            node_threads = [NodeThread(node) for node in nodes]
         else:
-            children = [Child(name, ros_args, screen, profiles) for name in NODES]
+            held = ['--params-file', str(release.hold_file)] if release else []
+            children = [Child(name, ros_args + (held if name == 'crank_driver' else []), screen,
+                              profiles) for name in NODES]
+            # a respawned driver is not held: the recording runs already
             respawner = Respawner(children, ros_args, screen, profiles)
         if args.record:
-            children.append(Child('record', ['-o', args.record], screen, profiles,
-                                  module='shaker_twin.cli.record'))
-        executor = SingleThreadedExecutor()
+            recorder = Child('record', ['-o', args.record], screen, profiles,
+                             module='shaker_twin.cli.record', ready_line=READY_LINE,
+                             problem_prefixes=('record: lost:', 'record: not recorded:',
+                                               'record: never seen:',
+                                               'record: unmatched at the ends:'))
+            children.append(recorder)
+        executor = new_executor()
         executor.add_node(viewer)
         started = time.monotonic()
         next_table = started + TABLE_PERIOD_S
@@ -460,7 +567,15 @@ def _main(argv: Sequence[str] | None) -> int:
                     problems.append(f'{child.name} {child.describe_exit()}')
                 screen.log(f'{PROG}: {"; ".join(problems)}; stopping the others')
                 break
-            if args.duration is not None and now - started >= args.duration:
+            # with a recorder, the run (and --duration) begins when the crank is released
+            running = release is None or release.poll(
+                recorder.ready.is_set(), now - started,
+                node_threads[0].node if node_threads else None)
+            if release and release.released_at is not None and running and \
+                    started < release.released_at:
+                started = release.released_at
+                screen.log(f'{PROG}: the recorder hears every topic; crank started')
+            if running and args.duration is not None and now - started >= args.duration:
                 break
             if now >= next_table or table.news:
                 screen.show(table.lines(now - started))
@@ -472,19 +587,24 @@ def _main(argv: Sequence[str] | None) -> int:
             screen.log(f'{PROG}: {stop_requested.signal_name} received, stopping')
     finally:
         stop_requested.set()
+        # the data's order: source first, recorder last, each finishing what it was given
         for thread in node_threads:
-            thread.join(timeout=STOP_GRACE_S)
-        stop_children(children)
+            thread.stop()
+        stop_in_order(children, NODES if args.record else ())
         for child in children:
             if not any(p.startswith(child.name + ' ') for p in problems) and \
-                    not child.stopped_cleanly():
+                    not child.stopped_cleanly() and not (child is recorder and child.problems):
                 problems.append(f'{child.name} {child.describe_exit()} while stopping')
-        for node in nodes:
-            node.destroy_node()
+        if recorder is not None and recorder.problems:
+            problems.append('the bag is incomplete: ' + '; '.join(
+                line.removeprefix('record: ') for line in recorder.problems))
+        for thread in node_threads:
+            thread.node.destroy_node()
         rclpy.try_shutdown()
         if own_environment:
             os.environ.pop(PROFILES_VARIABLE, None)
         profiles.close()
+        shutil.rmtree(folder, ignore_errors=True)
         screen.close()
     for line in _report(table, machine, elapsed, problems):
         print(line)

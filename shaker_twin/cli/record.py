@@ -4,39 +4,63 @@
 """``record``: write the twin's topics (or the topics named) to a rosbag2 bag.
 
 Subscribes with ``raw=True`` and writes the serialized bytes as they arrive (rosbag2 metadata
-version 9, mcap by default, sqlite3 on request, optional zstd), stamped with the receive time
-on the node clock. Each topic's type is found on the graph and its publishers' QoS offers are
-recorded; the subscription adapts to them (reliable when every publisher is, else best effort),
-as rosbag2 does. Topics that appear later are picked up. Ctrl-C, SIGTERM or the end of
-``--duration`` closes the bag, so it is complete and valid.
+version 9, mcap by default, sqlite3 on request, optional zstd). Each message is stamped with its
+own receive time, as rosbag2 in Jazzy records it: the middleware's reception stamp of each
+message taken (system time), or the node clock under ``use_sim_time``; the stamps of a topic are
+strictly increasing. Each topic's type is found on the graph and its publishers' QoS offers are
+recorded; the subscription adapts to them as rosbag2 does (reliable when every publisher is,
+else best effort; transient local when every publisher is, so a latched message such as
+``/tf_static``'s is recorded). A type that rosbags' Jazzy store does not know is registered
+from its ``.msg`` definition, found in the ament index or in a ``--msg-dir``; what still cannot
+be recorded is named once, and the rest goes on. Topics that appear later are picked up; once
+every topic asked for is matched, ``record`` says so on one line (``bringup`` waits for it).
+
+Ctrl-C, SIGTERM or the end of ``--duration`` takes what is still queued, then closes the bag, so
+it is complete and valid. What never reached the bag is counted from the publishers' sequence
+numbers (:mod:`shaker_twin.bags.sequence`) and reported per topic at the end, with exit code 1;
+for the twin's own topics, an output topic with fewer messages than the crank topic is reported
+too.
 """
 
 import argparse
 import math
 import os
+from pathlib import Path
+import struct
 import sys
 import time
 from typing import Sequence
 
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.clock import ClockType
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
                                 QosTime)
+from rosbags.typesys import get_types_from_msg
 
-from shaker_twin.bags.writer import BagWriter
-from shaker_twin.cli.common import EXIT_OK, run_command, StopRequest
+from shaker_twin.bags.cdr import is_plain_cdr_le
+from shaker_twin.bags.sequence import SequenceGaps, StampMatcher
+from shaker_twin.bags.writer import BagWriter, TYPESTORE
+from shaker_twin.cli.common import EXIT_CHECK_FAILED, EXIT_OK, run_command, StopRequest
 from shaker_twin.cli.terminal import LiveBlock
 from shaker_twin.nodes.messages import message_class
 from shaker_twin.nodes.qos import CRANK_STREAM, OUTPUT_STREAMS, RECORDER_DEPTH
-from shaker_twin.nodes.queued import take_queued
+from shaker_twin.nodes.queued import take_queued_with_info
+from shaker_twin.nodes.spin import new_executor
 
 PROG = 'record'
 #: The twin's own topics, recorded when none are named.
 TWIN_TOPICS = [CRANK_STREAM, *OUTPUT_STREAMS, 'linkage/markers', '/diagnostics']
-DISCOVERY_PERIOD_S = 0.5
+#: How often the graph is looked at for topics not recorded yet [s].
+DISCOVERY_PERIOD_S = 0.2
+#: The line ``record`` prints once every topic asked for is matched (bringup waits for it).
+READY_LINE = 'recording every topic asked for'
+#: The header stamp of a serialized stamped message (after the encapsulation header).
+_STAMP = struct.Struct('<iI')
+#: Longest the stop spends taking what is still queued [s].
+FINAL_DRAIN_S = 10.0
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -48,6 +72,9 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--duration', type=float, metavar='SECONDS',
                         help='stop after this many seconds (default: until Ctrl-C or SIGTERM)')
     parser.add_argument('--compress', action='store_true', help='zstd per message')
+    parser.add_argument('--msg-dir', action='append', default=[], metavar='DIR',
+                        help='a folder of .msg definitions (PKG/msg/NAME.msg or NAME.msg) for '
+                        'types rosbags does not know; the ament index is searched too')
     return parser
 
 
@@ -65,26 +92,95 @@ def _offer(profile: QoSProfile) -> Qos:
                _time(profile.liveliness_lease_duration), False)
 
 
+def find_definition(msgtype: str, folders: Sequence[str | os.PathLike]) -> str | None:
+    """Return the ``.msg`` text of ``msgtype`` (``pkg/msg/Name``) from ``folders`` or the index."""
+    package, _, name = msgtype.split('/')
+    candidates = [Path(folder) / package / 'msg' / f'{name}.msg' for folder in folders]
+    candidates += [Path(folder) / f'{name}.msg' for folder in folders]
+    try:
+        from ament_index_python.packages import (get_package_share_directory,
+                                                 PackageNotFoundError)
+        try:
+            candidates.append(Path(get_package_share_directory(package)) / 'msg' / f'{name}.msg')
+        except (PackageNotFoundError, ValueError, OSError):
+            pass   # not in the index, or no index at all (AMENT_PREFIX_PATH unset)
+    except ImportError:
+        pass
+    for candidate in candidates:
+        if candidate.is_file():
+            return candidate.read_text(encoding='utf-8')
+    return None
+
+
+def register_type(msgtype: str, folders: Sequence[str | os.PathLike]) -> None:
+    """Make rosbags' store know ``msgtype`` and the types it uses, from ``.msg`` definitions.
+
+    Raises LookupError naming the first type whose definition is found nowhere.
+    """
+    missing, found = [msgtype], {}
+    while missing:
+        name = missing.pop()
+        if name in TYPESTORE.types or name in found:
+            continue
+        text = find_definition(name, folders)
+        if text is None:
+            raise LookupError(f'no .msg definition of {name} in the ament index or a --msg-dir')
+        types = get_types_from_msg(text, name)
+        found.update(types)
+        for _constants, fields in types.values():
+            missing += [used for _field, kind in fields for used in _type_names(kind)]
+    TYPESTORE.register(found)
+
+
+def _type_names(kind) -> list[str]:
+    """Return the message types a field's type description names (nested in arrays too)."""
+    if isinstance(kind, str):
+        return [kind] if '/' in kind else []
+    if isinstance(kind, tuple):
+        return [name for part in kind for name in _type_names(part)]
+    return []
+
+
 class Recorder:
     """Subscribes to the topics as they appear and writes what arrives."""
 
-    def __init__(self, node: Node, writer: BagWriter, topics: list[str]):
+    def __init__(self, node: Node, writer: BagWriter, topics: list[str],
+                 msg_dirs: Sequence[str] = ()):
         self.node = node
         self.writer = writer
+        self.msg_dirs = list(msg_dirs)
+        self._namespace = node.get_namespace().rstrip('/')
         self.wanted = {self._resolve(topic) for topic in topics}
         self.counts: dict[str, int] = {}
+        self.gaps: dict[str, SequenceGaps] = {}
         self.seen: set[str] = set()
+        #: Topics that cannot be recorded, with why (named once, when found).
+        self.refused: dict[str, str] = {}
         self._subscriptions = {}
+        self._last_stamp: dict[str, int] = {}
+        # the twin's outputs against its crank samples, by stamp (when both are recorded)
+        self._crank = self._resolve(CRANK_STREAM)
+        self.matchers = {self._resolve(topic): StampMatcher() for topic in OUTPUT_STREAMS
+                         if self._resolve(topic) in self.wanted} \
+            if self._crank in self.wanted else {}
+        # the middleware's reception stamps are system time: usable unless the node's clock
+        # is another (use_sim_time)
+        self._reception_stamps = node.get_clock().clock_type == ClockType.SYSTEM_TIME and \
+            not node.get_parameter('use_sim_time').value
 
     def _resolve(self, topic: str) -> str:
-        if topic.startswith('/'):
-            return topic
-        namespace = self.node.get_namespace().rstrip('/')
-        return f'{namespace}/{topic}'
+        return topic if topic.startswith('/') else f'{self._namespace}/{topic}'
+
+    def _refuse(self, topic: str, why: str) -> None:
+        self.seen.add(topic)
+        self.refused[topic] = why
+        self.node.get_logger().error(f'cannot record {topic}: {why}')
 
     def discover(self) -> None:
         """Subscribe to every wanted topic that now has a publisher."""
         for topic, types in self.node.get_topic_names_and_types():
+            if topic in self._subscriptions:
+                self.gaps[topic].publishers_seen(self.node.count_publishers(topic))
             if topic not in self.wanted or topic in self.seen:
                 continue
             offers = self.node.get_publishers_info_by_topic(topic)
@@ -93,30 +189,107 @@ class Recorder:
             msgtype = types[0]
             try:
                 subscribed_class = message_class(msgtype)
+                if msgtype not in TYPESTORE.types:
+                    register_type(msgtype, self.msg_dirs)
             except LookupError as error:
-                self.seen.add(topic)
-                self.node.get_logger().error(f'cannot record {topic}: {error.args[0]}')
+                self._refuse(topic, error.args[0])
                 continue
             profiles = [info.qos_profile for info in offers]
             reliable = all(p.reliability == ReliabilityPolicy.RELIABLE for p in profiles)
+            latched = all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in profiles)
             qos = QoSProfile(depth=RECORDER_DEPTH, reliability=ReliabilityPolicy.RELIABLE
-                             if reliable else ReliabilityPolicy.BEST_EFFORT)
-            self.writer.add_topic(topic, msgtype, [_offer(p) for p in profiles])
+                             if reliable else ReliabilityPolicy.BEST_EFFORT,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
+                             else DurabilityPolicy.VOLATILE)
+            try:
+                self.writer.add_topic(topic, msgtype, [_offer(p) for p in profiles])
+            except Exception as error:  # noqa: B902 - rosbags refuses a definition many ways
+                self._refuse(topic, f'rosbags cannot describe {msgtype}: {error}')
+                continue
             self.counts[topic] = 0
+            self.gaps[topic] = SequenceGaps()
+            self.gaps[topic].publishers_seen(len(offers))
             self.seen.add(topic)
             self._subscriptions[topic] = self.node.create_subscription(
                 subscribed_class, topic, lambda data, topic=topic: self._on_message(topic, data),
                 qos, raw=True)
 
     def _on_message(self, topic: str, data: bytes) -> None:
-        clock = self.node.get_clock()
-        for taken in (data, *take_queued(self._subscriptions[topic], 500)):
-            self.writer.write(topic, clock.now().nanoseconds, taken)
-            self.counts[topic] += 1
+        # the executor hands over one message without its info; the rest of the burst is
+        # taken here, each with the middleware's reception stamp and sequence number
+        subscription = self._subscriptions.get(topic)
+        taken = list(take_queued_with_info(subscription, 500)) if subscription is not None else []
+        first_stamp = self.node.get_clock().now().nanoseconds
+        if taken and self._reception_stamps:
+            # it was received before everything taken after it
+            first_stamp = min(first_stamp, taken[0][1]['received_timestamp'] - 1)
+        self._write(topic, first_stamp, data, None)
+        for payload, info in taken:
+            stamp = info['received_timestamp'] if self._reception_stamps else \
+                self.node.get_clock().now().nanoseconds
+            self._write(topic, stamp, payload, info.get('publication_sequence_number'))
+
+    def _write(self, topic: str, stamp: int, payload: bytes, number: int | None) -> None:
+        # strictly increasing per topic, whatever the clocks did
+        stamp = max(stamp, self._last_stamp.get(topic, -1) + 1)
+        self._last_stamp[topic] = stamp
+        self.writer.write(topic, stamp, payload)
+        self.counts[topic] += 1
+        self.gaps[topic].take(number)
+        if self.matchers and is_plain_cdr_le(payload) and len(payload) >= 12 and (
+                topic == self._crank or topic in self.matchers):
+            sample = _STAMP.unpack_from(payload, 4)
+            sample_ns = sample[0] * 1_000_000_000 + sample[1]
+            if topic == self._crank:
+                for matcher in self.matchers.values():
+                    matcher.crank(sample_ns)
+            else:
+                self.matchers[topic].output(sample_ns)
+
+    def drain(self, seconds: float = FINAL_DRAIN_S) -> None:
+        """Take everything still queued on every subscription (bounded by ``seconds``)."""
+        deadline = time.monotonic() + seconds
+        busy = True
+        while busy and time.monotonic() < deadline:
+            busy = False
+            for topic, subscription in list(self._subscriptions.items()):
+                for payload, info in take_queued_with_info(subscription, 1000):
+                    busy = True
+                    stamp = info['received_timestamp'] if self._reception_stamps else \
+                        self.node.get_clock().now().nanoseconds
+                    self._write(topic, stamp, payload, info.get('publication_sequence_number'))
+
+    def matched(self) -> bool:
+        """Tell whether every wanted topic is subscribed and matched to a publisher."""
+        return not self.missing() and all(
+            subscription.get_publisher_count() > 0
+            for subscription in self._subscriptions.values())
 
     def missing(self) -> list[str]:
         """Return the wanted topics not seen yet."""
         return sorted(self.wanted - self.seen)
+
+    def losses(self) -> list[str]:
+        """Return, per topic, what never reached the bag: sequence gaps, unmatched outputs."""
+        lines = [f'{topic}: {gaps.lost} messages never reached the bag (gaps in the '
+                 "publisher's sequence numbers)" for topic, gaps in sorted(self.gaps.items())
+                 if gaps.countable and gaps.lost]
+        for matcher in self.matchers.values():
+            matcher.finish()
+        lines += [f'{topic}: no message for {matcher.missing} crank samples inside its span'
+                  for topic, matcher in self.matchers.items() if matcher.missing]
+        return lines
+
+    def unmatched_at_ends(self) -> list[str]:
+        """Return the output topics that lack messages for crank samples at the ends.
+
+        Before a topic's first message and after its last: the recorder started or stopped
+        while the twin ran, which is not a loss by itself (bringup, which holds the crank and
+        stops in order, counts it as one). Call after :meth:`losses`.
+        """
+        return [f'{topic}: no message for {matcher.at_ends} crank samples before its first or '
+                'after its last' for topic, matcher in self.matchers.items()
+                if matcher.at_ends]
 
     def close(self) -> None:
         """Stop receiving."""
@@ -140,18 +313,22 @@ def _main(argv: Sequence[str] | None) -> int:
     screen = LiveBlock()
     try:
         node = Node('recorder')
-        recorder = Recorder(node, writer, args.topics or TWIN_TOPICS)
-        executor = SingleThreadedExecutor()
+        recorder = Recorder(node, writer, args.topics or TWIN_TOPICS, args.msg_dir)
+        executor = new_executor()
         executor.add_node(node)
         started = time.monotonic()
         next_discovery = next_status = started
+        ready = False
         while not stop.is_set():
             now = time.monotonic()
             if args.duration is not None and now - started >= args.duration:
                 break
-            if now >= next_discovery and recorder.missing():
+            if now >= next_discovery:
                 recorder.discover()
                 next_discovery = now + DISCOVERY_PERIOD_S
+            if not ready and recorder.matched():
+                ready = True
+                screen.log(f'{PROG}: {READY_LINE} ({len(recorder.counts)} topics)')
             if now >= next_status:
                 total = sum(recorder.counts.values())
                 screen.show([f'{PROG}: {args.output}  {now - started:6.1f} s  {total} messages '
@@ -160,6 +337,8 @@ def _main(argv: Sequence[str] | None) -> int:
                                       if recorder.missing() else '')])
                 next_status = now + 1.0
             executor.spin_once(timeout_sec=0.02)
+        recorder.drain()
+        executor.remove_node(node)
         recorder.close()
         node.destroy_node()
     finally:
@@ -171,7 +350,14 @@ def _main(argv: Sequence[str] | None) -> int:
         f'{topic} {count}' for topic, count in sorted(recorder.counts.items())))
     if recorder.missing():
         print(f'{PROG}: never seen: {", ".join(recorder.missing())}')
-    return EXIT_OK
+    for topic, why in sorted(recorder.refused.items()):
+        print(f'{PROG}: not recorded: {topic}: {why}')
+    losses = recorder.losses()
+    for line in losses:
+        print(f'{PROG}: lost: {line}')
+    for line in recorder.unmatched_at_ends():
+        print(f'{PROG}: unmatched at the ends: {line}')
+    return EXIT_CHECK_FAILED if losses else EXIT_OK
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -38,6 +38,9 @@ DRIVE_PARAMETERS: tuple[ParameterSpec, ...] = (
                   minimum=0.0, maximum=MAX_FREQUENCY_HZ),
     ParameterSpec('sweep.duration_s', 0.0, 's', 'run-up sweep: its duration; 0 runs at '
                   'frequency_hz instead', minimum=0.0, maximum=86400.0),
+    ParameterSpec('hold', False, '', 'while true the drive stays at rest and publishes '
+                  'nothing; on release it starts from rest (bringup --record releases it once '
+                  'the recorder hears every topic)', read_only=False),
 )
 
 

@@ -15,6 +15,11 @@ sampled at a fixed rate would give them. A timer at up to :data:`TICK_RATE_HZ` p
 sample that has come due, each stamped with its own grid time, so a late timer delays samples
 but never loses or bunches their stamps; more than :data:`MAX_CATCH_UP_S` behind (a stalled
 process, a jump of ``/clock``), it skips ahead and says how many it skipped.
+
+While ``hold`` is true the drive is at rest and nothing is published; set false (at run time),
+it starts from rest, its first sample stamped at the release. ``bringup --record`` starts it
+held and releases it once the recorder hears every topic, so the bag begins with the first
+crank sample.
 """
 
 import sys
@@ -72,6 +77,9 @@ class CrankDriver(Node):
         return (now_ns - self._origin_ns) * 1e-9
 
     def _tick(self) -> None:
+        if self._values['hold']:
+            self._profile = None   # released, it starts from rest
+            return
         now_ns = self.get_clock().now().nanoseconds
         if now_ns == 0:
             return  # use_sim_time and no /clock yet
@@ -108,7 +116,8 @@ class CrankDriver(Node):
     def _on_parameters_set(self, parameters) -> None:
         changed = {parameter.name for parameter in parameters}
         for parameter in parameters:
-            self._values[parameter.name] = float(parameter.value)
+            self._values[parameter.name] = parameter.value if isinstance(
+                parameter.value, bool) else float(parameter.value)
         if not changed & {'frequency_hz', 'ramp_time_s'} or self._profile is None:
             return
         # the next sample to go out starts the ramp: earlier ones are published already

@@ -18,6 +18,17 @@ from rclpy.subscription import Subscription
 
 def take_queued(subscription: Subscription, limit: int) -> Iterator[object]:
     """Yield up to ``limit`` messages already waiting on ``subscription``, oldest first."""
+    for message, _info in take_queued_with_info(subscription, limit):
+        yield message
+
+
+def take_queued_with_info(subscription: Subscription,
+                          limit: int) -> Iterator[tuple[object, dict]]:
+    """Yield up to ``limit`` (message, message info) already waiting, oldest first.
+
+    The info is rmw's: ``received_timestamp`` and ``source_timestamp`` [ns, system time],
+    ``publication_sequence_number`` (what the recorder counts losses by).
+    """
     handle = subscription.handle
     take = getattr(handle, 'take_message', None)
     if take is None:
@@ -30,4 +41,4 @@ def take_queued(subscription: Subscription, limit: int) -> Iterator[object]:
             return
         if taken is None:
             return
-        yield taken[0]
+        yield taken

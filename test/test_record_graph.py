@@ -1,0 +1,125 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""record as rosbag2 records: per-message receive stamps, latched topics, unknown types."""
+
+import signal
+import sys
+
+import pytest
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosbags.highlevel import AnyReader
+from std_msgs.msg import String
+
+from shaker_twin.cli.record import READY_LINE
+
+pytestmark = [pytest.mark.ros_graph, pytest.mark.usefixtures('ros_context')]
+
+GOALS_MSG = ('# An array of navigation goals\nstd_msgs/Header header\n'
+             'geometry_msgs/PoseStamped[] goals\n')
+
+
+def _record(processes, bag, *arguments):
+    return processes.command('record', sys.executable, '-m', 'shaker_twin.cli.record', '-o',
+                             str(bag), *arguments)
+
+
+def _stamps(bag, topic):
+    with AnyReader([bag]) as reader:
+        connections = [c for c in reader.connections if c.topic == topic]
+        return [stamp for _, stamp, _ in reader.messages(connections=connections)]
+
+
+def test_a_burst_is_recorded_with_strictly_increasing_per_message_stamps(
+        processes, probe, tmp_path):
+    publisher = probe.node.create_publisher(String, '/burst', QoSProfile(
+        depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+    bag = tmp_path / 'burst'
+    _record(processes, bag, '/burst')
+    assert probe.spin_until(lambda: publisher.get_subscription_count() > 0, 20.0)
+    assert processes.wait_for_output('record', READY_LINE, 20.0), processes.output('record')
+    for burst in range(5):
+        for index in range(200):   # 200 at once: the recorder takes them as one burst
+            publisher.publish(String(data=f'{burst}.{index}'))
+        probe.spin_for(0.2)
+    assert probe.spin_until(lambda: publisher.wait_for_all_acked(), 10.0)
+    assert processes.stop('record', signal.SIGINT, timeout=15.0) == 0, processes.output('record')
+    stamps = _stamps(bag, '/burst')
+    assert len(stamps) == 1000
+    assert all(later > earlier for earlier, later in zip(stamps, stamps[1:]))
+    # each its own reception time: a burst is spread, not stamped with one clock reading
+    assert len(set(stamps)) == 1000 and stamps[199] - stamps[0] > 0
+
+
+def test_a_latched_message_published_before_the_recorder_started_is_recorded(
+        processes, probe, tmp_path):
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    publisher = probe.node.create_publisher(String, '/latched', latched)
+    publisher.publish(String(data='static transform, say'))
+    bag = tmp_path / 'latched'
+    _record(processes, bag, '/latched')
+    assert probe.spin_until(lambda: publisher.get_subscription_count() > 0, 20.0)
+    assert processes.wait_for_output('record', READY_LINE, 20.0), processes.output('record')
+    probe.spin_for(0.5)
+    assert processes.stop('record', signal.SIGINT, timeout=15.0) == 0, processes.output('record')
+    with AnyReader([bag]) as reader:
+        messages = [reader.deserialize(data, connection.msgtype)
+                    for connection, _, data in reader.messages()]
+        durability = [profile.durability.name for connection in reader.connections
+                      for profile in connection.ext.offered_qos_profiles]
+    assert [message.data for message in messages] == ['static transform, say']
+    assert durability == ['TRANSIENT_LOCAL']
+
+
+@pytest.mark.parametrize('where', ['--msg-dir', 'ament index', 'nowhere'])
+def test_a_type_rosbags_does_not_know_is_registered_from_its_definition(
+        processes, probe, tmp_path, monkeypatch, where):
+    # nav_msgs/msg/Goals is installed here but is not in rosbags' Jazzy store
+    from nav_msgs.msg import Goals
+    definitions = tmp_path / 'definitions'
+    (definitions / 'share' / 'nav_msgs' / 'msg').mkdir(parents=True)
+    (definitions / 'share' / 'nav_msgs' / 'msg' / 'Goals.msg').write_text(GOALS_MSG)
+    arguments = []
+    if where == '--msg-dir':
+        arguments = ['--msg-dir', str(definitions / 'share')]
+    elif where == 'ament index':
+        index = definitions / 'share' / 'ament_index' / 'resource_index' / 'packages'
+        index.mkdir(parents=True)
+        (index / 'nav_msgs').write_text('')
+        monkeypatch.setenv('AMENT_PREFIX_PATH', str(definitions))
+    goals = probe.node.create_publisher(Goals, '/goals', 10)
+    words = probe.node.create_publisher(String, '/words', 10)
+    bag = tmp_path / 'goals'
+    _record(processes, bag, '/goals', '/words', *arguments)
+    assert probe.spin_until(lambda: words.get_subscription_count() > 0, 20.0), \
+        processes.output('record')
+    probe.spin_for(1.0)
+    message = Goals()
+    message.header.frame_id = 'map'
+    for _ in range(3):
+        goals.publish(message)
+        words.publish(String(data='still recorded'))
+        probe.spin_for(0.1)
+    probe.spin_for(0.5)
+    assert processes.stop('record', signal.SIGINT, timeout=15.0) == 0, processes.output('record')
+    output = processes.output('record')
+    with AnyReader([bag]) as reader:
+        topics = {connection.topic for connection in reader.connections}
+        counts = {c.topic: c.msgcount for c in reader.connections}
+    assert counts['/words'] == 3
+    if where == 'nowhere':
+        assert topics == {'/words'}
+        assert output.count('cannot record /goals: no .msg definition of nav_msgs/msg/Goals') \
+            == 1, output
+        assert 'not recorded: /goals' in output
+    else:
+        assert counts['/goals'] == 3, output
+        from rosbags.typesys import get_types_from_msg, get_typestore, Stores
+        typestore = get_typestore(Stores.ROS2_JAZZY)
+        typestore.register(get_types_from_msg(GOALS_MSG, 'nav_msgs/msg/Goals'))
+        with AnyReader([bag]) as reader:
+            decoded = [typestore.deserialize_cdr(data, connection.msgtype)
+                       for connection, _, data in reader.messages() if
+                       connection.topic == '/goals']
+        assert [goal.header.frame_id for goal in decoded] == ['map'] * 3

@@ -1,0 +1,65 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""What a recorder lost: sequence-number gaps and outputs matched to crank stamps (no graph)."""
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from shaker_twin.bags.sequence import SequenceGaps, StampMatcher
+
+
+@given(st.integers(2, 300), st.sets(st.integers(1, 300)), st.sets(st.integers(1, 300)))
+@settings(max_examples=200, deadline=None)
+def test_gaps_count_exactly_the_numbers_never_taken(sent, dropped, unnumbered):
+    # messages 1..sent, some dropped, some taken without their number (as an executor hands
+    # one to the callback): between the first and last numbered ones every drop is counted
+    gaps = SequenceGaps()
+    taken = [n for n in range(1, sent + 1) if n not in dropped]
+    for number in taken:
+        gaps.take(None if number in unnumbered else number)
+    numbered = [n for n in taken if n not in unnumbered]
+    expected = len([n for n in dropped if numbered and numbered[0] < n < numbered[-1]])
+    assert gaps.lost == expected
+
+
+def test_a_respawned_publisher_starts_a_new_numbering():
+    gaps = SequenceGaps()
+    for number in (1, 2, 3, 5, 1, 2, 4):
+        gaps.take(number)
+    assert gaps.lost == 2        # 4 of the first writer, 3 of the second
+
+
+def test_several_publishers_cannot_be_counted():
+    gaps = SequenceGaps()
+    gaps.publishers_seen(1)
+    assert gaps.countable
+    gaps.publishers_seen(2)
+    assert not gaps.countable
+
+
+@given(st.sets(st.integers(5, 95)),
+       st.lists(st.integers(-3, 3), min_size=100, max_size=100))
+@settings(max_examples=200, deadline=None)
+def test_outputs_are_matched_to_crank_stamps_in_any_order_of_arrival(lost, shifts):
+    # an output reaches the recorder up to three crank samples before or after its crank
+    cranks = [10 * index for index in range(100)]
+    events = [(index, 1, 'crank', stamp) for index, stamp in enumerate(cranks)]
+    events += [(index + shift, 0, 'output', stamp) for index, (stamp, shift) in enumerate(
+        zip(cranks, shifts)) if index not in lost]
+    matcher = StampMatcher(horizon_ns=100)
+    for _, _, kind, stamp in sorted(events):
+        getattr(matcher, kind)(stamp)
+    matcher.finish()
+    assert matcher.missing == len(lost) and matcher.at_ends == 0
+
+
+def test_crank_samples_outside_a_topics_span_are_counted_apart():
+    matcher = StampMatcher(horizon_ns=1000)
+    for stamp in range(0, 100, 10):
+        matcher.crank(stamp)
+        if 30 <= stamp <= 60 and stamp != 50:
+            matcher.output(stamp)
+    matcher.finish()
+    assert matcher.missing == 1        # 50
+    assert matcher.at_ends == 6        # 0, 10, 20 before; 70, 80, 90 after
