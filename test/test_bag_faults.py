@@ -191,4 +191,4 @@ def test_replay_refuses_an_unusable_option(source, capsys, option, value):
     with pytest.raises(SystemExit) as exited:
         replay([str(source), option, value])
     last = capsys.readouterr().err.strip().splitlines()[-1]
-    assert exited.value.code == 2 and last.startswith(f'replay: error: {option} '), last
+    assert exited.value.code == 2 and last.startswith(f'replay: error: argument {option}: '), last

@@ -42,4 +42,4 @@ def test_bad_frequency_is_a_usage_error(capsys):
     with pytest.raises(SystemExit) as caught:
         main(['--frequency', 'nan'])
     assert caught.value.code == 2
-    assert '--frequency must be a positive number' in capsys.readouterr().err
+    assert 'argument --frequency: must be a number above 0' in capsys.readouterr().err

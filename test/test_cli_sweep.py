@@ -71,10 +71,10 @@ def test_unusable_parameters_are_one_line_naming_file_and_key(tmp_path, capsys, 
 
 
 @pytest.mark.parametrize('argv, says', [
-    (['--from', '0'], '--from must be above 0 Hz'),
+    (['--from', '0'], 'argument --from: must be a number above 0'),
     (['--from', '12', '--to', '4'], 'is below --from'),
-    (['--step', '-1'], '--step must be above 0 Hz'),
-    (['--friction', '-0.1'], '--friction must be a number >= 0'),
+    (['--step', '-1'], 'argument --step: must be a number above 0'),
+    (['--friction', '-0.1'], 'argument --friction: must be a number at least 0'),
 ])
 def test_bad_options_are_usage_errors(capsys, argv, says):
     with pytest.raises(SystemExit) as caught:
@@ -84,5 +84,7 @@ def test_bad_options_are_usage_errors(capsys, argv, says):
 
 
 def test_a_plot_file_that_is_no_png_is_refused(capsys, tmp_path):
-    assert main(['--from', '10', '--to', '10', '--plot', str(tmp_path / 'x.pdf')]) == 2
-    assert '--plot writes a PNG' in capsys.readouterr().err
+    with pytest.raises(SystemExit) as caught:   # before any work
+        main(['--from', '10', '--to', '10', '--plot', str(tmp_path / 'x.pdf')])
+    assert caught.value.code == 2
+    assert 'argument --plot: writes a PNG' in capsys.readouterr().err

@@ -300,10 +300,12 @@ def test_the_report_does_not_depend_on_the_window(rig_bag, tmp_path, window):
 
 
 def test_an_unwritable_report_is_one_line_and_exit_2(rig_bag, tmp_path, capsys):
-    assert validate([str(rig_bag), '--report', str(tmp_path / 'no' / 'such' / 'r.json')]) == 2
+    # refused before the bag is read, naming the option
+    with pytest.raises(SystemExit) as caught:
+        validate([str(rig_bag), '--report', str(tmp_path / 'no' / 'such' / 'r.json')])
     err = capsys.readouterr().err
-    assert err.startswith('validate: error: No such file or directory: ')
-    assert 'Traceback' not in err
+    assert caught.value.code == 2 and err.count('\n') == 1
+    assert err.startswith('validate: error: argument --report: ') and 'does not exist' in err
 
 
 def test_a_largest_error_with_nothing_compared_says_so(capsys):

@@ -46,9 +46,9 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.signals import SignalHandlerOptions
 
-from shaker_twin.bags.errors import BagError
 from shaker_twin.cli.common import (EXIT_CHECK_FAILED, EXIT_OK, EXIT_USAGE, run_command,
                                     StopRequest, sweep_model, user_error_line)
+from shaker_twin.cli.options import CommandParser, duration, existing_file, new_path
 from shaker_twin.cli.record import READY_LINE
 from shaker_twin.cli.terminal import LiveBlock
 from shaker_twin.model.dynamics import drive_cycle, EXAMPLE_TRAY_MASSES
@@ -99,15 +99,15 @@ _CHILD_LAUNCHER = ('import sys\n'
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = CommandParser(
         prog=PROG, description='Start the twin (crank_driver, kinematics, monitor) and show '
         "each tray's g-levels live; stop with Ctrl-C, SIGTERM or --duration.")
-    parser.add_argument('--params-file', metavar='FILE',
+    parser.add_argument('--params-file', metavar='FILE', type=existing_file,
                         help="ros__parameters YAML applied over the package's "
                         'config/shaker_twin.yaml')
-    parser.add_argument('--duration', type=float, metavar='SECONDS',
+    parser.add_argument('--duration', type=duration(), metavar='SECONDS',
                         help='stop after this many seconds (default: run until stopped)')
-    parser.add_argument('--record', metavar='DIR',
+    parser.add_argument('--record', metavar='DIR', type=new_path,
                         help="also record the twin's topics to the new bag DIR (see record)")
     parser.add_argument('--single-process', action='store_true',
                         help='run the three nodes in this process, each on its own executor '
@@ -492,12 +492,8 @@ def _main(argv: Sequence[str] | None) -> int:
     if args.respawn and args.single_process:
         _parser().error('--respawn restarts node processes: it does not go with '
                         '--single-process')
-    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
-        _parser().error(f'--duration must be a positive number of seconds, got {args.duration}')
     # check the parameters here, so a bad file is one clear message before anything starts
     machine = sweep_model(args.params_file)
-    if args.record and os.path.exists(args.record):
-        raise BagError(f'{args.record}: exists already; choose a new folder for --record')
     params_files = [str(default_params_file())] + ([args.params_file] if args.params_file
                                                    else [])
     ros_args = ['--ros-args'] + [item for path in params_files

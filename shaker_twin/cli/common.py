@@ -3,8 +3,6 @@
 
 """What every command shares: turning user mistakes into one line and exit code 2."""
 
-import argparse
-import math
 import os
 from pathlib import Path
 import signal
@@ -154,18 +152,3 @@ class StopRequest:
     def wait(self, seconds: float) -> bool:
         """Wait up to ``seconds`` for a stop; return whether one was asked for."""
         return self.event.wait(seconds)
-
-
-def per_tray_option(text: str, count: int, option: str) -> tuple[str, list[float]]:
-    """Parse ``TRAY=X,Y,...`` (``count`` numbers) for ``option``; argparse errors name it."""
-    tray, _, values = text.partition('=')
-    if tray not in TRAYS:
-        raise argparse.ArgumentTypeError(f'{option}: unknown tray {tray!r}; trays are '
-                                         + ', '.join(TRAYS))
-    try:
-        numbers = [float(v) for v in values.split(',')]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'{option}: {values!r} is not a number list') from None
-    if len(numbers) != count or not all(math.isfinite(n) for n in numbers):
-        raise argparse.ArgumentTypeError(f'{option} takes TRAY={",".join(["X"] * count)}')
-    return tray, numbers

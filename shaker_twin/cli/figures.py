@@ -11,6 +11,8 @@ from typing import Sequence
 
 from shaker_twin.cli.common import (EXIT_OK, linkage_from_params_file, resolve_params_file,
                                     run_command)
+from shaker_twin.cli.options import add_params_file, CommandParser, output_file, positive
+from shaker_twin.model.drive import MAX_FREQUENCY_HZ
 from shaker_twin.model.figures import cycle_figures, STANDARD_GRAVITY
 from shaker_twin.model.kinematics import TRAY_HINGES, TRAYS
 from shaker_twin.model.paper import compare_with_paper, PAPER_FREQUENCY_HZ, READING_TOLERANCE
@@ -19,15 +21,14 @@ PROG = 'figures'
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = CommandParser(
         prog=PROG, description="Print the conveyor model's figures for one crank cycle at a "
         "constant frequency; at the paper's 10 Hz, beside the figures the paper reports.")
-    parser.add_argument('--params-file', metavar='FILE',
-                        help="ros__parameters YAML with the geometry (default: the package's "
-                        "config/shaker_twin.yaml, the paper's geometry)")
-    parser.add_argument('--frequency', type=float, default=PAPER_FREQUENCY_HZ, metavar='HZ',
+    add_params_file(parser, "the geometry (the package's is the paper's)")
+    parser.add_argument('--frequency', type=positive(MAX_FREQUENCY_HZ), default=PAPER_FREQUENCY_HZ,
+                        metavar='HZ',
                         help="crank frequency in Hz (default: %(default)s, the paper's)")
-    parser.add_argument('--json', metavar='FILE',
+    parser.add_argument('--json', metavar='FILE', type=output_file,
                         help='also write every figure, SI units, to FILE as JSON')
     return parser
 
@@ -75,8 +76,6 @@ def _summary(figures) -> list[str]:
 
 def _main(argv: Sequence[str] | None) -> int:
     args = _parser().parse_args(argv)
-    if not (math.isfinite(args.frequency) and args.frequency > 0.0):
-        _parser().error(f'--frequency must be a positive number of Hz, got {args.frequency}')
     params_file = resolve_params_file(args.params_file)
     linkage = linkage_from_params_file(params_file)
     figures = cycle_figures(linkage, args.frequency)

@@ -23,7 +23,6 @@ too.
 """
 
 import argparse
-import math
 import os
 from pathlib import Path
 import struct
@@ -44,6 +43,7 @@ from shaker_twin.bags.cdr import is_plain_cdr_le
 from shaker_twin.bags.sequence import SequenceGaps, StampMatcher
 from shaker_twin.bags.writer import BagWriter, TYPESTORE
 from shaker_twin.cli.common import EXIT_CHECK_FAILED, EXIT_OK, run_command, StopRequest
+from shaker_twin.cli.options import CommandParser, duration, existing_folder, new_path
 from shaker_twin.cli.terminal import LiveBlock
 from shaker_twin.nodes.messages import message_class
 from shaker_twin.nodes.qos import CRANK_STREAM, OUTPUT_STREAMS, RECORDER_DEPTH
@@ -64,15 +64,17 @@ FINAL_DRAIN_S = 10.0
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog=PROG, description='Record topics to a rosbag2 bag; '
-                                     "with no topics named, the twin's own.")
+    parser = CommandParser(prog=PROG, description='Record topics to a rosbag2 bag; '
+                           "with no topics named, the twin's own.")
     parser.add_argument('topics', nargs='*', metavar='TOPIC')
-    parser.add_argument('-o', '--output', required=True, metavar='DIR', help='new bag folder')
+    parser.add_argument('-o', '--output', required=True, metavar='DIR', type=new_path,
+                        help='new bag folder')
     parser.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
-    parser.add_argument('--duration', type=float, metavar='SECONDS',
+    parser.add_argument('--duration', type=duration(), metavar='SECONDS',
                         help='stop after this many seconds (default: until Ctrl-C or SIGTERM)')
     parser.add_argument('--compress', action='store_true', help='zstd per message')
     parser.add_argument('--msg-dir', action='append', default=[], metavar='DIR',
+                        type=existing_folder,
                         help='a folder of .msg definitions (PKG/msg/NAME.msg or NAME.msg) for '
                         'types rosbags does not know; the ament index is searched too')
     return parser
@@ -305,8 +307,6 @@ def _size(path) -> int:
 
 def _main(argv: Sequence[str] | None) -> int:
     args = _parser().parse_args(argv)
-    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
-        _parser().error(f'--duration must be a positive number of seconds, got {args.duration}')
     stop = StopRequest()
     writer = BagWriter(args.output, args.storage, args.compress)
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)

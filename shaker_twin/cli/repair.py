@@ -9,23 +9,28 @@ their topics, types and QoS offers, to the new bag NEW. Exit code 0, or 2 when n
 recovered.
 """
 
-import argparse
 import sys
 from typing import Sequence
 
 from shaker_twin.bags.repair import recover
 from shaker_twin.cli.common import EXIT_OK, run_command
+from shaker_twin.cli.options import CommandParser, new_path
 
 PROG = 'repair'
 
 
-def _main(argv: Sequence[str] | None) -> int:
-    parser = argparse.ArgumentParser(prog=PROG, description='Recover a bag whose recorder '
-                                     'died: keep every complete message, write a valid bag.')
+def _parser() -> CommandParser:
+    parser = CommandParser(prog=PROG, description='Recover a bag whose recorder '
+                           'died: keep every complete message, write a valid bag.')
     parser.add_argument('bag', help='the damaged bag folder (or its .mcap / .db3 file)')
-    parser.add_argument('-o', '--output', required=True, metavar='DIR', help='new bag folder')
+    parser.add_argument('-o', '--output', required=True, metavar='DIR', type=new_path,
+                        help='new bag folder')
     parser.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
-    args = parser.parse_args(argv)
+    return parser
+
+
+def _main(argv: Sequence[str] | None) -> int:
+    args = _parser().parse_args(argv)
     kept = recover(args.bag, args.output, args.storage)
     print(f'{PROG}: kept {sum(kept.values())} messages in {args.output}: '
           + ', '.join(f'{topic} {count}' for topic, count in sorted(kept.items())))

@@ -13,7 +13,6 @@ terminal. Ctrl-C or SIGTERM stops at once, exit code 0.
 """
 
 import argparse
-import math
 import sys
 import time
 from typing import Sequence
@@ -28,6 +27,7 @@ from rosgraph_msgs.msg import Clock
 from shaker_twin.bags.errors import BagError
 from shaker_twin.bags.reader import Bag
 from shaker_twin.cli.common import EXIT_OK, run_command, StopRequest
+from shaker_twin.cli.options import CommandParser, non_negative, positive
 from shaker_twin.cli.terminal import LiveBlock, progress_bar
 from shaker_twin.nodes.messages import message_class
 
@@ -35,18 +35,21 @@ PROG = 'replay'
 CLOCK_PERIOD_NS = 1_000_000
 #: How long replay waits, by default, before the first message, for discovery [s].
 DISCOVERY_DELAY_S = 0.5
+#: Fastest playback asked for: a thousand times the recorded speed.
+MAX_RATE = 1000.0
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog=PROG, description='Play a bag back onto its topics '
-                                     'with its timing.')
+    parser = CommandParser(prog=PROG, description='Play a bag back onto its topics '
+                           'with its timing.')
     parser.add_argument('bag')
-    parser.add_argument('--rate', type=float, default=1.0, metavar='FACTOR',
+    parser.add_argument('--rate', type=positive(MAX_RATE), default=1.0, metavar='FACTOR',
                         help='playback speed (2: twice as fast)')
     parser.add_argument('--clock', action='store_true', help='publish /clock with bag time')
     parser.add_argument('--loop', action='store_true', help='start again at the end')
     parser.add_argument('--topics', nargs='+', metavar='TOPIC', help='only these topics')
-    parser.add_argument('--delay', type=float, default=DISCOVERY_DELAY_S, metavar='SECONDS',
+    parser.add_argument('--delay', type=non_negative(3600.0), default=DISCOVERY_DELAY_S,
+                        metavar='SECONDS',
                         help='wait this long before playing, for subscribers to discover the '
                         f'publishers (default {DISCOVERY_DELAY_S:g}; more on a busy machine)')
     return parser
@@ -66,10 +69,6 @@ def _qos(connection) -> QoSProfile:
 
 def _main(argv: Sequence[str] | None) -> int:
     args = _parser().parse_args(argv)
-    if not (math.isfinite(args.rate) and args.rate > 0):
-        _parser().error(f'--rate must be a positive factor, got {args.rate}')
-    if not (math.isfinite(args.delay) and args.delay >= 0):
-        _parser().error(f'--delay must be a number of seconds, 0 or more, got {args.delay}')
     reader = Bag(args.bag)
     connections = [c for c in reader.connections if not args.topics or c.topic in args.topics]
     if not connections:

@@ -23,7 +23,10 @@ import numpy as np
 
 from shaker_twin.bags.cdr import crank_state_bytes, FrameEncoder, imu_bytes
 from shaker_twin.bags.writer import BagWriter
-from shaker_twin.cli.common import drive_from_params_file, EXIT_OK, per_tray_option, run_command
+from shaker_twin.cli.common import drive_from_params_file, EXIT_OK, run_command
+from shaker_twin.cli.options import (add_params_file, CommandParser, new_path, non_negative,
+                                     number, per_tray, positive, warn)
+from shaker_twin.model.drive import MAX_FREQUENCY_HZ
 from shaker_twin.model.dynamics import DriveModel
 from shaker_twin.model.figures import STANDARD_GRAVITY
 from shaker_twin.model.geometry import TRAYS
@@ -31,29 +34,35 @@ from shaker_twin.model.validation import crank_samples, quaternion_matrices, rpy
 
 PROG = 'rig_sim'
 START_NS = 1_765_000_000 * 1_000_000_000
+#: Most samples per topic in one bag (an hour at 1 kHz).
+MAX_SAMPLES = 3_600_000
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split('\n')[2])
-    parser.add_argument('-o', '--output', required=True, metavar='DIR', help='new bag folder')
+    parser = CommandParser(prog=PROG, description=__doc__.split('\n')[2])
+    parser.add_argument('-o', '--output', required=True, metavar='DIR', type=new_path,
+                        help='new bag folder')
     parser.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
-    parser.add_argument('--duration', type=float, default=10.0, metavar='SECONDS')
-    parser.add_argument('--frequency', type=float, default=10.0, metavar='HZ')
-    parser.add_argument('--rate', type=float, default=1000.0, metavar='HZ',
+    parser.add_argument('--duration', type=positive(MAX_SAMPLES / 1000.0), default=10.0,
+                        metavar='SECONDS')
+    parser.add_argument('--frequency', type=positive(MAX_FREQUENCY_HZ), default=10.0,
+                        metavar='HZ')
+    parser.add_argument('--rate', type=positive(20000.0), default=1000.0, metavar='HZ',
                         help='encoder and accelerometer sample rate')
-    parser.add_argument('--counts', type=int, default=4096, help='encoder counts per turn')
-    parser.add_argument('--jitter-us', type=float, default=50.0,
+    parser.add_argument('--counts', type=number(2, 2 ** 31, integer=True), default=4096,
+                        help='encoder counts per turn')
+    parser.add_argument('--jitter-us', type=non_negative(1e6), default=50.0,
                         help='RMS jitter of the sample times')
-    parser.add_argument('--noise', type=float, default=0.05, metavar='MPS2',
+    parser.add_argument('--noise', type=non_negative(1000.0), default=0.05, metavar='MPS2',
                         help='accelerometer white noise, RMS per axis')
     parser.add_argument('--amplitude-error', action='append', default=[], metavar='TRAY=E',
-                        type=lambda t: per_tray_option(t, 1, '--amplitude-error'),
+                        type=per_tray(1, '--amplitude-error', 10.0),
                         help='measured = (1 + E) x model for that tray')
     parser.add_argument('--lag-ms', action='append', default=[], metavar='TRAY=MS',
-                        type=lambda t: per_tray_option(t, 1, '--lag-ms'),
+                        type=per_tray(1, '--lag-ms', 1000.0),
                         help='measurement lags the model by MS for that tray')
     parser.add_argument('--mounting', action='append', default=[], metavar='TRAY=R,P,Y',
-                        type=lambda t: per_tray_option(t, 3, '--mounting'),
+                        type=per_tray(3, '--mounting', 100.0),
                         help='sensor frame rotation in machine_frame, radians')
     parser.add_argument('--unknown-orientation', action='store_true',
                         help='mark the Imu orientation unknown (validate then needs --mounting)')
@@ -62,17 +71,24 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--twin-only', action='store_true',
                         help='write the crank and the twin outputs only, no accelerometers '
                         '(a bag as record makes of the twin)')
-    parser.add_argument('--params-file', metavar='FILE', help='geometry and masses (default: the '
-                        "package's config/shaker_twin.yaml)")
-    parser.add_argument('--seed', type=int, default=0)
+    add_params_file(parser, 'geometry and masses')
+    parser.add_argument('--seed', type=number(0, 2 ** 32 - 1, integer=True), default=0)
     return parser
 
 
 def _main(argv: Sequence[str] | None) -> int:
-    args = _parser().parse_args(argv)
-    for name in ('duration', 'frequency', 'rate'):
-        if not (math.isfinite(getattr(args, name)) and getattr(args, name) > 0):
-            _parser().error(f'--{name} must be a positive number')
+    parser = _parser()
+    args = parser.parse_args(argv)
+    if args.duration * args.rate > MAX_SAMPLES:
+        parser.error(f'--duration {args.duration:g} s at --rate {args.rate:g} Hz is more than '
+                     f'{MAX_SAMPLES:,} samples; make a shorter bag')
+    if args.duration * args.rate < 2:
+        parser.error(f'--duration {args.duration:g} s at --rate {args.rate:g} Hz gives fewer '
+                     'than 2 samples')
+    if args.jitter_us * 1e-6 > 1.0 / args.rate:
+        warn(PROG, f'--jitter-us {args.jitter_us:g} is larger than the sample period '
+             f'({1e6 / args.rate:g} us): samples will often come out of order, and be put '
+             'back in order')
     drive = drive_from_params_file(args.params_file)
     linkage = drive.linkage
     rng = np.random.default_rng(args.seed)

@@ -12,14 +12,16 @@ recommended window is the widest run of frequencies where everything is OK. The 
 
 import argparse
 import json
-import math
 import sys
 import time
 from typing import Sequence
 
-from shaker_twin.cli.common import (CommandError, EXIT_OK, resolve_params_file, run_command,
+from shaker_twin.cli.common import (EXIT_OK, resolve_params_file, run_command,
                                     sweep_model)
+from shaker_twin.cli.options import (add_params_file, CommandParser, non_negative, output_figure,
+                                     output_file, positive)
 from shaker_twin.model.conveying import BEYOND_ONE_HOP, REST, SLIDING, THROWING
+from shaker_twin.model.drive import MAX_FREQUENCY_HZ
 from shaker_twin.model.geometry import TRAYS
 from shaker_twin.model.limits import LEVEL_NAMES
 from shaker_twin.model.sweep import frequency_grid, sweep
@@ -29,22 +31,24 @@ REGIME_CODES = {REST: 'R', SLIDING: 'S', THROWING: 'T', BEYOND_ONE_HOP: 'B'}
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = CommandParser(
         prog=PROG, description='Sweep the crank frequency: g-levels, throw number, regime and '
         "conveying speed per tray, the drive's torque and power, the monitor's verdict, and "
         'the recommended window of frequencies.')
-    parser.add_argument('--from', dest='start', type=float, default=4.0, metavar='HZ',
+    parser.add_argument('--from', dest='start', type=positive(MAX_FREQUENCY_HZ), default=4.0,
+                        metavar='HZ',
                         help='lowest crank frequency (default: %(default)s)')
-    parser.add_argument('--to', dest='stop', type=float, default=20.0, metavar='HZ',
+    parser.add_argument('--to', dest='stop', type=positive(MAX_FREQUENCY_HZ), default=20.0,
+                        metavar='HZ',
                         help='highest crank frequency (default: %(default)s)')
-    parser.add_argument('--step', type=float, default=0.25, metavar='HZ',
+    parser.add_argument('--step', type=positive(MAX_FREQUENCY_HZ), default=0.25, metavar='HZ',
                         help='frequency step (default: %(default)s)')
-    parser.add_argument('--plot', metavar='FILE.png', help='write the sweep as a PNG figure')
-    parser.add_argument('--json', metavar='FILE', help='write every figure, SI units, as JSON')
-    parser.add_argument('--params-file', metavar='FILE',
-                        help='ros__parameters YAML: geometry, decks, masses, friction and the '
-                        "monitor's bands (default: the package's config/shaker_twin.yaml)")
-    parser.add_argument('--friction', type=float, metavar='MU',
+    parser.add_argument('--plot', metavar='FILE.png', type=output_figure,
+                        help='write the sweep as a PNG figure')
+    parser.add_argument('--json', metavar='FILE', type=output_file,
+                        help='write every figure, SI units, as JSON')
+    add_params_file(parser, "geometry, decks, masses, friction and the monitor's bands")
+    parser.add_argument('--friction', type=non_negative(1e3), metavar='MU',
                         help='friction coefficient of the material (default: conveying.friction '
                         'from the parameters file)')
     return parser
@@ -78,11 +82,6 @@ def _main(argv: Sequence[str] | None) -> int:
         frequencies = frequency_grid(args.start, args.stop, args.step)
     except ValueError as error:
         _parser().error(str(error))
-    if args.friction is not None and not (math.isfinite(args.friction) and args.friction >= 0):
-        _parser().error(f'--friction must be a number >= 0, got {args.friction}')
-    if args.plot and not args.plot.lower().endswith('.png'):
-        # before the work, so a mistyped name costs nothing
-        raise CommandError(f'--plot writes a PNG: name the file *.png, got {args.plot}')
     started = time.perf_counter()
     model = sweep_model(args.params_file, args.friction)
     result = sweep(model, frequencies)

@@ -31,7 +31,9 @@ from typing import Sequence
 from shaker_twin.bags.errors import BagError
 from shaker_twin.bags.reader import Bag
 from shaker_twin.cli.common import (drive_from_params_file, EXIT_CHECK_FAILED, EXIT_OK,
-                                    per_tray_option, run_command)
+                                    run_command)
+from shaker_twin.cli.options import (add_params_file, CommandParser, non_negative, number,
+                                     output_file, output_folder, per_tray)
 from shaker_twin.cli.terminal import LiveBlock, progress_bar
 from shaker_twin.model.geometry import TRAYS
 from shaker_twin.model.validation import orientation_unknown, rpy_quaternion, Validation
@@ -42,32 +44,34 @@ DRIVE_TOPICS = ['drive/crank_wrench', 'drive/frame_wrench']
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog=PROG, description='Compare a bag with the model: the '
-                                     "twin's recorded outputs, and a rig's accelerometers.")
+    parser = CommandParser(prog=PROG, description='Compare a bag with the model: the '
+                           "twin's recorded outputs, and a rig's accelerometers.")
     parser.add_argument('bag', help='rosbag2 folder (mcap or sqlite3)')
-    parser.add_argument('--report', metavar='FILE.json', help='write the report as JSON')
-    parser.add_argument('--plots', metavar='DIR', help="write PNG figures like the paper's "
-                        'Figs. 3-4, and model-against-measured overlays, into DIR')
-    parser.add_argument('--params-file', metavar='FILE',
-                        help="geometry and masses (default: the package's "
-                        'config/shaker_twin.yaml)')
+    parser.add_argument('--report', metavar='FILE.json', type=output_file,
+                        help='write the report as JSON')
+    parser.add_argument('--plots', metavar='DIR', type=output_folder,
+                        help="write PNG figures like the paper's Figs. 3-4, and "
+                        'model-against-measured overlays, into DIR')
+    add_params_file(parser, 'geometry and masses')
     parser.add_argument('--namespace', default='/', help="the topics' namespace in the bag")
     parser.add_argument('--mounting', action='append', default=[], metavar='TRAY=R,P,Y',
-                        type=lambda t: per_tray_option(t, 3, '--mounting'),
+                        type=per_tray(3, '--mounting', 100.0),
                         help='accelerometer mounting (roll, pitch, yaw in machine_frame, rad) '
                         'where the Imu messages mark their orientation unknown')
-    parser.add_argument('--window-s', type=float, default=10.0, metavar='SECONDS',
+    parser.add_argument('--window-s', type=number(1e-3, 1e6), default=10.0, metavar='SECONDS',
                         help='bag time read at once; memory is bounded by it, not by the bag')
     limits = parser.add_argument_group('pass/fail thresholds')
-    limits.add_argument('--max-position-error', type=float, default=1e-9, metavar='M')
-    limits.add_argument('--max-acceleration-error', type=float, default=1e-6, metavar='MPS2')
-    limits.add_argument('--max-amplitude-error', type=float, default=0.05, metavar='FRACTION',
-                        help='largest |measured/model - 1| (default 0.05)')
-    limits.add_argument('--max-phase-lag-ms', type=float, default=2.0, metavar='MS')
-    limits.add_argument('--max-rms-error', type=float, default=1.0, metavar='MPS2')
-    limits.add_argument('--max-torque-error', type=float, default=1e-6, metavar='NM',
+    threshold = non_negative()
+    limits.add_argument('--max-position-error', type=threshold, default=1e-9, metavar='M')
+    limits.add_argument('--max-acceleration-error', type=threshold, default=1e-6,
+                        metavar='MPS2')
+    limits.add_argument('--max-amplitude-error', type=threshold, default=0.05,
+                        metavar='FRACTION', help='largest |measured/model - 1| (default 0.05)')
+    limits.add_argument('--max-phase-lag-ms', type=threshold, default=2.0, metavar='MS')
+    limits.add_argument('--max-rms-error', type=threshold, default=1.0, metavar='MPS2')
+    limits.add_argument('--max-torque-error', type=threshold, default=1e-6, metavar='NM',
                         help='recorded crank torque and frame moment against the model')
-    limits.add_argument('--max-force-error', type=float, default=1e-6, metavar='N',
+    limits.add_argument('--max-force-error', type=threshold, default=1e-6, metavar='N',
                         help='recorded frame force against the model')
     return parser
 
