@@ -192,3 +192,49 @@ def test_replay_refuses_an_unusable_option(source, capsys, option, value):
         replay([str(source), option, value])
     last = capsys.readouterr().err.strip().splitlines()[-1]
     assert exited.value.code == 2 and last.startswith(f'replay: error: argument {option}: '), last
+
+
+def _as_an_older_recorder_wrote_it(source, tmp_path):
+    """Copy ``source`` with rosbag2 metadata version 4 whose QoS text differs from the storage's.
+
+    rosbag2's own test bags (rosbag2_py/test/resources/*/talker) are like this: their
+    metadata.yaml records the offers with zero deadlines and lease durations, their storage with
+    the infinite ones; rosbags then matches no storage topic to a metadata topic and yields
+    nothing, while the storage holds every message.
+    """
+    target = tmp_path / 'older'
+    shutil.copytree(source, target)
+    path = target / 'metadata.yaml'
+    metadata = yaml.safe_load(path.read_text())
+    info = metadata['rosbag2_bagfile_information']
+    info['version'] = 4
+    for topic in info['topics_with_message_count']:
+        topic['topic_metadata']['offered_qos_profiles'] = (
+            '- history: 3\n  depth: 0\n  reliability: 1\n  durability: 2\n  deadline:\n'
+            '    sec: 0\n    nsec: 0\n  lifespan:\n    sec: 0\n    nsec: 0\n  liveliness: 1\n'
+            '  liveliness_lease_duration:\n    sec: 0\n    nsec: 0\n'
+            '  avoid_ros_namespace_conventions: false')
+        for key in ('type_description_hash',):
+            topic['topic_metadata'].pop(key, None)
+    path.write_text(yaml.safe_dump(metadata))
+    return target
+
+
+def test_bags_that_rosbags_cannot_iterate_are_read_from_their_storage(
+        source, tmp_path, capsys):
+    from shaker_twin.bags.reader import Bag
+    older = _as_an_older_recorder_wrote_it(source, tmp_path)
+    with AnyReader([older]) as reader:   # the condition this reading is for
+        assert sum(c.msgcount for c in reader.connections) > 0
+        assert next(iter(reader.messages()), None) is None
+    expected = sorted(_messages(source))
+    with Bag(older) as bag:
+        assert bag.storage_files
+        got = sorted((c.topic, t, bytes(d)) for c, t, d in bag.raw_messages(bag.connections))
+    assert got == expected
+    report, original = tmp_path / 'older.json', tmp_path / 'original.json'
+    assert validate([str(older), '--report', str(report)]) == \
+        validate([str(source), '--report', str(original)])
+    assert yaml.safe_load(report.read_text())['trays'] == \
+        yaml.safe_load(original.read_text())['trays']
+    assert _run(replay, 'replay', [older, *FAST_REPLAY], capsys)[0] == 0

@@ -8,6 +8,13 @@ Topics are found by their name relative to a namespace (``crank/joint_state`` ma
 fixed-layout types decode in bulk (:mod:`shaker_twin.bags.cdr`); a payload those layouts do not
 read (big-endian CDR, say, from a recorder on another machine) is decoded by rosbags instead
 (:func:`rosbags_fallback`), and one rosbags cannot read either is refused with its reason.
+
+Some bags of other recorders rosbags opens but cannot iterate: rosbag2's own test bags
+(metadata version 4, ``rosbag2_py/test/resources/*/talker``) list 20 messages, which the mcap
+library and sqlite3 read, while rosbags 0.11.9 yields none. Where rosbags yields nothing from a
+bag whose metadata lists messages, its storage files are read directly
+(:func:`shaker_twin.bags.repair.storage_records`, as ``repair`` reads them); the counts are
+checked against metadata.yaml either way.
 """
 
 import math
@@ -19,6 +26,7 @@ from rosbags.typesys import get_typestore, Stores
 
 from shaker_twin.bags.cdr import CRANK_JOINT, decode_fixed, decode_joint_states, LAYOUTS
 from shaker_twin.bags.errors import BagError
+from shaker_twin.bags.repair import storage_records
 
 JOINT_STATE = 'sensor_msgs/msg/JointState'
 DECODABLE = (*LAYOUTS, JOINT_STATE)
@@ -77,7 +85,8 @@ class Bag:
                                'messages')
             raise BagError(f'{self.path}: not a rosbag2 bag (no metadata.yaml)')
         try:
-            self._reader = AnyReader([self.path])
+            # a bag without type definitions (older sqlite3 bags) is read with Jazzy's types
+            self._reader = AnyReader([self.path], default_typestore=_TYPESTORE)
             self._reader.open()
         except Exception as error:  # noqa: B902 - rosbags raises many types for a bad bag
             raise BagError(f'{self.path}: not a readable rosbag2 bag: {error}') from None
@@ -90,6 +99,17 @@ class Bag:
         if not sum(counts.values()):
             self._reader.close()
             raise BagError(f'{self.path}: the bag holds no messages')
+        #: The storage files, read directly where rosbags yields nothing (see the module).
+        self.storage_files: list[Path] = []
+        if self._rosbags_yields_nothing():
+            folder = self.path if self.path.is_dir() else self.path.parent
+            self.storage_files = sorted(folder.glob('*.mcap')) + sorted(folder.glob('*.db3'))
+
+    def _rosbags_yields_nothing(self) -> bool:
+        try:
+            return next(iter(self._reader.messages()), None) is None
+        except Exception:  # noqa: B902 - a damaged bag is refused when it is read
+            return False
 
     def close(self) -> None:
         """Close the bag's files."""
@@ -126,7 +146,7 @@ class Bag:
         """
         seen = {id(connection): 0 for connection in connections}
         try:
-            for connection, timestamp, data in self._reader.messages(connections=connections):
+            for connection, timestamp, data in self._messages(connections):
                 seen[id(connection)] = seen.get(id(connection), 0) + 1
                 yield connection, timestamp, data
         except Exception as error:  # noqa: B902 - a corrupt chunk surfaces as many types
@@ -136,6 +156,17 @@ class Bag:
                 raise BagError(f'{self.path}: metadata.yaml says {connection.msgcount} messages '
                                f'on {connection.topic}, the storage holds '
                                f'{seen[id(connection)]}: the bag is inconsistent')
+
+    def _messages(self, connections):
+        """Yield (connection, receive time, bytes): by rosbags, or from the storage files."""
+        if not self.storage_files:
+            yield from self._reader.messages(connections=connections)
+            return
+        by_topic = {connection.topic: connection for connection in connections}
+        for path in self.storage_files:
+            for topic, _msgtype, _offers, timestamp, data in storage_records(path):
+                if topic in by_topic:
+                    yield by_topic[topic], timestamp, data
 
     def topic(self, relative: str) -> str | None:
         """Return the bag's full name of topic ``relative`` under the namespace, or None."""

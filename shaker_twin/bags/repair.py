@@ -27,7 +27,7 @@ def _offers(text: str):
         return None
 
 
-def _mcap_records(path: Path):
+def mcap_records(path: Path):
     """Yield (topic, msgtype, offers, log_time, data); stop quietly at a truncation."""
     schemas, channels = {}, {}
     with open(path, 'rb') as stream:
@@ -69,7 +69,7 @@ def _sqlite_rows(connection, low: int, high: int):
     yield from rows
 
 
-def _sqlite_records(path: Path):
+def sqlite_records(path: Path):
     """Yield (topic, msgtype, offers, timestamp, data) from a rosbag2 sqlite3 database.
 
     Rows come in the order they were written (the recorder's receive order), range by range
@@ -92,6 +92,11 @@ def _sqlite_records(path: Path):
             yield name, msgtype, offers, timestamp, data
 
 
+def storage_records(path: Path):
+    """Yield (topic, msgtype, offers, timestamp, data) of one .mcap or .db3 file, as stored."""
+    return mcap_records(path) if path.suffix == '.mcap' else sqlite_records(path)
+
+
 def recover(bag: str | Path, output: str | Path, storage: str = 'mcap') -> dict[str, int]:
     """Write every complete message of the damaged ``bag`` to the new bag ``output``.
 
@@ -104,8 +109,7 @@ def recover(bag: str | Path, output: str | Path, storage: str = 'mcap') -> dict[
     kept: dict[str, int] = {}
     with BagWriter(output, storage) as writer:
         for path in files:
-            source = _mcap_records(path) if path.suffix == '.mcap' else _sqlite_records(path)
-            for topic, msgtype, offers, timestamp, data in source:
+            for topic, msgtype, offers, timestamp, data in storage_records(path):
                 if msgtype is None:
                     continue
                 if topic not in kept:

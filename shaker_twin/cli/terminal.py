@@ -4,20 +4,26 @@
 """A live block of lines at the bottom of a terminal, with log lines scrolling above it.
 
 On a terminal the block is redrawn in place; elsewhere (a pipe, a file, CI) each update is
-printed once as plain lines, so logs stay readable.
+printed once as plain lines, so logs stay readable. On a terminal each line of the block is
+clipped to the terminal's width: a line that wrapped would take two rows, and the redraw, which
+moves up one row per line, would then overwrite the wrong rows.
 """
 
+import shutil
 import sys
 import threading
-from typing import TextIO
+from typing import Callable, TextIO
 
 
 class LiveBlock:
     """Thread-safe: any thread may :meth:`log` a line or :meth:`show` a new block."""
 
-    def __init__(self, stream: TextIO = sys.stdout, interactive: bool | None = None):
+    def __init__(self, stream: TextIO = sys.stdout, interactive: bool | None = None,
+                 width: Callable[[], int] | None = None):
         self._stream = stream
         self._interactive = stream.isatty() if interactive is None else interactive
+        #: The terminal's width now, in columns (asked at every draw: the window may change).
+        self._width = width or (lambda: shutil.get_terminal_size().columns)
         self._lock = threading.Lock()
         self._block: list[str] = []
         self._drawn = 0
@@ -30,8 +36,13 @@ class LiveBlock:
 
     def _draw(self) -> None:
         if self._block:
-            self._stream.write('\n'.join(self._block) + '\n')
-            self._drawn = len(self._block) if self._interactive else 0
+            lines = self._block
+            if self._interactive:
+                # one column short: some terminals wrap a line that fills the last column
+                columns = max(1, self._width() - 1)
+                lines = [line[:columns] for line in lines]
+            self._stream.write('\n'.join(lines) + '\n')
+            self._drawn = len(lines) if self._interactive else 0
 
     def log(self, line: str) -> None:
         """Print ``line`` above the block."""
