@@ -26,7 +26,7 @@ CONSOLE_SCRIPTS = [
 
 setup(
     name=PACKAGE,
-    version='0.3.0',
+    version='0.4.0',
     packages=find_packages(exclude=['test', 'test.*', 'benchmarks']),
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),

@@ -73,3 +73,12 @@ def test_band_table_is_the_default_bands():
         row = (f'| {tray} | {h["warn_max"]} / {h["error_max"]} | {v["warn_max"]} / '
                f'{v["error_max"]} | {"-" if throw is None else throw} |')
         assert row in README, row
+
+
+def test_the_version_is_the_same_in_setup_py_package_xml_the_package_and_the_changelog():
+    import xml.etree.ElementTree as ElementTree
+    import shaker_twin
+    in_setup = re.search(r"version='([^']+)'", (ROOT / 'setup.py').read_text()).group(1)
+    in_xml = ElementTree.parse(ROOT / 'package.xml').getroot().findtext('version')
+    latest = re.findall(r'^- (\d+\.\d+\.\d+):', README, flags=re.MULTILINE)[-1]
+    assert in_setup == in_xml == shaker_twin.__version__ == latest
