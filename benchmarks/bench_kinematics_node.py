@@ -18,16 +18,19 @@ Run from the repository's top:
 import argparse
 import math
 import os
+from pathlib import Path
 import random
 import struct
 import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
 import psutil
 
 from benchmarks.report import benchmark_parser, publish
+from shaker_twin.nodes.qos import fast_dds_profiles
 
 RATES_HZ = tuple(int(rate) for rate in os.environ.get(
     'SHAKER_BENCH_RATES', '1000,2000,4000,8000').split(','))
@@ -135,6 +138,10 @@ def _measure(command: list[str], rate: int, seconds: float) -> dict:
                                                 qos, raw=True)
     executor = SingleThreadedExecutor()
     executor.add_node(listener)
+    # the feeder starts once the node under test is up and heard here (bounded)
+    deadline = time.monotonic() + 30.0
+    while subscription.get_publisher_count() < 1 and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
     feeder = subprocess.Popen([sys.executable, '-m', 'benchmarks.bench_kinematics_node',
                                '--feed', str(rate), '--seconds', str(seconds)],
                               stdout=subprocess.PIPE, text=True, start_new_session=True)
@@ -175,6 +182,10 @@ def run(seconds: float) -> list[str]:
     import rclpy
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 101)))
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    # every process of the harness with the discovery settings bringup gives the twin's
+    profiles = Path(tempfile.mkdtemp()) / 'participant.xml'
+    profiles.write_text(fast_dds_profiles([], preallocate=False))
+    os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(profiles)
     rclpy.init()
     subjects = {
         'kinematics': [sys.executable, '-m', 'shaker_twin.nodes.kinematics'],

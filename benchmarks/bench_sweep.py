@@ -17,8 +17,8 @@ import tempfile
 import time
 
 from benchmarks.report import benchmark_parser, best_of, publish
-from shaker_twin.cli.common import sweep_model
 from shaker_twin.model.sweep import frequency_grid, operating_point, sweep
+from shaker_twin.parameters.machine import sweep_model
 
 SECTION = 'sweep'
 GOAL_S = 2.0

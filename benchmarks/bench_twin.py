@@ -29,6 +29,7 @@ import time
 import psutil
 
 from benchmarks.report import benchmark_parser, publish
+from shaker_twin.nodes.qos import fast_dds_profiles
 
 SECTION = 'twin'
 GOAL_RATIO = 1.5
@@ -133,6 +134,12 @@ def run(seconds: float) -> list[str]:
     """Measure both twins, without and with a recorder; return the section, as lines."""
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 101)))
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    folder = Path(tempfile.mkdtemp(prefix='bench_twin-'))
+    # every process with the discovery settings bringup gives the twin's (no preallocation:
+    # the floor twin's processes have other endpoints than the roles name)
+    profiles = folder / 'participant.xml'
+    profiles.write_text(fast_dds_profiles([], preallocate=False))
+    os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(profiles)
     me = 'benchmarks.bench_twin'
     twins = {
         'twin': {'crank_driver': _command('shaker_twin.nodes.crank_driver'),
@@ -142,7 +149,6 @@ def run(seconds: float) -> list[str]:
                        'kinematics': _command('benchmarks.bench_kinematics_node', '--floor'),
                        'monitor': _command(me, '--floor-monitor')},
     }
-    folder = Path(tempfile.mkdtemp(prefix='bench_twin-'))
     results = {}
     try:
         for recorded in (False, True):

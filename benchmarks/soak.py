@@ -29,8 +29,8 @@ import numpy as np
 import psutil
 
 from benchmarks.report import benchmark_parser, publish
+from shaker_twin import topics
 from shaker_twin.bags.reader import Bag
-from shaker_twin.nodes.qos import OUTPUT_STREAMS
 
 SECTION = 'soak'
 #: the run with bringup --no-preallocate
@@ -92,15 +92,15 @@ def run(minutes: float, preallocate: bool) -> list[str]:
             code = process.wait(timeout=60.0)
         elapsed = time.monotonic() - started
         with Bag(bag) as recorded:
-            arrays = recorded.read(['crank/joint_state', *OUTPUT_STREAMS])
+            arrays = recorded.read([topics.CRANK, *topics.OUTPUTS])
             size = sum(f.stat().st_size for f in bag.iterdir())
     crank = np.sort(arrays['crank/joint_state']['stamps'])
     gaps = int(np.sum(np.diff(crank) != 1_000_000))
-    first_complete = max(arrays[topic]['stamps'].min() for topic in OUTPUT_STREAMS)
-    last_complete = min(arrays[topic]['stamps'].max() for topic in OUTPUT_STREAMS)
+    first_complete = max(arrays[topic]['stamps'].min() for topic in topics.OUTPUTS)
+    last_complete = min(arrays[topic]['stamps'].max() for topic in topics.OUTPUTS)
     covered = crank[(crank >= first_complete) & (crank <= last_complete)]
     missing = {topic: int(len(np.setdiff1d(covered, arrays[topic]['stamps'])))
-               for topic in OUTPUT_STREAMS}
+               for topic in topics.OUTPUTS}
     lost = sum(missing.values())
     histories = ("allocated at their depths when created (bringup's default)" if preallocate
                  else 'grown by Fast DDS on demand (`--no-preallocate`)')

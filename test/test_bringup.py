@@ -54,7 +54,7 @@ def test_unknown_values_show_as_dashes_in_the_table_and_the_report():
     # the monitor sends an empty value for what it does not know (a STALE tray, a drive not
     # heard yet): the user sees a dash, never nan
     from shaker_twin.cli.bringup import _report
-    from shaker_twin.cli.common import sweep_model
+    from shaker_twin.parameters.machine import sweep_model
     table = TrayTable()
     statuses = [diagnostic_status('monitor: upper tray', 'shaker_twin/upper', 3, 'no data',
                                   {'peak_horizontal_g': '', 'vibration_angle_deg': '',

@@ -7,9 +7,9 @@ import json
 
 import pytest
 
-from shaker_twin.cli.common import sweep_model
 from shaker_twin.cli.sweep import main
 from shaker_twin.model.sweep import frequency_grid, sweep
+from shaker_twin.parameters.machine import sweep_model
 
 
 def test_table_window_json_and_plot(capsys, tmp_path):

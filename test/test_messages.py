@@ -152,7 +152,7 @@ def _hinges(linkage, angle):
 
 
 def test_moved_markers_equal_markers_built_afresh():
-    from shaker_twin.cli.common import linkage_from_params_file
+    from shaker_twin.parameters.machine import linkage_from_params_file
     from shaker_twin.model.geometry import TRAY_HINGES
     from shaker_twin.nodes.messages import linkage_markers, LinkageMarkers
     linkage = linkage_from_params_file(None)

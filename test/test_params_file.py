@@ -8,14 +8,14 @@ from pathlib import Path
 
 import pytest
 
-from shaker_twin.cli.common import linkage_from_params_file
 from shaker_twin.model.conveying import CONVEYING_PARAMETERS
 from shaker_twin.model.dynamics import DYNAMICS_PARAMETERS
 from shaker_twin.model.errors import GeometryError
 from shaker_twin.model.geometry import Geometry, GEOMETRY_PARAMETERS, TRAY_PARAMETERS
-from shaker_twin.node_parameters import NODE_PARAMETERS
-from shaker_twin.params_file import (check_parameters_file, default_params_file, load_parameters,
-                                     ParamsFileError)
+from shaker_twin.parameters.files import (check_parameters_file, default_params_file,
+                                          load_parameters, ParamsFileError)
+from shaker_twin.parameters.machine import linkage_from_params_file
+from shaker_twin.parameters.registry import NODE_PARAMETERS
 
 SHIPPED = Path(__file__).resolve().parent.parent / 'config' / 'shaker_twin.yaml'
 

@@ -7,10 +7,10 @@ import xml.etree.ElementTree as ElementTree
 
 import pytest
 
+from shaker_twin import topics
 from shaker_twin.cli.record import TWIN_TOPICS
-from shaker_twin.nodes.qos import (ANNOUNCEMENT_PERIOD_S, CRANK_STREAM, fast_dds_profiles,
-                                   INITIAL_ANNOUNCEMENTS, OUTPUT_STREAMS, RECORDER_DEPTH,
-                                   STREAM_DEPTH, STREAM_ENDPOINTS)
+from shaker_twin.nodes.qos import (ANNOUNCEMENT_PERIOD_S, fast_dds_profiles, INITIAL_ANNOUNCEMENTS,
+                                   RECORDER_DEPTH, STREAM_DEPTH, STREAM_ENDPOINTS)
 
 FASTDDS = '{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}'
 
@@ -54,7 +54,7 @@ def test_profiles_name_every_stream_endpoint_a_node_creates(role):
 
 
 def test_recorder_profiles_cover_its_streams_at_its_depth():
-    streams = [topic for topic in TWIN_TOPICS if topic in (CRANK_STREAM, *OUTPUT_STREAMS)]
+    streams = [topic for topic in TWIN_TOPICS if topic in (topics.CRANK, *topics.OUTPUTS)]
     assert len(streams) == 12
     assert _profiles(['record']) == {('data_reader', '/' + topic): RECORDER_DEPTH
                                      for topic in streams}

@@ -54,7 +54,7 @@ def test_node_parameter_tables_are_the_schemas():
     from shaker_twin.model.dynamics import DYNAMICS_PARAMETERS
     from shaker_twin.model.geometry import TRAY_PARAMETERS, TRAYS
     from shaker_twin.model.limits import LIMIT_PARAMETERS
-    from shaker_twin.node_parameters import KINEMATICS_PARAMETERS
+    from shaker_twin.parameters.registry import KINEMATICS_PARAMETERS
     # the trays' bands are in the band table (test_band_table_is_the_default_bands)
     bands = [s for s in LIMIT_PARAMETERS if s.name.split('.')[:2] in
              [['limits', tray] for tray in TRAYS]]

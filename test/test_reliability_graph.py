@@ -320,12 +320,12 @@ def test_a_missing_params_file_stops_the_node(processes, tmp_path):
 def _missing_outputs(bag):
     """Return the crank stamps (int ns, as recorded) and, per output, those it lacks."""
     from shaker_twin.bags.reader import Bag
-    from shaker_twin.nodes.qos import CRANK_STREAM, OUTPUT_STREAMS
+    from shaker_twin import topics
     with Bag(bag) as recording:
-        data = recording.read([CRANK_STREAM, *OUTPUT_STREAMS])
-    crank = data[CRANK_STREAM]
+        data = recording.read([topics.CRANK, *topics.OUTPUTS])
+    crank = data[topics.CRANK]
     return crank, {topic: np.setdiff1d(crank['stamps'], data[topic]['stamps']).size
-                   for topic in OUTPUT_STREAMS}
+                   for topic in topics.OUTPUTS}
 
 
 def test_bringup_records_a_complete_bag_with_both_cores_busy(processes, tmp_path):

@@ -321,3 +321,23 @@ def test_a_largest_error_with_nothing_compared_says_so(capsys):
     out = capsys.readouterr().out
     assert 'position none matched, accel 0.0 m/s^2' in out
     assert 'crank torque none matched' in out and 'None' not in out
+
+
+def test_a_recording_made_with_another_crank_window_validates_with_its_parameters_file(
+        tmp_path):
+    # the offline tools read the crank stream as the node of the same parameters file does
+    # (they used to keep the defaults, and failed a correct recording)
+    settings = tmp_path / 'window.yaml'
+    settings.write_text('kinematics:\n  ros__parameters:\n'
+                        '    crank_acceleration_window_s: 0.2\n')
+    bag = tmp_path / 'wide_window'
+    assert rig_sim(['-o', str(bag), '--duration', '3', '--twin-only', '--frequency', '10',
+                    '--params-file', str(settings)]) == 0
+    code, report = _report(tmp_path, bag, '--params-file', settings)
+    assert code == 0, report
+    worst = max(entry['model']['max_acceleration_error_mps2']
+                for entry in report['trays'].values())
+    assert worst == 0.0
+    # with the package's defaults the same bag's epsilon differs: the model check fails
+    code, report = _report(tmp_path, bag)
+    assert code == 1

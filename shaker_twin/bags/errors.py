@@ -3,8 +3,10 @@
 
 """Errors raised by the bag tools."""
 
+from shaker_twin.process import UserError
 
-class BagError(ValueError):
+
+class BagError(UserError):
     """A bag that cannot be used: missing, empty, corrupt, or without what is asked of it.
 
     The message names the bag, the topic or the type at fault.

@@ -46,8 +46,8 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.signals import SignalHandlerOptions
 
-from shaker_twin.cli.common import (EXIT_CHECK_FAILED, EXIT_OK, EXIT_USAGE, run_command,
-                                    StopRequest, sweep_model, user_error_line)
+from shaker_twin import topics
+from shaker_twin.cli.common import run_command
 from shaker_twin.cli.options import CommandParser, duration, existing_file, new_path
 from shaker_twin.cli.record import READY_LINE
 from shaker_twin.cli.terminal import LiveBlock
@@ -58,10 +58,15 @@ from shaker_twin.model.limits import LEVEL_NAMES
 from shaker_twin.model.sweep import SweepModel
 from shaker_twin.nodes.qos import fast_dds_profiles, STATUS
 from shaker_twin.nodes.spin import finish_node, new_executor
-from shaker_twin.params_file import default_params_file
+from shaker_twin.parameters.files import default_params_file
+from shaker_twin.parameters.machine import sweep_model
+from shaker_twin.process import (EXIT_CHECK_FAILED, EXIT_OK, EXIT_USAGE, StopRequest,
+                                 user_error_line)
 
 PROG = 'bringup'
 NODES = ('crank_driver', 'kinematics', 'monitor')
+#: The monitor's node name, which its status names start with.
+MONITOR = 'monitor'
 #: How long the nodes get to stop after SIGINT, and then after SIGTERM [s].
 STOP_GRACE_S, TERMINATE_GRACE_S = 5.0, 2.0
 TABLE_PERIOD_S = 1.0
@@ -175,8 +180,8 @@ class TrayTable:
         """Take the monitor's tray statuses out of a DiagnosticArray."""
         for status in message.status:
             for tray in (*TRAYS, 'drive'):
-                if status.name == (f'monitor: {tray} tray' if tray != 'drive' else
-                                   'monitor: drive'):
+                if status.name == (topics.tray_status(MONITOR, tray) if tray != 'drive' else
+                                   topics.drive_status(MONITOR)):
                     values = {item.key: item.value for item in status.values}
                     level = ord(status.level) if isinstance(status.level, bytes) \
                         else int(status.level)
@@ -521,7 +526,7 @@ def _main(argv: Sequence[str] | None) -> int:
             ['--params-file', str(folder / 'hold.yaml')] if args.record else []),
             signal_handler_options=SignalHandlerOptions.NO)
         viewer = Node('bringup')
-        viewer.create_subscription(DiagnosticArray, '/diagnostics', table.update, STATUS)
+        viewer.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, table.update, STATUS)
         if args.record:
             release = CrankRelease(viewer, screen, folder)
         if args.single_process:

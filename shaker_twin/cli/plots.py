@@ -15,10 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from shaker_twin.cli.common import CommandError
 from shaker_twin.model.conveying import ONE_HOP_LIMIT
 from shaker_twin.model.geometry import TRAY_HINGES, TRAYS
 from shaker_twin.model.limits import ERROR, WARN
+from shaker_twin.process import CommandError
 
 WINDOW_S = 0.5
 

@@ -39,20 +39,22 @@ from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, Q
                                 QosTime)
 from rosbags.typesys import get_types_from_msg
 
+from shaker_twin import topics
 from shaker_twin.bags.cdr import is_plain_cdr_le
 from shaker_twin.bags.sequence import SequenceGaps, StampMatcher
 from shaker_twin.bags.writer import BagWriter, TYPESTORE
-from shaker_twin.cli.common import EXIT_CHECK_FAILED, EXIT_OK, run_command, StopRequest
+from shaker_twin.cli.common import run_command
 from shaker_twin.cli.options import CommandParser, duration, existing_folder, new_path
 from shaker_twin.cli.terminal import LiveBlock
 from shaker_twin.nodes.messages import message_class
-from shaker_twin.nodes.qos import CRANK_STREAM, OUTPUT_STREAMS, RECORDER_DEPTH
+from shaker_twin.nodes.qos import RECORDER_DEPTH
 from shaker_twin.nodes.queued import take_queued_with_info
 from shaker_twin.nodes.spin import new_executor
+from shaker_twin.process import EXIT_CHECK_FAILED, EXIT_OK, StopRequest
 
 PROG = 'record'
 #: The twin's own topics, recorded when none are named.
-TWIN_TOPICS = [CRANK_STREAM, *OUTPUT_STREAMS, 'linkage/markers', '/diagnostics']
+TWIN_TOPICS = list(topics.TWIN)
 #: How often the graph is looked at for topics not recorded yet [s].
 DISCOVERY_PERIOD_S = 0.2
 #: The line ``record`` prints once every topic asked for is matched (bringup waits for it).
@@ -146,13 +148,13 @@ def _type_names(kind) -> list[str]:
 class Recorder:
     """Subscribes to the topics as they appear and writes what arrives."""
 
-    def __init__(self, node: Node, writer: BagWriter, topics: list[str],
+    def __init__(self, node: Node, writer: BagWriter, names: list[str],
                  msg_dirs: Sequence[str] = ()):
         self.node = node
         self.writer = writer
         self.msg_dirs = list(msg_dirs)
         self._namespace = node.get_namespace().rstrip('/')
-        self.wanted = {self._resolve(topic) for topic in topics}
+        self.wanted = {self._resolve(topic) for topic in names}
         self.counts: dict[str, int] = {}
         self.gaps: dict[str, SequenceGaps] = {}
         self.seen: set[str] = set()
@@ -161,8 +163,8 @@ class Recorder:
         self._subscriptions = {}
         self._last_stamp: dict[str, int] = {}
         # the twin's outputs against its crank samples, by stamp (when both are recorded)
-        self._crank = self._resolve(CRANK_STREAM)
-        self.matchers = {self._resolve(topic): StampMatcher() for topic in OUTPUT_STREAMS
+        self._crank = self._resolve(topics.CRANK)
+        self.matchers = {self._resolve(topic): StampMatcher() for topic in topics.OUTPUTS
                          if self._resolve(topic) in self.wanted} \
             if self._crank in self.wanted else {}
         # the middleware's reception stamps are system time: usable unless the node's clock

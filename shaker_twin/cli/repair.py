@@ -13,8 +13,9 @@ import sys
 from typing import Sequence
 
 from shaker_twin.bags.repair import recover
-from shaker_twin.cli.common import EXIT_OK, run_command
+from shaker_twin.cli.common import run_command
 from shaker_twin.cli.options import CommandParser, new_path
+from shaker_twin.process import EXIT_OK
 
 PROG = 'repair'
 

@@ -26,10 +26,11 @@ from rosgraph_msgs.msg import Clock
 
 from shaker_twin.bags.errors import BagError
 from shaker_twin.bags.reader import Bag
-from shaker_twin.cli.common import EXIT_OK, run_command, StopRequest
+from shaker_twin.cli.common import run_command
 from shaker_twin.cli.options import CommandParser, non_negative, positive
 from shaker_twin.cli.terminal import LiveBlock, progress_bar
 from shaker_twin.nodes.messages import message_class
+from shaker_twin.process import EXIT_OK, StopRequest
 
 PROG = 'replay'
 CLOCK_PERIOD_NS = 1_000_000

@@ -21,16 +21,20 @@ from typing import Sequence
 
 import numpy as np
 
+from shaker_twin import topics
 from shaker_twin.bags.cdr import crank_state_bytes, FrameEncoder, imu_bytes
 from shaker_twin.bags.writer import BagWriter
-from shaker_twin.cli.common import drive_from_params_file, EXIT_OK, run_command
+from shaker_twin.cli.common import run_command
 from shaker_twin.cli.options import (add_params_file, CommandParser, new_path, non_negative,
                                      number, per_tray, positive, warn)
+from shaker_twin.model.crank_stream import CrankStreamSettings
 from shaker_twin.model.drive import MAX_FREQUENCY_HZ
 from shaker_twin.model.dynamics import DriveModel
 from shaker_twin.model.figures import STANDARD_GRAVITY
 from shaker_twin.model.geometry import TRAYS
 from shaker_twin.model.validation import crank_samples, quaternion_matrices, rpy_quaternion
+from shaker_twin.parameters.machine import crank_settings_from_params_file, drive_from_params_file
+from shaker_twin.process import EXIT_OK
 
 PROG = 'rig_sim'
 START_NS = 1_765_000_000 * 1_000_000_000
@@ -90,6 +94,7 @@ def _main(argv: Sequence[str] | None) -> int:
              f'({1e6 / args.rate:g} us): samples will often come out of order, and be put '
              'back in order')
     drive = drive_from_params_file(args.params_file)
+    settings = crank_settings_from_params_file(args.params_file)
     linkage = drive.linkage
     rng = np.random.default_rng(args.seed)
     omega = 2 * math.pi * args.frequency
@@ -105,12 +110,12 @@ def _main(argv: Sequence[str] | None) -> int:
     lag = dict((tray, v[0] * 1e-3) for tray, v in args.lag_ms)
     mounting = {tray: rpy_quaternion(*v) for tray, v in args.mounting}
     with BagWriter(args.output, args.storage) as bag:
-        bag.add_topic('/crank/joint_state', 'sensor_msgs/msg/JointState')
+        bag.add_topic(f'/{topics.CRANK}', 'sensor_msgs/msg/JointState')
         imu_trays = () if args.twin_only else TRAYS
         for tray in imu_trays:
-            bag.add_topic(f'/rig/{tray}/imu', 'sensor_msgs/msg/Imu')
+            bag.add_topic(f'/{topics.rig_imu(tray)}', 'sensor_msgs/msg/Imu')
         for index, stamp in enumerate(stamps.tolist()):
-            bag.write('/crank/joint_state', stamp,
+            bag.write(f'/{topics.CRANK}', stamp,
                       crank_state_bytes(*divmod(stamp, 1_000_000_000), angle[index],
                                         speed[index]))
         for tray in imu_trays:
@@ -124,11 +129,11 @@ def _main(argv: Sequence[str] | None) -> int:
             sensed = force @ rotation + rng.normal(0.0, args.noise, (count, 3))
             frame = f'{tray}_imu'
             for index, stamp in enumerate(stamps.tolist()):
-                bag.write(f'/rig/{tray}/imu', stamp,
+                bag.write(f'/{topics.rig_imu(tray)}', stamp,
                           imu_bytes(*divmod(stamp, 1_000_000_000), frame, quaternion,
                                     sensed[index], not args.unknown_orientation))
         if args.with_twin or args.twin_only:
-            _write_twin(bag, drive, stamps, angle, speed)
+            _write_twin(bag, drive, settings, stamps, angle, speed)
     print(f'{PROG}: wrote {args.output}: {args.duration:g} s at {args.frequency:g} Hz, '
           f'{count} samples per topic'
           + (', the twin outputs only' if args.twin_only else
@@ -136,15 +141,17 @@ def _main(argv: Sequence[str] | None) -> int:
     return EXIT_OK
 
 
-def _write_twin(bag: BagWriter, drive: DriveModel, stamps, angle, speed) -> None:
-    # what the kinematics node publishes for these crank samples, computed the same way
-    crank = crank_samples(stamps, angle, speed)
+def _write_twin(bag: BagWriter, drive: DriveModel, settings: CrankStreamSettings, stamps,
+                angle, speed) -> None:
+    # what the kinematics node publishes for these crank samples, computed the same way, with
+    # the crank-stream settings of the same parameters file
+    crank = crank_samples(stamps, angle, speed, settings)
     encoders = [FrameEncoder('machine_frame') for _ in TRAYS]
     for tray in TRAYS:
         for kind, msgtype in (('pose', 'PoseStamped'), ('twist', 'TwistStamped'),
                               ('accel', 'AccelStamped')):
-            bag.add_topic(f'/trays/{tray}/{kind}', f'geometry_msgs/msg/{msgtype}')
-    for topic in ('/drive/crank_wrench', '/drive/frame_wrench'):
+            bag.add_topic(f'/{topics.tray(tray, kind)}', f'geometry_msgs/msg/{msgtype}')
+    for topic in (f'/{name}' for name in topics.DRIVE):
         bag.add_topic(topic, 'geometry_msgs/msg/WrenchStamped')
     for stamp, phi, omega, epsilon in zip(crank.stamps.tolist(), crank.angle.tolist(),
                                           crank.speed.tolist(), crank.acceleration.tolist()):
@@ -154,13 +161,13 @@ def _write_twin(bag: BagWriter, drive: DriveModel, stamps, angle, speed) -> None
         sec, nanosec = divmod(stamp, 1_000_000_000)
         for index, (tray, encoder) in enumerate(zip(TRAYS, encoders)):
             x, z, vx, vz, ax, az = values[6 * index:6 * index + 6]
-            bag.write(f'/trays/{tray}/pose', stamp, encoder.pose(sec, nanosec, x, z))
-            bag.write(f'/trays/{tray}/twist', stamp, encoder.twist(sec, nanosec, vx, vz))
-            bag.write(f'/trays/{tray}/accel', stamp, encoder.accel(sec, nanosec, ax, az))
-        bag.write('/drive/crank_wrench', stamp, encoders[0].wrench(sec, nanosec, 0.0, 0.0,
-                                                                   torque))
-        bag.write('/drive/frame_wrench', stamp, encoders[0].wrench(sec, nanosec, force_x,
-                                                                   force_z, moment))
+            bag.write(f'/{topics.tray(tray, "pose")}', stamp, encoder.pose(sec, nanosec, x, z))
+            bag.write(f'/{topics.tray(tray, "twist")}', stamp, encoder.twist(sec, nanosec, vx, vz))
+            bag.write(f'/{topics.tray(tray, "accel")}', stamp, encoder.accel(sec, nanosec, ax, az))
+        bag.write(f'/{topics.CRANK_WRENCH}', stamp,
+                  encoders[0].wrench(sec, nanosec, 0.0, 0.0, torque))
+        bag.write(f'/{topics.FRAME_WRENCH}', stamp,
+                  encoders[0].wrench(sec, nanosec, force_x, force_z, moment))
 
 
 def main(argv: Sequence[str] | None = None) -> int:

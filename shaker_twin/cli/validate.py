@@ -28,19 +28,19 @@ import json
 import sys
 from typing import Sequence
 
+from shaker_twin import topics
 from shaker_twin.bags.errors import BagError
 from shaker_twin.bags.reader import Bag
-from shaker_twin.cli.common import (drive_from_params_file, EXIT_CHECK_FAILED, EXIT_OK,
-                                    run_command)
+from shaker_twin.cli.common import run_command
 from shaker_twin.cli.options import (add_params_file, CommandParser, non_negative, number,
                                      output_file, output_folder, per_tray)
 from shaker_twin.cli.terminal import LiveBlock, progress_bar
 from shaker_twin.model.geometry import TRAYS
 from shaker_twin.model.validation import orientation_unknown, rpy_quaternion, Validation
+from shaker_twin.parameters.machine import crank_settings_from_params_file, drive_from_params_file
+from shaker_twin.process import EXIT_CHECK_FAILED, EXIT_OK
 
 PROG = 'validate'
-CRANK_TOPIC = 'crank/joint_state'
-DRIVE_TOPICS = ['drive/crank_wrench', 'drive/frame_wrench']
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -80,13 +80,14 @@ def _main(argv: Sequence[str] | None) -> int:
     args = _parser().parse_args(argv)
     drive = drive_from_params_file(args.params_file)
     mounting = {tray: rpy_quaternion(*values) for tray, values in args.mounting}
-    relatives = [CRANK_TOPIC] + [f'trays/{tray}/{kind}' for tray in TRAYS
-                                 for kind in ('pose', 'accel')] + [
-        f'rig/{tray}/imu' for tray in TRAYS] + DRIVE_TOPICS
-    validation = Validation(drive.linkage, TRAYS, drive=drive)
+    relatives = [topics.CRANK] + [topics.tray(tray, kind) for tray in TRAYS
+                                  for kind in ('pose', 'accel')] + [
+        topics.rig_imu(tray) for tray in TRAYS] + list(topics.DRIVE)
+    validation = Validation(drive.linkage, TRAYS,
+                            crank_settings_from_params_file(args.params_file), drive=drive)
     with Bag(args.bag, args.namespace) as bag:
-        if bag.topic(CRANK_TOPIC) is None:
-            raise BagError(f'{args.bag}: no {CRANK_TOPIC} topic under namespace '
+        if bag.topic(topics.CRANK) is None:
+            raise BagError(f'{args.bag}: no {topics.CRANK} topic under namespace '
                            f'{args.namespace!r}; topics: {", ".join(sorted(bag.topics))}')
         # a progress bar on long bags, on a terminal only (logs and pipes stay clean)
         screen = LiveBlock(sys.stderr) if sys.stderr.isatty() else None
@@ -96,11 +97,11 @@ def _main(argv: Sequence[str] | None) -> int:
             done = min(done + args.window_s, total)
             if screen is not None:
                 screen.show([progress_bar(PROG, done, total)])
-            missing = [tray for tray in TRAYS if f'rig/{tray}/imu' in window
-                       and len(window[f'rig/{tray}/imu']['stamps']) and tray not in mounting
-                       and orientation_unknown(window[f'rig/{tray}/imu'])]
+            missing = [tray for tray in TRAYS if topics.rig_imu(tray) in window
+                       and len(window[topics.rig_imu(tray)]['stamps']) and tray not in mounting
+                       and orientation_unknown(window[topics.rig_imu(tray)])]
             if missing:
-                raise BagError(f'{args.bag}: ' + ', '.join(f'rig/{t}/imu' for t in missing)
+                raise BagError(f'{args.bag}: ' + ', '.join(topics.rig_imu(t) for t in missing)
                                + ' mark their orientation unknown: give ' + ' '.join(
                                    f'--mounting {t}=ROLL,PITCH,YAW' for t in missing))
             validation.add(window, mounting)
@@ -108,7 +109,7 @@ def _main(argv: Sequence[str] | None) -> int:
             screen.show([])
             screen.close()
     if validation.crank_count < 2:
-        raise BagError(f'{args.bag}: {CRANK_TOPIC} has {validation.crank_count} usable samples')
+        raise BagError(f'{args.bag}: {topics.CRANK} has {validation.crank_count} usable samples')
     report = {'bag': str(args.bag), 'crank_samples': validation.crank_count,
               'crank_dropped': validation.dropped,
               'crank_frequency_hz': validation.crank_frequency_hz,

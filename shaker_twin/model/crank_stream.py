@@ -30,6 +30,9 @@ rad/s^2 ramp.
 from collections import deque
 from dataclasses import dataclass
 import math
+from typing import Any, Mapping
+
+from shaker_twin.model.schema import ParameterSpec, values_from
 
 _STAMP_RESOLUTION = 1e-9
 #: Largest crank angle magnitude accepted [rad]: a double's spacing there is 1.2e-4 rad.
@@ -42,6 +45,49 @@ NON_FINITE = 'non-finite angle or speed'
 NOT_NEWER = 'stamp not newer than the last'
 ANGLE_OUT_OF_RANGE = 'angle beyond 1e12 rad'
 SPEED_OUT_OF_RANGE = 'speed beyond crank_max_frequency_hz'
+
+
+#: The stream's settings as parameters (the kinematics node's, read by validate and rig_sim
+#: from the same file): the one definition of their names, defaults and ranges.
+CRANK_STREAM_PARAMETERS: tuple[ParameterSpec, ...] = (
+    ParameterSpec('crank_acceleration_window_s', 0.02, 's', 'window of the least-squares fit '
+                  'of the crank speed that estimates its angular acceleration',
+                  minimum=1e-4, maximum=10.0),
+    ParameterSpec('crank_max_gap_s', 0.1, 's', 'a gap in the crank stream longer than this '
+                  'restarts the angular-acceleration fit', minimum=1e-4, maximum=3600.0),
+    ParameterSpec('crank_reset_after_s', 1.0, 's', 'a stamp older than the last by more than '
+                  'this means the clock restarted: the stream starts again', minimum=1e-3,
+                  maximum=1e9),
+    ParameterSpec('crank_max_frequency_hz', 100.0, 'Hz', 'a crank sample turning faster than '
+                  'this (either way) is dropped as implausible', minimum=1e-3, maximum=1e4),
+)
+_DEFAULTS = {spec.name: spec.default for spec in CRANK_STREAM_PARAMETERS}
+
+
+@dataclass(frozen=True)
+class CrankStreamSettings:
+    """How a crank stream is read: the fit window, the gap and reset rules, the speed limit.
+
+    The defaults are :data:`CRANK_STREAM_PARAMETERS`'; :meth:`from_parameters` reads a node's
+    (or a parameters file's) values, so the live node and the offline tools read one stream the
+    same way.
+    """
+
+    window: float = _DEFAULTS['crank_acceleration_window_s']
+    max_gap: float = _DEFAULTS['crank_max_gap_s']
+    reset_after: float = _DEFAULTS['crank_reset_after_s']
+    max_speed: float = 2.0 * math.pi * _DEFAULTS['crank_max_frequency_hz']
+
+    @classmethod
+    def from_parameters(cls, parameters: Mapping[str, Any]) -> 'CrankStreamSettings':
+        """Return the settings of ``parameters`` (defaults where absent), checked.
+
+        Raises ValueError naming the first parameter whose value is not acceptable.
+        """
+        values = values_from(CRANK_STREAM_PARAMETERS, parameters)
+        return cls(values['crank_acceleration_window_s'], values['crank_max_gap_s'],
+                   values['crank_reset_after_s'],
+                   2.0 * math.pi * values['crank_max_frequency_hz'])
 
 
 @dataclass(frozen=True)
@@ -71,6 +117,12 @@ class CrankStream:
         self.resets = 0
         self._history: deque[tuple[float, float]] = deque(maxlen=max_samples)
         self.last_stamp: float | None = None
+
+    @classmethod
+    def from_settings(cls, settings: CrankStreamSettings) -> 'CrankStream':
+        """Return a stream that reads samples as ``settings`` say."""
+        return cls(settings.window, settings.max_gap, reset_after=settings.reset_after,
+                   max_speed=settings.max_speed)
 
     def reset(self) -> None:
         """Forget the history (the next sample starts a fresh fit, and any stamp is newer)."""

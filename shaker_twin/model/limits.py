@@ -152,22 +152,24 @@ class PeakRule:
         self.bands = bands
         self.hysteresis = hysteresis
         self._peaks = {quantity: _WindowPeak() for quantity in quantities}
+        # the peaks' add methods in the order of ``quantities``, for add_values' hot path
+        self._adders = tuple(peak.add for peak in self._peaks.values())
         self._levels = {quantity: OK for quantity in quantities}
         self.last_stamp: float | None = None
         self.last_received: float | None = None
         self.samples = 0
 
-    def add_values(self, stamp: float, values: dict[str, float],
+    def add_values(self, stamp: float, values: tuple[float, ...],
                    received: float | None = None) -> None:
-        """Feed one sample: ``values`` maps quantities to finite values.
+        """Feed one sample: ``values`` are finite, one per quantity, in their order.
 
         ``received`` is the clock time of arrival, for staleness (default: the stamp).
         """
         if self.last_stamp is not None and stamp < self.last_stamp:
             # time went backwards (a replay restarted, a driver restarted): start over
             self.restart()
-        for quantity, value in values.items():
-            self._peaks[quantity].add(stamp, value)
+        for add, value in zip(self._adders, values):
+            add(stamp, value)
         self.last_stamp = stamp
         self.last_received = stamp if received is None else received
         self.samples += 1
@@ -246,9 +248,10 @@ class TrayRule(PeakRule):
         normal = acceleration_x * self._normal[0] + acceleration_z * self._normal[1]
         if not math.isfinite(normal):  # finite parts near the float limit can overflow
             return False
-        self.add_values(stamp, {'horizontal_g': abs(acceleration_x) / STANDARD_GRAVITY,
-                                'vertical_g': abs(acceleration_z) / STANDARD_GRAVITY,
-                                'throw_number': -normal * self._throw_scale}, received)
+        # in the order of QUANTITIES: horizontal_g, vertical_g, throw_number
+        self.add_values(stamp, (abs(acceleration_x) / STANDARD_GRAVITY,
+                                abs(acceleration_z) / STANDARD_GRAVITY,
+                                -normal * self._throw_scale), received)
         recent = self._recent
         recent.append((stamp, acceleration_x, acceleration_z))
         while recent[0][0] < stamp - VIBRATION_HORIZON_S:
@@ -301,8 +304,8 @@ class DriveRule(PeakRule):
         if not (math.isfinite(stamp) and math.isfinite(crank_torque)
                 and math.isfinite(crank_speed) and math.isfinite(crank_torque * crank_speed)):
             return False
-        self.add_values(stamp, {'crank_torque': abs(crank_torque),
-                                'drive_power': abs(crank_torque * crank_speed)}, received)
+        # in the order of DRIVE_QUANTITIES: crank_torque, drive_power
+        self.add_values(stamp, (abs(crank_torque), abs(crank_torque * crank_speed)), received)
         return True
 
 

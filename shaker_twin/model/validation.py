@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from shaker_twin.model.crank_stream import CrankStream, DEFAULT_MAX_SPEED
+from shaker_twin.model.crank_stream import CrankStream, CrankStreamSettings
 from shaker_twin.model.dynamics import DriveModel
 from shaker_twin.model.figures import STANDARD_GRAVITY
 from shaker_twin.model.kinematics import Linkage
@@ -49,9 +49,8 @@ class CrankReplay:
     accepted samples and their epsilon do not depend on how the recording is cut into blocks.
     """
 
-    def __init__(self, window: float = 0.02, max_gap: float = 0.1, reset_after: float = 1.0,
-                 max_speed: float = DEFAULT_MAX_SPEED):
-        self._stream = CrankStream(window, max_gap, reset_after=reset_after, max_speed=max_speed)
+    def __init__(self, settings: CrankStreamSettings = CrankStreamSettings()):
+        self._stream = CrankStream.from_settings(settings)
         self._origin: int | None = None
 
     def accept(self, stamps: np.ndarray, angle: np.ndarray, speed: np.ndarray) -> CrankSamples:
@@ -71,10 +70,9 @@ class CrankReplay:
 
 
 def crank_samples(stamps: np.ndarray, angle: np.ndarray, speed: np.ndarray,
-                  window: float = 0.02, max_gap: float = 0.1,
-                  reset_after: float = 1.0) -> CrankSamples:
+                  settings: CrankStreamSettings = CrankStreamSettings()) -> CrankSamples:
     """Return the samples the kinematics node would accept, with its epsilon estimate."""
-    return CrankReplay(window, max_gap, reset_after).accept(stamps, angle, speed)
+    return CrankReplay(settings).accept(stamps, angle, speed)
 
 
 def match_stamps(reference: np.ndarray, stamps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -202,12 +200,13 @@ class Validation:
     whole recording would.
     """
 
-    def __init__(self, linkage: Linkage, trays, window: float = 0.02, max_gap: float = 0.1,
-                 reset_after: float = 1.0, carry: float = 1.0, drive: DriveModel | None = None):
-        self.linkage, self.trays, self.warm_up = linkage, tuple(trays), window
+    def __init__(self, linkage: Linkage, trays,
+                 settings: CrankStreamSettings = CrankStreamSettings(), carry: float = 1.0,
+                 drive: DriveModel | None = None):
+        self.linkage, self.trays, self.warm_up = linkage, tuple(trays), settings.window
         #: recomputes the drive loads, for the recorded drive wrenches (None: not compared)
         self.drive = drive
-        self._replay = CrankReplay(window, max_gap, reset_after)
+        self._replay = CrankReplay(settings)
         self._carry_ns = int(carry * 1e9)
         self._crank = None        # stamps, angle, speed, acceleration of the carried samples
         self._motion = {}         # tray -> (position, velocity, acceleration), each (N, 2)

@@ -27,12 +27,13 @@ import sys
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
+from shaker_twin import topics
 from shaker_twin.model.drive import DriveProfile
-from shaker_twin.node_parameters import NODE_PARAMETERS
+from shaker_twin.nodes.declare import checker, declare
 from shaker_twin.nodes.messages import crank_state_bytes
-from shaker_twin.nodes.params import checker, declare
 from shaker_twin.nodes.qos import STREAM_PUBLISHER
 from shaker_twin.nodes.spin import spin_node
+from shaker_twin.parameters.registry import NODE_PARAMETERS
 
 NAME = 'crank_driver'
 #: Highest rate of the publishing timer [Hz]: at 1 kHz samples it publishes five per tick,
@@ -48,7 +49,7 @@ class CrankDriver(Node):
     def __init__(self, **kwargs):
         super().__init__(NAME, **kwargs)
         self._values = declare(self, NODE_PARAMETERS[NAME])
-        self._publisher = self.create_publisher(JointState, 'crank/joint_state',
+        self._publisher = self.create_publisher(JointState, topics.CRANK,
                                                 STREAM_PUBLISHER)
         self._period_ns = max(1, round(1e9 / self._values['publish_rate_hz']))
         self._next_sample_ns: int | None = None

@@ -33,21 +33,22 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
+from shaker_twin import topics
 from shaker_twin.bags.cdr import CRANK_JOINT, joint_state_sample
 from shaker_twin.bags.errors import BagError
-from shaker_twin.model.crank_stream import CrankStream, NON_FINITE
+from shaker_twin.model.crank_stream import CrankStream, CrankStreamSettings, NON_FINITE
 from shaker_twin.model.dynamics import DriveModel, MassModel
 from shaker_twin.model.geometry import Geometry, TRAY_HINGES, TRAYS
 from shaker_twin.model.kinematics import Linkage
 from shaker_twin.model.limits import OK, STALE, WARN
-from shaker_twin.node_parameters import NODE_PARAMETERS
+from shaker_twin.nodes.declare import declare
 from shaker_twin.nodes.messages import (crank_state, diagnostic_array, diagnostic_status,
-                                        FrameEncoder, LinkageMarkers, NO_CRANK_JOINT,
-                                        NO_POSITION, NO_VELOCITY, UNREADABLE)
-from shaker_twin.nodes.params import declare
+                                        FrameEncoder, LinkageMarkers, NO_CRANK_JOINT, NO_POSITION,
+                                        NO_VELOCITY, UNREADABLE)
 from shaker_twin.nodes.qos import STATUS, STREAM_PUBLISHER, STREAM_SUBSCRIBER
 from shaker_twin.nodes.queued import take_queued
 from shaker_twin.nodes.spin import spin_node
+from shaker_twin.parameters.registry import NODE_PARAMETERS
 
 NAME = 'kinematics'
 NON_FINITE_RESULT = 'model gave a non-finite result'
@@ -65,22 +66,19 @@ class KinematicsNode(Node):
         self._values = values
         self._linkage = Linkage(Geometry.from_parameters(geometry_values))
         self._drive = DriveModel(self._linkage, MassModel.from_parameters(self._values))
-        self._stream = CrankStream(
-            self._values['crank_acceleration_window_s'], self._values['crank_max_gap_s'],
-            reset_after=self._values['crank_reset_after_s'],
-            max_speed=2.0 * math.pi * self._values['crank_max_frequency_hz'])
+        self._stream = CrankStream.from_settings(CrankStreamSettings.from_parameters(values))
         frame_id = self._values['frame_id']
         self._deck_angles = {tray: self._values[f'trays.{tray}.deck_angle'] for tray in TRAYS}
         self._encoders = [FrameEncoder(frame_id, self._deck_angles[tray]) for tray in TRAYS]
         self._tray_publishers = [
-            (self.create_publisher(PoseStamped, f'trays/{tray}/pose', STREAM_PUBLISHER),
-             self.create_publisher(TwistStamped, f'trays/{tray}/twist', STREAM_PUBLISHER),
-             self.create_publisher(AccelStamped, f'trays/{tray}/accel', STREAM_PUBLISHER))
+            tuple(self.create_publisher(kind, topics.tray(tray, name), STREAM_PUBLISHER)
+                  for kind, name in zip((PoseStamped, TwistStamped, AccelStamped),
+                                        topics.TRAY_KINDS))
             for tray in TRAYS]
         self._wrench_encoder = FrameEncoder(frame_id)
-        self._crank_wrench = self.create_publisher(WrenchStamped, 'drive/crank_wrench',
+        self._crank_wrench = self.create_publisher(WrenchStamped, topics.CRANK_WRENCH,
                                                    STREAM_PUBLISHER)
-        self._frame_wrench = self.create_publisher(WrenchStamped, 'drive/frame_wrench',
+        self._frame_wrench = self.create_publisher(WrenchStamped, topics.FRAME_WRENCH,
                                                    STREAM_PUBLISHER)
         self._origin_ns: int | None = None
         self._latest = None
@@ -90,11 +88,11 @@ class KinematicsNode(Node):
         self._dropped_reported: Counter[str] = Counter()
         self._received_reported = 0
         self._crank_subscription = self.create_subscription(
-            JointState, 'crank/joint_state', self._on_crank, STREAM_SUBSCRIBER, raw=True)
-        self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', STATUS)
+            JointState, topics.CRANK, self._on_crank, STREAM_SUBSCRIBER, raw=True)
+        self._diagnostics = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, STATUS)
         self.create_timer(1.0, self._report)
         if self._values['marker_rate_hz'] > 0.0:
-            self._markers = self.create_publisher(MarkerArray, 'linkage/markers', STATUS)
+            self._markers = self.create_publisher(MarkerArray, topics.MARKERS, STATUS)
             g = self._linkage.geometry
             self._marker_array = LinkageMarkers(
                 {'O': (0.0, 0.0), 'F': (g.x_f, g.y_f), 'L': (g.x_l, g.y_l)}, frame_id,
@@ -211,8 +209,8 @@ class KinematicsNode(Node):
         values = {'received': self.received, 'published': self.published,
                   'dropped': sum(self.dropped.values()), 'clock_restarts': self._stream.resets}
         values.update({f'dropped: {reason}': count for reason, count in self.dropped.items()})
-        status = diagnostic_status(f'{NAME}: crank input', 'shaker_twin/kinematics', level,
-                                   message, values)
+        status = diagnostic_status(topics.crank_input_status(self.get_name()),
+                                   'shaker_twin/kinematics', level, message, values)
         self._diagnostics.publish(diagnostic_array(self.get_clock().now().to_msg(), [status]))
 
 

@@ -18,8 +18,7 @@ from geometry_msgs.msg import Point
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker, MarkerArray
 
-from shaker_twin.bags.cdr import (CRANK_JOINT, crank_state_bytes, deck_quaternion,
-                                  FrameEncoder)
+from shaker_twin.bags.cdr import CRANK_JOINT, crank_state_bytes, deck_quaternion, FrameEncoder
 from shaker_twin.model.crank_stream import NON_FINITE
 
 __all__ = ['crank_message', 'crank_state', 'crank_state_bytes', 'deck_quaternion',

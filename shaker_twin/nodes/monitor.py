@@ -32,6 +32,7 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
+from shaker_twin import topics
 from shaker_twin.bags.cdr import CRANK_JOINT, fixed_sample, joint_state_sample
 from shaker_twin.bags.errors import BagError
 
@@ -40,12 +41,12 @@ from shaker_twin.model.geometry import TRAYS
 from shaker_twin.model.limits import (bands_from_parameters, cycle_window,
                                       drive_bands_from_parameters, DriveRule, OK, PeakRule,
                                       TrayRule)
-from shaker_twin.node_parameters import NODE_PARAMETERS
+from shaker_twin.nodes.declare import declare
 from shaker_twin.nodes.messages import crank_state, diagnostic_array, diagnostic_status
-from shaker_twin.nodes.params import declare
 from shaker_twin.nodes.qos import STATUS, STREAM_SUBSCRIBER
 from shaker_twin.nodes.queued import take_queued
 from shaker_twin.nodes.spin import spin_node
+from shaker_twin.parameters.registry import NODE_PARAMETERS
 
 NAME = 'monitor'
 ACCEL = 'geometry_msgs/msg/AccelStamped'
@@ -76,21 +77,24 @@ class MonitorNode(Node):
         self._dropped: Counter[str] = Counter()
         self._crank_speed: float | None = None
         self._last_published = -math.inf
+        #: The node clock at the last check: what a sample counts as received at, for
+        #: staleness (to CHECK_PERIOD; reading the clock per callback cost more than the rule).
+        self._checked_at = self._now()
         # a subscriber that has just matched (bringup's table, rqt) gets the statuses at once,
         # not at the next second: /diagnostics is volatile, so it missed the earlier ones
         self._publisher = self.create_publisher(
-            DiagnosticArray, '/diagnostics', STATUS,
+            DiagnosticArray, topics.DIAGNOSTICS, STATUS,
             event_callbacks=PublisherEventCallbacks(matched=self._on_matched))
         self._accel_subscriptions = {}
         for tray in TRAYS:
             self._accel_subscriptions[tray] = self.create_subscription(
-                AccelStamped, f'trays/{tray}/accel',
+                AccelStamped, topics.TRAY_ACCELERATIONS[tray],
                 lambda message, tray=tray: self._on_accel(tray, message), STREAM_SUBSCRIBER,
                 raw=True)
         self._crank_subscription = self.create_subscription(
-            JointState, 'crank/joint_state', self._on_crank, STREAM_SUBSCRIBER, raw=True)
+            JointState, topics.CRANK, self._on_crank, STREAM_SUBSCRIBER, raw=True)
         self._wrench_subscription = self.create_subscription(
-            WrenchStamped, 'drive/crank_wrench', self._on_wrench, STREAM_SUBSCRIBER, raw=True)
+            WrenchStamped, topics.CRANK_WRENCH, self._on_wrench, STREAM_SUBSCRIBER, raw=True)
         self.create_timer(CHECK_PERIOD, self._check)
 
     def _on_matched(self, status) -> None:
@@ -142,7 +146,7 @@ class MonitorNode(Node):
         return stamp_ns * 1e-9, doubles
 
     def _on_accel(self, tray: str, payload: bytes) -> None:
-        rule, now = self._rules[tray], self._now()
+        rule, now = self._rules[tray], self._checked_at
         for queued in (payload, *take_queued(self._accel_subscriptions[tray], DRAIN_LIMIT)):
             sample = self._sample(ACCEL, AccelStamped, queued)
             if sample is None or not rule.add(sample[0], sample[1][LINEAR_X],
@@ -153,7 +157,7 @@ class MonitorNode(Node):
                                           throttle_duration_sec=1.0)
 
     def _on_wrench(self, payload: bytes) -> None:
-        now = self._now()
+        now = self._checked_at
         for queued in (payload, *take_queued(self._wrench_subscription, DRAIN_LIMIT)):
             sample = self._sample(WRENCH, WrenchStamped, queued)
             # the torque driving the crank is a planar moment from x towards z: -y
@@ -191,6 +195,7 @@ class MonitorNode(Node):
         return True
 
     def _check(self) -> None:
+        self._checked_at = self._now()
         changed = False
         for subject, (rule, label) in self._subjects().items():
             changed |= self._evaluate(subject, rule, label)
@@ -219,7 +224,9 @@ class MonitorNode(Node):
             values.update({'window_s': window, 'samples': rule.samples,
                            'dropped': self._dropped[subject], 'crank_frequency_hz': frequency})
             hardware = 'drive' if subject == 'drive' else f'{subject}_tray'
-            statuses.append(diagnostic_status(f'{NAME}: {label}', f'shaker_twin/{hardware}',
+            name = topics.drive_status(self.get_name()) if subject == 'drive' else \
+                topics.tray_status(self.get_name(), subject)
+            statuses.append(diagnostic_status(name, f'shaker_twin/{hardware}',
                                               verdict.level, verdict.message, values))
         self._publisher.publish(diagnostic_array(now.to_msg(), statuses))
         self._last_published = now.nanoseconds * 1e-9

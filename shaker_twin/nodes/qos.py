@@ -12,7 +12,7 @@ from xml.sax.saxutils import quoteattr
 
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from shaker_twin.model.geometry import TRAYS
+from shaker_twin import topics
 
 #: The streams' history: 5 s at 1 kHz. A reliable subscriber is only as safe as the
 #: publisher's history: one that falls behind by more than ``depth`` samples loses the oldest.
@@ -30,18 +30,14 @@ STREAM_SUBSCRIBER = QoSProfile(depth=STREAM_DEPTH, reliability=ReliabilityPolicy
 #: busy machine catches up instead of losing what the publishers' histories no longer hold.
 RECORDER_DEPTH = 10000
 
-#: The twin's high-rate topics, as published: crank input, tray outputs, drive outputs.
-CRANK_STREAM = 'crank/joint_state'
-OUTPUT_STREAMS = ([f'trays/{tray}/{kind}' for tray in TRAYS for kind in ('pose', 'twist', 'accel')]
-                  + ['drive/crank_wrench', 'drive/frame_wrench'])
 #: The high-rate endpoints of each process of the twin: (topics written, topics read, depth
 #: of what it reads). The monitor reads no pose or twist; the recorder reads everything.
 STREAM_ENDPOINTS = {
-    'crank_driver': ([CRANK_STREAM], [], STREAM_DEPTH),
-    'kinematics': (OUTPUT_STREAMS, [CRANK_STREAM], STREAM_DEPTH),
-    'monitor': ([], [CRANK_STREAM, 'drive/crank_wrench',
-                     *(f'trays/{tray}/accel' for tray in TRAYS)], STREAM_DEPTH),
-    'record': ([], [CRANK_STREAM, *OUTPUT_STREAMS], RECORDER_DEPTH),
+    'crank_driver': ([topics.CRANK], [], STREAM_DEPTH),
+    'kinematics': (list(topics.OUTPUTS), [topics.CRANK], STREAM_DEPTH),
+    'monitor': ([], [topics.CRANK, topics.CRANK_WRENCH, *topics.TRAY_ACCELERATIONS.values()],
+                STREAM_DEPTH),
+    'record': ([], [topics.CRANK, *topics.OUTPUTS], RECORDER_DEPTH),
 }
 
 

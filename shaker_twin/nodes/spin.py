@@ -6,7 +6,7 @@
 rclpy's own SIGINT handler shuts the context down from another thread, while the executor may
 be building a wait set or taking a message; both then raise (ros2/ros2cli#854 is one such
 report, and the test suite met two). The nodes therefore take Ctrl-C and SIGTERM themselves
-(:class:`~shaker_twin.cli.common.StopRequest`), spin until asked to stop, and shut down between
+(:class:`~shaker_twin.process.StopRequest`), spin until asked to stop, and shut down between
 callbacks.
 
 They spin on rclpy's EventsExecutor (:func:`new_executor`): its wait and dispatch are C++, where
@@ -30,10 +30,10 @@ from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedE
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from shaker_twin.cli.common import EXIT_USAGE, StopRequest, user_error_line, USER_ERRORS
 from shaker_twin.model.errors import GeometryError
-from shaker_twin.nodes.params import ParameterError
-from shaker_twin.params_file import check_parameters_file, load_parameters, ParamsFileError
+from shaker_twin.nodes.declare import ParameterError
+from shaker_twin.parameters.files import check_parameters_file, load_parameters, ParamsFileError
+from shaker_twin.process import EXIT_USAGE, StopRequest, user_error_line, USER_ERRORS
 
 #: What a node refuses at start-up with a one-line message and exit code 2.
 STARTUP_ERRORS = (*USER_ERRORS, ParameterError)
@@ -114,7 +114,7 @@ def spin_node(prog: str, factory: Callable[[], Node], args: Sequence[str] | None
     A parameters file, parameter or geometry the node cannot use ends it at start-up with
     ``prog: error: ...`` (naming the file where one is at fault) on stderr and exit code 2.
     Each ``--params-file`` is checked first against the node's schema
-    (:func:`~shaker_twin.params_file.check_parameters_file`): unreadable, malformed, a value of
+    (``parameters.files.check_parameters_file``): unreadable, malformed, a value of
     the wrong type or range, an unknown key.
     """
     stop = StopRequest()

@@ -5,11 +5,12 @@
 
 The nodes declare exactly these; ``config/shaker_twin.yaml`` and the README's tables hold the
 same (tests keep them equal); and every parameters file a node or a command reads is checked
-against them (:func:`shaker_twin.params_file.check_parameters_file`), so a misspelt key is an
+against them (:func:`shaker_twin.parameters.files.check_parameters_file`), so a misspelt key is an
 error instead of a silently ignored line.
 """
 
 from shaker_twin.model.conveying import CONVEYING_PARAMETERS
+from shaker_twin.model.crank_stream import CRANK_STREAM_PARAMETERS
 from shaker_twin.model.drive import DRIVE_PARAMETERS
 from shaker_twin.model.dynamics import DYNAMICS_PARAMETERS
 from shaker_twin.model.geometry import GEOMETRY_PARAMETERS, TRAY_PARAMETERS
@@ -22,16 +23,7 @@ KINEMATICS_PARAMETERS: tuple[ParameterSpec, ...] = (
                   'marker'),
     ParameterSpec('marker_rate_hz', 30.0, 'Hz', 'rate of linkage/markers (0: none)',
                   minimum=0.0, maximum=1000.0),
-    ParameterSpec('crank_acceleration_window_s', 0.02, 's', 'window of the least-squares fit '
-                  'of the crank speed that estimates its angular acceleration',
-                  minimum=1e-4, maximum=10.0),
-    ParameterSpec('crank_max_gap_s', 0.1, 's', 'a gap in the crank stream longer than this '
-                  'restarts the angular-acceleration fit', minimum=1e-4, maximum=3600.0),
-    ParameterSpec('crank_reset_after_s', 1.0, 's', 'a stamp older than the last by more than '
-                  'this means the clock restarted: the stream starts again', minimum=1e-3,
-                  maximum=1e9),
-    ParameterSpec('crank_max_frequency_hz', 100.0, 'Hz', 'a crank sample turning faster than '
-                  'this (either way) is dropped as implausible', minimum=1e-3, maximum=1e4),
+    *CRANK_STREAM_PARAMETERS,
 )
 
 #: Every node's parameters, by node name.

@@ -17,13 +17,14 @@ from typing import Any
 
 import yaml
 
-from shaker_twin.node_parameters import ALL_PARAMETERS, NODE_PARAMETERS, ROS_PARAMETERS
+from shaker_twin.parameters.registry import ALL_PARAMETERS, NODE_PARAMETERS, ROS_PARAMETERS
+from shaker_twin.process import UserError
 
 PACKAGE = 'shaker_twin'
 DEFAULT_PARAMS_FILE_NAME = 'shaker_twin.yaml'
 
 
-class ParamsFileError(ValueError):
+class ParamsFileError(UserError):
     """A parameters file that cannot be used; the message names the file and the key."""
 
 
@@ -36,7 +37,7 @@ def default_params_file() -> Path:
     except Exception:  # noqa: B902 - not in an ament index (plain pip install or source tree)
         pass
     candidates.append(Path(sys.prefix) / 'share' / PACKAGE / 'config')
-    candidates.append(Path(__file__).resolve().parent.parent / 'config')
+    candidates.append(Path(__file__).resolve().parents[2] / 'config')   # the source tree
     for folder in candidates:
         path = folder / DEFAULT_PARAMS_FILE_NAME
         if path.is_file():

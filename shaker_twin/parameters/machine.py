@@ -1,0 +1,102 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""From a parameters file to the machine it describes: linkage, drive, crank stream, sweep.
+
+The offline commands (validate, rig_sim, figures, sweep, bringup's report) read a parameters
+file through these, as the nodes read theirs, so that both see the same machine. Each error
+names the file and the parameter at fault.
+"""
+
+import os
+from pathlib import Path
+
+from shaker_twin.model.conveying import CONVEYING_PARAMETERS
+from shaker_twin.model.crank_stream import CrankStreamSettings
+from shaker_twin.model.dynamics import DriveModel, DynamicsError, MassModel
+from shaker_twin.model.errors import GeometryError
+from shaker_twin.model.geometry import Geometry, TRAY_PARAMETERS, TRAYS
+from shaker_twin.model.kinematics import Linkage
+from shaker_twin.model.limits import (bands_from_parameters, drive_bands_from_parameters,
+                                      LIMIT_PARAMETERS)
+from shaker_twin.model.schema import values_from
+from shaker_twin.model.sweep import SweepModel
+from shaker_twin.parameters.files import (check_parameters_file, default_params_file,
+                                          ParamsFileError)
+
+
+def resolve_params_file(path: str | os.PathLike | None) -> Path:
+    """Return ``path`` as a Path, or the package's own config/shaker_twin.yaml when not given."""
+    return Path(path) if path else default_params_file()
+
+
+def linkage_from_params_file(path: str | os.PathLike | None,
+                             node: str = 'kinematics') -> Linkage:
+    """Return the checked linkage ``node`` would get from ``path`` (default: the package's).
+
+    A geometry error keeps the parameters it names and gains the file's path.
+    """
+    path = resolve_params_file(path)
+    return _linkage(path, check_parameters_file(path, node))
+
+
+def _linkage(path: Path, parameters: dict) -> Linkage:
+    """Return the checked linkage of the file's ``parameters``; errors gain the file's path."""
+    try:
+        return Linkage(Geometry.from_parameters(
+            {k: v for k, v in parameters.items() if k.startswith('geometry.')}))
+    except GeometryError as error:
+        raise GeometryError(f'{path}: {error}', error.parameters) from None
+
+
+def crank_settings_from_params_file(path: str | os.PathLike | None) -> CrankStreamSettings:
+    """Return how the kinematics node of ``path`` reads its crank stream (default: the package's).
+
+    The offline tools read a recording with these, so that they accept the samples the node
+    accepted and estimate the same angular acceleration.
+    """
+    path = resolve_params_file(path)
+    try:
+        return CrankStreamSettings.from_parameters(check_parameters_file(path, 'kinematics'))
+    except ValueError as error:
+        raise ParamsFileError(f'{path}: {error}') from None
+
+
+def drive_from_params_file(path: str | os.PathLike | None) -> DriveModel:
+    """Return the drive model (geometry and masses) of ``path`` (default: the package's).
+
+    Raises an error naming the file and the parameter when a value cannot be used.
+    """
+    path = resolve_params_file(path)
+    return _drive(path, check_parameters_file(path, 'kinematics'))
+
+
+def _drive(path: Path, parameters: dict) -> DriveModel:
+    """Return the drive model of the file's kinematics ``parameters``; errors gain the path."""
+    linkage = _linkage(path, parameters)
+    try:
+        return DriveModel(linkage, MassModel.from_parameters(parameters))
+    except DynamicsError as error:
+        raise DynamicsError(f'{path}: {error}') from None
+
+
+def sweep_model(params_file, friction: float | None = None) -> SweepModel:
+    """Return the sweep model the parameters file describes (default: the package's).
+
+    Raises an error naming the file and the parameter when a value cannot be used.
+    """
+    path = resolve_params_file(params_file)
+    machine = check_parameters_file(path, 'kinematics')
+    drive = _drive(path, machine)
+    try:
+        values = values_from((*TRAY_PARAMETERS, *CONVEYING_PARAMETERS), machine)
+        limits = values_from((*TRAY_PARAMETERS, *LIMIT_PARAMETERS),
+                             check_parameters_file(path, 'monitor'))
+        if friction is not None:
+            values['conveying.friction'] = CONVEYING_PARAMETERS[0].accept(friction)
+    except ValueError as error:
+        raise ParamsFileError(f'{path}: {error}') from None
+    drive_bands, _ = drive_bands_from_parameters(limits)
+    return SweepModel(drive,
+                      {tray: values[f'trays.{tray}.deck_angle'] for tray in TRAYS},
+                      values['conveying.friction'], bands_from_parameters(limits), drive_bands)

@@ -1,0 +1,69 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""What every process of the package shares, nodes and commands alike.
+
+Exit codes, the base of the errors that mean the user gave something wrong, the one-line form
+of such an error, and :class:`StopRequest` (Ctrl-C and SIGTERM as a request to stop). It sits
+below ``nodes/`` and ``cli/`` and imports nothing of them, nor of rclpy.
+"""
+
+import signal
+import threading
+
+from shaker_twin.model.errors import ModelError
+
+#: Exit codes of every command and node: 0 success, 1 a check failed, 2 unusable input.
+EXIT_OK, EXIT_CHECK_FAILED, EXIT_USAGE = 0, 1, 2
+
+
+class UserError(ValueError):
+    """Base of the errors that mean the user gave something unusable (a file, a bag, an option).
+
+    The message says what, and names the file, topic or option at fault.
+    """
+
+
+class CommandError(UserError):
+    """A command line that cannot be carried out; the message says what to change."""
+
+
+#: The errors that mean the user gave something wrong; anything else is a bug and keeps its
+#: traceback.
+USER_ERRORS = (ModelError, UserError)
+
+
+def user_error_line(prog: str, error: Exception) -> str:
+    """Return ``prog: error: ...`` on one line, whatever line breaks the error's text has."""
+    return f'{prog}: error: {" ".join(str(error).split())}'
+
+
+class StopRequest:
+    """Set by Ctrl-C (SIGINT) or SIGTERM, for the commands that run until they are stopped.
+
+    Creating one installs the handlers (replacing rclpy's, which these commands turn off so
+    that they can finish their work, such as closing a bag, before rclpy shuts down).
+    """
+
+    def __init__(self):
+        self.event = threading.Event()
+        #: The name of the first signal received (``SIGINT``, ``SIGTERM``), or None.
+        self.signal_name: str | None = None
+        signal.signal(signal.SIGINT, self._on_signal)
+        signal.signal(signal.SIGTERM, self._on_signal)
+
+    def _on_signal(self, number, _frame) -> None:
+        self.signal_name = self.signal_name or signal.Signals(number).name
+        self.event.set()
+
+    def is_set(self) -> bool:
+        """Return whether a stop was asked for."""
+        return self.event.is_set()
+
+    def set(self) -> None:
+        """Ask for a stop from the program itself (end of --duration, a node died)."""
+        self.event.set()
+
+    def wait(self, seconds: float) -> bool:
+        """Wait up to ``seconds`` for a stop; return whether one was asked for."""
+        return self.event.wait(seconds)

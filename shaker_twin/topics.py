@@ -1,0 +1,52 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""Every topic name and diagnostic status name of the twin, once (the contract's).
+
+Topics are relative, so a namespace moves them all; ``/diagnostics`` is absolute, as every
+diagnostics tool expects. The nodes, the commands and the tests take their names from here.
+"""
+
+from shaker_twin.model.geometry import TRAYS
+
+CRANK = 'crank/joint_state'
+#: What kinematics publishes per tray, in this order.
+TRAY_KINDS = ('pose', 'twist', 'accel')
+CRANK_WRENCH = 'drive/crank_wrench'
+FRAME_WRENCH = 'drive/frame_wrench'
+DRIVE = (CRANK_WRENCH, FRAME_WRENCH)
+MARKERS = 'linkage/markers'
+DIAGNOSTICS = '/diagnostics'
+
+
+def tray(name: str, kind: str) -> str:
+    """Return the topic of tray ``name``'s ``kind`` (pose, twist or accel)."""
+    return f'trays/{name}/{kind}'
+
+
+def rig_imu(name: str) -> str:
+    """Return the topic of a rig's accelerometer on tray ``name``."""
+    return f'rig/{name}/imu'
+
+
+#: The twin's high-rate outputs, as kinematics publishes them for every crank sample.
+OUTPUTS = tuple(tray(name, kind) for name in TRAYS for kind in TRAY_KINDS) + DRIVE
+#: The accelerations the monitor judges, per tray.
+TRAY_ACCELERATIONS = {name: tray(name, 'accel') for name in TRAYS}
+#: Everything the twin publishes (what ``record`` records when no topic is named).
+TWIN = (CRANK, *OUTPUTS, MARKERS, DIAGNOSTICS)
+
+
+def tray_status(node: str, name: str) -> str:
+    """Return the name of a monitor's status of tray ``name`` (``monitor: upper tray``)."""
+    return f'{node}: {name} tray'
+
+
+def drive_status(node: str) -> str:
+    """Return the name of a monitor's status of the drive (``monitor: drive``)."""
+    return f'{node}: drive'
+
+
+def crank_input_status(node: str) -> str:
+    """Return the name of the kinematics node's status of its input."""
+    return f'{node}: crank input'
