@@ -90,3 +90,19 @@ def test_implausible_speeds_and_angles_are_dropped_and_leave_the_fit_alone():
     assert stream.accept(0.0106, 1e300, 62.8) == ANGLE_OUT_OF_RANGE
     # the next good sample sees only the good ones: epsilon stays exactly 0
     assert stream.accept(0.011, 0.69, 62.8).acceleration == 0.0
+
+
+def test_a_nanosecond_stream_gives_the_same_epsilon_wherever_its_samples_start():
+    # a live node's first sample and a bag's first one differ; epsilon must not
+    from shaker_twin.model.crank_stream import CrankStream
+    stamps = [1_765_000_000_000_000_000 + 1_000_000 * index + (index * 7919) % 50_000
+              for index in range(200)]
+    speeds = [62.8 + 0.01 * index + 0.001 * (index % 3) for index in range(200)]
+    late = CrankStream(0.02, 0.1, nanoseconds=True)
+    early = CrankStream(0.02, 0.1, nanoseconds=True)
+    for stamp, speed in zip(stamps[:60], speeds[:60]):
+        early.accept(stamp, 0.0, speed)
+    for stamp, speed in zip(stamps[60:], speeds[60:]):
+        a, b = early.accept(stamp, 0.0, speed), late.accept(stamp, 0.0, speed)
+        if stamp - stamps[60] > 25_000_000:    # both windows full
+            assert a.acceleration == b.acceleration

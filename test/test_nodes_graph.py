@@ -78,7 +78,7 @@ def test_tray_outputs_equal_the_model_at_every_crank_stamp(processes, probe):
         assert [s for s in stamps if low <= s <= high] == inside, f'{tray} {kind}'
         assert len(inside) > 1500
     # the values are the pure model's, fed with the same samples and the same estimator
-    linkage, stream = Linkage(Geometry.paper()), CrankStream(0.02, 0.1)
+    linkage, stream = Linkage(Geometry.paper()), CrankStream(0.02, 0.1, nanoseconds=True)
     drive = DriveModel(linkage, MassModel())
     origin = crank_stamps[0]
     # compare once the node's estimator window (20 ms) holds the same samples as ours: the
@@ -87,7 +87,7 @@ def test_tray_outputs_equal_the_model_at_every_crank_stamp(processes, probe):
     compare_from = max(origin, node_start) + 50_000_000
     expected = {}
     for message, stamp in zip(crank_messages, crank_stamps):
-        sample = stream.accept((stamp - origin) * 1e-9, message.position[0], message.velocity[0])
+        sample = stream.accept(stamp, message.position[0], message.velocity[0])
         if stamp > compare_from:
             expected[stamp] = (*linkage.solve_sample(sample.angle, sample.speed,
                                                      sample.acceleration),

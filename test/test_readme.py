@@ -1,7 +1,7 @@
 # Copyright 2026 shaker_twin maintainers
 # Licensed under the Apache License, Version 2.0 (see package.xml).
 
-"""The README says what the code does: its table, its example and its commands."""
+"""The README and the docs say what the code does: their tables, example and commands."""
 
 from pathlib import Path
 import re
@@ -10,6 +10,9 @@ from shaker_twin.model.geometry import GEOMETRY_PARAMETERS
 
 ROOT = Path(__file__).resolve().parent.parent
 README = (ROOT / 'README.md').read_text(encoding='utf-8')
+#: The README and every page of docs/: where the tables stand.
+DOCS = README + ''.join(page.read_text(encoding='utf-8')
+                        for page in sorted((ROOT / 'docs').glob('*.md')))
 
 
 def _blocks(language):
@@ -24,7 +27,7 @@ def test_readme_starts_with_the_two_set_up_commands_and_ci_runs_the_second():
 
 
 def test_geometry_table_is_the_schema():
-    rows = re.findall(r'^\| `(geometry\.\w+)` \| ([^|]+) \| ([^|]+) \| ([^|]+) \|$', README,
+    rows = re.findall(r'^\| `(geometry\.\w+)` \| ([^|]+) \| ([^|]+) \| ([^|]+) \|$', DOCS,
                       flags=re.MULTILINE)
     assert [(n, d.strip(), u.strip(), m.strip()) for n, d, u, m in rows] == [
         (s.name, str(s.default), s.unit or '-', s.description) for s in GEOMETRY_PARAMETERS]
@@ -61,7 +64,7 @@ def test_node_parameter_tables_are_the_schemas():
     documented = [s for s in (*DRIVE_PARAMETERS, *KINEMATICS_PARAMETERS, *TRAY_PARAMETERS,
                               *DYNAMICS_PARAMETERS, *CONVEYING_PARAMETERS, *LIMIT_PARAMETERS)
                   if s not in bands]
-    missing = [_node_row(s) for s in documented if _node_row(s) not in README]
+    missing = [_node_row(s) for s in documented if _node_row(s) not in DOCS]
     assert not missing, '\n'.join(missing)
 
 
@@ -72,7 +75,7 @@ def test_band_table_is_the_default_bands():
         throw = quantities.get('throw_number', {}).get('warn_min')
         row = (f'| {tray} | {h["warn_max"]} / {h["error_max"]} | {v["warn_max"]} / '
                f'{v["error_max"]} | {"-" if throw is None else throw} |')
-        assert row in README, row
+        assert row in DOCS, row
 
 
 def test_the_version_is_the_same_in_setup_py_package_xml_the_package_and_the_changelog():
@@ -80,5 +83,12 @@ def test_the_version_is_the_same_in_setup_py_package_xml_the_package_and_the_cha
     import shaker_twin
     in_setup = re.search(r"version='([^']+)'", (ROOT / 'setup.py').read_text()).group(1)
     in_xml = ElementTree.parse(ROOT / 'package.xml').getroot().findtext('version')
-    latest = re.findall(r'^- (\d+\.\d+\.\d+):', README, flags=re.MULTILINE)[-1]
+    changelog = (ROOT / 'CHANGELOG.rst').read_text(encoding='utf-8')
+    latest = re.findall(r'^(\d+\.\d+\.\d+)$', changelog, flags=re.MULTILINE)[-1]
     assert in_setup == in_xml == shaker_twin.__version__ == latest
+
+
+def test_the_readme_is_short_and_links_every_page_of_the_docs():
+    assert len(README.encode('utf-8')) < 9000
+    for page in sorted((ROOT / 'docs').glob('*.md')):
+        assert f'(docs/{page.name})' in README, page.name

@@ -104,15 +104,22 @@ class CrankStream:
     """Accepts crank samples in stamp order and estimates the angular acceleration."""
 
     def __init__(self, window: float = 0.02, max_gap: float = 0.1, max_samples: int = 64,
-                 reset_after: float = 1.0, max_speed: float = DEFAULT_MAX_SPEED):
+                 reset_after: float = 1.0, max_speed: float = DEFAULT_MAX_SPEED,
+                 nanoseconds: bool = False):
         if not (window > 0.0 and max_gap > 0.0 and reset_after > 0.0 and max_samples >= 2
                 and max_speed > 0.0):
             raise ValueError('window, max_gap, reset_after and max_speed must be positive and '
                              'max_samples at least 2')
-        self.window = window
+        # stamps in integer nanoseconds (``nanoseconds``): differences are exact, so epsilon
+        # does not depend on where a reader's time starts (the node's first sample or a bag's),
+        # and a live node and validate agree to the last bit; or in float seconds
+        self._per_second = 1_000_000_000 if nanoseconds else 1.0
+        self._seconds_per_unit = 1e-9 if nanoseconds else 1.0
+        self._resolution = 0 if nanoseconds else _STAMP_RESOLUTION
+        self.window = window * self._per_second
         self.max_speed = max_speed
-        self.max_gap = max_gap
-        self.reset_after = reset_after
+        self.max_gap = max_gap * self._per_second
+        self.reset_after = reset_after * self._per_second
         #: How many times the clock was seen to restart.
         self.resets = 0
         self._history: deque[tuple[float, float]] = deque(maxlen=max_samples)
@@ -120,9 +127,9 @@ class CrankStream:
 
     @classmethod
     def from_settings(cls, settings: CrankStreamSettings) -> 'CrankStream':
-        """Return a stream that reads samples as ``settings`` say."""
+        """Return a stream of samples stamped in integer nanoseconds, read as ``settings`` say."""
         return cls(settings.window, settings.max_gap, reset_after=settings.reset_after,
-                   max_speed=settings.max_speed)
+                   max_speed=settings.max_speed, nanoseconds=True)
 
     def reset(self) -> None:
         """Forget the history (the next sample starts a fresh fit, and any stamp is newer)."""
@@ -132,7 +139,8 @@ class CrankStream:
     def accept(self, stamp: float, angle: float, speed: float) -> CrankSample | str:
         """Return the sample with its epsilon, or the reason it is dropped (a module constant).
 
-        A dropped sample leaves the stream as it was.
+        ``stamp`` is in seconds, or in integer nanoseconds for a stream made with
+        ``nanoseconds``. A dropped sample leaves the stream as it was.
         """
         if not (math.isfinite(stamp) and math.isfinite(angle) and math.isfinite(speed)):
             return NON_FINITE
@@ -152,7 +160,7 @@ class CrankStream:
         history.append((stamp, speed))
         # a sample exactly one window back stays in, whatever the rounding of the caller's
         # float seconds: stamps have nanosecond resolution, round-off is far below it
-        oldest = stamp - self.window - _STAMP_RESOLUTION
+        oldest = stamp - self.window - self._resolution
         while history[0][0] < oldest:
             history.popleft()
         return CrankSample(stamp, angle, speed, self._slope())
@@ -165,8 +173,9 @@ class CrankStream:
         # times and speeds relative to the newest sample: small numbers, no cancellation after
         # hours, and a constant speed gives exactly zero
         sum_t = sum_w = sum_tt = sum_tw = 0.0
+        per_unit = self._seconds_per_unit
         for time, speed in self._history:
-            t, w = time - newest_time, speed - newest_speed
+            t, w = (time - newest_time) * per_unit, speed - newest_speed
             sum_t += t
             sum_w += w
             sum_tt += t * t

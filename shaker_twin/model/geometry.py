@@ -34,7 +34,7 @@ TRAY_HINGES = {'lower': 'B', 'intermediate': 'K', 'upper': 'Q'}
 GUIDE_TOLERANCE_M = 1e-9
 
 
-#: The one schema of the geometry: node declarations, the YAML and the README come from it.
+#: The one schema of the geometry: node declarations, the YAML and the docs' tables come from it.
 GEOMETRY_PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec('geometry.l_oa', 0.002, 'm', 'crank OA length (eq. 1)'),
     ParameterSpec('geometry.l_ab', 0.2612, 'm', 'connecting rod AB length'),

@@ -4,7 +4,7 @@
 """Parameter schemas: one place for each parameter's name, default, unit, range and meaning.
 
 The nodes declare their parameters from these, ``config/shaker_twin.yaml`` holds the same
-defaults, and the README's tables list them; tests keep the three equal.
+defaults, and the tables of docs/ list them; tests keep the three equal.
 """
 
 from dataclasses import dataclass

@@ -45,22 +45,20 @@ class CrankSamples:
 class CrankReplay:
     """Recorded crank states through the kinematics node's own rules, block by block.
 
-    Keeps the node's :class:`CrankStream` state and its time origin between blocks, so the
-    accepted samples and their epsilon do not depend on how the recording is cut into blocks.
+    Keeps the node's :class:`CrankStream` state between blocks, so the accepted samples and
+    their epsilon do not depend on how the recording is cut into blocks; stamps stay integer
+    nanoseconds, so they do not depend on where the recording starts either.
     """
 
     def __init__(self, settings: CrankStreamSettings = CrankStreamSettings()):
         self._stream = CrankStream.from_settings(settings)
-        self._origin: int | None = None
 
     def accept(self, stamps: np.ndarray, angle: np.ndarray, speed: np.ndarray) -> CrankSamples:
         """Return the block's accepted samples with their epsilon; ``dropped`` counts the rest."""
-        if self._origin is None and len(stamps):
-            self._origin = int(stamps[0])
         kept, epsilon = [], []
         for index, (stamp, phi, omega) in enumerate(zip(stamps.tolist(), angle.tolist(),
                                                         speed.tolist())):
-            sample = self._stream.accept((stamp - self._origin) * 1e-9, phi, omega)
+            sample = self._stream.accept(stamp, phi, omega)
             if not isinstance(sample, str):
                 kept.append(index)
                 epsilon.append(sample.acceleration)

@@ -80,7 +80,6 @@ class KinematicsNode(Node):
                                                    STREAM_PUBLISHER)
         self._frame_wrench = self.create_publisher(WrenchStamped, topics.FRAME_WRENCH,
                                                    STREAM_PUBLISHER)
-        self._origin_ns: int | None = None
         self._latest = None
         self.received = 0
         self.published = 0
@@ -150,12 +149,9 @@ class KinematicsNode(Node):
             self._drop(state)
             return
         sec, nanosec, angle, speed = state
-        stamp_ns = sec * 1_000_000_000 + nanosec
-        if self._origin_ns is None:
-            self._origin_ns = stamp_ns
         resets = self._stream.resets
-        # seconds since the first sample: exact to the nanosecond, unlike epoch seconds
-        sample = self._stream.accept((stamp_ns - self._origin_ns) * 1e-9, angle, speed)
+        # integer nanoseconds: exact differences, the same epsilon as validate's to the bit
+        sample = self._stream.accept(sec * 1_000_000_000 + nanosec, angle, speed)
         if isinstance(sample, str):
             self._drop(sample)
             return

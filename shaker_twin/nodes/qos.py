@@ -1,7 +1,7 @@
 # Copyright 2026 shaker_twin maintainers
 # Licensed under the Apache License, Version 2.0 (see package.xml).
 
-"""The QoS of every topic, in one place (documented in the README's topic table).
+"""The QoS of every topic, in one place (documented in docs/nodes.md's topic table).
 
 Publishers are RELIABLE, so reliable and best-effort (sensor-data) subscribers both connect.
 Subscribers of streams are BEST_EFFORT, so they connect to reliable and best-effort publishers

@@ -3,7 +3,7 @@
 
 """Which node takes which parameters: the one registry, without rclpy.
 
-The nodes declare exactly these; ``config/shaker_twin.yaml`` and the README's tables hold the
+The nodes declare exactly these; ``config/shaker_twin.yaml`` and the tables of docs/ hold the
 same (tests keep them equal); and every parameters file a node or a command reads is checked
 against them (:func:`shaker_twin.parameters.files.check_parameters_file`), so a misspelt key is an
 error instead of a silently ignored line.
