@@ -23,19 +23,22 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <!-- rosbags is on PyPI only: rosdep resolves it through the pip key. -->
+  <!-- rosbags is on PyPI only: rosdep installs it with pip (key python3-rosbags-pip). -->
   <exec_depend>python3-rosbags-pip</exec_depend>
-  <!-- repair reads the records of a cut-off mcap file, which rosbags' reader refuses -->
-  <exec_depend>python3-mcap-pip</exec_depend>
+  <!-- repair reads the records of a cut-off mcap file with the mcap library; rosdep has no key
+       for mcap itself, and mcap-ros2-support (a pip key) brings it as its dependency. -->
+  <exec_depend>mcap-ros2-support</exec_depend>
 
-  <test_depend>ament_copyright</test_depend>
-  <test_depend>ament_flake8</test_depend>
-  <test_depend>ament_pep257</test_depend>
+  <!-- what the tests use: pytest, hypothesis, psutil; the ament linters' rules applied with
+       flake8 (and its quotes and import-order plugins) and pydocstyle; a colcon build -->
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-psutil</test_depend>
-  <!-- the mcap ROS 2 decoder of the interoperability tests is on PyPI only -->
-  <test_depend>python3-mcap-ros2-support-pip</test_depend>
+  <test_depend>python3-flake8</test_depend>
+  <test_depend>python3-flake8-quotes</test_depend>
+  <test_depend>python3-flake8-import-order</test_depend>
+  <test_depend>pydocstyle</test_depend>
+  <test_depend>python3-colcon-common-extensions</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

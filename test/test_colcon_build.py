@@ -17,6 +17,8 @@ import sys
 
 import pytest
 
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parent.parent
 # The executables of ../shared/design/interface.md.
 CONTRACT_EXECUTABLES = ['crank_driver', 'kinematics', 'monitor', 'bringup', 'record', 'replay',
