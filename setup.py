@@ -28,6 +28,8 @@ setup(
     name=PACKAGE,
     version='0.4.0',
     packages=find_packages(exclude=['test', 'test.*', 'benchmarks']),
+    # typed (PEP 561): type checkers read the package's own annotations
+    package_data={PACKAGE: ['py.typed']},
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
@@ -46,7 +48,7 @@ setup(
                  'flake8-quotes', 'flake8-import-order', 'pydocstyle', 'colcon-core',
                  'colcon-ros', 'colcon-python-setup-py'],
     },
-    zip_safe=True,
+    zip_safe=False,   # PEP 561: a typed package is read from files, not from a zip
     maintainer='shaker_twin maintainers',
     maintainer_email='shaker-twin@example.com',
     description='Digital twin of the three-tray shaking conveyor of Korendiy et al. (2025).',

@@ -6,8 +6,9 @@
 The kinematics node takes every crank sample already queued in one callback (a burst). The
 lever measured: solving the burst's tray motion and drive loads with the vectorised model
 (``Linkage.solve`` and ``DriveModel.loads``) instead of the scalar path per sample
-(``sample_coefficients``, ``sample_motion``, ``sample_loads``), which the node uses. Both give
-the same floats, bit for bit (checked here). Run from the repository's top:
+(``sample_coefficients``, ``motion_from_coefficients``, ``loads_from_coefficients``), which
+the node uses. Both give the same floats, bit for bit (checked here). Run from the
+repository's top:
 
     python -m benchmarks.bench_burst [--update BENCHMARKS.md]
 """
@@ -35,9 +36,10 @@ def _per_sample(drive, angle, speed, acceleration):
     rows = []
     for phi, omega, epsilon in zip(angle.tolist(), speed.tolist(), acceleration.tolist()):
         coefficients = drive.linkage.sample_coefficients(phi)
-        torque, _, force_x, force_z, moment = drive.sample_loads(coefficients, omega, epsilon)
-        rows.append([*drive.linkage.sample_motion(coefficients, omega, epsilon), torque,
-                     force_x, force_z, moment])
+        torque, _, force_x, force_z, moment = drive.loads_from_coefficients(
+            coefficients, omega, epsilon)
+        rows.append([*drive.linkage.motion_from_coefficients(coefficients, omega, epsilon),
+                     torque, force_x, force_z, moment])
     return rows
 
 

@@ -5,7 +5,8 @@
 
 from pathlib import Path
 
-from shaker_twin.cli.bringup import FastDdsProfiles, PROFILES_VARIABLE, TrayTable
+from shaker_twin.cli.supervisor import FastDdsProfiles, PROFILES_VARIABLE
+from shaker_twin.cli.tray_table import TrayTable
 from shaker_twin.nodes.messages import diagnostic_array, diagnostic_status, seconds_to_stamp
 from shaker_twin.nodes.qos import fast_dds_profiles
 
@@ -53,7 +54,7 @@ def test_disabled_profiles_give_no_environment_and_no_files():
 def test_unknown_values_show_as_dashes_in_the_table_and_the_report():
     # the monitor sends an empty value for what it does not know (a STALE tray, a drive not
     # heard yet): the user sees a dash, never nan
-    from shaker_twin.cli.bringup import _report
+    from shaker_twin.cli.tray_table import report
     from shaker_twin.parameters.machine import sweep_model
     table = TrayTable()
     statuses = [diagnostic_status('monitor: upper tray', 'shaker_twin/upper', 3, 'no data',
@@ -62,7 +63,7 @@ def test_unknown_values_show_as_dashes_in_the_table_and_the_report():
                 diagnostic_status('monitor: drive', 'shaker_twin/drive', 0, 'within limits',
                                   {'peak_crank_torque_nm': '', 'peak_drive_power_w': ''})]
     table.update(diagnostic_array(seconds_to_stamp(1.0), statuses))
-    lines = table.lines(2.0) + _report(table, sweep_model(None), 2.0, [])
+    lines = table.lines(2.0) + report(table, sweep_model(None), 2.0, [])
     assert 'nan' not in '\n'.join(lines).lower(), '\n'.join(lines)
     assert next(line for line in lines if line.startswith('upper')).split()[1] == '-'
     assert any(line.startswith('drive') and 'peak torque - N m' in line for line in lines)

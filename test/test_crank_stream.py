@@ -10,9 +10,9 @@ import pytest
 
 from shaker_twin.model.crank_stream import (ANGLE_OUT_OF_RANGE, CrankStream, NON_FINITE, NOT_NEWER,
                                             SPEED_OUT_OF_RANGE)
-from shaker_twin.model.drive import DriveProfile
 from shaker_twin.model.geometry import Geometry
 from shaker_twin.model.kinematics import Linkage
+from shaker_twin.model.speed_law import DriveProfile
 
 
 def _feed(stream, times, speeds):

@@ -23,13 +23,13 @@ from sensor_msgs.msg import JointState
 
 from shaker_twin.model.conveying import ideal_speed
 from shaker_twin.model.crank_stream import CrankStream
-from shaker_twin.model.dynamics import drive_cycle, DriveModel, MassModel
 from shaker_twin.model.figures import cycle_figures
 from shaker_twin.model.geometry import Geometry, TRAYS
 from shaker_twin.model.kinematics import Linkage
 from shaker_twin.model.limits import OK, STALE
-from shaker_twin.nodes.messages import (
-    crank_message, message_class, seconds_to_stamp, stamp_to_seconds)
+from shaker_twin.model.loads import drive_cycle, DriveModel, MassModel
+from shaker_twin.nodes.messages import (crank_message, message_class, seconds_to_stamp,
+                                        stamp_to_seconds)
 from shaker_twin.nodes.qos import fast_dds_profiles
 
 # the fixtures ros_context, processes and probe: conftest.py

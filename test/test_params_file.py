@@ -9,9 +9,9 @@ from pathlib import Path
 import pytest
 
 from shaker_twin.model.conveying import CONVEYING_PARAMETERS
-from shaker_twin.model.dynamics import DYNAMICS_PARAMETERS
 from shaker_twin.model.errors import GeometryError
 from shaker_twin.model.geometry import Geometry, GEOMETRY_PARAMETERS, TRAY_PARAMETERS
+from shaker_twin.model.loads import DYNAMICS_PARAMETERS
 from shaker_twin.parameters.files import (check_parameters_file, default_params_file,
                                           load_parameters, ParamsFileError)
 from shaker_twin.parameters.machine import linkage_from_params_file

@@ -53,8 +53,8 @@ def _node_row(spec):
 
 def test_node_parameter_tables_are_the_schemas():
     from shaker_twin.model.conveying import CONVEYING_PARAMETERS
-    from shaker_twin.model.drive import DRIVE_PARAMETERS
-    from shaker_twin.model.dynamics import DYNAMICS_PARAMETERS
+    from shaker_twin.model.speed_law import DRIVE_PARAMETERS
+    from shaker_twin.model.loads import DYNAMICS_PARAMETERS
     from shaker_twin.model.geometry import TRAY_PARAMETERS, TRAYS
     from shaker_twin.model.limits import LIMIT_PARAMETERS
     from shaker_twin.parameters.registry import KINEMATICS_PARAMETERS

@@ -28,10 +28,10 @@ from shaker_twin.cli.common import run_command
 from shaker_twin.cli.options import (add_params_file, CommandParser, new_path, non_negative,
                                      number, per_tray, positive, warn)
 from shaker_twin.model.crank_stream import CrankStreamSettings
-from shaker_twin.model.drive import MAX_FREQUENCY_HZ
-from shaker_twin.model.dynamics import DriveModel
 from shaker_twin.model.figures import STANDARD_GRAVITY
 from shaker_twin.model.geometry import TRAYS
+from shaker_twin.model.loads import DriveModel
+from shaker_twin.model.speed_law import MAX_FREQUENCY_HZ
 from shaker_twin.model.validation import crank_samples, quaternion_matrices, rpy_quaternion
 from shaker_twin.parameters.machine import crank_settings_from_params_file, drive_from_params_file
 from shaker_twin.process import EXIT_OK
@@ -156,8 +156,9 @@ def _write_twin(bag: BagWriter, drive: DriveModel, settings: CrankStreamSettings
     for stamp, phi, omega, epsilon in zip(crank.stamps.tolist(), crank.angle.tolist(),
                                           crank.speed.tolist(), crank.acceleration.tolist()):
         coefficients = drive.linkage.sample_coefficients(phi)
-        values = drive.linkage.sample_motion(coefficients, omega, epsilon)
-        torque, _, force_x, force_z, moment = drive.sample_loads(coefficients, omega, epsilon)
+        values = drive.linkage.motion_from_coefficients(coefficients, omega, epsilon)
+        torque, _, force_x, force_z, moment = drive.loads_from_coefficients(
+            coefficients, omega, epsilon)
         sec, nanosec = divmod(stamp, 1_000_000_000)
         for index, (tray, encoder) in enumerate(zip(TRAYS, encoders)):
             x, z, vx, vz, ax, az = values[6 * index:6 * index + 6]

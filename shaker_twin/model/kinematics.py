@@ -210,11 +210,11 @@ class Linkage:
         acceleration x, z [m/s^2] -- the same formulas as :meth:`solve` (tested equal). The
         input is assumed finite (the caller has checked it).
         """
-        return self.sample_motion(self.sample_coefficients(crank_angle), crank_speed,
-                                  crank_acceleration)
+        return self.motion_from_coefficients(self.sample_coefficients(crank_angle),
+                                             crank_speed, crank_acceleration)
 
-    def sample_motion(self, coefficients: tuple[float, ...], crank_speed: float,
-                      crank_acceleration: float = 0.0) -> tuple[float, ...]:
+    def motion_from_coefficients(self, coefficients: tuple[float, ...], crank_speed: float,
+                                 crank_acceleration: float = 0.0) -> tuple[float, ...]:
         """Return :meth:`solve_sample`'s 18 floats from :meth:`sample_coefficients`' values.
 
         For a caller that needs the coefficients too (the live drive loads), without solving

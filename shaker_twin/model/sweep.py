@@ -17,10 +17,10 @@ import math
 import numpy as np
 
 from shaker_twin.model.conveying import Conveying, DeckMotion, motions_conveying
-from shaker_twin.model.dynamics import drive_cycle, DriveCycle, DriveModel
 from shaker_twin.model.figures import cycle_figures
 from shaker_twin.model.geometry import TRAYS
 from shaker_twin.model.limits import Band, LEVEL_NAMES, OK
+from shaker_twin.model.loads import drive_cycle, DriveCycle, DriveModel
 
 #: Samples per crank turn for every figure of a point.
 SAMPLES_PER_CYCLE = 3600

@@ -26,9 +26,9 @@ import math
 import numpy as np
 
 from shaker_twin.model.crank_stream import CrankStream, CrankStreamSettings
-from shaker_twin.model.dynamics import DriveModel
 from shaker_twin.model.figures import STANDARD_GRAVITY
 from shaker_twin.model.kinematics import Linkage
+from shaker_twin.model.loads import DriveModel
 
 
 @dataclass(frozen=True)

@@ -4,7 +4,7 @@
 """``kinematics``: crank state in, tray poses, twists and accelerations out.
 
 For every usable sample on ``crank/joint_state`` it publishes ``trays/<tray>/pose``, ``twist``
-and ``accel`` for the three trays, and the drive's loads (:mod:`shaker_twin.model.dynamics`):
+and ``accel`` for the three trays, and the drive's loads (:mod:`shaker_twin.model.loads`):
 ``drive/crank_wrench`` (the torque driving the crank) and ``drive/frame_wrench`` (the shaking
 force and moment on the frame at O), all stamped with the sample's own stamp and computed by the
 pure model; the angular acceleration comes from the stream
@@ -37,10 +37,10 @@ from shaker_twin import topics
 from shaker_twin.bags.cdr import CRANK_JOINT, joint_state_sample
 from shaker_twin.bags.errors import BagError
 from shaker_twin.model.crank_stream import CrankStream, CrankStreamSettings, NON_FINITE
-from shaker_twin.model.dynamics import DriveModel, MassModel
 from shaker_twin.model.geometry import Geometry, TRAY_HINGES, TRAYS
 from shaker_twin.model.kinematics import Linkage
 from shaker_twin.model.limits import OK, STALE, WARN
+from shaker_twin.model.loads import DriveModel, MassModel
 from shaker_twin.nodes.declare import declare
 from shaker_twin.nodes.messages import (crank_state, diagnostic_array, diagnostic_status,
                                         FrameEncoder, LinkageMarkers, NO_CRANK_JOINT, NO_POSITION,
@@ -160,8 +160,8 @@ class KinematicsNode(Node):
                                       'starting the stream again')
         acceleration = sample.acceleration
         coefficients = self._linkage.sample_coefficients(angle)
-        values = self._linkage.sample_motion(coefficients, speed, acceleration)
-        torque, _, force_x, force_z, moment = self._drive.sample_loads(
+        values = self._linkage.motion_from_coefficients(coefficients, speed, acceleration)
+        torque, _, force_x, force_z, moment = self._drive.loads_from_coefficients(
             coefficients, speed, acceleration)
         if not all(math.isfinite(value) for value in (*values, torque, force_x, force_z, moment)):
             self._drop(NON_FINITE_RESULT)

@@ -13,12 +13,12 @@ from pathlib import Path
 
 from shaker_twin.model.conveying import CONVEYING_PARAMETERS
 from shaker_twin.model.crank_stream import CrankStreamSettings
-from shaker_twin.model.dynamics import DriveModel, DynamicsError, MassModel
 from shaker_twin.model.errors import GeometryError
 from shaker_twin.model.geometry import Geometry, TRAY_PARAMETERS, TRAYS
 from shaker_twin.model.kinematics import Linkage
 from shaker_twin.model.limits import (bands_from_parameters, drive_bands_from_parameters,
                                       LIMIT_PARAMETERS)
+from shaker_twin.model.loads import DriveModel, DynamicsError, MassModel
 from shaker_twin.model.schema import values_from
 from shaker_twin.model.sweep import SweepModel
 from shaker_twin.parameters.files import (check_parameters_file, default_params_file,

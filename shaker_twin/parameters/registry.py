@@ -11,11 +11,11 @@ error instead of a silently ignored line.
 
 from shaker_twin.model.conveying import CONVEYING_PARAMETERS
 from shaker_twin.model.crank_stream import CRANK_STREAM_PARAMETERS
-from shaker_twin.model.drive import DRIVE_PARAMETERS
-from shaker_twin.model.dynamics import DYNAMICS_PARAMETERS
 from shaker_twin.model.geometry import GEOMETRY_PARAMETERS, TRAY_PARAMETERS
 from shaker_twin.model.limits import LIMIT_PARAMETERS
+from shaker_twin.model.loads import DYNAMICS_PARAMETERS
 from shaker_twin.model.schema import ParameterSpec
+from shaker_twin.model.speed_law import DRIVE_PARAMETERS
 
 #: The kinematics node's own parameters (besides the geometry and the decks).
 KINEMATICS_PARAMETERS: tuple[ParameterSpec, ...] = (

@@ -219,11 +219,12 @@ class DriveModel:
         Crank torque [N m], drive power [W], shaking force x, z [N], shaking moment about O
         [N m].
         """
-        return self.sample_loads(self.linkage.sample_coefficients(crank_angle), crank_speed,
-                                 crank_acceleration)
+        return self.loads_from_coefficients(self.linkage.sample_coefficients(crank_angle),
+                                            crank_speed, crank_acceleration)
 
-    def sample_loads(self, coefficients: tuple[float, ...], crank_speed: float,
-                     crank_acceleration: float = 0.0) -> tuple[float, float, float, float, float]:
+    def loads_from_coefficients(
+            self, coefficients: tuple[float, ...], crank_speed: float,
+            crank_acceleration: float = 0.0) -> tuple[float, float, float, float, float]:
         """Return :meth:`loads_sample`'s floats from :meth:`Linkage.sample_coefficients`."""
         return self._compose(self._terms(coefficients), crank_speed, crank_acceleration)
 

@@ -1,0 +1,315 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""Supervising the twin's processes: start, relay, respawn, stop in order, release the crank.
+
+What ``bringup`` runs its nodes and recorder with, in modules of their own so that its main
+reads as a script: :class:`Child` (one process, its output relayed, dying with its parent),
+:class:`Respawner`, :func:`stop_in_order` and :func:`stop_children`, :class:`NodeThread` (a node
+in this process), :class:`FastDdsProfiles` and :class:`CrankRelease`.
+"""
+
+import os
+from pathlib import Path
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from typing import Sequence
+
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+
+from shaker_twin.cli.terminal import LiveBlock
+from shaker_twin.nodes.qos import fast_dds_profiles
+from shaker_twin.nodes.spin import finish_node, new_executor
+
+#: The nodes of the twin, in the order the data flows through them.
+NODES = ('crank_driver', 'kinematics', 'monitor')
+#: How long the nodes get to stop after SIGINT, and then after SIGTERM [s].
+STOP_GRACE_S, TERMINATE_GRACE_S = 5.0, 2.0
+#: Longest bringup --record holds the crank waiting for the recorder to hear every topic [s].
+RECORD_READY_TIMEOUT_S = 30.0
+#: --respawn gives up on a node that dies this many times in a row, each time within this many
+#: seconds of being started.
+CRASH_LOOP, CRASH_LOOP_S = 3, 5.0
+#: The exit code of a child stopped by Ctrl-C before it could take the signal itself: 128 + 2,
+#: the shell's code for "interrupted".
+EXIT_INTERRUPTED = 128 + signal.SIGINT
+#: The variable that tells a child which process is its parent (see :data:`_CHILD_LAUNCHER`).
+PARENT_VARIABLE = 'SHAKER_TWIN_PARENT_PID'
+#: Runs a child's module as ``python -m`` would, after asking the kernel for SIGTERM when the
+#: parent dies (PR_SET_PDEATHSIG); a parent that died before that is caught by comparing the
+#: parent's pid. It is done here, in the child, and not with Popen's ``preexec_fn``: that
+#: forks a process whose DDS threads are running, which is unsafe (Python warns of it), and
+#: was measured to delay the discovery between bringup and its children by up to 4 s (the
+#: live table then waited). A node takes SIGINT itself only once it spins; one stopped while
+#: still importing (just respawned, say) would otherwise end in a KeyboardInterrupt traceback
+#: and a death by SIGINT, where it simply stopped as asked.
+_CHILD_LAUNCHER = ('import sys\n'
+                   'try:\n'
+                   '    import ctypes, os, runpy, signal\n'
+                   '    try:\n'
+                   '        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)\n'
+                   '    except (OSError, AttributeError):\n'
+                   '        pass\n'
+                   f'    if str(os.getppid()) != os.environ.pop("{PARENT_VARIABLE}", ""):\n'
+                   '        sys.exit(1)  # the parent is gone already\n'
+                   '    module = sys.argv.pop(1)\n'
+                   '    runpy.run_module(module, run_name="__main__", alter_sys=True)\n'
+                   'except KeyboardInterrupt:\n'
+                   f'    sys.exit({EXIT_INTERRUPTED})\n')
+
+
+#: The environment variable Fast DDS 2 (Jazzy's) reads its XML profiles file from.
+PROFILES_VARIABLE = 'FASTRTPS_DEFAULT_PROFILES_FILE'
+
+
+class FastDdsProfiles:
+    """Fast DDS profiles files for bringup's processes (``qos.fast_dds_profiles``).
+
+    One file per role, in a folder of their own that :meth:`close` removes: the discovery
+    settings that let processes started together find each other at once, and (unless
+    ``--no-preallocate``) the stream histories allocated up front. Off (no files) when the user
+    names a profiles file of their own in ``FASTRTPS_DEFAULT_PROFILES_FILE``: theirs is left to
+    rule.
+    """
+
+    def __init__(self, enabled: bool, preallocate: bool = True):
+        self.enabled = enabled
+        self.preallocate = preallocate
+        self.folder: Path | None = None
+
+    def environment(self, roles: list[str]) -> dict[str, str]:
+        """Return the environment variables that give a process of ``roles`` its profiles."""
+        if not self.enabled:
+            return {}
+        if self.folder is None:
+            self.folder = Path(tempfile.mkdtemp(prefix='shaker_twin-fastdds-'))
+        path = self.folder / f'{"+".join(roles) or "bringup"}.xml'
+        if not path.exists():
+            path.write_text(fast_dds_profiles(roles, self.preallocate))
+        return {PROFILES_VARIABLE: str(path)}
+
+    def close(self) -> None:
+        """Remove the files."""
+        if self.folder is not None:
+            shutil.rmtree(self.folder, ignore_errors=True)
+
+
+class Child:
+    """One process (a node, or the recorder), its output relayed line by line with a prefix."""
+
+    def __init__(self, name: str, arguments: list[str], screen: LiveBlock,
+                 profiles: FastDdsProfiles, module: str | None = None,
+                 ready_line: str | None = None, problem_prefixes: tuple[str, ...] = ()):
+        self.name = name
+        #: Set once the child prints ``ready_line``.
+        self.ready = threading.Event()
+        self._ready_line = ready_line
+        self._problem_prefixes = problem_prefixes
+        #: The lines it printed that start with one of ``problem_prefixes``.
+        self.problems: list[str] = []
+        env = dict(os.environ, PYTHONUNBUFFERED='1', **profiles.environment([name]),
+                   **{PARENT_VARIABLE: str(os.getpid())})
+        self.process = subprocess.Popen(
+            [sys.executable, '-c', _CHILD_LAUNCHER, module or f'shaker_twin.nodes.{name}',
+             *arguments],
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+            text=True, bufsize=1, env=env, start_new_session=True)
+        self.stopping = False
+        self._relay = threading.Thread(target=self._relay_output, args=(screen,), daemon=True)
+        self._relay.start()
+
+    def _relay_output(self, screen: LiveBlock) -> None:
+        for line in self.process.stdout:
+            line = line.rstrip()
+            screen.log(f'[{self.name}] {line}')
+            if self._ready_line and self._ready_line in line:
+                self.ready.set()
+            if self._problem_prefixes and line.startswith(self._problem_prefixes):
+                self.problems.append(line)
+
+    def describe_exit(self) -> str:
+        """Return how the process ended, in words."""
+        code = self.process.returncode
+        if code is None:
+            return 'is still running'
+        if code < 0:
+            return f'was killed by {signal.Signals(-code).name}'
+        return f'exited with code {code}'
+
+    def stopped_cleanly(self) -> bool:
+        """Tell whether the process ended well: code 0, or stopped by the SIGINT it was sent.
+
+        A node takes SIGINT itself, and exits 0, once it spins. Before that (a node just
+        respawned, still starting) the same SIGINT ends it, with code 130 from the launcher or,
+        earlier still in the interpreter's start, as a death by SIGINT: either way stopped as
+        asked, not a fault.
+        """
+        code = self.process.returncode
+        return code == 0 or (self.stopping and code in (EXIT_INTERRUPTED, -signal.SIGINT))
+
+    def signal(self, number: int) -> None:
+        """Send ``number`` to the process if it still runs."""
+        if self.process.poll() is None:
+            try:
+                self.process.send_signal(number)
+            except ProcessLookupError:
+                pass
+
+    def finish(self) -> None:
+        """Wait for the relay to print the last of the output."""
+        self._relay.join(timeout=2.0)
+
+
+class Respawner:
+    """Restarts the nodes that die, in place in ``children``, unless one keeps dying.
+
+    A node that dies again within :data:`CRASH_LOOP_S` of being started, :data:`CRASH_LOOP`
+    times in a row, is given up on (it cannot start: restarting it would only hide that).
+    """
+
+    def __init__(self, children: list[Child], arguments: list[str], screen: LiveBlock,
+                 profiles: FastDdsProfiles):
+        self.children, self.arguments, self.screen = children, arguments, screen
+        self.profiles = profiles
+        self.restarts: dict[str, list[str]] = {}
+        self._started = {child.name: time.monotonic() for child in children}
+        self._quick_deaths: dict[str, int] = {}
+
+    def restart(self, child: Child) -> bool:
+        """Restart ``child`` if it is a node that may be; False to give up on it."""
+        if child.name not in NODES:
+            return False
+        quick = time.monotonic() - self._started[child.name] < CRASH_LOOP_S
+        self._quick_deaths[child.name] = self._quick_deaths.get(child.name, 0) + 1 if quick \
+            else 0
+        if self._quick_deaths[child.name] >= CRASH_LOOP:
+            self.screen.log(f'bringup: {child.name} {child.describe_exit()} {CRASH_LOOP} times '
+                            f'within {CRASH_LOOP_S:g} s of starting; not restarting it')
+            return False
+        how = child.describe_exit()
+        child.finish()
+        self.restarts.setdefault(child.name, []).append(how)
+        self.screen.log(f'bringup: {child.name} {how}; restarting it '
+                        f'(restart {len(self.restarts[child.name])})')
+        self.children[self.children.index(child)] = Child(child.name, self.arguments,
+                                                          self.screen, self.profiles)
+        self._started[child.name] = time.monotonic()
+        return True
+
+    def summary(self) -> list[str]:
+        """Return the restarts, for the final report."""
+        if not self.restarts:
+            return ['respawn: no node needed restarting.']
+        return [f'respawn: {name} restarted {len(hows)} time{"s" if len(hows) > 1 else ""} '
+                f'({"; ".join(hows)})' for name, hows in self.restarts.items()]
+
+
+def stop_in_order(children: list[Child], order: Sequence[str]) -> None:
+    """Stop the children named in ``order`` one after the other, then all the rest together.
+
+    With a recorder the order is the data's: the source first, so that each process, as it
+    stops, has had everything it is to pass on, and the recorder last (see the module's
+    docstring).
+    """
+    for name in order:
+        stop_children([child for child in children if child.name == name])
+    stop_children([child for child in children if child.name not in order])
+
+
+def stop_children(children: list[Child]) -> None:
+    """SIGINT every child, then SIGTERM and SIGKILL those still running after the graces."""
+    for grace, number in ((STOP_GRACE_S, signal.SIGINT), (TERMINATE_GRACE_S, signal.SIGTERM),
+                          (None, signal.SIGKILL)):
+        running = [child for child in children if child.process.poll() is None]
+        if not running:
+            break
+        for child in running:
+            child.stopping = True
+            child.signal(number)
+        deadline = time.monotonic() + (grace or TERMINATE_GRACE_S)
+        for child in running:
+            try:
+                child.process.wait(timeout=max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
+    for child in children:
+        child.finish()
+
+
+class NodeThread:
+    """A node spun on its own executor in a thread of its own (``--single-process``)."""
+
+    def __init__(self, node: Node):
+        self.node = node
+        self.name = node.get_name()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin, name=self.name, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        executor = new_executor()
+        executor.add_node(self.node)
+        while not self._stop.is_set():
+            executor.spin_once(timeout_sec=0.05)
+        finish_node(self.node)
+        executor.remove_node(self.node)
+
+    def stop(self) -> None:
+        """Stop spinning, once the node has finished what it was given; wait for it."""
+        self._stop.set()
+        self._thread.join(timeout=STOP_GRACE_S)
+
+
+class CrankRelease:
+    """Holds the crank until the recorder hears every topic, then releases it (``--record``).
+
+    The crank driver starts with ``hold: true`` (a parameters file of its own, given last so
+    that it wins over the user's); once the recorder prints :data:`record.READY_LINE`, ``hold``
+    is set false through the driver's parameter service, or directly on the node in one
+    process. A recorder that is not ready within :data:`RECORD_READY_TIMEOUT_S` is said so
+    loudly and the crank released all the same: what the bag then lacks, the recorder counts.
+    """
+
+    def __init__(self, viewer: Node, screen: LiveBlock, folder: Path):
+        self.screen = screen
+        self.hold_file = folder / 'hold.yaml'
+        self.hold_file.write_text('crank_driver:\n  ros__parameters:\n    hold: true\n')
+        self._client = AsyncParameterClient(viewer, 'crank_driver')
+        self._future = None
+        self._asked = 0.0
+        self.released_at: float | None = None
+
+    def poll(self, recorder_ready: bool, waited: float, node: Node | None = None) -> bool:
+        """Release the crank when it is time; return whether it runs."""
+        if self.released_at is not None:
+            return True
+        if not recorder_ready and waited < RECORD_READY_TIMEOUT_S:
+            return False
+        if not recorder_ready and self._future is None and node is None:
+            self.screen.log(f'bringup: the recorder has not heard every topic after '
+                            f'{RECORD_READY_TIMEOUT_S:g} s; starting the crank all the same '
+                            '(record will say what the bag lacks)')
+        release = [Parameter('hold', Parameter.Type.BOOL, False)]
+        if node is not None:
+            node.set_parameters(release)
+            self.released_at = time.monotonic()
+            return True
+        if self._future is not None and self._future.done():
+            result = self._future.result()
+            if result is not None and all(r.successful for r in result.results):
+                self.released_at = time.monotonic()
+                return True
+            self._future = None
+        now = time.monotonic()
+        if self._future is None and now - self._asked > 1.0 and \
+                self._client.services_are_ready():
+            self._future = self._client.set_parameters(release)
+            self._asked = now
+        return False

@@ -1,0 +1,135 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""The monitor's statuses as bringup shows them: the live table and the final report."""
+
+import math
+
+from diagnostic_msgs.msg import DiagnosticArray
+
+from shaker_twin import topics
+from shaker_twin.model.figures import cycle_figures
+from shaker_twin.model.geometry import TRAYS
+from shaker_twin.model.limits import LEVEL_NAMES
+from shaker_twin.model.loads import drive_cycle, EXAMPLE_TRAY_MASSES
+from shaker_twin.model.sweep import SweepModel
+
+#: The monitor's node name, which its status names start with.
+MONITOR = 'monitor'
+
+
+def _shown(value: float, width: int, decimals: int) -> str:
+    """Return ``value`` in ``width`` columns, or a dash where it is unknown (never ``nan``)."""
+    return f'{value:{width}.{decimals}f}' if math.isfinite(value) else f'{"-":>{width}s}'
+
+
+class TrayTable:
+    """The monitor's latest status per tray and of the drive, for the live table and report."""
+
+    def __init__(self):
+        self.statuses: dict[str, dict] = {}
+        #: Set when a tray or the drive is heard of for the first time or changes its level (the
+        #: table is redrawn at once then, not at its next second); the caller clears it.
+        self.news = False
+
+    def update(self, message: DiagnosticArray) -> None:
+        """Take the monitor's tray statuses out of a DiagnosticArray."""
+        for status in message.status:
+            for tray in (*TRAYS, 'drive'):
+                if status.name == (topics.tray_status(MONITOR, tray) if tray != 'drive' else
+                                   topics.drive_status(MONITOR)):
+                    values = {item.key: item.value for item in status.values}
+                    level = ord(status.level) if isinstance(status.level, bytes) \
+                        else int(status.level)
+                    self.news |= self.statuses.get(tray, {}).get('level') != level
+                    self.statuses[tray] = {'level': level, 'message': status.message,
+                                           'values': values}
+
+    def value(self, tray: str, key: str) -> float:
+        """Return a reported value as a float (NaN when absent)."""
+        try:
+            return float(self.statuses[tray]['values'][key])
+        except (KeyError, ValueError):
+            return math.nan
+
+    def crank_frequency(self) -> float:
+        """Return the crank frequency the monitor last reported [Hz] (NaN when unknown)."""
+        frequencies = [self.value(tray, 'crank_frequency_hz') for tray in self.statuses]
+        return next((f for f in frequencies if math.isfinite(f)), math.nan)
+
+    def lines(self, elapsed: float) -> list[str]:
+        """Return the live table."""
+        lines = [f'shaker_twin  t = {elapsed:5.1f} s  crank '
+                 f'{_shown(self.crank_frequency(), 6, 2)} Hz',
+                 f'{"tray":14s}{"peak x [g]":>11s}{"peak z [g]":>11s}{"throw":>8s}  level']
+        for tray in TRAYS:
+            if tray not in self.statuses:
+                lines.append(f'{tray:14s}{"-":>11s}{"-":>11s}{"-":>8s}  waiting')
+                continue
+            status = self.statuses[tray]
+            level = LEVEL_NAMES.get(status['level'], str(status['level']))
+            note = '' if status['level'] == 0 else f' ({status["message"]})'
+            lines.append(f'{tray:14s}{_shown(self.value(tray, "peak_horizontal_g"), 11, 3)}'
+                         f'{_shown(self.value(tray, "peak_vertical_g"), 11, 3)}'
+                         f'{_shown(self.value(tray, "throw_number"), 8, 3)}  {level}{note}')
+        if 'drive' in self.statuses:
+            status = self.statuses['drive']
+            lines.append(f'{"drive":14s}peak torque '
+                         f'{_shown(self.value("drive", "peak_crank_torque_nm"), 0, 3)} N m, power '
+                         f'{_shown(self.value("drive", "peak_drive_power_w"), 0, 1)} W  '
+                         f'{LEVEL_NAMES.get(status["level"], str(status["level"]))}')
+        return lines
+
+
+def report(table: TrayTable, machine: SweepModel, elapsed: float,
+           problems: list[str]) -> list[str]:
+    """Return bringup's final report: how the run ended, then measured beside the model."""
+    frequency = table.crank_frequency()
+    lines = ['', f'bringup: ran {elapsed:.1f} s; ' + (
+        '; '.join(problems) if problems else 'all nodes stopped cleanly.')]
+    if not table.statuses:
+        lines.append('no tray diagnostics were received.')
+        return lines
+    linkage = machine.drive.linkage
+    model = cycle_figures(linkage, frequency, deck_angles=machine.deck_angles) \
+        if frequency > 0.0 else None
+    lines.append(f'{"":14s}{"measured by the monitor":^32s}  '
+                 + (f'{f"model at {frequency:.2f} Hz":^30s}' if model else ''))
+    lines.append(f'{"tray":14s}{"peak x [g]":>11s}{"peak z [g]":>11s}{"throw":>8s}  '
+                 + (f'{"peak x [g]":>11s}{"peak z [g]":>11s}{"throw":>8s}' if model else '')
+                 + '  level')
+    for tray in TRAYS:
+        status = table.statuses.get(tray, {'level': -1})
+        measured = ''.join(_shown(table.value(tray, key), width, 3) for key, width in (
+            ('peak_horizontal_g', 11), ('peak_vertical_g', 11), ('throw_number', 8)))
+        expected = ''
+        if model:
+            figures = model[tray]
+            expected = (f'{figures.peak_acceleration_g[0]:11.3f}'
+                        f'{figures.peak_acceleration_g[1]:11.3f}{figures.throw_number:8.3f}')
+        lines.append(f'{tray:14s}{measured}  {expected}  '
+                     f'{LEVEL_NAMES.get(status["level"], "none")}')
+    lines.append('')
+    conveying = machine.conveying(frequency) if model else {}
+    lines.append(f'{"conveying":14s}monitor: regime, vibration angle, ideal-adhesion speed; '
+                 + (f'model: point mass at friction {machine.friction:g}' if model else ''))
+    for tray in TRAYS:
+        values = table.statuses.get(tray, {}).get('values', {})
+        predicted = conveying[tray][0] if tray in conveying else None
+        lines.append(f'{tray:14s}{values.get("regime", "-")}, '
+                     f'{_shown(table.value(tray, "vibration_angle_deg"), 0, 1)} deg, '
+                     f'{_shown(table.value(tray, "ideal_conveying_speed_mps"), 0, 3)} m/s'
+                     + (f'; model: {predicted.regime}, {predicted.particle_speed:.3f} m/s'
+                        if predicted else ''))
+    if 'drive' in table.statuses and model:
+        cycle = drive_cycle(machine.drive, frequency)
+        lines.append(f'{"drive":14s}peak torque '
+                     f'{_shown(table.value("drive", "peak_crank_torque_nm"), 0, 3)}'
+                     f' N m (model {cycle.peak_torque:.3f}), peak power '
+                     f'{_shown(table.value("drive", "peak_drive_power_w"), 0, 1)} W (model '
+                     f'{cycle.peak_power:.1f})')
+        examples = machine.drive.masses.tray_masses == tuple(EXAMPLE_TRAY_MASSES[t] for t in TRAYS)
+        lines.append(f'{"":14s}' + ('with the example tray masses (the paper gives none; set '
+                                    'trays.<tray>.mass)' if examples else
+                                    'with the tray masses of the parameters file'))
+    return lines
