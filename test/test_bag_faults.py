@@ -67,6 +67,7 @@ def _repaired_is_a_subset(original, repaired):
     assert set(_messages(repaired)) <= set(original)
 
 
+@pytest.mark.slow
 @DAMAGE
 @given(fraction=st.floats(0.0, 0.999))
 def test_a_bag_cut_anywhere(source, tmp_path, capsys, fraction):
@@ -83,6 +84,7 @@ def test_a_bag_cut_anywhere(source, tmp_path, capsys, fraction):
         _repaired_is_a_subset(_messages(source), output)
 
 
+@pytest.mark.slow
 @DAMAGE
 @given(flips=st.lists(st.tuples(st.floats(0.0, 0.999), st.integers(1, 255)), min_size=1,
                       max_size=8))
@@ -102,6 +104,7 @@ def test_a_bag_with_bytes_flipped(source, tmp_path, capsys, flips):
     assert code in (0, 2)
 
 
+@pytest.mark.slow
 @settings(DAMAGE, max_examples=8)
 @given(fraction=st.floats(0.05, 0.95), mask=st.integers(1, 255))
 def test_replay_of_a_damaged_bag(source, tmp_path, capsys, fraction, mask):

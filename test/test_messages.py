@@ -164,7 +164,9 @@ def test_moved_markers_equal_markers_built_afresh():
     moved = markers.message(_hinges(linkage, 2.0), Time(sec=2, nanosec=5))
     fresh = linkage_markers(_hinges(linkage, 2.0), pivots, Time(sec=2, nanosec=5),
                             'machine_frame', decks, TRAY_HINGES)
-    assert serialize_message(moved) == serialize_message(fresh)
+    # field by field: serialized bytes differ in the alignment padding, which rclpy leaves
+    # uninitialised
+    assert moved == fresh
 
 
 @given(STAMPS, FINITE, FINITE)
