@@ -37,6 +37,15 @@ TRAY_ACCELERATIONS = {name: tray(name, 'accel') for name in TRAYS}
 TWIN = (CRANK, *OUTPUTS, MARKERS, DIAGNOSTICS)
 
 
+def status_prefix(fully_qualified_name: str) -> str:
+    """Return what a node's status names start with: its name with its namespace, no slash.
+
+    ``/monitor`` gives ``monitor`` (the contract's ``monitor: upper tray``), ``/line2/monitor``
+    gives ``line2/monitor``.
+    """
+    return fully_qualified_name.lstrip('/')
+
+
 def tray_status(node: str, name: str) -> str:
     """Return the name of a monitor's status of tray ``name`` (``monitor: upper tray``)."""
     return f'{node}: {name} tray'

@@ -123,3 +123,43 @@ def test_a_type_rosbags_does_not_know_is_registered_from_its_definition(
                        for connection, _, data in reader.messages() if
                        connection.topic == '/goals']
         assert [goal.header.frame_id for goal in decoded] == ['map'] * 3
+
+
+def test_two_twins_in_two_namespaces_run_side_by_side_and_record_their_own(
+        processes, probe, tmp_path):
+    from diagnostic_msgs.msg import DiagnosticArray
+    diagnostics = probe.record('/diagnostics', DiagnosticArray)
+    bags = {line: tmp_path / f'{line}_bag' for line in ('line1', 'line2')}
+    for line, bag in bags.items():
+        processes.command(line, sys.executable, '-m', 'shaker_twin.cli.bringup', '--duration', '6',
+                          '--record', str(bag), '--ros-args', '-r', f'__ns:=/{line}')
+    assert probe.spin_until(lambda: all(processes.started[line].poll() is not None
+                                        for line in bags), 90.0)
+    names = {status.name for message in diagnostics.messages() for status in message.status}
+    for line, bag in bags.items():
+        output = processes.output(line)
+        # a complete bag, or (two twins on two cores is a heavy load) a loud one
+        assert processes.started[line].returncode == 0 or (
+            processes.started[line].returncode == 1 and 'the bag is incomplete' in output), output
+        # each table follows its own monitor's statuses
+        assert any(row.startswith('upper') and row.split()[1] != '-'
+                   for row in output.splitlines()), output
+        assert {f'{line}/monitor: upper tray', f'{line}/monitor: drive',
+                f'{line}/kinematics: crank input'} <= names, names
+        with AnyReader([bag]) as reader:
+            topics = {connection.topic for connection in reader.connections}
+        assert f'/{line}/crank/joint_state' in topics and f'/{line}/trays/upper/accel' in topics
+        assert not any(topic.startswith('/line' + ('2' if line == 'line1' else '1'))
+                       for topic in topics)
+    assert 'monitor: upper tray' not in names     # no twin in the root namespace
+
+
+def test_replay_takes_ros_arguments(processes, tmp_path):
+    from shaker_twin.cli.rig_sim import main as rig_sim
+    bag = tmp_path / 'short'
+    assert rig_sim(['-o', str(bag), '--duration', '0.3', '--twin-only']) == 0
+    player = processes.command('replay', sys.executable, '-m', 'shaker_twin.cli.replay', str(bag),
+                               '--delay', '0', '--ros-args', '-r', '__ns:=/elsewhere',
+                               '--log-level', 'warn')
+    assert player.wait(timeout=60) == 0, processes.output('replay')
+    assert 'played' in processes.output('replay')

@@ -42,10 +42,12 @@ from rclpy.signals import SignalHandlerOptions
 
 from shaker_twin import topics
 from shaker_twin.cli.common import run_command
-from shaker_twin.cli.options import CommandParser, duration, existing_file, new_path
+from shaker_twin.cli.options import (CommandParser, duration, existing_file, new_path,
+                                     split_ros_args)
 from shaker_twin.cli.record import READY_LINE
 from shaker_twin.cli.supervisor import (Child, CrankRelease, FastDdsProfiles, NODES, NodeThread,
-                                        PROFILES_VARIABLE, Respawner, stop_in_order)
+                                        PROFILES_VARIABLE, Respawner, stop_in_order,
+                                        write_hold_file)
 from shaker_twin.cli.terminal import LiveBlock
 from shaker_twin.cli.tray_table import report, TrayTable
 from shaker_twin.nodes.qos import STATUS
@@ -83,7 +85,8 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _main(argv: Sequence[str] | None) -> int:
-    args = _parser().parse_args(argv)
+    own, user_ros_args = split_ros_args(argv)
+    args = _parser().parse_args(own)
     if args.respawn and args.single_process:
         _parser().error('--respawn restarts node processes: it does not go with '
                         '--single-process')
@@ -91,8 +94,10 @@ def _main(argv: Sequence[str] | None) -> int:
     machine = sweep_model(args.params_file)
     params_files = [str(default_params_file())] + ([args.params_file] if args.params_file
                                                    else [])
+    # the user's --ros-args after the package's files: a namespace, remaps, log levels and
+    # parameters reach every child (rcl lets a file's value win over a -p of the same key)
     ros_args = ['--ros-args'] + [item for path in params_files
-                                 for item in ('--params-file', path)]
+                                 for item in ('--params-file', path)] + user_ros_args[1:]
 
     stop_requested = StopRequest()
 
@@ -112,13 +117,15 @@ def _main(argv: Sequence[str] | None) -> int:
         # the children's do
         own_environment = profiles.environment(list(NODES) if args.single_process else [])
         os.environ.update(own_environment)
-        rclpy.init(args=None if not args.single_process else ros_args + (
-            ['--params-file', str(folder / 'hold.yaml')] if args.record else []),
-            signal_handler_options=SignalHandlerOptions.NO)
+        hold = ['--params-file', str(write_hold_file(folder))] if args.record else []
+        rclpy.init(args=[PROG, *(ros_args + hold if args.single_process else user_ros_args)],
+                   signal_handler_options=SignalHandlerOptions.NO)
         viewer = Node('bringup')
+        # the monitor's statuses as they are named in the namespace the twin runs in
+        table = TrayTable(topics.status_prefix(f'{viewer.get_namespace().rstrip("/")}/monitor'))
         viewer.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, table.update, STATUS)
         if args.record:
-            release = CrankRelease(viewer, screen, folder)
+            release = CrankRelease(viewer, screen, Path(hold[1]))
         if args.single_process:
             from shaker_twin.nodes.crank_driver import CrankDriver
             from shaker_twin.nodes.kinematics import KinematicsNode
@@ -137,7 +144,7 @@ def _main(argv: Sequence[str] | None) -> int:
             # a respawned driver is not held: the recording runs already
             respawner = Respawner(children, ros_args, screen, profiles)
         if args.record:
-            recorder = Child('record', ['-o', args.record], screen, profiles,
+            recorder = Child('record', ['-o', args.record, *user_ros_args], screen, profiles,
                              module='shaker_twin.cli.record', ready_line=READY_LINE,
                              problem_prefixes=('record: lost:', 'record: not recorded:',
                                                'record: never seen:',
@@ -159,8 +166,11 @@ def _main(argv: Sequence[str] | None) -> int:
                 screen.log(f'{PROG}: {"; ".join(problems)}; stopping the others')
                 break
             # with a recorder, the run (and --duration) begins when the crank is released
+            # the recorder hears every topic, and kinematics, on its side, the crank and the
+            # recorder: matching is per side, and under load one side can lag by seconds
             running = release is None or release.poll(
-                recorder.ready.is_set(), now - started,
+                recorder.ready.is_set() and table.kinematics_connected(),
+                now - started,
                 node_threads[0].node if node_threads else None)
             if release and release.released_at is not None and running and \
                     started < release.released_at:

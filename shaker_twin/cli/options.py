@@ -13,7 +13,7 @@ import math
 import os
 from pathlib import Path
 import sys
-from typing import Callable, NoReturn
+from typing import Callable, NoReturn, Sequence
 
 from shaker_twin.model.geometry import TRAYS
 
@@ -183,6 +183,29 @@ def per_tray(count: int, option: str, limit: float) -> Callable[[str], tuple[str
     parse.__name__ = f'TRAY={",".join(["X"] * count)}'
     parse.checked_number = True
     return parse
+
+
+def split_ros_args(argv: Sequence[str] | None) -> tuple[list[str], list[str]]:
+    """Return (the command's own arguments, the ROS arguments) of ``argv`` (default sys.argv).
+
+    The ROS arguments are every ``--ros-args ... [--]`` block, as ``ros2 run`` nodes take them
+    (``-r __ns:=/line2``, ``-p use_sim_time:=true``, ``--log-level``, ``-r old:=new``);
+    they go to rclpy, the rest to argparse. The ROS list starts with ``--ros-args`` when it is
+    not empty.
+    """
+    argv = list(sys.argv[1:] if argv is None else argv)
+    own, ros, inside = [], [], False
+    for item in argv:
+        if item == '--ros-args':
+            inside = True
+            ros.append(item)
+        elif inside and item == '--':
+            inside = False
+        elif inside:
+            ros.append(item)
+        else:
+            own.append(item)
+    return own, ros
 
 
 def warn(prog: str, message: str) -> None:

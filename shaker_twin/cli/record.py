@@ -44,7 +44,8 @@ from shaker_twin.bags.cdr import is_plain_cdr_le
 from shaker_twin.bags.sequence import SequenceGaps, StampMatcher
 from shaker_twin.bags.writer import BagWriter, TYPESTORE
 from shaker_twin.cli.common import run_command
-from shaker_twin.cli.options import CommandParser, duration, existing_folder, new_path
+from shaker_twin.cli.options import (CommandParser, duration, existing_folder, new_path,
+                                     split_ros_args)
 from shaker_twin.cli.terminal import LiveBlock
 from shaker_twin.nodes.messages import message_class
 from shaker_twin.nodes.qos import RECORDER_DEPTH
@@ -62,7 +63,7 @@ READY_LINE = 'recording every topic asked for'
 #: The header stamp of a serialized stamped message (after the encapsulation header).
 _STAMP = struct.Struct('<iI')
 #: Longest the stop spends taking what is still queued [s].
-FINAL_DRAIN_S = 10.0
+FINAL_DRAIN_S = 8.0
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -308,10 +309,12 @@ def _size(path) -> int:
 
 
 def _main(argv: Sequence[str] | None) -> int:
-    args = _parser().parse_args(argv)
+    own, ros_args = split_ros_args(argv)
+    args = _parser().parse_args(own)
     stop = StopRequest()
     writer = BagWriter(args.output, args.storage, args.compress)
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    # --ros-args: a namespace moves the twin's topics it records; use_sim_time, remaps, logs
+    rclpy.init(args=[PROG, *ros_args], signal_handler_options=SignalHandlerOptions.NO)
     screen = LiveBlock()
     try:
         node = Node('recorder')

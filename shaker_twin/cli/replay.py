@@ -27,7 +27,7 @@ from rosgraph_msgs.msg import Clock
 from shaker_twin.bags.errors import BagError
 from shaker_twin.bags.reader import Bag
 from shaker_twin.cli.common import run_command
-from shaker_twin.cli.options import CommandParser, non_negative, positive
+from shaker_twin.cli.options import CommandParser, non_negative, positive, split_ros_args
 from shaker_twin.cli.terminal import LiveBlock, progress_bar
 from shaker_twin.nodes.messages import message_class
 from shaker_twin.process import EXIT_OK, StopRequest
@@ -69,7 +69,8 @@ def _qos(connection) -> QoSProfile:
 
 
 def _main(argv: Sequence[str] | None) -> int:
-    args = _parser().parse_args(argv)
+    own, ros_args = split_ros_args(argv)
+    args = _parser().parse_args(own)
     reader = Bag(args.bag)
     connections = [c for c in reader.connections if not args.topics or c.topic in args.topics]
     if not connections:
@@ -85,7 +86,8 @@ def _main(argv: Sequence[str] | None) -> int:
             raise BagError(f'{args.bag}: topic {connection.topic} is {connection.msgtype}, '
                            'which is not installed here; leave it out with --topics') from None
     stop = StopRequest()
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    # --ros-args: remaps of the bag's topics, a namespace for its node, log levels
+    rclpy.init(args=[PROG, *ros_args], signal_handler_options=SignalHandlerOptions.NO)
     screen = LiveBlock()
     played = 0
     try:

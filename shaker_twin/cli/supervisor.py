@@ -31,7 +31,7 @@ from shaker_twin.nodes.spin import finish_node, new_executor
 #: The nodes of the twin, in the order the data flows through them.
 NODES = ('crank_driver', 'kinematics', 'monitor')
 #: How long the nodes get to stop after SIGINT, and then after SIGTERM [s].
-STOP_GRACE_S, TERMINATE_GRACE_S = 5.0, 2.0
+STOP_GRACE_S, TERMINATE_GRACE_S = 10.0, 2.0
 #: Longest bringup --record holds the crank waiting for the recorder to hear every topic [s].
 RECORD_READY_TIMEOUT_S = 30.0
 #: --respawn gives up on a node that dies this many times in a row, each time within this many
@@ -267,6 +267,14 @@ class NodeThread:
         self._thread.join(timeout=STOP_GRACE_S)
 
 
+def write_hold_file(folder: Path) -> Path:
+    """Write the parameters file that starts the crank driver held; return its path."""
+    path = folder / 'hold.yaml'
+    # any namespace: bringup --ros-args -r __ns:=/line2 moves the driver there
+    path.write_text('/**/crank_driver:\n  ros__parameters:\n    hold: true\n')
+    return path
+
+
 class CrankRelease:
     """Holds the crank until the recorder hears every topic, then releases it (``--record``).
 
@@ -277,10 +285,9 @@ class CrankRelease:
     loudly and the crank released all the same: what the bag then lacks, the recorder counts.
     """
 
-    def __init__(self, viewer: Node, screen: LiveBlock, folder: Path):
+    def __init__(self, viewer: Node, screen: LiveBlock, hold_file: Path):
         self.screen = screen
-        self.hold_file = folder / 'hold.yaml'
-        self.hold_file.write_text('crank_driver:\n  ros__parameters:\n    hold: true\n')
+        self.hold_file = hold_file
         self._client = AsyncParameterClient(viewer, 'crank_driver')
         self._future = None
         self._asked = 0.0
@@ -293,7 +300,7 @@ class CrankRelease:
         if not recorder_ready and waited < RECORD_READY_TIMEOUT_S:
             return False
         if not recorder_ready and self._future is None and node is None:
-            self.screen.log(f'bringup: the recorder has not heard every topic after '
+            self.screen.log(f'bringup: the recorder and kinematics are not all connected after '
                             f'{RECORD_READY_TIMEOUT_S:g} s; starting the crank all the same '
                             '(record will say what the bag lacks)')
         release = [Parameter('hold', Parameter.Type.BOOL, False)]

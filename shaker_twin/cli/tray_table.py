@@ -14,7 +14,7 @@ from shaker_twin.model.limits import LEVEL_NAMES
 from shaker_twin.model.loads import drive_cycle, EXAMPLE_TRAY_MASSES
 from shaker_twin.model.sweep import SweepModel
 
-#: The monitor's node name, which its status names start with.
+#: The monitor's status prefix in the root namespace (its node name).
 MONITOR = 'monitor'
 
 
@@ -26,8 +26,12 @@ def _shown(value: float, width: int, decimals: int) -> str:
 class TrayTable:
     """The monitor's latest status per tray and of the drive, for the live table and report."""
 
-    def __init__(self):
+    def __init__(self, monitor: str = MONITOR):
+        #: What the monitor's status names start with (``line2/monitor`` in a namespace).
+        self.monitor = monitor
         self.statuses: dict[str, dict] = {}
+        #: The kinematics node's latest ``crank input`` values (its matches among them).
+        self.kinematics: dict[str, str] = {}
         #: Set when a tray or the drive is heard of for the first time or changes its level (the
         #: table is redrawn at once then, not at its next second); the caller clears it.
         self.news = False
@@ -35,15 +39,26 @@ class TrayTable:
     def update(self, message: DiagnosticArray) -> None:
         """Take the monitor's tray statuses out of a DiagnosticArray."""
         for status in message.status:
+            if status.name == topics.crank_input_status(
+                    self.monitor.removesuffix(MONITOR) + 'kinematics'):
+                self.kinematics = {item.key: item.value for item in status.values}
             for tray in (*TRAYS, 'drive'):
-                if status.name == (topics.tray_status(MONITOR, tray) if tray != 'drive' else
-                                   topics.drive_status(MONITOR)):
+                if status.name == (topics.tray_status(self.monitor, tray) if tray != 'drive'
+                                   else topics.drive_status(self.monitor)):
                     values = {item.key: item.value for item in status.values}
                     level = ord(status.level) if isinstance(status.level, bytes) \
                         else int(status.level)
                     self.news |= self.statuses.get(tray, {}).get('level') != level
                     self.statuses[tray] = {'level': level, 'message': status.message,
                                            'values': values}
+
+    def kinematics_connected(self) -> bool:
+        """Tell whether kinematics, on its side, hears the crank and has every output heard."""
+        try:
+            return int(self.kinematics.get('crank_publishers', 0)) > 0 and \
+                int(self.kinematics.get('output_subscribers_min', 0)) > 0
+        except ValueError:
+            return False
 
     def value(self, tray: str, key: str) -> float:
         """Return a reported value as a float (NaN when absent)."""

@@ -61,6 +61,9 @@ class KinematicsNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NAME, **kwargs)
+        #: What its status names start with: the node's name with its namespace (``monitor``;
+        #: ``line2/monitor``), so two twins in two namespaces never publish the same names
+        self._status_prefix = topics.status_prefix(self.get_fully_qualified_name())
         values = declare(self, NODE_PARAMETERS[NAME])
         geometry_values = {k: v for k, v in values.items() if k.startswith('geometry.')}
         self._values = values
@@ -89,6 +92,8 @@ class KinematicsNode(Node):
         self._crank_subscription = self.create_subscription(
             JointState, topics.CRANK, self._on_crank, STREAM_SUBSCRIBER, raw=True)
         self._diagnostics = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, STATUS)
+        self._output_publishers = [*(p for trio in self._tray_publishers for p in trio),
+                                   self._crank_wrench, self._frame_wrench]
         self.create_timer(1.0, self._report)
         if self._values['marker_rate_hz'] > 0.0:
             self._markers = self.create_publisher(MarkerArray, topics.MARKERS, STATUS)
@@ -111,10 +116,13 @@ class KinematicsNode(Node):
         self._process(payload)
         self.drain()
 
-    def drain(self) -> None:
-        """Process the crank samples already queued (see shaker_twin.nodes.queued)."""
+    def drain(self) -> int:
+        """Process the crank samples already queued (see shaker_twin.nodes.queued); count them."""
+        taken = 0
         for queued in take_queued(self._crank_subscription, DRAIN_LIMIT):
             self._process(queued)
+            taken += 1
+        return taken
 
     @staticmethod
     def _crank_sample(payload: bytes) -> tuple[int, int, float, float] | str:
@@ -203,9 +211,14 @@ class KinematicsNode(Node):
         else:
             level, message = OK, f'{new_samples} samples in the last second'
         values = {'received': self.received, 'published': self.published,
-                  'dropped': sum(self.dropped.values()), 'clock_restarts': self._stream.resets}
+                  'dropped': sum(self.dropped.values()), 'clock_restarts': self._stream.resets,
+                  # matched on this node's side: the crank's publishers, and the fewest
+                  # subscribers any output has (bringup --record starts the crank on these)
+                  'crank_publishers': self._crank_subscription.get_publisher_count(),
+                  'output_subscribers_min': min(publisher.get_subscription_count()
+                                                for publisher in self._output_publishers)}
         values.update({f'dropped: {reason}': count for reason, count in self.dropped.items()})
-        status = diagnostic_status(topics.crank_input_status(self.get_name()),
+        status = diagnostic_status(topics.crank_input_status(self._status_prefix),
                                    'shaker_twin/kinematics', level, message, values)
         self._diagnostics.publish(diagnostic_array(self.get_clock().now().to_msg(), [status]))
 

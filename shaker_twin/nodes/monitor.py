@@ -66,6 +66,9 @@ class MonitorNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NAME, **kwargs)
+        #: What its status names start with: the node's name with its namespace (``monitor``;
+        #: ``line2/monitor``), so two twins in two namespaces never publish the same names
+        self._status_prefix = topics.status_prefix(self.get_fully_qualified_name())
         self._values = declare(self, NODE_PARAMETERS[NAME])
         bands = bands_from_parameters(self._values)
         self._rules = {tray: TrayRule(tray, bands[tray],
@@ -224,8 +227,8 @@ class MonitorNode(Node):
             values.update({'window_s': window, 'samples': rule.samples,
                            'dropped': self._dropped[subject], 'crank_frequency_hz': frequency})
             hardware = 'drive' if subject == 'drive' else f'{subject}_tray'
-            name = topics.drive_status(self.get_name()) if subject == 'drive' else \
-                topics.tray_status(self.get_name(), subject)
+            name = topics.drive_status(self._status_prefix) if subject == 'drive' else \
+                topics.tray_status(self._status_prefix, subject)
             statuses.append(diagnostic_status(name, f'shaker_twin/{hardware}',
                                               verdict.level, verdict.message, values))
         self._publisher.publish(diagnostic_array(now.to_msg(), statuses))

@@ -86,6 +86,8 @@ def fast_dds_profiles(roles: list[str], preallocate: bool = True) -> str:
             f'  <profiles>\n{profiles}\n  </profiles>\n</dds>\n')
 
 
-#: linkage/markers and /diagnostics (low rate; a late subscriber gets the next one).
-STATUS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+#: linkage/markers and /diagnostics (low rate; a late subscriber gets the next one). Deep
+#: enough for 3 s of markers at 30 Hz: with two twins recording on two cores, a recorder fell
+#: more than the 10 of the old depth behind and lost markers.
+STATUS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                     history=HistoryPolicy.KEEP_LAST)

@@ -39,8 +39,9 @@ from shaker_twin.process import EXIT_USAGE, StopRequest, user_error_line, USER_E
 STARTUP_ERRORS = (*USER_ERRORS, ParameterError)
 #: Longest a stop waits for the executor to come back from waiting [s].
 STOP_LATENCY_S = 0.1
-#: Longest a stopping node waits for its subscribers to acknowledge what it published [s].
-FLUSH_TIMEOUT_S = 2.0
+#: Longest a stopping node spends on processing what is queued and on waiting for its
+#: subscribers to acknowledge what it published [s] (bringup waits STOP_GRACE_S for it).
+FLUSH_TIMEOUT_S = 8.0
 #: ``SHAKER_TWIN_EXECUTOR=single`` picks rclpy's SingleThreadedExecutor instead of the
 #: EventsExecutor (to compare them, or where the EventsExecutor misbehaves).
 EXECUTOR_VARIABLE = 'SHAKER_TWIN_EXECUTOR'
@@ -65,17 +66,21 @@ def new_executor() -> Executor:
 def finish_node(node: Node, timeout: float = FLUSH_TIMEOUT_S) -> None:
     """Let ``node`` process what is queued on its inputs, then flush its reliable outputs.
 
-    A node with a ``drain()`` method processes its queued inputs there. Each publisher then
-    waits until every reliable subscriber has acknowledged what it sent, all within ``timeout``
-    seconds (best-effort subscribers are not waited for; a subscriber that has gone is not).
+    A node with a ``drain()`` method (returning how many inputs it took) processes its queued
+    inputs there, again and again until none is left: a node far behind its input has
+    thousands queued. Each publisher then waits until every reliable subscriber has
+    acknowledged what it sent, all within ``timeout`` seconds (best-effort subscribers are not
+    waited for; a subscriber that has gone is not).
     """
+    deadline = time.monotonic() + timeout
     drain = getattr(node, 'drain', None)
-    if drain is not None:
+    while drain is not None and time.monotonic() < deadline:
         try:
-            drain()
+            if not drain():
+                break
         except Exception as error:  # noqa: B902 - a failing drain must not block the stop
             node.get_logger().warning(f'could not process the queued inputs: {error}')
-    deadline = time.monotonic() + timeout
+            break
     for publisher in list(node.publishers):
         left = deadline - time.monotonic()
         if left <= 0.0:

@@ -83,7 +83,7 @@ def load_parameters(path: str | os.PathLike, node: str = '') -> dict[str, Any]:
     if not isinstance(document, dict):
         raise ParamsFileError(f'{path}: expected a mapping of node names to ros__parameters')
     parameters: dict[str, Any] = {}
-    sections = ['/**'] + ([node, f'/{node}'] if node else [])
+    sections = ['/**'] + ([node, f'/{node}', f'/**/{node}'] if node else [])
     for section in sections:
         if section not in document:
             continue
