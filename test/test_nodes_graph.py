@@ -104,7 +104,11 @@ def test_tray_outputs_equal_the_model_at_every_crank_stamp(processes, probe):
                                        [values[6 * index + 4], 0.0, values[6 * index + 5]],
                                        rtol=1e-12, atol=1e-12)
             compared += 1
-        for message in outputs[(tray, 'pose')].messages()[-5:]:
+        # the newest poses whose crank sample the probe holds too: a pose can reach the probe
+        # before the crank sample it came from, when the recording stops between the two
+        poses = [m for m in outputs[(tray, 'pose')].messages() if stamp_ns(m) in expected]
+        assert len(poses) > 1500
+        for message in poses[-5:]:
             values = expected[stamp_ns(message)]
             assert (message.pose.position.x, message.pose.position.z) == pytest.approx(
                 values[6 * index:6 * index + 2], abs=1e-15)
