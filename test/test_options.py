@@ -112,3 +112,19 @@ def test_unusable_files_and_folders_are_refused_before_any_work(command, argv, s
         module._parser().parse_args(argv)
     err = capsys.readouterr().err
     assert refused.value.code == 2 and err.count('\n') == 1 and says in err, err
+
+
+@pytest.mark.parametrize('command, argv', [
+    ('record', ['-o', 'never_made', '--ros-args', '-r', '__ns:=bad name']),
+    ('replay', ['BAG', '--ros-args', '--no-such-ros-flag']),
+    ('bringup', ['--duration', '1', '--ros-args', '--no-such-ros-flag']),
+])
+def test_ros_arguments_rcl_refuses_are_one_line_and_exit_2(command, argv, tmp_path,
+                                                           twin_bag):
+    argv = [str(twin_bag) if item == 'BAG' else item for item in argv]
+    done = subprocess.run([sys.executable, '-m', f'shaker_twin.cli.{command}', *argv],
+                          capture_output=True, text=True, timeout=60, cwd=tmp_path)
+    # one line of ours (rcl may log its own first)
+    assert done.returncode == 2 and 'Traceback' not in done.stderr, done.stderr
+    assert done.stderr.strip().splitlines()[-1].startswith(f'{command}: error: --ros-args: ')
+    assert not (tmp_path / 'never_made').exists()

@@ -9,6 +9,9 @@ from typing import Callable, Sequence
 
 from shaker_twin.process import EXIT_OK, EXIT_USAGE, user_error_line, USER_ERRORS
 
+#: What rclpy raises for --ros-args that rcl cannot use.
+ROS_ARG_ERRORS = ('RCLError', 'UnknownROSArgsError', 'RCLInvalidROSArgsError')
+
 
 def run_command(prog: str, body: Callable[[Sequence[str] | None], int],
                 argv: Sequence[str] | None) -> int:
@@ -27,3 +30,10 @@ def run_command(prog: str, body: Callable[[Sequence[str] | None], int],
         where = f': {error.filename}' if error.filename else ''
         print(f'{prog}: error: {error.strerror or error}{where}', file=sys.stderr)
         return EXIT_USAGE
+    except Exception as error:  # noqa: B902 - rclpy's refusals of --ros-args, else re-raised
+        # rcl refuses bad --ros-args (an invalid namespace, an unknown flag) when rclpy starts;
+        # matched by name, so that the offline commands need not import rclpy
+        if type(error).__module__.startswith('rclpy') and type(error).__name__ in ROS_ARG_ERRORS:
+            print(user_error_line(prog, f'--ros-args: {error}'), file=sys.stderr)
+            return EXIT_USAGE
+        raise

@@ -312,9 +312,14 @@ def _main(argv: Sequence[str] | None) -> int:
     own, ros_args = split_ros_args(argv)
     args = _parser().parse_args(own)
     stop = StopRequest()
-    writer = BagWriter(args.output, args.storage, args.compress)
-    # --ros-args: a namespace moves the twin's topics it records; use_sim_time, remaps, logs
+    # --ros-args: a namespace moves the twin's topics it records; use_sim_time, remaps, logs.
+    # rclpy first: --ros-args it refuses leave no empty bag behind
     rclpy.init(args=[PROG, *ros_args], signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        writer = BagWriter(args.output, args.storage, args.compress)
+    except BaseException:
+        rclpy.try_shutdown()
+        raise
     screen = LiveBlock()
     try:
         node = Node('recorder')
