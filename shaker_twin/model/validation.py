@@ -199,12 +199,14 @@ class Validation:
     """
 
     def __init__(self, linkage: Linkage, trays,
-                 settings: CrankStreamSettings = CrankStreamSettings(), carry: float = 1.0,
+                 settings: CrankStreamSettings = CrankStreamSettings(), carry: float = 10.0,
                  drive: DriveModel | None = None):
         self.linkage, self.trays, self.warm_up = linkage, tuple(trays), settings.window
         #: recomputes the drive loads, for the recorded drive wrenches (None: not compared)
         self.drive = drive
         self._replay = CrankReplay(settings)
+        # outputs are received after their crank sample, by seconds where a recorder lagged
+        # (5 s was seen across three hosts over UDP): 10 s of crank samples is 10,000 at 1 kHz
         self._carry_ns = int(carry * 1e9)
         self._crank = None        # stamps, angle, speed, acceleration of the carried samples
         self._motion = {}         # tray -> (position, velocity, acceleration), each (N, 2)
