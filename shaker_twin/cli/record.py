@@ -230,9 +230,12 @@ class Recorder:
             first_stamp = min(first_stamp, taken[0][1]['received_timestamp'] - 1)
         self._write(topic, first_stamp, data, None)
         for payload, info in taken:
-            stamp = info['received_timestamp'] if self._reception_stamps else \
-                self.node.get_clock().now().nanoseconds
-            self._write(topic, stamp, payload, info.get('publication_sequence_number'))
+            self._write(topic, self._stamp(info), payload, info.get('publication_sequence_number'))
+
+    def _stamp(self, info: dict) -> int:
+        """Return a taken message's stamp: its reception time, or the node clock's now."""
+        return info['received_timestamp'] if self._reception_stamps else \
+            self.node.get_clock().now().nanoseconds
 
     def _write(self, topic: str, stamp: int, payload: bytes, number: int | None) -> None:
         # strictly increasing per topic, whatever the clocks did
@@ -260,9 +263,8 @@ class Recorder:
             for topic, subscription in list(self._subscriptions.items()):
                 for payload, info in take_queued_with_info(subscription, 1000):
                     busy = True
-                    stamp = info['received_timestamp'] if self._reception_stamps else \
-                        self.node.get_clock().now().nanoseconds
-                    self._write(topic, stamp, payload, info.get('publication_sequence_number'))
+                    self._write(topic, self._stamp(info), payload,
+                                info.get('publication_sequence_number'))
 
     def matched(self) -> bool:
         """Tell whether every wanted topic is subscribed and matched to a publisher."""

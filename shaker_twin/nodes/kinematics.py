@@ -29,22 +29,18 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped, WrenchStamped
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
 from shaker_twin import topics
-from shaker_twin.bags.cdr import CRANK_JOINT, joint_state_sample
-from shaker_twin.bags.errors import BagError
-from shaker_twin.model.crank_stream import CrankStream, CrankStreamSettings, NON_FINITE
+from shaker_twin.model.crank_stream import CrankStream, CrankStreamSettings
 from shaker_twin.model.geometry import Geometry, TRAY_HINGES, TRAYS
 from shaker_twin.model.kinematics import Linkage
 from shaker_twin.model.limits import OK, STALE, WARN
 from shaker_twin.model.loads import DriveModel, MassModel
 from shaker_twin.nodes.declare import declare
-from shaker_twin.nodes.messages import (crank_state, diagnostic_array, diagnostic_status,
-                                        FrameEncoder, LinkageMarkers, NO_CRANK_JOINT, NO_POSITION,
-                                        NO_VELOCITY, UNREADABLE)
+from shaker_twin.nodes.messages import (crank_sample, diagnostic_array, diagnostic_status,
+                                        FrameEncoder, LinkageMarkers)
 from shaker_twin.nodes.qos import STATUS, STREAM_PUBLISHER, STREAM_SUBSCRIBER
 from shaker_twin.nodes.queued import take_queued
 from shaker_twin.nodes.spin import spin_node
@@ -124,35 +120,9 @@ class KinematicsNode(Node):
             taken += 1
         return taken
 
-    @staticmethod
-    def _crank_sample(payload: bytes) -> tuple[int, int, float, float] | str:
-        """Return (sec, nanosec, angle, speed) of a serialized crank state, or why not."""
-        try:
-            stamp_ns, found, angle, speed = joint_state_sample(payload, CRANK_JOINT)
-        except BagError:
-            # not little-endian plain CDR (or damaged): rclpy's own decoder has the last word
-            try:
-                message = deserialize_message(payload, JointState)
-            except Exception:  # noqa: B902 - rclpy raises several types for bad bytes
-                return UNREADABLE
-            state = crank_state(message)
-            if isinstance(state, str):
-                return state
-            return (message.header.stamp.sec, message.header.stamp.nanosec, *state)
-        if not found:
-            return NO_CRANK_JOINT
-        if angle is None:
-            return NO_POSITION
-        if speed is None:
-            return NO_VELOCITY
-        if not (math.isfinite(angle) and math.isfinite(speed)):
-            return NON_FINITE
-        sec, nanosec = divmod(stamp_ns, 1_000_000_000)
-        return sec, nanosec, angle, speed
-
     def _process(self, payload: bytes) -> None:
         self.received += 1
-        state = self._crank_sample(payload)
+        state = crank_sample(payload)
         if isinstance(state, str):
             self._drop(state)
             return

@@ -15,13 +15,16 @@ import math
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker, MarkerArray
 
-from shaker_twin.bags.cdr import CRANK_JOINT, crank_state_bytes, deck_quaternion, FrameEncoder
+from shaker_twin.bags.cdr import (CRANK_JOINT, crank_state_bytes, deck_quaternion, FrameEncoder,
+                                  joint_state_sample)
+from shaker_twin.bags.errors import BagError
 from shaker_twin.model.crank_stream import NON_FINITE
 
-__all__ = ['crank_message', 'crank_state', 'crank_state_bytes', 'deck_quaternion',
+__all__ = ['crank_message', 'crank_sample', 'crank_state', 'crank_state_bytes', 'deck_quaternion',
            'diagnostic_array', 'diagnostic_status', 'FrameEncoder', 'level_byte',
            'linkage_markers', 'LinkageMarkers', 'message_class', 'seconds_to_stamp',
            'stamp_to_seconds']
@@ -72,6 +75,35 @@ def crank_state(message: JointState) -> tuple[float, float] | str:
     if not (math.isfinite(angle) and math.isfinite(speed)):
         return NON_FINITE
     return angle, speed
+
+
+def crank_sample(payload: bytes) -> tuple[int, int, float, float] | str:
+    """Return (sec, nanosec, angle, speed) of a serialized crank state, or why not.
+
+    The fixed-layout decoder reads it; a payload it does not read (another encapsulation, or
+    damaged) goes to rclpy's own decoder, which has the last word.
+    """
+    try:
+        stamp_ns, found, angle, speed = joint_state_sample(payload, CRANK_JOINT)
+    except BagError:
+        try:
+            message = deserialize_message(payload, JointState)
+        except Exception:  # noqa: B902 - rclpy raises several types for bad bytes
+            return UNREADABLE
+        state = crank_state(message)
+        if isinstance(state, str):
+            return state
+        return (message.header.stamp.sec, message.header.stamp.nanosec, *state)
+    if not found:
+        return NO_CRANK_JOINT
+    if angle is None:
+        return NO_POSITION
+    if speed is None:
+        return NO_VELOCITY
+    if not (math.isfinite(angle) and math.isfinite(speed)):
+        return NON_FINITE
+    sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+    return sec, nanosec, angle, speed
 
 
 def crank_message(stamp: Time, angle: float, speed: float) -> JointState:

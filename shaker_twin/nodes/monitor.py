@@ -33,7 +33,7 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
 from shaker_twin import topics
-from shaker_twin.bags.cdr import CRANK_JOINT, fixed_sample, joint_state_sample
+from shaker_twin.bags.cdr import fixed_sample
 from shaker_twin.bags.errors import BagError
 
 from shaker_twin.model.conveying import ideal_speed, ONE_HOP_LIMIT, regime
@@ -42,7 +42,7 @@ from shaker_twin.model.limits import (bands_from_parameters, cycle_window,
                                       drive_bands_from_parameters, DriveRule, OK, PeakRule,
                                       TrayRule)
 from shaker_twin.nodes.declare import declare
-from shaker_twin.nodes.messages import crank_state, diagnostic_array, diagnostic_status
+from shaker_twin.nodes.messages import crank_sample, diagnostic_array, diagnostic_status
 from shaker_twin.nodes.qos import STATUS, STREAM_SUBSCRIBER
 from shaker_twin.nodes.queued import take_queued
 from shaker_twin.nodes.spin import spin_node
@@ -110,26 +110,10 @@ class MonitorNode(Node):
     def _on_crank(self, payload: bytes) -> None:
         # only the newest speed matters: take what is queued, keep the last usable one
         for latest in reversed((payload, *take_queued(self._crank_subscription, DRAIN_LIMIT))):
-            speed = self._crank_speed_of(latest)
-            if speed is not None:
-                self._crank_speed = speed
+            state = crank_sample(latest)
+            if not isinstance(state, str):
+                self._crank_speed = state[3]
                 return
-
-    @staticmethod
-    def _crank_speed_of(payload: bytes) -> float | None:
-        """Return the crank speed a serialized JointState gives, or None if it gives none."""
-        try:
-            _, _, angle, speed = joint_state_sample(payload, CRANK_JOINT)
-        except BagError:
-            try:
-                state = crank_state(deserialize_message(payload, JointState))
-            except Exception:  # noqa: B902 - rclpy raises several types for bad bytes
-                return None
-            return None if isinstance(state, str) else state[1]
-        if angle is None or speed is None or not (math.isfinite(angle) and
-                                                  math.isfinite(speed)):
-            return None
-        return speed
 
     @staticmethod
     def _sample(msgtype: str, message_class, payload: bytes) -> tuple[float, tuple] | None:
