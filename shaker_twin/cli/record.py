@@ -58,6 +58,9 @@ PROG = 'record'
 TWIN_TOPICS = list(topics.TWIN)
 #: How often the graph is looked at for topics not recorded yet [s].
 DISCOVERY_PERIOD_S = 0.2
+#: ... and once every topic is recorded, for publishers that come and go (a respawned node, a
+#: second publisher, which stops the loss count) [s]: the graph query is not free.
+SETTLED_DISCOVERY_PERIOD_S = 2.0
 #: The line ``record`` prints once every topic asked for is matched (bringup waits for it).
 READY_LINE = 'recording every topic asked for'
 #: The header stamp of a serialized stamped message (after the encapsulation header).
@@ -337,7 +340,8 @@ def _main(argv: Sequence[str] | None) -> int:
                 break
             if now >= next_discovery:
                 recorder.discover()
-                next_discovery = now + DISCOVERY_PERIOD_S
+                next_discovery = now + (DISCOVERY_PERIOD_S if recorder.missing()
+                                        else SETTLED_DISCOVERY_PERIOD_S)
             if not ready and recorder.matched():
                 ready = True
                 screen.log(f'{PROG}: {READY_LINE} ({len(recorder.counts)} topics)')
