@@ -22,8 +22,10 @@ from shaker_twin.bags.reader import Bag
 from shaker_twin.bags.writer import BagWriter
 from shaker_twin.cli.rig_sim import main as rig_sim
 from shaker_twin.cli.validate import main as validate
-from shaker_twin.model.validation import (HarmonicFit, machine_acceleration, match_stamps,
-                                          quaternion_matrices, rpy_quaternion)
+from shaker_twin.model.accelerometer import (machine_acceleration, quaternion_matrices,
+                                             rpy_quaternion)
+from shaker_twin.model.harmonic import HarmonicFit
+from shaker_twin.model.validation import match_stamps
 from shaker_twin.nodes.messages import message_class
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)

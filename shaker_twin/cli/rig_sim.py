@@ -27,12 +27,12 @@ from shaker_twin.bags.writer import BagWriter
 from shaker_twin.cli.common import run_command
 from shaker_twin.cli.options import (add_params_file, CommandParser, new_path, non_negative,
                                      number, per_tray, positive, warn)
+from shaker_twin.model.accelerometer import IDENTITY, rpy_quaternion, sensed_specific_force
 from shaker_twin.model.crank_stream import CrankStreamSettings
-from shaker_twin.model.figures import STANDARD_GRAVITY
 from shaker_twin.model.geometry import TRAYS
 from shaker_twin.model.loads import DriveModel
 from shaker_twin.model.speed_law import MAX_FREQUENCY_HZ
-from shaker_twin.model.validation import crank_samples, quaternion_matrices, rpy_quaternion
+from shaker_twin.model.validation import crank_samples
 from shaker_twin.parameters.machine import crank_settings_from_params_file, drive_from_params_file
 from shaker_twin.process import EXIT_OK
 
@@ -119,14 +119,13 @@ def _main(argv: Sequence[str] | None) -> int:
                       crank_state_bytes(*divmod(stamp, 1_000_000_000), angle[index],
                                         speed[index]))
         for tray in imu_trays:
-            quaternion = mounting.get(tray, np.array([0.0, 0.0, 0.0, 1.0]))
+            quaternion = mounting.get(tray, IDENTITY)
             true_time = times - lag.get(tray, 0.0)
             acceleration = linkage.solve(omega * true_time, omega).tray(tray).acceleration
             acceleration = acceleration * (1.0 + amplitude.get(tray, 0.0))
-            force = np.column_stack([acceleration[:, 0], np.zeros(count),
-                                     acceleration[:, 1] + STANDARD_GRAVITY])
-            rotation = quaternion_matrices(quaternion[None, :])[0]
-            sensed = force @ rotation + rng.normal(0.0, args.noise, (count, 3))
+            sensed = sensed_specific_force(
+                np.column_stack([acceleration[:, 0], np.zeros(count), acceleration[:, 1]]),
+                quaternion) + rng.normal(0.0, args.noise, (count, 3))
             frame = f'{tray}_imu'
             for index, stamp in enumerate(stamps.tolist()):
                 bag.write(f'/{topics.rig_imu(tray)}', stamp,

@@ -31,12 +31,14 @@ from typing import Sequence
 from shaker_twin import topics
 from shaker_twin.bags.errors import BagError
 from shaker_twin.bags.reader import Bag
+from shaker_twin.bags.recording import recording_windows
 from shaker_twin.cli.common import run_command
 from shaker_twin.cli.options import (add_params_file, CommandParser, non_negative, number,
                                      output_file, output_folder, per_tray)
 from shaker_twin.cli.terminal import LiveBlock, progress_bar
+from shaker_twin.model.accelerometer import rpy_quaternion
 from shaker_twin.model.geometry import TRAYS
-from shaker_twin.model.validation import orientation_unknown, rpy_quaternion, Validation
+from shaker_twin.model.validation import Validation
 from shaker_twin.parameters.machine import crank_settings_from_params_file, drive_from_params_file
 from shaker_twin.process import EXIT_CHECK_FAILED, EXIT_OK
 
@@ -79,12 +81,10 @@ def _parser() -> argparse.ArgumentParser:
 def _main(argv: Sequence[str] | None) -> int:
     args = _parser().parse_args(argv)
     drive = drive_from_params_file(args.params_file)
-    mounting = {tray: rpy_quaternion(*values) for tray, values in args.mounting}
-    relatives = [topics.CRANK] + [topics.tray(tray, kind) for tray in TRAYS
-                                  for kind in ('pose', 'accel')] + [
-        topics.rig_imu(tray) for tray in TRAYS] + list(topics.DRIVE)
+    mountings = {tray: rpy_quaternion(*values) for tray, values in args.mounting}
     validation = Validation(drive.linkage, TRAYS,
-                            crank_settings_from_params_file(args.params_file), drive=drive)
+                            crank_settings_from_params_file(args.params_file), drive=drive,
+                            mountings=mountings)
     with Bag(args.bag, args.namespace) as bag:
         if bag.topic(topics.CRANK) is None:
             raise BagError(f'{args.bag}: no {topics.CRANK} topic under namespace '
@@ -93,18 +93,17 @@ def _main(argv: Sequence[str] | None) -> int:
         screen = LiveBlock(sys.stderr) if sys.stderr.isatty() else None
         total = (bag.end_time - bag.start_time) * 1e-9
         done = 0.0
-        for window in bag.read_windows(relatives, int(args.window_s * 1e9)):
+        for window in recording_windows(bag, int(args.window_s * 1e9)):
             done = min(done + args.window_s, total)
             if screen is not None:
                 screen.show([progress_bar(PROG, done, total)])
-            missing = [tray for tray in TRAYS if topics.rig_imu(tray) in window
-                       and len(window[topics.rig_imu(tray)]['stamps']) and tray not in mounting
-                       and orientation_unknown(window[topics.rig_imu(tray)])]
+            missing = [tray for tray, imu in window.accelerometers.items()
+                       if imu.orientation_unknown and tray not in mountings]
             if missing:
                 raise BagError(f'{args.bag}: ' + ', '.join(topics.rig_imu(t) for t in missing)
                                + ' mark their orientation unknown: give ' + ' '.join(
                                    f'--mounting {t}=ROLL,PITCH,YAW' for t in missing))
-            validation.add(window, mounting)
+            validation.add(window)
         if screen is not None:
             screen.show([])
             screen.close()

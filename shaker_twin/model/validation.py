@@ -1,34 +1,81 @@
 # Copyright 2026 shaker_twin maintainers
 # Licensed under the Apache License, Version 2.0 (see package.xml).
 
-"""Comparing recordings with the model: the twin's own outputs, and a rig's accelerometers.
+"""Comparing a recording with the model, window by window of it (memory stays flat).
 
 Everything here works on arrays (stamps in int64 nanoseconds, SI values), so it needs neither
-a bag nor a ROS graph:
+a bag nor a ROS graph, nor topic names: the caller hands each window over as a
+:class:`RecordingWindow`. The parts, each doing one thing:
 
-- :func:`crank_samples` runs the recorded crank states through the same
-  :class:`~shaker_twin.model.crank_stream.CrankStream` the kinematics node uses, so the angular
-  acceleration, and therefore every recomputed output, is the node's own;
-- :class:`Validation` matches recorded tray outputs (and, given a drive model, the recorded
-  drive wrenches) to crank samples by their exact stamps, window by window of a recording, so
-  memory stays flat;
-- :func:`machine_acceleration` turns accelerometer readings into tray accelerations in
-  machine_frame, honouring REP 145: an accelerometer measures specific force, so at rest it
-  reads +g0 along the sensor's up axis;
-- :class:`HarmonicFit` fits the first harmonic at the crank frequency, using the crank angle
-  itself as the phase reference (so slow speed changes do not smear it), block by block, and
-  returns the amplitude ratios, the lag and the RMS error.
+- :class:`CrankWindow` runs the recorded crank states through the kinematics node's own
+  :class:`~shaker_twin.model.crank_stream.CrankStream` (so the angular acceleration, and every
+  recomputed output, is the node's own) and carries the last seconds of crank samples, with the
+  model at them, from one window to the next;
+- :class:`OutputComparison` matches the twin's recorded tray poses and accelerations to crank
+  samples by their exact stamps; :class:`DriveComparison` does the same for the drive wrenches;
+- :class:`MeasuredComparison` turns a rig's accelerometers into machine_frame accelerations
+  (:mod:`~shaker_twin.model.accelerometer`) and fits their first harmonic against the model's
+  (:mod:`~shaker_twin.model.harmonic`);
+- :class:`Validation` feeds a window to each and gathers their reports.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import math
+from typing import NamedTuple
 
 import numpy as np
 
+from shaker_twin.model.accelerometer import machine_acceleration, orientation_unknown
 from shaker_twin.model.crank_stream import CrankStream, CrankStreamSettings
 from shaker_twin.model.figures import STANDARD_GRAVITY
+from shaker_twin.model.harmonic import HarmonicFit
 from shaker_twin.model.kinematics import Linkage
 from shaker_twin.model.loads import DriveModel
+
+
+class Stamped(NamedTuple):
+    """Recorded samples: stamps [ns] (N,) and their values (N, k)."""
+
+    stamps: np.ndarray
+    values: np.ndarray
+
+
+@dataclass(frozen=True)
+class AccelerometerSamples:
+    """sensor_msgs/Imu samples: stamps [ns], specific force (N, 3), orientation (N, 4).
+
+    ``orientation_covariance`` (N, 9): REP 145's -1 in its first element marks the
+    orientation unknown.
+    """
+
+    stamps: np.ndarray
+    specific_force: np.ndarray
+    orientation: np.ndarray
+    orientation_covariance: np.ndarray
+
+    @property
+    def orientation_unknown(self) -> bool:
+        """Return whether every message marks its orientation as not provided."""
+        return bool(len(self.stamps)) and orientation_unknown(self.orientation_covariance)
+
+
+@dataclass
+class RecordingWindow:
+    """One window of a recording, by what each stream is (not by topic name).
+
+    ``crank``: crank states, values (N, 2) of angle [rad] and speed [rad/s] (NaN where a
+    message lacks one). ``tray_positions`` and ``tray_accelerations``: the twin's recorded tray
+    outputs per tray, values (N, 3) in machine_frame. ``crank_wrenches`` and ``frame_wrenches``:
+    the twin's drive wrenches, values (N, 6) force then torque. ``accelerometers``: a rig's, per
+    tray.
+    """
+
+    crank: Stamped | None = None
+    tray_positions: dict[str, Stamped] = field(default_factory=dict)
+    tray_accelerations: dict[str, Stamped] = field(default_factory=dict)
+    crank_wrenches: Stamped | None = None
+    frame_wrenches: Stamped | None = None
+    accelerometers: dict[str, AccelerometerSamples] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -62,9 +109,9 @@ class CrankReplay:
             if not isinstance(sample, str):
                 kept.append(index)
                 epsilon.append(sample.acceleration)
-        kept = np.asarray(kept, dtype=np.int64)
-        return CrankSamples(stamps[kept], angle[kept], speed[kept],
-                            np.asarray(epsilon, dtype=np.float64), len(stamps) - len(kept))
+        at = np.asarray(kept, dtype=np.int64)
+        return CrankSamples(stamps[at], angle[at], speed[at],
+                            np.asarray(epsilon, dtype=np.float64), len(stamps) - len(at))
 
 
 def crank_samples(stamps: np.ndarray, angle: np.ndarray, speed: np.ndarray,
@@ -80,46 +127,6 @@ def match_stamps(reference: np.ndarray, stamps: np.ndarray) -> tuple[np.ndarray,
     at = np.clip(at, 0, len(reference) - 1)
     found = reference[order][at] == stamps if len(reference) else np.zeros(len(stamps), bool)
     return order[at[found]], np.flatnonzero(found)
-
-
-def quaternion_matrices(quaternions: np.ndarray) -> np.ndarray:
-    """Return rotation matrices (N, 3, 3) for unit quaternions (N, 4) as (x, y, z, w)."""
-    q = quaternions / np.linalg.norm(quaternions, axis=1, keepdims=True)
-    x, y, z, w = q.T
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], axis=1),
-        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], axis=1),
-        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], axis=1),
-    ], axis=1)
-
-
-def rpy_quaternion(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    """Return the (x, y, z, w) quaternion of fixed-axis roll, pitch, yaw (REP 103)."""
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return np.array([sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
-                     cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy])
-
-
-def orientation_unknown(imu: dict) -> bool:
-    """Return whether decoded Imu messages mark their orientation as not provided.
-
-    sensor_msgs/Imu (REP 145): orientation_covariance[0] = -1 means no orientation estimate.
-    """
-    return bool(np.all(imu['orientation_covariance'][:, 0] == -1.0))
-
-
-def machine_acceleration(specific_force: np.ndarray, orientation: np.ndarray) -> np.ndarray:
-    """Return accelerations (N, 3) in machine_frame from accelerometer readings (REP 145).
-
-    ``specific_force`` (N, 3) is in the sensor frame; ``orientation`` (N, 4) or (4,) rotates
-    the sensor frame into machine_frame. a = R f - g0 z, since at rest f reads +g0 up.
-    """
-    rotations = quaternion_matrices(np.broadcast_to(orientation, (len(specific_force), 4)))
-    force = np.einsum('nij,nj->ni', rotations, specific_force)
-    force[:, 2] -= STANDARD_GRAVITY
-    return force
 
 
 def crank_at(crank: CrankSamples, stamps: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -143,318 +150,400 @@ def model_at(linkage: Linkage, tray: str, crank: CrankSamples,
     return inside, angle, linkage.solve(angle, speed, acceleration).tray(tray).acceleration
 
 
-class HarmonicFit:
-    """The first-harmonic comparison, accumulated sample block by sample block.
+class GLevels:
+    """Peak |x| and |z| accelerations and the deepest downward one [m/s^2], as they arrive."""
 
-    Least squares on the basis (1, cos phi, sin phi) through its normal equations, so blocks of
-    a long recording can be added one at a time and the result is the fit over all of them.
+    def __init__(self) -> None:
+        self.horizontal, self.vertical, self.downward = 0.0, 0.0, -math.inf
+
+    def add(self, x: np.ndarray, z: np.ndarray) -> None:
+        """Add accelerations along machine_frame x and z."""
+        if len(x):
+            self.horizontal = max(self.horizontal, float(np.max(np.abs(x))))
+            self.vertical = max(self.vertical, float(np.max(np.abs(z))))
+            self.downward = max(self.downward, float(np.max(-z)))
+
+    def report(self) -> dict:
+        """Return peak horizontal and vertical g and the throw number."""
+        return {'peak_horizontal_g': self.horizontal / STANDARD_GRAVITY,
+                'peak_vertical_g': self.vertical / STANDARD_GRAVITY,
+                'throw_number': self.downward / STANDARD_GRAVITY}
+
+
+class CrankWindow:
+    """The accepted crank samples of the last ``carry`` seconds, with the model at them.
+
+    Outputs and accelerometer samples are received after their crank sample (by seconds where a
+    recorder lagged: 5 s was seen across three hosts over UDP), so each window's comparisons see
+    the carried samples as well as the window's own.
     """
 
-    def __init__(self):
-        self.gram = np.zeros((3, 3))
-        self.measured = np.zeros((2, 3))
-        self.model = np.zeros((2, 3))
-        self.squares = 0.0
-        self.count = 0
-        self.speed = 0.0
-
-    def add(self, angle: np.ndarray, speed: np.ndarray, model: np.ndarray,
-            measured: np.ndarray) -> None:
-        """Add samples: crank angle and speed, model (N, 2) and measured (N, 3) accelerations."""
-        basis = np.column_stack([np.ones_like(angle), np.cos(angle), np.sin(angle)])
-        self.gram += basis.T @ basis
-        self.measured += (basis.T @ measured[:, [0, 2]]).T
-        self.model += (basis.T @ model).T
-        self.squares += float(np.sum((measured[:, 0] - model[:, 0]) ** 2)
-                              + np.sum((measured[:, 2] - model[:, 1]) ** 2))
-        self.count += len(angle)
-        self.speed += float(np.sum(speed))
-
-    def result(self) -> dict:
-        """Return amplitude ratios, phase lag [ms] (measured behind positive), RMS error."""
-        if self.count < 10:
-            return {'samples': self.count}
-        ratios, cross = {}, 0j
-        for axis, name in enumerate('xz'):
-            _, model_cos, model_sin = np.linalg.solve(self.gram, self.model[axis])
-            _, measured_cos, measured_sin = np.linalg.solve(self.gram, self.measured[axis])
-            model_h = complex(model_cos, -model_sin)
-            measured_h = complex(measured_cos, -measured_sin)
-            ratios[name] = abs(measured_h) / abs(model_h)
-            cross += measured_h * model_h.conjugate()
-        lag = -math.atan2(cross.imag, cross.real) / (self.speed / self.count)
-        return {'samples': self.count, 'amplitude_ratio_x': ratios['x'],
-                'amplitude_ratio_z': ratios['z'], 'phase_lag_ms': lag * 1e3,
-                'rms_error_mps2': math.sqrt(self.squares / (2 * self.count))}
-
-
-class Validation:
-    """The whole comparison of a recording, fed window by window of it (memory stays flat).
-
-    Carries across windows what the next one needs: the crank stream's state, the last
-    ``carry`` seconds of crank samples with the model at them (outputs and accelerometer samples
-    arrive after their crank sample), and outputs or accelerometer samples stamped after the
-    newest crank sample so far. :meth:`report` gives the same figures as one pass over the
-    whole recording would.
-    """
-
-    def __init__(self, linkage: Linkage, trays,
-                 settings: CrankStreamSettings = CrankStreamSettings(), carry: float = 10.0,
-                 drive: DriveModel | None = None):
-        self.linkage, self.trays, self.warm_up = linkage, tuple(trays), settings.window
-        #: recomputes the drive loads, for the recorded drive wrenches (None: not compared)
-        self.drive = drive
+    def __init__(self, linkage: Linkage, trays: tuple[str, ...],
+                 settings: CrankStreamSettings, carry: float, drive: DriveModel | None):
+        self.linkage, self.trays, self.drive = linkage, trays, drive
+        self.warm_up_ns = int(settings.window * 1e9)
         self._replay = CrankReplay(settings)
-        # outputs are received after their crank sample, by seconds where a recorder lagged
-        # (5 s was seen across three hosts over UDP): 10 s of crank samples is 10,000 at 1 kHz
         self._carry_ns = int(carry * 1e9)
-        self._crank = None        # stamps, angle, speed, acceleration of the carried samples
-        self._motion = {}         # tray -> (position, velocity, acceleration), each (N, 2)
-        self._loads = None        # (N, 4) crank torque, frame force x and z, frame moment
-        self.crank_count, self.dropped, self._speed_sum = 0, 0, 0.0
-        self.first_stamp = None
-        self._errors = {tray: {} for tray in self.trays}
-        self._drive_errors = {}
-        self._pending = {}
-        # peak |x|, |z| and downward z: from recorded outputs where the bag has them
-        self._levels = {tray: [0.0, 0.0, -math.inf] for tray in self.trays}
-        self._model_levels = {tray: [0.0, 0.0, -math.inf] for tray in self.trays}
-        self._level_source = {}
-        self._fits = {tray: HarmonicFit() for tray in self.trays}
-        self._orientation_from: dict[str, str] = {}
-        #: (seconds, (position, velocity, acceleration) per tray, overlays) of the last window,
-        #: for the plots
-        self.last_window = None
+        #: the carried samples (None before the first accepted one)
+        self.samples: CrankSamples | None = None
+        #: tray -> model (position, velocity, acceleration), each (N, 2), at ``samples``
+        self.motion: dict[str, tuple[np.ndarray, ...]] = {}
+        #: (N, 4) crank torque, frame force x and z, frame moment at ``samples`` (with a drive)
+        self.loads: np.ndarray | None = None
+        self.count, self.dropped, self.first_stamp = 0, 0, None
+        self._speed_sum = 0.0
+        #: the model's g-levels over every accepted sample, per tray
+        self.model_levels = {tray: GLevels() for tray in trays}
 
     @property
-    def crank_frequency_hz(self) -> float:
+    def frequency_hz(self) -> float:
         """Return the mean crank frequency of the accepted samples so far [Hz]."""
-        return self._speed_sum / self.crank_count / (2 * math.pi) if self.crank_count else 0.0
+        return self._speed_sum / self.count / (2 * math.pi) if self.count else 0.0
 
-    def add(self, data: dict, orientations: dict) -> None:
-        """Add one window: arrays per relative topic (as Bag.read_windows yields them).
+    @property
+    def newest_stamp(self) -> int:
+        """Return the newest accepted crank stamp [ns] (only once a sample was accepted)."""
+        assert self.samples is not None
+        return int(self.samples.stamps[-1])
 
-        ``orientations`` maps a tray to the quaternion to use for its accelerometer when the
-        messages mark theirs unknown.
-        """
-        raw = data.get('crank/joint_state')
-        block = self._replay.accept(raw['stamps'], raw['position'], raw['velocity']) if raw \
-            else None
-        if block is not None:
-            self.dropped += block.dropped
-        if block is not None and len(block.stamps):
-            new_stamps = block.stamps
-            new = np.column_stack([block.stamps, block.angle, block.speed, block.acceleration])
-            self.first_stamp = self.first_stamp if self.first_stamp is not None \
-                else int(new_stamps[0])
-            self.crank_count += len(new_stamps)
-            self._speed_sum += float(np.sum(new[:, 2]))
-            motion = self.linkage.solve(new[:, 1], new[:, 2], new[:, 3])
-            new_motion = {tray: (motion.tray(tray).position, motion.tray(tray).velocity,
-                                 motion.tray(tray).acceleration) for tray in self.trays}
-            for tray in self.trays:
-                acceleration = new_motion[tray][2]
-                self._note_levels(self._model_levels[tray], acceleration[:, 0],
-                                  acceleration[:, 1])
-            new_loads = self._drive_loads(new) if self.drive is not None else None
-            if self._crank is None:
-                self._crank_stamps, self._crank = new_stamps, new[:, 1:]
-                self._motion, self._loads = new_motion, new_loads
-            else:
-                self._crank_stamps = np.concatenate([self._crank_stamps, new_stamps])
-                self._crank = np.concatenate([self._crank, new[:, 1:]])
-                self._motion = {tray: tuple(np.concatenate([old, fresh]) for old, fresh in
-                                            zip(self._motion[tray], new_motion[tray]))
-                                for tray in self.trays}
-                if new_loads is not None:
-                    self._loads = np.concatenate([self._loads, new_loads])
-        if self._crank is None:
+    def add(self, crank: Stamped | None) -> None:
+        """Accept a window's crank states and compute the model at the accepted ones."""
+        if crank is None:
             return
-        crank = CrankSamples(self._crank_stamps, self._crank[:, 0], self._crank[:, 1],
-                             self._crank[:, 2], 0)
-        overlays = {}
+        block = self._replay.accept(crank.stamps, crank.values[:, 0], crank.values[:, 1])
+        self.dropped += block.dropped
+        if not len(block.stamps):
+            return
+        if self.first_stamp is None:
+            self.first_stamp = int(block.stamps[0])
+        self.count += len(block.stamps)
+        self._speed_sum += float(np.sum(block.speed))
+        motion = self.linkage.solve(block.angle, block.speed, block.acceleration)
+        new_motion = {}
         for tray in self.trays:
-            for kind, field, index in (('pose', 'position', 0), ('accel', 'linear', 2)):
-                self._compare_outputs(tray, kind, data.get(f'trays/{tray}/{kind}'), field,
-                                      index, crank)
-            imu = data.get(f'rig/{tray}/imu')
-            if imu is not None and len(imu['stamps']):
-                unknown = orientation_unknown(imu)
-                measured = machine_acceleration(
-                    imu['linear_acceleration'],
-                    orientations[tray] if unknown else imu['orientation'])
-                self._orientation_from[tray] = 'mounting' if unknown else 'message'
-                overlay = self._compare_imu(tray, imu['stamps'], measured, crank)
-                if overlay is not None:
-                    overlays[tray] = overlay
+            at = motion.tray(tray)
+            new_motion[tray] = (at.position, at.velocity, at.acceleration)
+            self.model_levels[tray].add(at.acceleration[:, 0], at.acceleration[:, 1])
+        new_loads = None
         if self.drive is not None:
-            self._compare_drive(data, crank)
-        seconds = (self._crank_stamps - self.first_stamp) * 1e-9
-        self.last_window = (seconds, {tray: self._motion[tray] for tray in self.trays},
-                            overlays)
-        # keep the last `carry` seconds for the next window
-        keep = self._crank_stamps >= self._crank_stamps[-1] - self._carry_ns
-        self._crank_stamps, self._crank = self._crank_stamps[keep], self._crank[keep]
-        self._motion = {tray: tuple(array[keep] for array in self._motion[tray])
-                        for tray in self.trays}
-        if self._loads is not None:
-            self._loads = self._loads[keep]
-
-    def _drive_loads(self, crank: np.ndarray) -> np.ndarray:
-        """Return the (N, 4) drive loads at crank samples (stamp, angle, speed, acceleration)."""
-        loads = self.drive.loads(crank[:, 1], crank[:, 2], crank[:, 3])
-        return np.column_stack([loads.crank_torque, loads.shaking_force,
-                                loads.shaking_moment])
-
-    def _split_pending(self, key, stamps, values, newest):
-        pending = self._pending.pop(key, None)
-        if pending is not None:
-            stamps, values = np.concatenate([pending[0], stamps]), np.concatenate([pending[1],
-                                                                                   values])
-        later = stamps > newest
-        if np.any(later):
-            self._pending[key] = (stamps[later], values[later])
-        return stamps[~later], values[~later]
-
-    def _compare_outputs(self, tray, kind, arrays, field, motion_index, crank) -> None:
-        if arrays is None:
+            loads = self.drive.loads(block.angle, block.speed, block.acceleration)
+            new_loads = np.column_stack([loads.crank_torque, loads.shaking_force,
+                                         loads.shaking_moment])
+        if self.samples is None:
+            self.samples, self.motion, self.loads = block, new_motion, new_loads
             return
-        stamps, values = self._split_pending((tray, kind), arrays['stamps'], arrays[field],
-                                             int(crank.stamps[-1]))
-        if kind == 'accel' and len(values):
-            self._note_levels(self._levels[tray], values[:, 0], values[:, 2])
-            self._level_source[tray] = 'recorded'
-        model = self._motion[tray][motion_index]
-        # machine_frame x and z: the recorded y is compared with 0
-        expected = np.column_stack([model[:, 0], np.zeros(len(model)), model[:, 1]])
-        self._match(self._errors[tray], 'position' if kind == 'pose' else 'acceleration',
-                    stamps, values, expected, crank)
+        old = self.samples
+        self.samples = CrankSamples(*(np.concatenate([before, after]) for before, after in (
+            (old.stamps, block.stamps), (old.angle, block.angle), (old.speed, block.speed),
+            (old.acceleration, block.acceleration))), 0)
+        self.motion = {tray: tuple(np.concatenate([before, after]) for before, after in
+                                   zip(self.motion[tray], new_motion[tray]))
+                       for tray in self.trays}
+        if self.loads is not None and new_loads is not None:
+            self.loads = np.concatenate([self.loads, new_loads])
 
-    def _compare_drive(self, data: dict, crank: CrankSamples) -> None:
-        # the wrenches as the kinematics node publishes them: force (x, 0, z), a planar
-        # moment as -y; the crank wrench carries no force
-        loads = self._loads
-        zeros = np.zeros(len(loads))
-        for topic, columns in (('drive/crank_wrench', (zeros, zeros, zeros, zeros, -loads[:, 0],
-                                                       zeros)),
-                               ('drive/frame_wrench', (loads[:, 1], zeros, loads[:, 2], zeros,
-                                                       -loads[:, 3], zeros))):
-            arrays = data.get(topic)
-            if arrays is None:
-                continue
-            stamps, values = self._split_pending(('drive', topic), arrays['stamps'],
-                                                 np.hstack([arrays['force'], arrays['torque']]),
-                                                 int(crank.stamps[-1]))
-            expected = np.column_stack(columns)
-            if topic == 'drive/crank_wrench':
-                self._match(self._drive_errors, 'crank_torque', stamps, values, expected,
-                            crank)
-            else:
-                self._match(self._drive_errors, 'frame_force', stamps, values[:, :3],
-                            expected[:, :3], crank)
-                self._match(self._drive_errors, 'frame_moment', stamps, values[:, 3:],
-                            expected[:, 3:], crank, count=False)
+    def trim(self) -> None:
+        """Keep only the last ``carry`` seconds, for the next window."""
+        if self.samples is None:
+            return
+        keep = self.samples.stamps >= self.samples.stamps[-1] - self._carry_ns
+        old = self.samples
+        self.samples = CrankSamples(old.stamps[keep], old.angle[keep], old.speed[keep],
+                                    old.acceleration[keep], 0)
+        self.motion = {tray: tuple(array[keep] for array in self.motion[tray])
+                       for tray in self.trays}
+        if self.loads is not None:
+            self.loads = self.loads[keep]
 
-    def _match(self, table: dict, name: str, stamps, values, expected, crank,
-               count: bool = True) -> None:
-        """Compare recorded ``values`` with ``expected`` (one row per carried crank sample).
 
-        Matched by exact stamp; what is stamped within the warm-up (the node's ε fit was still
-        filling) is counted as outside, what matches no crank sample as unmatched. ``count``
-        False: the same messages as another figure's, so only the largest error is kept.
+class LateSamples:
+    """Samples of one stream stamped after the newest crank sample, held for the next window."""
+
+    def __init__(self) -> None:
+        self._held: Stamped | None = None
+
+    def split(self, samples: Stamped, newest: int) -> Stamped:
+        """Return the held and new samples up to ``newest`` [ns]; hold the later ones."""
+        if self._held is not None:
+            samples = Stamped(np.concatenate([self._held.stamps, samples.stamps]),
+                              np.concatenate([self._held.values, samples.values]))
+        later = samples.stamps > newest
+        self._held = Stamped(samples.stamps[later], samples.values[later]) \
+            if np.any(later) else None
+        return Stamped(samples.stamps[~later], samples.values[~later])
+
+    def release(self) -> int:
+        """Forget the held samples (the recording ended); return how many there were."""
+        count = 0 if self._held is None else len(self._held.stamps)
+        self._held = None
+        return count
+
+
+class StampMatch:
+    """One figure compared at exact stamps: matched, unmatched and outside counts, largest error.
+
+    What is stamped within the warm-up (the node's epsilon fit was still filling) or after the
+    last crank sample is counted as outside, what matches no crank sample as unmatched.
+    """
+
+    def __init__(self) -> None:
+        self.matched, self.unmatched, self.outside = 0, 0, 0
+        self.largest: float | None = None
+
+    def add(self, crank: CrankWindow, samples: Stamped, expected: np.ndarray,
+            count: bool = True) -> None:
+        """Compare ``samples`` with ``expected`` (one row per carried crank sample).
+
+        ``count`` False: the same messages as another figure's, so only the largest error is
+        kept.
         """
-        errors = table.setdefault(name, {'matched': 0, 'unmatched': 0, 'outside': 0,
-                                         'max': None})
-        early = stamps < self.first_stamp + int(self.warm_up * 1e9)
-        stamps, values = stamps[~early], values[~early]
-        model_index, recorded_index = match_stamps(crank.stamps, stamps)
+        assert crank.samples is not None and crank.first_stamp is not None
+        early = samples.stamps < crank.first_stamp + crank.warm_up_ns
+        stamps, values = samples.stamps[~early], samples.values[~early]
+        model_index, recorded_index = match_stamps(crank.samples.stamps, stamps)
         error = np.abs(values[recorded_index] - expected[model_index])
         if count:
-            errors['outside'] += int(np.count_nonzero(early))
-            errors['matched'] += int(len(recorded_index))
-            errors['unmatched'] += int(len(stamps) - len(recorded_index))
+            self.outside += int(np.count_nonzero(early))
+            self.matched += int(len(recorded_index))
+            self.unmatched += int(len(stamps) - len(recorded_index))
         if error.size:
-            errors['max'] = max(errors['max'] or 0.0, float(error.max()))
+            self.largest = max(self.largest or 0.0, float(error.max()))
 
-    def _compare_imu(self, tray, stamps, measured, crank):
-        stamps, measured = self._split_pending((tray, 'imu'), stamps, measured,
-                                               int(crank.stamps[-1]))
-        usable = stamps >= crank.stamps[0]
-        stamps, measured = stamps[usable], measured[usable]
-        if not len(stamps):
-            return None
-        inside, angle, model = model_at(self.linkage, tray, crank, stamps)
-        self._fits[tray].add(angle, crank_at(crank, stamps[inside])[1], model,
-                             measured[inside])
-        return ((stamps[inside] - self.first_stamp) * 1e-9, model, measured[inside])
+    def counts(self, prefix: str) -> dict:
+        """Return the counts under ``<prefix>_matched`` and so on."""
+        return {f'{prefix}_matched': self.matched, f'{prefix}_unmatched': self.unmatched,
+                f'{prefix}_outside': self.outside}
 
-    @staticmethod
-    def _note_levels(levels, x, z) -> None:
-        levels[0] = max(levels[0], float(np.max(np.abs(x))))
-        levels[1] = max(levels[1], float(np.max(np.abs(z))))
-        levels[2] = max(levels[2], float(np.max(-z)))
 
-    def _settle_pending(self) -> None:
-        # outputs stamped after the last crank sample match none: counted as outside, once
-        for (owner, kind), (stamps, _) in self._pending.items():
-            if owner == 'drive':
-                name = 'crank_torque' if kind == 'drive/crank_wrench' else 'frame_force'
-                self._drive_errors[name]['outside'] += len(stamps)
-            elif kind != 'imu':
-                name = 'position' if kind == 'pose' else 'acceleration'
-                self._errors[owner][name]['outside'] += len(stamps)
-        self._pending = {key: value for key, value in self._pending.items() if key[1] == 'imu'}
+class _Compared:
+    """One recorded stream against the model: its late samples and its figure."""
 
-    def drive_report(self) -> dict | None:
-        """Return the recorded drive wrenches against the recomputed loads (None: none seen).
+    def __init__(self) -> None:
+        self.late = LateSamples()
+        self.match = StampMatch()
+
+    def add(self, crank: CrankWindow, samples: Stamped) -> Stamped:
+        return self.late.split(samples, crank.newest_stamp)
+
+    def settle(self) -> None:
+        self.match.outside += self.late.release()
+
+
+class OutputComparison:
+    """The twin's recorded tray positions and accelerations against the recomputed model."""
+
+    #: (figure, the model's motion index, the report's unit)
+    FIGURES = (('position', 0, 'm'), ('acceleration', 2, 'mps2'))
+
+    def __init__(self, trays: tuple[str, ...]):
+        self.trays = trays
+        self._compared: dict[tuple[str, str], _Compared] = {}
+        #: the recorded g-levels, per tray with recorded accelerations
+        self.levels: dict[str, GLevels] = {}
+
+    def add(self, crank: CrankWindow, window: RecordingWindow) -> None:
+        """Compare the window's recorded outputs (the carried crank samples must exist)."""
+        for figure, motion_index, _ in self.FIGURES:
+            streams = window.tray_positions if figure == 'position' else \
+                window.tray_accelerations
+            for tray in self.trays:
+                if tray not in streams:
+                    continue
+                compared = self._compared.setdefault((tray, figure), _Compared())
+                samples = compared.add(crank, streams[tray])
+                if figure == 'acceleration' and len(samples.stamps):
+                    self.levels.setdefault(tray, GLevels()).add(samples.values[:, 0],
+                                                                samples.values[:, 2])
+                model = crank.motion[tray][motion_index]
+                # machine_frame x and z: the recorded y is compared with 0
+                expected = np.column_stack([model[:, 0], np.zeros(len(model)), model[:, 1]])
+                compared.match.add(crank, samples, expected)
+
+    def report(self, tray: str) -> dict:
+        """Return the tray's counts and largest errors (empty: no outputs were recorded)."""
+        report = {}
+        for figure, _, unit in self.FIGURES:
+            compared = self._compared.get((tray, figure))
+            if compared is not None:
+                compared.settle()
+                report.update(compared.match.counts(figure))
+                report[f'max_{figure}_error_{unit}'] = compared.match.largest
+        return report
+
+
+class DriveComparison:
+    """The twin's recorded drive wrenches against the loads recomputed with the drive model.
+
+    The wrenches as the kinematics node publishes them: force (x, 0, z), a planar moment as -y;
+    the crank wrench carries no force.
+    """
+
+    def __init__(self) -> None:
+        self._crank_torque: _Compared | None = None
+        self._frame: _Compared | None = None
+        self._frame_moment = StampMatch()
+
+    def add(self, crank: CrankWindow, window: RecordingWindow) -> None:
+        """Compare the window's recorded wrenches (the carried crank samples must exist)."""
+        loads = crank.loads
+        assert loads is not None
+        zeros = np.zeros(len(loads))
+        if window.crank_wrenches is not None:
+            self._crank_torque = self._crank_torque or _Compared()
+            samples = self._crank_torque.add(crank, window.crank_wrenches)
+            expected = np.column_stack([zeros, zeros, zeros, zeros, -loads[:, 0], zeros])
+            self._crank_torque.match.add(crank, samples, expected)
+        if window.frame_wrenches is not None:
+            self._frame = self._frame or _Compared()
+            samples = self._frame.add(crank, window.frame_wrenches)
+            self._frame.match.add(crank, Stamped(samples.stamps, samples.values[:, :3]),
+                                  np.column_stack([loads[:, 1], zeros, loads[:, 2]]))
+            self._frame_moment.add(crank, Stamped(samples.stamps, samples.values[:, 3:]),
+                                   np.column_stack([zeros, -loads[:, 3], zeros]), count=False)
+
+    def report(self) -> dict | None:
+        """Return counts and largest errors (None: no drive wrench was recorded).
 
         ``crank_torque_*`` counts the crank wrenches matched, unmatched and outside, with the
         largest torque error [N m]; ``frame_*`` the frame wrenches, with the largest force
         component error [N] and moment error [N m].
         """
-        self._settle_pending()
-        if not self._drive_errors:
+        if self._crank_torque is None and self._frame is None:
             return None
-        report = {}
-        # (key prefix, the figure whose counts these are, the figures with their units)
-        groups = (('crank_torque', 'crank_torque', [('crank_torque', 'nm')]),
-                  ('frame', 'frame_force', [('frame_force', 'n'), ('frame_moment', 'nm')]))
-        for prefix, counted, figures in groups:
-            counts = self._drive_errors.get(counted)
-            if counts is None:
-                continue
-            report.update({f'{prefix}_matched': counts['matched'],
-                           f'{prefix}_unmatched': counts['unmatched'],
-                           f'{prefix}_outside': counts['outside']})
-            for figure, unit in figures:
-                report[f'max_{figure}_error_{unit}'] = self._drive_errors[figure]['max']
+        report: dict = {}
+        if self._crank_torque is not None:
+            self._crank_torque.settle()
+            report.update(self._crank_torque.match.counts('crank_torque'))
+            report['max_crank_torque_error_nm'] = self._crank_torque.match.largest
+        if self._frame is not None:
+            self._frame.settle()
+            report.update(self._frame.match.counts('frame'))
+            report['max_frame_force_error_n'] = self._frame.match.largest
+            report['max_frame_moment_error_nm'] = self._frame_moment.largest
         return report
+
+
+class MeasuredComparison:
+    """A rig's accelerometers against the model: the first harmonic, per tray.
+
+    ``mountings`` maps a tray to the (x, y, z, w) orientation of its accelerometer in
+    machine_frame, used where the messages mark theirs unknown.
+    """
+
+    def __init__(self, linkage: Linkage, trays: tuple[str, ...],
+                 mountings: dict[str, np.ndarray]):
+        self.linkage, self.trays, self.mountings = linkage, trays, mountings
+        self._late = {tray: LateSamples() for tray in trays}
+        self._fits = {tray: HarmonicFit() for tray in trays}
+        self.orientation_from: dict[str, str] = {}
+
+    def add(self, crank: CrankWindow, window: RecordingWindow) -> dict:
+        """Fit the window's accelerometer samples; return the overlays for the plots.
+
+        The overlays map a tray to (seconds since the first crank sample, model (N, 2),
+        measured (N, 3) accelerations). Raises ValueError naming the trays whose messages mark
+        their orientation unknown where no mounting was given.
+        """
+        assert crank.samples is not None and crank.first_stamp is not None
+        overlays = {}
+        for tray in self.trays:
+            imu = window.accelerometers.get(tray)
+            if imu is None or not len(imu.stamps):
+                continue
+            if imu.orientation_unknown:
+                if tray not in self.mountings:
+                    raise ValueError(f'the {tray} tray accelerometer marks its orientation '
+                                     'unknown and no mounting was given')
+                orientation = self.mountings[tray]
+                self.orientation_from[tray] = 'mounting'
+            else:
+                orientation = imu.orientation
+                self.orientation_from[tray] = 'message'
+            measured = machine_acceleration(imu.specific_force, orientation)
+            samples = self._late[tray].split(Stamped(imu.stamps, measured), crank.newest_stamp)
+            usable = samples.stamps >= crank.samples.stamps[0]
+            stamps, measured = samples.stamps[usable], samples.values[usable]
+            if not len(stamps):
+                continue
+            inside, angle, model = model_at(self.linkage, tray, crank.samples, stamps)
+            speed = crank_at(crank.samples, stamps[inside])[1]
+            self._fits[tray].add(angle, speed, model, measured[inside])
+            overlays[tray] = ((stamps[inside] - crank.first_stamp) * 1e-9, model,
+                              measured[inside])
+        return overlays
+
+    def report(self, tray: str) -> dict | None:
+        """Return the tray's fit and where its orientation came from (None: no samples)."""
+        if tray not in self.orientation_from:
+            return None
+        return {**self._fits[tray].result(), 'orientation_from': self.orientation_from[tray]}
+
+
+class Validation:
+    """The whole comparison of a recording, fed window by window of it (memory stays flat).
+
+    :meth:`report` gives the same figures as one pass over the whole recording would.
+    ``drive`` recomputes the loads, for the recorded drive wrenches (None: not compared).
+    """
+
+    def __init__(self, linkage: Linkage, trays, settings: CrankStreamSettings =
+                 CrankStreamSettings(), carry: float = 10.0, drive: DriveModel | None = None,
+                 mountings: dict[str, np.ndarray] | None = None):
+        self.trays = tuple(trays)
+        self.crank = CrankWindow(linkage, self.trays, settings, carry, drive)
+        self.outputs = OutputComparison(self.trays)
+        self.drive = DriveComparison() if drive is not None else None
+        self.measured = MeasuredComparison(linkage, self.trays, mountings or {})
+        #: (seconds, (position, velocity, acceleration) per tray, overlays) of the last window,
+        #: for the plots
+        self.last_window: tuple | None = None
+
+    @property
+    def crank_count(self) -> int:
+        """Return how many crank samples were accepted."""
+        return self.crank.count
+
+    @property
+    def dropped(self) -> int:
+        """Return how many crank samples the kinematics node's rules dropped."""
+        return self.crank.dropped
+
+    @property
+    def crank_frequency_hz(self) -> float:
+        """Return the mean crank frequency of the accepted samples so far [Hz]."""
+        return self.crank.frequency_hz
+
+    def add(self, window: RecordingWindow) -> None:
+        """Add one window of the recording."""
+        self.crank.add(window.crank)
+        if self.crank.samples is None:
+            return
+        self.outputs.add(self.crank, window)
+        overlays = self.measured.add(self.crank, window)
+        if self.drive is not None:
+            self.drive.add(self.crank, window)
+        assert self.crank.first_stamp is not None
+        seconds = (self.crank.samples.stamps - self.crank.first_stamp) * 1e-9
+        self.last_window = (seconds, dict(self.crank.motion), overlays)
+        self.crank.trim()
+
+    def drive_report(self) -> dict | None:
+        """Return the drive wrenches' figures (None: none recorded or no drive model)."""
+        return self.drive.report() if self.drive is not None else None
 
     def report(self) -> dict:
         """Return the per-tray figures: ``model``, ``measured``, ``g_levels``."""
-        self._settle_pending()
         trays = {}
         for tray in self.trays:
             entry = {}
-            errors = self._errors[tray]
-            if errors:
-                entry['model'] = {}
-                for name, unit in (('position', 'm'), ('acceleration', 'mps2')):
-                    if name in errors:
-                        figures = errors[name]
-                        entry['model'].update({
-                            f'{name}_matched': figures['matched'],
-                            f'{name}_unmatched': figures['unmatched'],
-                            f'{name}_outside': figures['outside'],
-                            f'max_{name}_error_{unit}': figures['max']})
-            if tray in self._orientation_from:
-                entry['measured'] = {**self._fits[tray].result(),
-                                     'orientation_from': self._orientation_from[tray]}
+            model = self.outputs.report(tray)
+            if model:
+                entry['model'] = model
+            measured = self.measured.report(tray)
+            if measured is not None:
+                entry['measured'] = measured
             if entry:
-                x, z, down = self._levels[tray] if self._level_source.get(tray) == 'recorded' \
-                    else self._model_levels[tray]
-                entry['g_levels'] = {'peak_horizontal_g': x / STANDARD_GRAVITY,
-                                     'peak_vertical_g': z / STANDARD_GRAVITY,
-                                     'throw_number': down / STANDARD_GRAVITY}
+                levels = self.outputs.levels.get(tray, self.crank.model_levels[tray])
+                entry['g_levels'] = levels.report()
                 trays[tray] = entry
         return trays
