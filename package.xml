@@ -38,6 +38,7 @@
   <test_depend>python3-flake8-quotes</test_depend>
   <test_depend>python3-flake8-import-order</test_depend>
   <test_depend>pydocstyle</test_depend>
+  <test_depend>python3-mypy</test_depend>
   <test_depend>python3-colcon-common-extensions</test_depend>
 
   <export>

@@ -45,7 +45,7 @@ setup(
         # validate --plots
         'plots': ['matplotlib'],
         'test': ['pytest', 'hypothesis', 'psutil', 'matplotlib', 'mcap-ros2-support', 'flake8',
-                 'flake8-quotes', 'flake8-import-order', 'pydocstyle', 'colcon-core',
+                 'flake8-quotes', 'flake8-import-order', 'pydocstyle', 'mypy', 'colcon-core',
                  'colcon-ros', 'colcon-python-setup-py'],
     },
     zip_safe=False,   # PEP 561: a typed package is read from files, not from a zip

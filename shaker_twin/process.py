@@ -33,7 +33,7 @@ class CommandError(UserError):
 USER_ERRORS = (ModelError, UserError)
 
 
-def user_error_line(prog: str, error: Exception) -> str:
+def user_error_line(prog: str, error: Exception | str) -> str:
     """Return ``prog: error: ...`` on one line, whatever line breaks the error's text has."""
     return f'{prog}: error: {" ".join(str(error).split())}'
 
@@ -45,7 +45,7 @@ class StopRequest:
     that they can finish their work, such as closing a bag, before rclpy shuts down).
     """
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.event = threading.Event()
         #: The name of the first signal received (``SIGINT``, ``SIGTERM``), or None.
         self.signal_name: str | None = None

@@ -44,6 +44,13 @@ def test_pep257(folder, ignore):
 
 
 @pytest.mark.linter
+def test_types():
+    # mypy reads its settings from setup.cfg; the package is typed (py.typed)
+    result = _run('mypy', '--config-file', str(ROOT / 'setup.cfg'))
+    assert result.returncode == 0, 'mypy found:\n' + result.stdout + result.stderr
+
+
+@pytest.mark.linter
 def test_copyright():
     missing = [str(path.relative_to(ROOT)) for folder in SOURCES
                for path in ((ROOT / folder).rglob('*.py') if (ROOT / folder).is_dir()

@@ -19,6 +19,7 @@ checked against metadata.yaml either way.
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from rosbags.highlevel import AnyReader
@@ -49,7 +50,7 @@ def rosbags_fallback(msgtype: str, payload: bytes) -> tuple[int, tuple[float, ..
     reason when it cannot decode the payload either.
     """
     try:
-        message = _TYPESTORE.deserialize_cdr(payload, msgtype)
+        message: Any = _TYPESTORE.deserialize_cdr(payload, msgtype)
     except Exception as error:  # noqa: B902 - rosbags raises several types for bad bytes
         raise BagError(f'a {msgtype} payload cannot be decoded: {error}') from None
     stamp = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
@@ -92,7 +93,7 @@ class Bag:
             raise BagError(f'{self.path}: not a readable rosbag2 bag: {error}') from None
         self.topics = {connection.topic: connection.msgtype
                        for connection in self._reader.connections}
-        counts = {}
+        counts: dict[str, int] = {}
         for connection in self._reader.connections:
             counts[connection.topic] = counts.get(connection.topic, 0) + connection.msgcount
         self.counts = counts

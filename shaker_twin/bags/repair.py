@@ -12,6 +12,7 @@ offers, and writes them to a new, complete bag. An sqlite3 bag is read from its 
 from pathlib import Path
 import sqlite3
 
+from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 from rosbags.rosbag2.metadata import parse_qos
 
@@ -39,13 +40,12 @@ def mcap_records(path: Path):
                 return
             except Exception:  # noqa: B902 - the cut-off tail raises whatever it breaks
                 return
-            kind = type(record).__name__
-            if kind == 'Schema':
+            if isinstance(record, Schema):
                 schemas[record.id] = record.name
-            elif kind == 'Channel':
+            elif isinstance(record, Channel):
                 offers = _offers(record.metadata.get('offered_qos_profiles', ''))
                 channels[record.id] = (record.topic, schemas.get(record.schema_id), offers)
-            elif kind == 'Message' and record.channel_id in channels:
+            elif isinstance(record, Message) and record.channel_id in channels:
                 topic, msgtype, offers = channels[record.channel_id]
                 yield topic, msgtype, offers, record.log_time, record.data
 

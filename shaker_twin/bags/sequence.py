@@ -86,7 +86,8 @@ class StampMatcher:
     def _judge(self, stamp: int, final: bool) -> None:
         if stamp in self._outputs:
             self._outputs.discard(stamp)
-        elif self._first is None or stamp < self._first or (final and stamp > self._last):
+        elif self._first is None or self._last is None or stamp < self._first or (
+                final and stamp > self._last):
             self.at_ends += 1
         else:
             self.missing += 1

@@ -4,6 +4,7 @@
 """Writing rosbag2 bags as Jazzy does: metadata version 9, mcap by default, CDR, QoS offers."""
 
 from pathlib import Path
+from typing import Any
 
 from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
                                 QosTime)
@@ -37,7 +38,7 @@ class BagWriter:
         if compress:
             self._writer.set_compression(CompressionMode.MESSAGE, CompressionFormat.ZSTD)
         self._writer.open()
-        self._connections = {}
+        self._connections: dict[str, Any] = {}
 
     def add_topic(self, topic: str, msgtype: str, offers=None) -> None:
         """Declare ``topic`` of ``msgtype`` with the QoS profiles its publishers offered."""

@@ -111,7 +111,8 @@ def _main(argv: Sequence[str] | None) -> int:
     node_threads, children, problems = [], [], []
     own_environment: dict[str, str] = {}
     folder = Path(tempfile.mkdtemp(prefix='shaker_twin-bringup-'))
-    recorder = release = None
+    recorder: Child | None = None
+    release: CrankRelease | None = None
     try:
         # read when rclpy starts: this process's participant (the table's) announces itself as
         # the children's do
@@ -169,7 +170,8 @@ def _main(argv: Sequence[str] | None) -> int:
             # the recorder hears every topic, and kinematics, on its side, the crank and the
             # recorder: matching is per side, and under load one side can lag by seconds
             running = release is None or release.poll(
-                recorder.ready.is_set() and table.kinematics_connected(),
+                recorder is not None and recorder.ready.is_set()
+                and table.kinematics_connected(),
                 now - started,
                 node_threads[0].node if node_threads else None)
             if release and release.released_at is not None and running and \

@@ -13,7 +13,8 @@ from shaker_twin.cli.common import run_command
 from shaker_twin.cli.options import add_params_file, CommandParser, output_file, positive
 from shaker_twin.model.figures import cycle_figures, STANDARD_GRAVITY
 from shaker_twin.model.kinematics import TRAY_HINGES, TRAYS
-from shaker_twin.model.paper import compare_with_paper, PAPER_FREQUENCY_HZ, READING_TOLERANCE
+from shaker_twin.model.paper import (compare_with_paper, Comparison, PAPER_FREQUENCY_HZ,
+                                     READING_TOLERANCE)
 from shaker_twin.model.speed_law import MAX_FREQUENCY_HZ
 from shaker_twin.parameters.machine import linkage_from_params_file, resolve_params_file
 from shaker_twin.process import EXIT_OK
@@ -40,7 +41,7 @@ def _table(figures, comparisons) -> list[str]:
         f'{f"{tray} ({TRAY_HINGES[tray]})":>26s}' for tray in TRAYS)
     lines.append(header)
     lines.append(f'{"quantity":18s}{"unit":6s}' + f'{"model":>10s}{"paper":>9s}{"dev":>7s}' * 3)
-    by_quantity = {}
+    by_quantity: dict[tuple[str, str], dict[str, Comparison]] = {}
     for row in comparisons:
         by_quantity.setdefault((row.quantity, row.unit), {})[row.tray] = row
     for (quantity, unit), rows in by_quantity.items():

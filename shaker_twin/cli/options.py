@@ -55,7 +55,7 @@ def number(low: float | None = None, high: float | None = None, *, low_open: boo
             raise argparse.ArgumentTypeError(f'must be {wanted}, got {text}')
         return value
     parse.__name__ = wanted
-    parse.checked_number = True
+    setattr(parse, 'checked_number', True)   # test_options finds the checked types
     return parse
 
 
@@ -181,7 +181,7 @@ def per_tray(count: int, option: str, limit: float) -> Callable[[str], tuple[str
                                              f'most {limit:g} in size, got {values}')
         return tray, numbers
     parse.__name__ = f'TRAY={",".join(["X"] * count)}'
-    parse.checked_number = True
+    setattr(parse, 'checked_number', True)   # test_options finds the checked types
     return parse
 
 

@@ -23,6 +23,7 @@ too.
 """
 
 import argparse
+import functools
 import os
 from pathlib import Path
 import struct
@@ -35,6 +36,7 @@ from rclpy.clock import ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from rclpy.subscription import Subscription
 from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
                                 QosTime)
 from rosbags.typesys import get_types_from_msg
@@ -164,7 +166,7 @@ class Recorder:
         self.seen: set[str] = set()
         #: Topics that cannot be recorded, with why (named once, when found).
         self.refused: dict[str, str] = {}
-        self._subscriptions = {}
+        self._subscriptions: dict[str, Subscription] = {}
         self._last_stamp: dict[str, int] = {}
         # the twin's outputs against its crank samples, by stamp (when both are recorded)
         self._crank = self._resolve(topics.CRANK)
@@ -219,8 +221,8 @@ class Recorder:
             self.gaps[topic].publishers_seen(len(offers))
             self.seen.add(topic)
             self._subscriptions[topic] = self.node.create_subscription(
-                subscribed_class, topic, lambda data, topic=topic: self._on_message(topic, data),
-                qos, raw=True)
+                subscribed_class, topic, functools.partial(self._on_message, topic), qos,
+                raw=True)
 
     def _on_message(self, topic: str, data: bytes) -> None:
         # the executor hands over one message without its info; the rest of the burst is

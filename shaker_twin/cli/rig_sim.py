@@ -115,9 +115,9 @@ def _main(argv: Sequence[str] | None) -> int:
         for tray in imu_trays:
             bag.add_topic(f'/{topics.rig_imu(tray)}', 'sensor_msgs/msg/Imu')
         for index, stamp in enumerate(stamps.tolist()):
+            sec, nanosec = divmod(stamp, 1_000_000_000)
             bag.write(f'/{topics.CRANK}', stamp,
-                      crank_state_bytes(*divmod(stamp, 1_000_000_000), angle[index],
-                                        speed[index]))
+                      crank_state_bytes(sec, nanosec, angle[index], speed[index]))
         for tray in imu_trays:
             quaternion = mounting.get(tray, IDENTITY)
             true_time = times - lag.get(tray, 0.0)
@@ -128,9 +128,10 @@ def _main(argv: Sequence[str] | None) -> int:
                 quaternion) + rng.normal(0.0, args.noise, (count, 3))
             frame = f'{tray}_imu'
             for index, stamp in enumerate(stamps.tolist()):
+                sec, nanosec = divmod(stamp, 1_000_000_000)
                 bag.write(f'/{topics.rig_imu(tray)}', stamp,
-                          imu_bytes(*divmod(stamp, 1_000_000_000), frame, quaternion,
-                                    sensed[index], not args.unknown_orientation))
+                          imu_bytes(sec, nanosec, frame, quaternion, sensed[index],
+                                    not args.unknown_orientation))
         if args.with_twin or args.twin_only:
             _write_twin(bag, drive, settings, stamps, angle, speed)
     print(f'{PROG}: wrote {args.output}: {args.duration:g} s at {args.frequency:g} Hz, '

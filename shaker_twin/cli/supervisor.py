@@ -23,6 +23,7 @@ from typing import Sequence
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
+from rclpy.task import Future
 
 from shaker_twin.cli.terminal import LiveBlock
 from shaker_twin.nodes.qos import fast_dds_profiles
@@ -126,6 +127,7 @@ class Child:
         self._relay.start()
 
     def _relay_output(self, screen: LiveBlock) -> None:
+        assert self.process.stdout is not None   # started with stdout=PIPE
         for line in self.process.stdout:
             line = line.rstrip()
             screen.log(f'[{self.name}] {line}')
@@ -289,7 +291,7 @@ class CrankRelease:
         self.screen = screen
         self.hold_file = hold_file
         self._client = AsyncParameterClient(viewer, 'crank_driver')
-        self._future = None
+        self._future: Future | None = None
         self._asked = 0.0
         self.released_at: float | None = None
 

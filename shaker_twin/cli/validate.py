@@ -26,7 +26,7 @@ Exit code 0 when every check passes, 1 when one fails, 2 when the bag cannot be 
 import argparse
 import json
 import sys
-from typing import Sequence
+from typing import Any, Sequence
 
 from shaker_twin import topics
 from shaker_twin.bags.errors import BagError
@@ -109,10 +109,10 @@ def _main(argv: Sequence[str] | None) -> int:
             screen.close()
     if validation.crank_count < 2:
         raise BagError(f'{args.bag}: {topics.CRANK} has {validation.crank_count} usable samples')
-    report = {'bag': str(args.bag), 'crank_samples': validation.crank_count,
-              'crank_dropped': validation.dropped,
-              'crank_frequency_hz': validation.crank_frequency_hz,
-              'trays': validation.report()}
+    report: dict[str, Any] = {
+        'bag': str(args.bag), 'crank_samples': validation.crank_count,
+        'crank_dropped': validation.dropped, 'crank_frequency_hz': validation.crank_frequency_hz,
+        'trays': validation.report()}
     passed = True
     for tray, entry in report['trays'].items():
         checks = []
@@ -148,7 +148,7 @@ def _main(argv: Sequence[str] | None) -> int:
         report['drive'] = {'model': drive_report, 'pass': bool(all(checks))}
         passed &= report['drive']['pass']
     report['pass'] = bool(passed)
-    if args.plots:
+    if args.plots and validation.last_window is not None:
         from shaker_twin.cli.plots import write_plots
         report['plots'] = [str(path) for path in write_plots(args.plots,
                                                              *validation.last_window)]

@@ -284,7 +284,10 @@ def motions_conveying(motions: list[DeckMotion], frequencies,
     """
     frequencies = np.atleast_1d(np.asarray(frequencies, dtype=np.float64))
     omega_sq = (2.0 * math.pi * frequencies) ** 2
-    figures, tangential, normal, deck_angles = [], [], [], []
+    figures = []
+    tangential_parts: list[np.ndarray] = []
+    normal_parts: list[np.ndarray] = []
+    angle_parts: list[np.ndarray] = []
     for motion in motions:
         alpha = motion.deck_angle
         centred = motion.position - motion.position.mean(axis=0)
@@ -301,11 +304,11 @@ def motions_conveying(motions: list[DeckMotion], frequencies,
             math.atan2(float(deck_normal @ line), float(tangent @ line)),
             omega_sq * float(np.max(np.abs(motion.unit_acceleration @ line))) / STANDARD_GRAVITY,
             omega_sq * float(np.max(-unit_normal)) / (STANDARD_GRAVITY * math.cos(alpha))))
-        tangential.append(omega_sq[:, None] * unit_tangential[None, :])
-        normal.append(omega_sq[:, None] * unit_normal[None, :])
-        deck_angles.append(np.full(frequencies.shape, alpha))
-    deck_angles = np.concatenate(deck_angles)
-    tangential, normal = np.concatenate(tangential), np.concatenate(normal)
+        tangential_parts.append(omega_sq[:, None] * unit_tangential[None, :])
+        normal_parts.append(omega_sq[:, None] * unit_normal[None, :])
+        angle_parts.append(np.full(frequencies.shape, alpha))
+    deck_angles = np.concatenate(angle_parts)
+    tangential, normal = np.concatenate(tangential_parts), np.concatenate(normal_parts)
     slides = _slides(tangential, normal, deck_angles, friction)
     particle, airborne = simulate_particle(tangential, normal, np.tile(frequencies, len(motions)),
                                            deck_angles, friction)

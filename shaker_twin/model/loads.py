@@ -73,7 +73,7 @@ class DynamicsError(ModelError):
 class MassModel:
     """The moving masses [kg] and the crank's inertia [kg m^2]; see the module doc."""
 
-    tray_masses: tuple[float, float, float] = tuple(EXAMPLE_TRAY_MASSES[t] for t in TRAYS)
+    tray_masses: tuple[float, ...] = tuple(EXAMPLE_TRAY_MASSES[t] for t in TRAYS)
     connecting_rod_mass: float = 0.0
     rocker_mass: float = 0.0
     upper_guide_mass: float = 0.0
@@ -298,6 +298,11 @@ class DriveCycle:
                 for key, value in self.__dict__.items()}
 
 
+def _pair(values: np.ndarray) -> tuple[float, float]:
+    """Return the (x, z) components of a planar vector as floats."""
+    return float(values[0]), float(values[1])
+
+
 def _first_harmonic(crank_angle: np.ndarray, values: np.ndarray) -> np.ndarray:
     # complex amplitude of exp(i phi) in values (samples uniform over one turn), per column
     return 2.0 * (np.exp(-1j * crank_angle) @ values) / crank_angle.shape[0]
@@ -319,8 +324,8 @@ def drive_cycle(model: DriveModel, frequency_hz: float,
         rms_torque=float(np.sqrt(np.mean(loads.crank_torque ** 2))),
         mean_power=float(np.mean(loads.drive_power)),
         peak_power=float(np.max(np.abs(loads.drive_power))),
-        peak_shaking_force=tuple(float(v) for v in np.max(np.abs(loads.shaking_force), axis=0)),
-        first_harmonic_force=tuple(float(v) for v in harmonic),
+        peak_shaking_force=_pair(np.max(np.abs(loads.shaking_force), axis=0)),
+        first_harmonic_force=_pair(harmonic),
         peak_shaking_moment=float(np.max(np.abs(loads.shaking_moment))),
         counter_phase_mass_ratio=balance[0],
         balancing_mass=balance[1],

@@ -13,6 +13,7 @@ against 0.85 mm x (62.8 rad/s)^2 = 3.4 m/s^2), and no model can match both.
 
 from dataclasses import dataclass
 import math
+from typing import Any
 
 from shaker_twin.model.figures import STANDARD_GRAVITY, TrayFigures
 
@@ -29,7 +30,7 @@ PHASE_TOLERANCE_DEG = 10.0
 
 # tray: (mean x, mean z) [mm] as (low, high); stroke, amplitude [mm]; slope [deg];
 # velocity [m/s]; acceleration [m/s^2]; acceleration [g] where the paper gives it.
-PAPER_FIGURES = {
+PAPER_FIGURES: dict[str, dict[str, Any]] = {
     'lower': {'mean': ((241.0, 242.0), (96.0, 96.0)), 'stroke': (3.7, 1.7),
               'amplitude': (1.85, 0.85), 'slope': 25.0, 'velocity': (0.12, 0.05),
               'acceleration': (7.0, 3.0), 'acceleration_g': None},

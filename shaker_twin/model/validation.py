@@ -190,7 +190,8 @@ class CrankWindow:
         self.motion: dict[str, tuple[np.ndarray, ...]] = {}
         #: (N, 4) crank torque, frame force x and z, frame moment at ``samples`` (with a drive)
         self.loads: np.ndarray | None = None
-        self.count, self.dropped, self.first_stamp = 0, 0, None
+        self.count, self.dropped = 0, 0
+        self.first_stamp: int | None = None
         self._speed_sum = 0.0
         #: the model's g-levels over every accepted sample, per tray
         self.model_levels = {tray: GLevels() for tray in trays}
@@ -219,7 +220,7 @@ class CrankWindow:
         self.count += len(block.stamps)
         self._speed_sum += float(np.sum(block.speed))
         motion = self.linkage.solve(block.angle, block.speed, block.acceleration)
-        new_motion = {}
+        new_motion: dict[str, tuple[np.ndarray, ...]] = {}
         for tray in self.trays:
             at = motion.tray(tray)
             new_motion[tray] = (at.position, at.velocity, at.acceleration)
@@ -233,9 +234,10 @@ class CrankWindow:
             self.samples, self.motion, self.loads = block, new_motion, new_loads
             return
         old = self.samples
-        self.samples = CrankSamples(*(np.concatenate([before, after]) for before, after in (
-            (old.stamps, block.stamps), (old.angle, block.angle), (old.speed, block.speed),
-            (old.acceleration, block.acceleration))), 0)
+        self.samples = CrankSamples(np.concatenate([old.stamps, block.stamps]),
+                                    np.concatenate([old.angle, block.angle]),
+                                    np.concatenate([old.speed, block.speed]),
+                                    np.concatenate([old.acceleration, block.acceleration]), 0)
         self.motion = {tray: tuple(np.concatenate([before, after]) for before, after in
                                    zip(self.motion[tray], new_motion[tray]))
                        for tray in self.trays}

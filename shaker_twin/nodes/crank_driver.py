@@ -52,8 +52,9 @@ class CrankDriver(Node):
         self._publisher = self.create_publisher(JointState, topics.CRANK,
                                                 STREAM_PUBLISHER)
         self._period_ns = max(1, round(1e9 / self._values['publish_rate_hz']))
-        self._next_sample_ns: int | None = None
-        self._origin_ns: int | None = None
+        # both set when a profile starts (the profile None: not started)
+        self._next_sample_ns = 0
+        self._origin_ns = 0
         self._profile: DriveProfile | None = None
         self._sweep_pending = False
         self.add_on_set_parameters_callback(checker(NODE_PARAMETERS[NAME]))
@@ -102,6 +103,7 @@ class CrankDriver(Node):
     def _publish_sample(self, stamp_ns: int) -> None:
         time = self._seconds(stamp_ns)
         profile = self._profile
+        assert profile is not None   # _tick starts one before it publishes
         if self._sweep_pending and profile.settled(time):
             values = self._values
             profile.sweep(time, values['sweep.start_hz'], values['sweep.stop_hz'],

@@ -205,9 +205,9 @@ class MonitorNode(Node):
                 values = {'peak_horizontal_g': verdict.values.get('horizontal_g'),
                           'peak_vertical_g': verdict.values.get('vertical_g'),
                           'throw_number': verdict.values.get('throw_number'),
-                          **self._conveying(rule, verdict.values.get('throw_number'),
-                                            None if frequency is None else abs(frequency),
-                                            window)}
+                          **(self._conveying(rule, verdict.values.get('throw_number'),
+                                             None if frequency is None else abs(frequency),
+                                             window) if isinstance(rule, TrayRule) else {})}
             values.update({'window_s': window, 'samples': rule.samples,
                            'dropped': self._dropped[subject], 'crank_frequency_hz': frequency})
             hardware = 'drive' if subject == 'drive' else f'{subject}_tray'
@@ -226,8 +226,9 @@ class MonitorNode(Node):
             return {}
         # the principal axis over a whole number of cycles: one period when it is known
         angle = rule.vibration_angle(1.0 / frequency if frequency else window)
-        values = {'regime': regime(throw_number),
-                  'vibration_angle_deg': None if angle is None else math.degrees(angle)}
+        values: dict[str, object] = {
+            'regime': regime(throw_number),
+            'vibration_angle_deg': None if angle is None else math.degrees(angle)}
         speed = None
         if angle is not None and frequency and throw_number <= ONE_HOP_LIMIT:
             speed = float(ideal_speed(throw_number, angle, rule.deck_angle, frequency)[0])

@@ -11,19 +11,22 @@ handle's ``take_message``, which is what the executors themselves call; where it
 nothing is drained and every message still arrives through the executor.
 """
 
-from typing import Iterator
+from typing import Any, Iterator
 
 from rclpy.subscription import Subscription
 
 
-def take_queued(subscription: Subscription, limit: int) -> Iterator[object]:
-    """Yield up to ``limit`` messages already waiting on ``subscription``, oldest first."""
+def take_queued(subscription: Subscription, limit: int) -> Iterator[Any]:
+    """Yield up to ``limit`` messages already waiting on ``subscription``, oldest first.
+
+    Serialized bytes from a raw subscription, else message instances.
+    """
     for message, _info in take_queued_with_info(subscription, limit):
         yield message
 
 
 def take_queued_with_info(subscription: Subscription,
-                          limit: int) -> Iterator[tuple[object, dict]]:
+                          limit: int) -> Iterator[tuple[Any, dict]]:
     """Yield up to ``limit`` (message, message info) already waiting, oldest first.
 
     The info is rmw's: ``received_timestamp`` and ``source_timestamp`` [ns, system time],

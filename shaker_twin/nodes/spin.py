@@ -108,8 +108,9 @@ def _named_in(files: list[str], node: str, error: Exception) -> list[str]:
     # the files that set a parameter the error names: rcl does not say which file a value
     # came from, so the user is told where to look
     names = set(getattr(error, 'parameters', ()) or ())
-    if getattr(error, 'parameter', None):
-        names.add(error.parameter)
+    parameter = getattr(error, 'parameter', None)
+    if parameter:
+        names.add(parameter)
     return [path for path in files if names & set(load_parameters(path, node))]
 
 
@@ -127,7 +128,8 @@ def spin_node(prog: str, factory: Callable[[], Node], args: Sequence[str] | None
     try:
         for path in files:
             check_parameters_file(path, prog)
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        rclpy.init(args=None if args is None else list(args),
+                   signal_handler_options=SignalHandlerOptions.NO)
     except ParamsFileError as error:
         print(user_error_line(prog, error), file=sys.stderr)
         return EXIT_USAGE
