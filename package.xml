@@ -32,6 +32,7 @@
   <!-- what the tests use: pytest, hypothesis, psutil; the ament linters' rules applied with
        flake8 (and its quotes and import-order plugins) and pydocstyle; a colcon build -->
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-pytest-xdist</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-psutil</test_depend>
   <test_depend>python3-flake8</test_depend>

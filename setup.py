@@ -44,9 +44,10 @@ setup(
         'ros': ['ros-jazzy-rclpy[fastrtps]', 'ros-jazzy-common-interfaces'],
         # validate --plots
         'plots': ['matplotlib'],
-        'test': ['pytest', 'hypothesis', 'psutil', 'matplotlib', 'mcap-ros2-support', 'flake8',
-                 'flake8-quotes', 'flake8-import-order', 'pydocstyle', 'mypy', 'colcon-core',
-                 'colcon-ros', 'colcon-python-setup-py'],
+        # pytest-xdist: the quick loop on both cores (docs/development.md)
+        'test': ['pytest', 'pytest-xdist', 'hypothesis', 'psutil', 'matplotlib',
+                 'mcap-ros2-support', 'flake8', 'flake8-quotes', 'flake8-import-order',
+                 'pydocstyle', 'mypy', 'colcon-core', 'colcon-ros', 'colcon-python-setup-py'],
     },
     zip_safe=False,   # PEP 561: a typed package is read from files, not from a zip
     maintainer='shaker_twin maintainers',

@@ -15,6 +15,7 @@ rosdep:
   python3-numpy: '[python3-numpy]'
   python3-psutil: '[python3-psutil]'
   python3-pytest: '[python3-pytest]'
+  python3-pytest-xdist: '[python3-pytest-xdist]'
   python3-rosbags-pip: 'pip: packages: [rosbags]'
   python3-yaml: '[python3-yaml]'
 jazzy:

@@ -54,6 +54,7 @@ def _cut(complete, tmp_path, fraction):
     return damaged, cut
 
 
+@pytest.mark.slow
 @settings(max_examples=12, deadline=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(fraction=st.floats(0.05, 0.98))

@@ -145,6 +145,7 @@ def test_padded_payloads_from_other_recorders_are_read(rig_bag, tmp_path):
     assert code == 1 and report['trays'] == original['trays']
 
 
+@pytest.mark.slow
 def test_big_endian_bags_validate_as_the_little_endian_original(rig_bag, tmp_path):
     # a recorder on a big-endian machine: every payload re-serialized big-endian by rosbags,
     # so the fast layouts refuse them all and rosbags' decoder reads them
@@ -180,6 +181,7 @@ def _copy(source, target, pad=False, edit=None, big_endian=False):
             writer.write(connection.topic, timestamp, data + (b'\x00' * 4 if pad else b''))
 
 
+@pytest.mark.slow
 def test_every_message_decodes_strictly_with_rosbags_rclpy_and_mcap(rig_bag):
     count = 0
     with AnyReader([rig_bag]) as reader:
