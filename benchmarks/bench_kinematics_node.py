@@ -30,6 +30,7 @@ import numpy as np
 import psutil
 
 from benchmarks.report import benchmark_parser, publish
+from shaker_twin import topics
 from shaker_twin.nodes.qos import fast_dds_profiles
 
 RATES_HZ = tuple(int(rate) for rate in os.environ.get(
@@ -51,7 +52,7 @@ def feed(rate: float, seconds: float) -> None:
 
     rclpy.init()
     node = Node('bench_feeder')
-    publisher = node.create_publisher(JointState, 'crank/joint_state', STREAM_PUBLISHER)
+    publisher = node.create_publisher(JointState, topics.CRANK, STREAM_PUBLISHER)
     deadline = time.monotonic() + 20.0
     while publisher.get_subscription_count() < 2 and time.monotonic() < deadline:
         time.sleep(0.05)   # the node under test and the benchmark's own listener
@@ -95,14 +96,14 @@ def floor_node() -> None:
                      (TwistStamped, 'twist', encoder.twist(0, 0, 0.0, 0.0)),
                      (AccelStamped, 'accel', encoder.accel(0, 0, 0.0, 0.0))]
             wrench = encoder.wrench(0, 0, 0.0, 0.0, 0.0)
-            outputs = [(f'trays/{tray}/{name}', kind, template) for tray in TRAYS
+            outputs = [(topics.tray(tray, name), kind, template) for tray in TRAYS
                        for kind, name, template in kinds]
-            outputs += [('drive/crank_wrench', WrenchStamped, wrench),
-                        ('drive/frame_wrench', WrenchStamped, wrench)]
+            outputs += [(topics.CRANK_WRENCH, WrenchStamped, wrench),
+                        (topics.FRAME_WRENCH, WrenchStamped, wrench)]
             # each message as the bytes before and after the stamp (bytes 4 to 12)
             self.outputs = [(self.create_publisher(kind, topic, STREAM_PUBLISHER).publish,
                              template[:4], template[12:]) for topic, kind, template in outputs]
-            self.input = self.create_subscription(JointState, 'crank/joint_state', self.on_crank,
+            self.input = self.create_subscription(JointState, topics.CRANK, self.on_crank,
                                                   STREAM_SUBSCRIBER, raw=True)
 
         def on_crank(self, payload):
@@ -134,8 +135,8 @@ def _measure(command: list[str], rate: int, seconds: float) -> dict:
         for taken in (data, *take_queued(subscription, 1000)):
             sec, nanosec = header.unpack_from(taken)
             arrivals.append((time.time_ns(), sec * 1_000_000_000 + nanosec))
-    subscription = listener.create_subscription(AccelStamped, 'trays/upper/accel', on_accel,
-                                                qos, raw=True)
+    subscription = listener.create_subscription(AccelStamped, topics.tray('upper', 'accel'),
+                                                on_accel, qos, raw=True)
     executor = SingleThreadedExecutor()
     executor.add_node(listener)
     # the feeder starts once the node under test is up and heard here (bounded)

@@ -21,6 +21,7 @@ import tempfile
 import time
 
 from benchmarks.report import benchmark_parser, publish
+from shaker_twin import topics
 from shaker_twin.bags.reader import Bag
 from shaker_twin.model.geometry import TRAYS
 
@@ -51,8 +52,8 @@ def run(seconds: float) -> list[str]:
         kinematics.wait(timeout=30)
         with Bag(bag) as recording:
             counts = {topic.lstrip('/'): count for topic, count in recording.counts.items()}
-    crank = counts.get('crank/joint_state', 0)
-    trays = {f'trays/{tray}/{kind}': counts.get(f'trays/{tray}/{kind}', 0)
+    crank = counts.get(topics.CRANK, 0)
+    trays = {topics.tray(tray, kind): counts.get(topics.tray(tray, kind), 0)
              for tray in TRAYS for kind in ('pose', 'twist', 'accel')}
     lines = ['| topic | sent | recorded | lost |', '| --- | ---: | ---: | ---: |',
              f'| crank/joint_state | {sent} | {crank} | {sent - crank} |']

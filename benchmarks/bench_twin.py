@@ -29,6 +29,7 @@ import time
 import psutil
 
 from benchmarks.report import benchmark_parser, publish
+from shaker_twin import topics
 from shaker_twin.nodes.qos import fast_dds_profiles
 
 SECTION = 'twin'
@@ -49,7 +50,7 @@ def floor_driver() -> None:
     class FloorDriver(Node):
         def __init__(self):
             super().__init__('crank_driver')
-            self.send = self.create_publisher(JointState, 'crank/joint_state',
+            self.send = self.create_publisher(JointState, topics.CRANK,
                                               STREAM_PUBLISHER).publish
             template = crank_state_bytes(0, 0, 0.0, 0.0)
             self.head, self.tail = template[:4], template[12:]
@@ -83,9 +84,9 @@ def floor_monitor() -> None:
     class FloorMonitor(Node):
         def __init__(self):
             super().__init__('monitor')
-            streams = [(AccelStamped, f'trays/{tray}/accel') for tray in TRAYS]
-            streams += [(JointState, 'crank/joint_state'),
-                        (WrenchStamped, 'drive/crank_wrench')]
+            streams = [(AccelStamped, topics.tray(tray, 'accel')) for tray in TRAYS]
+            streams += [(JointState, topics.CRANK),
+                        (WrenchStamped, topics.CRANK_WRENCH)]
             self.inputs = []
             for kind, topic in streams:
                 index = len(self.inputs)

@@ -94,7 +94,7 @@ def run(minutes: float, preallocate: bool) -> list[str]:
         with Bag(bag) as recorded:
             arrays = recorded.read([topics.CRANK, *topics.OUTPUTS])
             size = sum(f.stat().st_size for f in bag.iterdir())
-    crank = np.sort(arrays['crank/joint_state']['stamps'])
+    crank = np.sort(arrays[topics.CRANK]['stamps'])
     gaps = int(np.sum(np.diff(crank) != 1_000_000))
     first_complete = max(arrays[topic]['stamps'].min() for topic in topics.OUTPUTS)
     last_complete = min(arrays[topic]['stamps'].max() for topic in topics.OUTPUTS)
