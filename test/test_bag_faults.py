@@ -17,6 +17,7 @@ import pytest
 from rosbags.highlevel import AnyReader
 import yaml
 
+from shaker_twin import topics
 from shaker_twin.bags.writer import BagWriter
 from shaker_twin.cli.repair import main as repair
 from shaker_twin.cli.replay import main as replay
@@ -135,7 +136,7 @@ def _yaml_edit(change):
 
 def _retype_crank(info):
     for topic in info['topics_with_message_count']:
-        if topic['topic_metadata']['name'] == '/crank/joint_state':
+        if topic['topic_metadata']['name'] == f'/{topics.CRANK}':
             topic['topic_metadata']['type'] = 'foo_msgs/msg/Bar'
 
 
@@ -165,7 +166,7 @@ def test_missing_or_inconsistent_metadata(source, tmp_path, capsys, edit, says):
 def test_an_empty_bag(tmp_path, capsys):
     empty = tmp_path / 'empty'
     with BagWriter(empty) as writer:
-        writer.add_topic('/crank/joint_state', 'sensor_msgs/msg/JointState')
+        writer.add_topic(f'/{topics.CRANK}', 'sensor_msgs/msg/JointState')
     for command, prog in ((validate, 'validate'), (replay, 'replay')):
         code, err = _run(command, prog, [empty], capsys)
         assert code == 2 and 'the bag holds no messages' in err, (prog, err)
@@ -174,16 +175,17 @@ def test_an_empty_bag(tmp_path, capsys):
 def test_a_topic_of_a_type_not_installed(source, tmp_path, capsys):
     def retype(info):
         for topic in info['topics_with_message_count']:
-            if topic['topic_metadata']['name'] == '/rig/lower/imu':
+            if topic['topic_metadata']['name'] == f"/{topics.rig_imu('lower')}":
                 topic['topic_metadata']['type'] = 'foo_msgs/msg/Bar'
 
     damaged = _edit_metadata(source, tmp_path, _yaml_edit(retype))
     for command, prog in ((validate, 'validate'), (replay, 'replay')):
         code, err = _run(command, prog, [damaged], capsys)
-        assert code == 2 and '/rig/lower/imu' in err and 'foo_msgs/msg/Bar' in err, (prog, err)
+        assert code == 2 and f"/{topics.rig_imu('lower')}" in err, (prog, err)
+        assert 'foo_msgs/msg/Bar' in err, (prog, err)
     # what can be used still is: replay the other topics
     code, _ = _run(replay, 'replay', [damaged, *FAST_REPLAY, '--topics',
-                                      '/crank/joint_state'], capsys)
+                                      f'/{topics.CRANK}'], capsys)
     assert code == 0
 
 

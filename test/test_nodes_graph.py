@@ -21,6 +21,7 @@ from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 from sensor_msgs.msg import JointState
 
+from shaker_twin import topics
 from shaker_twin.model.conveying import ideal_speed
 from shaker_twin.model.crank_stream import CrankStream
 from shaker_twin.model.figures import cycle_figures
@@ -56,12 +57,13 @@ def _speed_hz(message):
 def test_tray_outputs_equal_the_model_at_every_crank_stamp(processes, probe):
     processes.node('crank_driver', '-p', 'ramp_time_s:=0.3')
     processes.node('kinematics')
-    crank = probe.record('crank/joint_state', JointState)
-    outputs = {(tray, kind): probe.record(f'trays/{tray}/{kind}', message_type)
+    crank = probe.record(topics.CRANK, JointState)
+    outputs = {(tray, kind): probe.record(topics.tray(tray, kind), message_type)
                for tray in TRAYS for kind, message_type in (
                    ('pose', PoseStamped), ('twist', TwistStamped), ('accel', AccelStamped))}
-    for kind in ('crank_wrench', 'frame_wrench'):
-        outputs[('drive', kind)] = probe.record(f'drive/{kind}', WrenchStamped)
+    for kind, topic in (('crank_wrench', topics.CRANK_WRENCH),
+                        ('frame_wrench', topics.FRAME_WRENCH)):
+        outputs[('drive', kind)] = probe.record(topic, WrenchStamped)
     assert probe.spin_until(lambda: all(r.raw for r in outputs.values()) and crank.raw, 20.0), \
         processes.output('kinematics')
     probe.spin_for(0.5)
@@ -135,7 +137,7 @@ def test_tray_outputs_equal_the_model_at_every_crank_stamp(processes, probe):
 
 def test_a_frequency_change_ramps_and_bad_values_are_refused(processes, probe):
     processes.node('crank_driver', '-p', 'ramp_time_s:=0.4')
-    crank = probe.record('crank/joint_state', JointState)
+    crank = probe.record(topics.CRANK, JointState)
     assert probe.spin_until(lambda: crank.raw and abs(_speed_hz(crank.last()) - 10) < 1e-9,
                             20.0), processes.output('crank_driver')
     probe.spin_for(0.3)   # steady at 10 Hz, well after the ramp from rest
@@ -230,9 +232,9 @@ def _crank_sample(seconds, angle, speed, names=('crank',)):
 
 def test_bad_crank_samples_are_dropped_and_the_next_good_one_is_processed(processes, probe):
     processes.node('kinematics')
-    accel = probe.record('trays/upper/accel', AccelStamped)
+    accel = probe.record(topics.tray('upper', 'accel'), AccelStamped)
     diagnostics = probe.record('/diagnostics', DiagnosticArray)
-    publisher = probe.node.create_publisher(JointState, 'crank/joint_state', 10)
+    publisher = probe.node.create_publisher(JointState, topics.CRANK, 10)
     assert probe.spin_until(lambda: publisher.get_subscription_count() > 0 and
                             accel.subscription.get_publisher_count() > 0, 20.0)
     probe.spin_for(0.5)
@@ -508,10 +510,10 @@ def test_replay_with_clock_reproduces_the_monitors_verdicts(processes, probe, tm
     bands = bands_from_parameters(values_from(LIMIT_PARAMETERS, {}))
     expected = {}
     with Bag(bag) as recording:
-        data = recording.read([f'trays/{tray}/accel' for tray in TRAYS])
+        data = recording.read([topics.tray(tray, 'accel') for tray in TRAYS])
     for tray in TRAYS:
         rule = TrayRule(tray, bands[tray])
-        accel = data[f'trays/{tray}/accel']
+        accel = data[topics.tray(tray, 'accel')]
         stamps, linear = accel['stamps'], accel['linear']
         for stamp, (ax, _, az) in zip(stamps * 1e-9, linear):
             rule.add(stamp, ax, az)
@@ -547,7 +549,7 @@ def test_a_killed_recorders_bag_is_repaired(processes, probe, tmp_path):
     from shaker_twin.cli.validate import main as validate
     processes.node('crank_driver', '-p', 'ramp_time_s:=0.3')
     processes.node('kinematics')
-    published = probe.record('crank/joint_state', JointState)   # what went out, to count
+    published = probe.record(topics.CRANK, JointState)   # what went out, to count
     # the probe hears the driver before the recorder starts, so it saw all the recorder could
     # (discovery takes from under 2 s to about 4 s here)
     assert probe.spin_until(lambda: published.raw, 20.0), processes.output('crank_driver')
@@ -562,8 +564,8 @@ def test_a_killed_recorders_bag_is_repaired(processes, probe, tmp_path):
     fixed = tmp_path / 'fixed'
     assert repair([str(bag), '-o', str(fixed)]) == 0
     with Bag(fixed) as repaired:
-        arrays = repaired.read(['crank/joint_state', 'trays/upper/accel', 'drive/frame_wrench'])
-    stamps = np.sort(arrays['crank/joint_state']['stamps'])
+        arrays = repaired.read([topics.CRANK, topics.tray('upper', 'accel'), topics.FRAME_WRENCH])
+    stamps = np.sort(arrays[topics.CRANK]['stamps'])
     assert len(stamps) > 1000
     assert set(np.diff(stamps).tolist()) == {1_000_000}   # complete: no gaps
     # against what was published: every kept sample is one, byte for byte in value, and the
@@ -572,12 +574,12 @@ def test_a_killed_recorders_bag_is_repaired(processes, probe, tmp_path):
     kept = [s for s in stamps.tolist() if s >= min(sent)]
     assert len(kept) > 1000 and set(kept) <= set(sent), (len(kept), len(sent))
     assert len([s for s in sent if kept[0] <= s <= kept[-1]]) == len(kept)
-    kept_angles = dict(zip(arrays['crank/joint_state']['stamps'].tolist(),
-                           arrays['crank/joint_state']['position'].tolist()))
+    kept_angles = dict(zip(arrays[topics.CRANK]['stamps'].tolist(),
+                           arrays[topics.CRANK]['position'].tolist()))
     assert all(kept_angles[s] == sent[s] for s in kept)
     # the tray and drive outputs of every kept crank sample, from when the recorder had found
     # their topics to the end of what it kept
-    for topic in ('trays/upper/accel', 'drive/frame_wrench'):
+    for topic in (topics.tray('upper', 'accel'), topics.FRAME_WRENCH):
         outputs = arrays[topic]['stamps']
         inside = [s for s in stamps.tolist() if outputs.min() <= s <= outputs.max()]
         assert len(inside) > 1000 and set(inside) <= set(outputs.tolist()), topic
@@ -590,7 +592,7 @@ def test_a_killed_recorders_bag_is_repaired(processes, probe, tmp_path):
 def test_crank_driver_follows_sim_time(processes, probe):
     from rosgraph_msgs.msg import Clock
     processes.node('crank_driver', '-p', 'use_sim_time:=true', '-p', 'ramp_time_s:=0.0')
-    crank = probe.record('crank/joint_state', JointState)
+    crank = probe.record(topics.CRANK, JointState)
     clock = probe.node.create_publisher(Clock, '/clock', 10)
     assert probe.spin_until(lambda: clock.get_subscription_count() > 0, 20.0)
     probe.spin_for(0.5)
@@ -611,8 +613,8 @@ def test_crank_driver_follows_sim_time(processes, probe):
 def test_kinematics_takes_a_best_effort_crank_publisher(processes, probe):
     from rclpy.qos import qos_profile_sensor_data
     processes.node('kinematics')
-    accel = probe.record('trays/upper/accel', AccelStamped)
-    publisher = probe.node.create_publisher(JointState, 'crank/joint_state',
+    accel = probe.record(topics.tray('upper', 'accel'), AccelStamped)
+    publisher = probe.node.create_publisher(JointState, topics.CRANK,
                                             qos_profile_sensor_data)
     assert probe.spin_until(lambda: publisher.get_subscription_count() > 0 and
                             accel.subscription.get_publisher_count() > 0, 20.0)
@@ -635,7 +637,8 @@ def test_replay_publishes_padded_payloads_that_subscribers_decode(processes, pro
         for connection, timestamp, data in reader.messages():
             writer.write(connection.topic, timestamp, bytes(data) + b'\x00' * 4)
     received = []
-    probe.node.create_subscription(AccelStamped, 'trays/upper/accel', received.append, 1000)
+    probe.node.create_subscription(AccelStamped, topics.tray('upper', 'accel'), received.append,
+                                   1000)
     # looped, so that what this test sees does not hang on how soon discovery matches it
     processes.command('replay', sys.executable, '-m', 'shaker_twin.cli.replay', str(padded),
                       '--loop')

@@ -21,6 +21,7 @@ from rcl_interfaces.srv import SetParameters
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
+from shaker_twin import topics
 from shaker_twin.bags.cdr import decode_fixed
 from shaker_twin.model.geometry import Geometry, TRAYS
 from shaker_twin.model.kinematics import Linkage
@@ -37,12 +38,12 @@ ODD_FLOATS = st.one_of(st.floats(width=64), st.sampled_from(
 #: Where a fuzzed sample's stamp falls, relative to the last good one [s].
 STAMP_OFFSETS = {'repeat': 0.0, 'backwards': -0.3, 'next': 1e-4, 'far future': 1e6,
                  'far past': -1e5}
-OUTPUTS = {**{f'trays/{tray}/{kind}': (message, f'geometry_msgs/msg/{message.__name__}')
+OUTPUTS = {**{topics.tray(tray, kind): (message, f'geometry_msgs/msg/{message.__name__}')
               for tray in TRAYS for kind, message in (('pose', PoseStamped),
                                                       ('twist', TwistStamped),
                                                       ('accel', AccelStamped))},
-           'drive/crank_wrench': (WrenchStamped, 'geometry_msgs/msg/WrenchStamped'),
-           'drive/frame_wrench': (WrenchStamped, 'geometry_msgs/msg/WrenchStamped')}
+           topics.CRANK_WRENCH: (WrenchStamped, 'geometry_msgs/msg/WrenchStamped'),
+           topics.FRAME_WRENCH: (WrenchStamped, 'geometry_msgs/msg/WrenchStamped')}
 
 
 def _joint_state(seconds, names, positions, velocities):
@@ -82,7 +83,7 @@ def _all_finite(recording, msgtype):
 def test_fuzzed_crank_input_never_breaks_the_kinematics_node(processes, probe, data):
     if 'kinematics' not in processes.started:  # one node for all examples
         processes.node('kinematics')
-        probe.publisher = probe.node.create_publisher(JointState, 'crank/joint_state',
+        probe.publisher = probe.node.create_publisher(JointState, topics.CRANK,
                                                       PUBLISH_QOS)
         probe.outputs = {topic: probe.record(topic, kind) for topic, (kind, _) in
                          OUTPUTS.items()}
@@ -114,9 +115,9 @@ def test_fuzzed_crank_input_never_breaks_the_kinematics_node(processes, probe, d
 def test_the_fuzzed_kinematics_node_counted_every_sample(processes, probe):
     # hypothesis runs the test above as one call; its last state is checked here, afresh
     processes.node('kinematics')
-    publisher = probe.node.create_publisher(JointState, 'crank/joint_state', PUBLISH_QOS)
+    publisher = probe.node.create_publisher(JointState, topics.CRANK, PUBLISH_QOS)
     diagnostics = probe.record('/diagnostics', DiagnosticArray)
-    accel = probe.record('trays/upper/accel', AccelStamped)
+    accel = probe.record(topics.tray('upper', 'accel'), AccelStamped)
     _prime(probe, lambda k: publisher.publish(_joint_state(1.0 + k * 1e-3, ['crank'], [0.0],
                                                            [62.8])), lambda: accel.raw)
 
@@ -155,9 +156,9 @@ def test_the_fuzzed_kinematics_node_counted_every_sample(processes, probe):
 def test_fuzzed_accel_input_never_breaks_the_monitor(processes, probe, data):
     if 'monitor' not in processes.started:
         processes.node('monitor', '-p', 'stale_timeout_s:=30.0')
-        probe.publisher = probe.node.create_publisher(AccelStamped, 'trays/upper/accel',
+        probe.publisher = probe.node.create_publisher(AccelStamped, topics.tray('upper', 'accel'),
                                                       PUBLISH_QOS)
-        probe.crank = probe.node.create_publisher(JointState, 'crank/joint_state', PUBLISH_QOS)
+        probe.crank = probe.node.create_publisher(JointState, topics.CRANK, PUBLISH_QOS)
         probe.diagnostics = probe.record('/diagnostics', DiagnosticArray)
         probe.stamp = 1e5
         probe.refused = 0
@@ -222,7 +223,7 @@ def test_a_bad_run_time_parameter_is_refused_and_changes_nothing(processes, prob
     processes.node('crank_driver', '-p', 'ramp_time_s:=0.2')
     processes.node('kinematics')
     processes.node('monitor')
-    accel = probe.record('trays/upper/accel', AccelStamped)
+    accel = probe.record(topics.tray('upper', 'accel'), AccelStamped)
     assert probe.spin_until(lambda: len(accel.raw) > 2000, 20.0)
     for node, name, value, says in (
             ('kinematics', 'geometry.l_oa', 0.5, 'read-only'),
@@ -243,8 +244,8 @@ def test_a_bad_run_time_parameter_is_refused_and_changes_nothing(processes, prob
 def test_a_paused_crank_goes_stale_and_resumes_without_a_bogus_acceleration(processes, probe):
     processes.node('kinematics')
     processes.node('monitor')
-    publisher = probe.node.create_publisher(JointState, 'crank/joint_state', PUBLISH_QOS)
-    accel = probe.record('trays/upper/accel', AccelStamped)
+    publisher = probe.node.create_publisher(JointState, topics.CRANK, PUBLISH_QOS)
+    accel = probe.record(topics.tray('upper', 'accel'), AccelStamped)
     diagnostics = probe.record('/diagnostics', DiagnosticArray)
     assert probe.spin_until(lambda: publisher.get_subscription_count() > 1, 20.0)
     omega, rate = 2 * math.pi * 10.0, 1000
@@ -320,7 +321,6 @@ def test_a_missing_params_file_stops_the_node(processes, tmp_path):
 def _missing_outputs(bag):
     """Return the crank stamps (int ns, as recorded) and, per output, those it lacks."""
     from shaker_twin.bags.reader import Bag
-    from shaker_twin import topics
     with Bag(bag) as recording:
         data = recording.read([topics.CRANK, *topics.OUTPUTS])
     crank = data[topics.CRANK]

@@ -29,6 +29,7 @@ import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 
+from shaker_twin import topics
 from shaker_twin.bags.reader import Bag
 from shaker_twin.cli.record import READY_LINE
 from shaker_twin.cli.validate import main as validate
@@ -148,7 +149,7 @@ def test_the_twin_runs_across_three_hosts_over_udp(network, tmp_path):
     assert traffic['drive'][1] > samples and traffic['model'][0] > samples
     assert traffic['model'][1] > 9 * samples and traffic['watch'][0] > 9 * samples
     with Bag(bag) as recorded:
-        arrays = recorded.read(['crank/joint_state', 'trays/upper/accel'])
+        arrays = recorded.read([topics.CRANK, topics.tray('upper', 'accel')])
     with AnyReader([bag]) as reader:
         connections = [c for c in reader.connections if c.topic == '/diagnostics']
         statuses = [status for c, _, data in reader.messages(connections=connections)
@@ -158,8 +159,8 @@ def test_the_twin_runs_across_three_hosts_over_udp(network, tmp_path):
     upper = [s for s in statuses if s.name == 'monitor: upper tray']
     assert upper and upper[-1].level == 0, [(s.level, s.message) for s in upper]
     assert any(s.name == 'kinematics: crank input' for s in statuses), {s.name for s in statuses}
-    crank = np.sort(arrays['crank/joint_state']['stamps'])
-    outputs = arrays['trays/upper/accel']['stamps']
+    crank = np.sort(arrays[topics.CRANK]['stamps'])
+    outputs = arrays[topics.tray('upper', 'accel')]['stamps']
     assert len(crank) > 3000
     assert set(np.diff(crank).tolist()) == {1_000_000}
     inside = [s for s in crank.tolist() if outputs.min() <= s <= outputs.max()]

@@ -17,6 +17,7 @@ from rclpy.serialization import deserialize_message
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import get_typestore, Stores
 
+from shaker_twin import topics
 from shaker_twin.bags.cdr import crank_state_bytes, FrameEncoder
 from shaker_twin.bags.reader import Bag
 from shaker_twin.bags.writer import BagWriter
@@ -83,7 +84,7 @@ def test_twin_outputs_recompute_exactly(rig_bag, tmp_path):
 
 def test_tampered_drive_wrench_fails_the_drive_check(rig_bag, tmp_path):
     tampered = tmp_path / 'tampered'
-    _copy(rig_bag, tampered, edit={'/drive/frame_wrench': 700})
+    _copy(rig_bag, tampered, edit={f'/{topics.FRAME_WRENCH}': 700})
     code, report = _report(tmp_path, tampered)
     assert code == 1 and report['drive']['pass'] is False
     assert report['drive']['model']['max_frame_moment_error_nm'] == pytest.approx(1.0, rel=1e-6)
@@ -130,7 +131,7 @@ def test_unknown_orientation_needs_the_mounting(tmp_path, capsys):
 
 def test_tampered_twin_output_fails_the_model_check(rig_bag, tmp_path):
     tampered = tmp_path / 'tampered'
-    _copy(rig_bag, tampered, edit={'/trays/upper/accel': 500})
+    _copy(rig_bag, tampered, edit={f"/{topics.tray('upper', 'accel')}": 500})
     code, report = _report(tmp_path, tampered)
     assert code == 1
     assert report['trays']['upper']['model']['max_acceleration_error_mps2'] > 0.5
@@ -193,7 +194,7 @@ def test_every_message_decodes_strictly_with_rosbags_rclpy_and_mcap(rig_bag):
     mcap_file = next(rig_bag.glob('*.mcap'))
     with open(mcap_file, 'rb') as stream:
         decoded = sum(1 for _ in make_reader(stream, decoder_factories=[DecoderFactory()])
-                      .iter_decoded_messages(topics=['/crank/joint_state']))
+                      .iter_decoded_messages(topics=[f'/{topics.CRANK}']))
     assert decoded == 8000
 
 
@@ -269,9 +270,9 @@ def test_reader_finds_topics_under_a_namespace(tmp_path):
         writer.add_topic('/rig1/crank/joint_state', 'sensor_msgs/msg/JointState')
         writer.write('/rig1/crank/joint_state', 1, crank_state_bytes(0, 1, 0.0, 62.8))
     with Bag(path, '/rig1') as bag:
-        assert bag.topic('crank/joint_state') == '/rig1/crank/joint_state'
+        assert bag.topic(topics.CRANK) == '/rig1/crank/joint_state'
     with Bag(path) as bag:
-        assert bag.topic('crank/joint_state') is None
+        assert bag.topic(topics.CRANK) is None
 
 
 def test_plots_are_written_as_pngs(rig_bag, tmp_path):
