@@ -49,11 +49,18 @@ PARENT_VARIABLE = 'SHAKER_TWIN_PARENT_PID'
 #: forks a process whose DDS threads are running, which is unsafe (Python warns of it), and
 #: was measured to delay the discovery between bringup and its children by up to 4 s (the
 #: live table then waited). A node takes SIGINT itself only once it spins; one stopped while
-#: still importing (just respawned, say) would otherwise end in a KeyboardInterrupt traceback
-#: and a death by SIGINT, where it simply stopped as asked.
-_CHILD_LAUNCHER = ('import sys\n'
+#: still importing (just respawned, say) would otherwise end in a traceback and an exit code that
+#: is not the stop it was asked for: a KeyboardInterrupt raised inside a C extension's import is
+#: turned into an ImportError (numpy's "could not import module datetime" was seen), so
+#: whatever the interrupted start raises ends in the quiet exit of a stopped node.
+_CHILD_LAUNCHER = ('import signal, sys\n'
+                   'interrupted = []\n'
+                   'def on_interrupt(number, frame):\n'
+                   '    interrupted.append(number)\n'
+                   '    raise KeyboardInterrupt\n'
+                   'signal.signal(signal.SIGINT, on_interrupt)\n'
                    'try:\n'
-                   '    import ctypes, os, runpy, signal\n'
+                   '    import ctypes, os, runpy\n'
                    '    try:\n'
                    '        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)\n'
                    '    except (OSError, AttributeError):\n'
@@ -62,8 +69,10 @@ _CHILD_LAUNCHER = ('import sys\n'
                    '        sys.exit(1)  # the parent is gone already\n'
                    '    module = sys.argv.pop(1)\n'
                    '    runpy.run_module(module, run_name="__main__", alter_sys=True)\n'
-                   'except KeyboardInterrupt:\n'
-                   f'    sys.exit({EXIT_INTERRUPTED})\n')
+                   'except BaseException as error:\n'
+                   '    if interrupted or isinstance(error, KeyboardInterrupt):\n'
+                   f'        sys.exit({EXIT_INTERRUPTED})\n'
+                   '    raise\n')
 
 
 #: The environment variable Fast DDS 2 (Jazzy's) reads its XML profiles file from.
