@@ -12,6 +12,7 @@ from shaker_twin.model.conveying import CONVEYING_PARAMETERS
 from shaker_twin.model.errors import GeometryError
 from shaker_twin.model.geometry import Geometry, GEOMETRY_PARAMETERS, TRAY_PARAMETERS
 from shaker_twin.model.loads import DYNAMICS_PARAMETERS
+from shaker_twin.nodes.spin import node_fqn
 from shaker_twin.parameters.files import (check_parameters_file, default_params_file,
                                           load_parameters, ParamsFileError)
 from shaker_twin.parameters.machine import linkage_from_params_file
@@ -59,11 +60,16 @@ def test_node_section_overrides_wildcard(tmp_path):
 
 
 @pytest.mark.parametrize('text, says', [
-    ('a: [1, 2\n', 'not valid YAML at line'),
-    ('- 1\n- 2\n', 'expected a mapping of node names'),
-    ('/**:\n  parameters: {}\n', "section '/\\*\\*' has no ros__parameters"),
-    ('/**:\n  ros__parameters:\n    geometry:\n      l_oa: .nan\n',
-     'geometry.l_oa: value nan is not a number'),
+    ('/**:\n  ros__parameters:\n    a: [1, 2\n', 'not valid YAML at line'),
+    ('- 1\n- 2\n', 'a list used as a key or outside ros__parameters at line 1'),
+    ('/**:\n  ros__parameters:\n    a: [1, 2.5]\n', r'a: a list of mixed types \(integer and '
+     r'double\) at line 3'),
+    ('/**:\n  ros__parameters:\n    a: []\n', 'a: an empty list at line 3'),
+    ('/**:\n  ros__parameters:\n    a: {}\n', 'a is an empty mapping at line 3'),
+    ('kinematics: 5\n', 'a value before ros__parameters at line 1'),
+    ('/**:\n  ros__parameters:\n    a: &x 1\n    b: *x\n', 'a YAML alias at line 4'),
+    ('/line2//kinematics:\n  ros__parameters:\n    a: 1\n', 'repeated forward slash'),
+    ('/line 2/kinematics:\n  ros__parameters:\n    a: 1\n', 'not a valid namespace token'),
 ])
 def test_malformed_files_name_the_file_and_what_is_wrong(tmp_path, text, says):
     path = tmp_path / 'bad.yaml'
@@ -90,7 +96,7 @@ def test_unassemblable_geometry_from_a_file_names_file_and_parameters(tmp_path):
 
 @pytest.mark.parametrize('node, body, says', [
     ('kinematics', '/**:\n  ros__parameters:\n    geometry:\n      l_oa:\n',
-     'geometry.l_oa has no value'),
+     'geometry.l_oa has no value at line 4'),
     ('kinematics', '/**:\n  ros__parameters:\n    geometry:\n      l_oa: abc\n',
      "geometry.l_oa must be a number in m, got 'abc'"),
     ('kinematics', 'kinematics:\n  ros__parameters:\n    marker_rate_hz: 5000.0\n',
@@ -106,6 +112,10 @@ def test_unassemblable_geometry_from_a_file_names_file_and_parameters(tmp_path):
      'frequency_hz = 80 is above the maximum of 50 Hz'),
     ('monitor', '/**:\n  ros__parameters:\n    trays:\n      upper: {mass: true}\n',
      'trays.upper.mass must be a number in kg, got True'),
+    ('kinematics', '/**:\n  ros__parameters:\n    geometry:\n      l_oa: .nan\n',
+     'geometry.l_oa: value nan is not a number'),
+    ('kinematics', 'kinematics:\n  ros_parameters: {}\n',
+     "section 'kinematics' has no ros__parameters (rcl gives its keys to no node)"),
 ])
 def test_checked_files_name_the_file_the_key_and_why(tmp_path, node, body, says):
     path = tmp_path / 'rig.yaml'
@@ -125,3 +135,24 @@ def test_checks_leave_other_nodes_and_ros_keys_alone(tmp_path):
     # and the shipped file passes for every node
     for node in NODE_SCHEMAS:
         check_parameters_file(SHIPPED, node)
+
+
+@pytest.mark.parametrize('arguments, fqn', [
+    ([], '/kinematics'),
+    (['--ros-args', '-r', '__ns:=/line2'], '/line2/kinematics'),
+    (['--ros-args', '--remap', 'kinematics:__ns:=/line2/a'], '/line2/a/kinematics'),
+    (['--ros-args', '-r', 'monitor:__ns:=/line2'], '/kinematics'),
+    (['--ros-args', '-r', '__node:=kin2', '-r', '__ns:=/'], '/kin2'),
+    (['-r', '__ns:=/outside'], '/kinematics'),
+])
+def test_a_node_is_named_as_its_remaps_name_it(arguments, fqn):
+    assert node_fqn(arguments, 'kinematics') == fqn
+
+
+def test_a_namespaced_node_is_checked_against_its_own_sections(tmp_path):
+    path = tmp_path / 'lines.yaml'
+    path.write_text('kinematics:\n  ros__parameters:\n    marker_rate_hz: 5000.0\n'
+                    '/line2/kinematics:\n  ros__parameters:\n    marker_rate_hz: 20.0\n')
+    assert check_parameters_file(path, 'kinematics', '/line2/kinematics')['marker_rate_hz'] == 20.0
+    with pytest.raises(ParamsFileError, match='marker_rate_hz = 5000'):
+        check_parameters_file(path, 'kinematics')

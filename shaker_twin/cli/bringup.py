@@ -51,7 +51,7 @@ from shaker_twin.cli.supervisor import (Child, CrankRelease, FastDdsProfiles, NO
 from shaker_twin.cli.terminal import LiveBlock
 from shaker_twin.cli.tray_table import report, TrayTable
 from shaker_twin.nodes.qos import STATUS
-from shaker_twin.nodes.spin import new_executor
+from shaker_twin.nodes.spin import new_executor, node_fqn
 from shaker_twin.parameters.files import default_params_file
 from shaker_twin.parameters.machine import sweep_model
 from shaker_twin.process import (EXIT_CHECK_FAILED, EXIT_OK, EXIT_USAGE, StopRequest,
@@ -91,7 +91,8 @@ def _main(argv: Sequence[str] | None) -> int:
         _parser().error('--respawn restarts node processes: it does not go with '
                         '--single-process')
     # check the parameters here, so a bad file is one clear message before anything starts
-    machine = sweep_model(args.params_file)
+    namespace = node_fqn(user_ros_args, 'kinematics').rpartition('/')[0]
+    machine = sweep_model(args.params_file, namespace=namespace)
     params_files = [str(default_params_file())] + ([args.params_file] if args.params_file
                                                    else [])
     # the user's --ros-args after the package's files: a namespace, remaps, log levels and

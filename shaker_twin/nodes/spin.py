@@ -91,6 +91,42 @@ def finish_node(node: Node, timeout: float = FLUSH_TIMEOUT_S) -> None:
             pass
 
 
+def ros_args(args: Sequence[str]) -> list[str]:
+    """Return the items inside ``--ros-args ... [--]`` of ``args``, in order."""
+    inside, items = False, []
+    for item in args:
+        if item == '--ros-args':
+            inside = True
+        elif item == '--':
+            inside = False
+        elif inside:
+            items.append(item)
+    return items
+
+
+def node_fqn(args: Sequence[str], name: str) -> str:
+    """Return the fully qualified name the node ``name`` gets from the remaps in ``args``.
+
+    ``-r __ns:=/line2`` and ``-r __node:=other`` (or ``__name``), also in the node-specific
+    form ``-r kinematics:__ns:=/line2``, as rcl applies them; the parameters file's sections
+    are matched against this name.
+    """
+    namespace, node = '', name
+    items = ros_args(args)
+    for flag, rule in zip(items, items[1:]):
+        if flag not in ('-r', '--remap') or ':=' not in rule:
+            continue
+        target, _, value = rule.partition(':=')
+        owner, _, key = target.rpartition(':')
+        if owner and owner != name:
+            continue
+        if key == '__ns':
+            namespace = value.rstrip('/') if value != '/' else ''
+        elif key in ('__node', '__name'):
+            node = value
+    return f'{namespace}/{node}'
+
+
 def params_files(args: Sequence[str]) -> list[str]:
     """Return the files given with ``--params-file`` in the ``--ros-args`` of ``args``."""
     files, inside = [], False
@@ -124,10 +160,11 @@ def spin_node(prog: str, factory: Callable[[], Node], args: Sequence[str] | None
     the wrong type or range, an unknown key.
     """
     stop = StopRequest()
-    files = params_files(sys.argv if args is None else args)
+    arguments = sys.argv if args is None else args
+    files = params_files(arguments)
     try:
         for path in files:
-            check_parameters_file(path, prog)
+            check_parameters_file(path, prog, node_fqn(arguments, prog))
         rclpy.init(args=None if args is None else list(args),
                    signal_handler_options=SignalHandlerOptions.NO)
     except ParamsFileError as error:
@@ -141,7 +178,7 @@ def spin_node(prog: str, factory: Callable[[], Node], args: Sequence[str] | None
     try:
         node = factory()
     except STARTUP_ERRORS as error:
-        where = _named_in(files, prog, error) if isinstance(
+        where = _named_in(files, node_fqn(arguments, prog), error) if isinstance(
             error, (ParameterError, GeometryError)) else []
         print(user_error_line(prog, f'{", ".join(where) + ": " if where else ""}{error}'),
               file=sys.stderr)

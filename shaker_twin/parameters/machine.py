@@ -80,18 +80,19 @@ def _drive(path: Path, parameters: dict) -> DriveModel:
         raise DynamicsError(f'{path}: {error}') from None
 
 
-def sweep_model(params_file, friction: float | None = None) -> SweepModel:
+def sweep_model(params_file, friction: float | None = None, namespace: str = '') -> SweepModel:
     """Return the sweep model the parameters file describes (default: the package's).
 
-    Raises an error naming the file and the parameter when a value cannot be used.
+    ``namespace``: the one the nodes run in (``/line2``), whose sections of the file apply to
+    them. Raises an error naming the file and the parameter when a value cannot be used.
     """
     path = resolve_params_file(params_file)
-    machine = check_parameters_file(path, 'kinematics')
+    machine = check_parameters_file(path, 'kinematics', f'{namespace}/kinematics')
     drive = _drive(path, machine)
     try:
         values = values_from((*TRAY_PARAMETERS, *CONVEYING_PARAMETERS), machine)
         limits = values_from((*TRAY_PARAMETERS, *LIMIT_PARAMETERS),
-                             check_parameters_file(path, 'monitor'))
+                             check_parameters_file(path, 'monitor', f'{namespace}/monitor'))
         if friction is not None:
             values['conveying.friction'] = CONVEYING_PARAMETERS[0].accept(friction)
     except ValueError as error:
