@@ -32,6 +32,9 @@ class CommandError(UserError):
 #: traceback.
 USER_ERRORS = (ModelError, UserError)
 
+#: The line ``record`` prints once it hears every topic it records (supervisors wait for it).
+RECORD_READY_LINE = 'recording every topic asked for'
+
 
 def user_error_line(prog: str, error: Exception | str) -> str:
     """Return ``prog: error: ...`` on one line, whatever line breaks the error's text has."""

@@ -5,10 +5,10 @@
 
 from pathlib import Path
 
-from shaker_twin.cli.supervisor import FastDdsProfiles, PROFILES_VARIABLE
 from shaker_twin.cli.tray_table import TrayTable
 from shaker_twin.nodes.messages import diagnostic_array, diagnostic_status, seconds_to_stamp
 from shaker_twin.nodes.qos import fast_dds_profiles
+from shaker_twin.startup.processes import FastDdsProfiles, PROFILES_VARIABLE
 
 
 def test_the_table_says_waiting_until_the_monitor_reports_and_never_nan():

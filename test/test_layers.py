@@ -1,7 +1,7 @@
 # Copyright 2026 shaker_twin maintainers
 # Licensed under the Apache License, Version 2.0 (see package.xml).
 
-"""The layers import downwards only: cli, nodes, bags, parameters, process, model."""
+"""The layers import downwards only: cli, startup, nodes, bags, parameters, process, model."""
 
 import ast
 from pathlib import Path
@@ -10,7 +10,7 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / 'shaker_twin'
 #: From the bottom up; a module may import its own layer and the ones below it.
-LAYERS = ('model', 'process', 'parameters', 'bags', 'nodes', 'cli')
+LAYERS = ('model', 'process', 'parameters', 'bags', 'nodes', 'startup', 'cli')
 #: Modules of a layer by another name: the topic names sit beside the process pieces.
 ALIASES = {'topics': 'process'}
 

@@ -15,7 +15,7 @@ import sys
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-SOURCES = ['shaker_twin', 'test', 'benchmarks', 'setup.py']
+SOURCES = ['shaker_twin', 'test', 'benchmarks', 'examples', 'setup.py']
 # ament_pep257's default ignore list; the package only gets D107 (documented on the class).
 AMENT_PEP257_IGNORE = 'D100,D101,D102,D103,D104,D105,D106,D107,D203,D212,D404'
 PACKAGE_PEP257_IGNORE = 'D107,D203,D212,D404'

@@ -45,9 +45,6 @@ from shaker_twin.cli.common import run_command
 from shaker_twin.cli.options import (CommandParser, duration, existing_file, new_path,
                                      split_ros_args)
 from shaker_twin.cli.record import READY_LINE
-from shaker_twin.cli.supervisor import (Child, CrankRelease, FastDdsProfiles, NODES, NodeThread,
-                                        PROFILES_VARIABLE, Respawner, stop_in_order,
-                                        write_hold_file)
 from shaker_twin.cli.terminal import LiveBlock
 from shaker_twin.cli.tray_table import report, TrayTable
 from shaker_twin.nodes.qos import STATUS
@@ -56,6 +53,9 @@ from shaker_twin.parameters.files import default_params_file
 from shaker_twin.parameters.machine import sweep_model
 from shaker_twin.process import (EXIT_CHECK_FAILED, EXIT_OK, EXIT_USAGE, StopRequest,
                                  user_error_line)
+from shaker_twin.startup.processes import (Child, CrankRelease, FastDdsProfiles, NODES,
+                                           NodeThread, PROFILES_VARIABLE, Respawner,
+                                           stop_in_order, write_hold_file)
 
 PROG = 'bringup'
 TABLE_PERIOD_S = 1.0
@@ -127,7 +127,7 @@ def _main(argv: Sequence[str] | None) -> int:
         table = TrayTable(topics.status_prefix(f'{viewer.get_namespace().rstrip("/")}/monitor'))
         viewer.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, table.update, STATUS)
         if args.record:
-            release = CrankRelease(viewer, screen, Path(hold[1]))
+            release = CrankRelease(viewer, screen.log, Path(hold[1]))
         if args.single_process:
             from shaker_twin.nodes.crank_driver import CrankDriver
             from shaker_twin.nodes.kinematics import KinematicsNode
@@ -141,12 +141,12 @@ def _main(argv: Sequence[str] | None) -> int:
             node_threads = [NodeThread(node) for node in nodes]
         else:
             held = ['--params-file', str(release.hold_file)] if release else []
-            children = [Child(name, ros_args + (held if name == 'crank_driver' else []), screen,
-                              profiles) for name in NODES]
+            children = [Child(name, ros_args + (held if name == 'crank_driver' else []),
+                              screen.log, profiles) for name in NODES]
             # a respawned driver is not held: the recording runs already
-            respawner = Respawner(children, ros_args, screen, profiles)
+            respawner = Respawner(children, ros_args, screen.log, profiles)
         if args.record:
-            recorder = Child('record', ['-o', args.record, *user_ros_args], screen, profiles,
+            recorder = Child('record', ['-o', args.record, *user_ros_args], screen.log, profiles,
                              module='shaker_twin.cli.record', ready_line=READY_LINE,
                              problem_prefixes=('record: lost:', 'record: not recorded:',
                                                'record: never seen:',

@@ -53,7 +53,7 @@ from shaker_twin.nodes.messages import message_class
 from shaker_twin.nodes.qos import RECORDER_DEPTH
 from shaker_twin.nodes.queued import take_queued_with_info
 from shaker_twin.nodes.spin import new_executor
-from shaker_twin.process import EXIT_CHECK_FAILED, EXIT_OK, StopRequest
+from shaker_twin.process import EXIT_CHECK_FAILED, EXIT_OK, RECORD_READY_LINE, StopRequest
 
 PROG = 'record'
 #: The twin's own topics, recorded when none are named.
@@ -63,8 +63,8 @@ DISCOVERY_PERIOD_S = 0.2
 #: ... and once every topic is recorded, for publishers that come and go (a respawned node, a
 #: second publisher, which stops the loss count) [s]: the graph query is not free.
 SETTLED_DISCOVERY_PERIOD_S = 2.0
-#: The line ``record`` prints once every topic asked for is matched (bringup waits for it).
-READY_LINE = 'recording every topic asked for'
+#: The line ``record`` prints once every topic asked for is matched (supervisors wait for it).
+READY_LINE = RECORD_READY_LINE
 #: The header stamp of a serialized stamped message (after the encapsulation header).
 _STAMP = struct.Struct('<iI')
 #: Longest the stop spends taking what is still queued [s].

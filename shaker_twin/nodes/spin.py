@@ -25,6 +25,7 @@ from typing import Callable, Sequence
 
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
+from rclpy.context import Context
 from rclpy.duration import Duration
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -47,11 +48,12 @@ FLUSH_TIMEOUT_S = 8.0
 EXECUTOR_VARIABLE = 'SHAKER_TWIN_EXECUTOR'
 
 
-def new_executor() -> Executor:
+def new_executor(context: Context | None = None) -> Executor:
     """Return the executor the package spins its nodes on: rclpy's EventsExecutor if it has one.
 
     ``SHAKER_TWIN_EXECUTOR=single`` asks for the SingleThreadedExecutor. Spin it with
-    ``spin_once(timeout_sec=...)`` only (see the module's docstring).
+    ``spin_once(timeout_sec=...)`` only (see the module's docstring). ``context``: the nodes'
+    (default: rclpy's global one).
     """
     if os.environ.get(EXECUTOR_VARIABLE, 'events') != 'single':
         try:
@@ -59,8 +61,8 @@ def new_executor() -> Executor:
         except ImportError:   # an rclpy without it (before Jazzy's 7.1)
             pass
         else:
-            return EventsExecutor()
-    return SingleThreadedExecutor()
+            return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
 
 
 def finish_node(node: Node, timeout: float = FLUSH_TIMEOUT_S) -> None:

@@ -3,10 +3,10 @@
 
 """Supervising the twin's processes: start, relay, respawn, stop in order, release the crank.
 
-What ``bringup`` runs its nodes and recorder with, in modules of their own so that its main
-reads as a script: :class:`Child` (one process, its output relayed, dying with its parent),
-:class:`Respawner`, :func:`stop_in_order` and :func:`stop_children`, :class:`NodeThread` (a node
-in this process), :class:`FastDdsProfiles` and :class:`CrankRelease`.
+What :class:`~shaker_twin.startup.twin.Twin` and ``bringup`` run nodes and recorders with:
+:class:`Child` (one process, its output relayed, dying with its parent), :class:`Respawner`,
+:func:`stop_in_order` and :func:`stop_children`, :class:`NodeThread` (a node in this process),
+:class:`FastDdsProfiles` and :class:`CrankRelease`.
 """
 
 import os
@@ -18,14 +18,13 @@ import sys
 import tempfile
 import threading
 import time
-from typing import Sequence
+from typing import Callable, Sequence
 
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.task import Future
 
-from shaker_twin.cli.terminal import LiveBlock
 from shaker_twin.nodes.qos import fast_dds_profiles
 from shaker_twin.nodes.spin import finish_node, new_executor
 
@@ -114,7 +113,7 @@ class FastDdsProfiles:
 class Child:
     """One process (a node, or the recorder), its output relayed line by line with a prefix."""
 
-    def __init__(self, name: str, arguments: list[str], screen: LiveBlock,
+    def __init__(self, name: str, arguments: list[str], log: Callable[[str], None],
                  profiles: FastDdsProfiles, module: str | None = None,
                  ready_line: str | None = None, problem_prefixes: tuple[str, ...] = ()):
         self.name = name
@@ -132,14 +131,14 @@ class Child:
             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
             text=True, bufsize=1, env=env, start_new_session=True)
         self.stopping = False
-        self._relay = threading.Thread(target=self._relay_output, args=(screen,), daemon=True)
+        self._relay = threading.Thread(target=self._relay_output, args=(log,), daemon=True)
         self._relay.start()
 
-    def _relay_output(self, screen: LiveBlock) -> None:
+    def _relay_output(self, log: Callable[[str], None]) -> None:
         assert self.process.stdout is not None   # started with stdout=PIPE
         for line in self.process.stdout:
             line = line.rstrip()
-            screen.log(f'[{self.name}] {line}')
+            log(f'[{self.name}] {line}')
             if self._ready_line and self._ready_line in line:
                 self.ready.set()
             if self._problem_prefixes and line.startswith(self._problem_prefixes):
@@ -185,9 +184,9 @@ class Respawner:
     times in a row, is given up on (it cannot start: restarting it would only hide that).
     """
 
-    def __init__(self, children: list[Child], arguments: list[str], screen: LiveBlock,
+    def __init__(self, children: list[Child], arguments: list[str], log: Callable[[str], None],
                  profiles: FastDdsProfiles):
-        self.children, self.arguments, self.screen = children, arguments, screen
+        self.children, self.arguments, self.log = children, arguments, log
         self.profiles = profiles
         self.restarts: dict[str, list[str]] = {}
         self._started = {child.name: time.monotonic() for child in children}
@@ -201,16 +200,16 @@ class Respawner:
         self._quick_deaths[child.name] = self._quick_deaths.get(child.name, 0) + 1 if quick \
             else 0
         if self._quick_deaths[child.name] >= CRASH_LOOP:
-            self.screen.log(f'bringup: {child.name} {child.describe_exit()} {CRASH_LOOP} times '
-                            f'within {CRASH_LOOP_S:g} s of starting; not restarting it')
+            self.log(f'bringup: {child.name} {child.describe_exit()} {CRASH_LOOP} times '
+                     f'within {CRASH_LOOP_S:g} s of starting; not restarting it')
             return False
         how = child.describe_exit()
         child.finish()
         self.restarts.setdefault(child.name, []).append(how)
-        self.screen.log(f'bringup: {child.name} {how}; restarting it '
-                        f'(restart {len(self.restarts[child.name])})')
+        self.log(f'bringup: {child.name} {how}; restarting it '
+                 f'(restart {len(self.restarts[child.name])})')
         self.children[self.children.index(child)] = Child(child.name, self.arguments,
-                                                          self.screen, self.profiles)
+                                                          self.log, self.profiles)
         self._started[child.name] = time.monotonic()
         return True
 
@@ -265,7 +264,7 @@ class NodeThread:
         self._thread.start()
 
     def _spin(self) -> None:
-        executor = new_executor()
+        executor = new_executor(self.node.context)
         executor.add_node(self.node)
         while not self._stop.is_set():
             executor.spin_once(timeout_sec=0.05)
@@ -296,8 +295,8 @@ class CrankRelease:
     loudly and the crank released all the same: what the bag then lacks, the recorder counts.
     """
 
-    def __init__(self, viewer: Node, screen: LiveBlock, hold_file: Path):
-        self.screen = screen
+    def __init__(self, viewer: Node, log: Callable[[str], None], hold_file: Path):
+        self.log = log
         self.hold_file = hold_file
         self._client = AsyncParameterClient(viewer, 'crank_driver')
         self._future: Future | None = None
@@ -311,9 +310,9 @@ class CrankRelease:
         if not recorder_ready and waited < RECORD_READY_TIMEOUT_S:
             return False
         if not recorder_ready and self._future is None and node is None:
-            self.screen.log(f'bringup: the recorder and kinematics are not all connected after '
-                            f'{RECORD_READY_TIMEOUT_S:g} s; starting the crank all the same '
-                            '(record will say what the bag lacks)')
+            self.log(f'bringup: the recorder and kinematics are not all connected after '
+                     f'{RECORD_READY_TIMEOUT_S:g} s; starting the crank all the same '
+                     '(record will say what the bag lacks)')
         release = [Parameter('hold', Parameter.Type.BOOL, False)]
         if node is not None:
             node.set_parameters(release)

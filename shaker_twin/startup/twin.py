@@ -1,0 +1,404 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""The twin's nodes started from a Python script, without launch.
+
+::
+
+    from shaker_twin.startup import Twin
+
+    with Twin(namespace='/line2', parameters={'crank_driver': {'frequency_hz': 8.0}}) as twin:
+        twin.wait_connected()
+        twin.run(5.0)
+        twin.set_parameters('crank_driver', {'frequency_hz': 10.0})
+        with twin.record('line2_bag'):
+            twin.run(5.0)
+        print(twin.levels())
+
+Everything is checked before anything starts (unknown nodes and parameters, values out of
+range, a namespace that is no valid ROS name, the parameters file): a :class:`StartupError`
+names what is wrong. Each node runs in its own process (``single_process=True``: in threads of
+this one); a node that dies is reported through ``on_exit(name, how)`` where given, else as a
+:class:`ChildExited` from the next call. Leaving the ``with`` block -- normally, by an exception,
+by Ctrl-C or SIGTERM -- stops every node and recorder; nothing is left running.
+"""
+
+import difflib
+import os
+from pathlib import Path
+import shutil
+import signal
+import tempfile
+import threading
+import time
+from typing import Any, Callable, Mapping, Sequence
+
+from diagnostic_msgs.msg import DiagnosticArray
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter, parameter_value_to_python
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.validate_namespace import validate_namespace
+import yaml
+
+from shaker_twin import topics
+from shaker_twin.model.geometry import TRAYS
+from shaker_twin.nodes.qos import STATUS
+from shaker_twin.parameters.files import check_parameters_file, default_params_file
+from shaker_twin.parameters.registry import NODE_PARAMETERS, ROS_PARAMETERS
+from shaker_twin.process import RECORD_READY_LINE, UserError
+from shaker_twin.startup.processes import (Child, FastDdsProfiles, NODES, NodeThread,
+                                           stop_children, stop_in_order)
+
+#: The diagnostic levels by their byte value (diagnostic_msgs/DiagnosticStatus).
+LEVELS = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}
+
+
+class StartupError(UserError):
+    """What a startup script asked for cannot be started; the message names it."""
+
+
+class ChildExited(RuntimeError):
+    """A node or recorder process ended while the twin ran."""
+
+    def __init__(self, name: str, how: str):
+        super().__init__(f'{name} {how}')
+        self.name, self.how = name, how
+
+
+def _check_namespace(namespace: str) -> str:
+    namespace = '/' + namespace.strip('/') if namespace.strip('/') else '/'
+    try:
+        validate_namespace(namespace)
+    except Exception as error:  # noqa: B902 - rclpy's InvalidNamespaceException
+        raise StartupError(f'namespace {namespace!r} is not a valid ROS name: '
+                           f'{" ".join(str(error).split())}') from None
+    return namespace
+
+
+def _check_parameters(node: str, values: Mapping[str, Any]) -> None:
+    specs = {spec.name: spec for spec in NODE_PARAMETERS[node]}
+    for name, value in values.items():
+        spec = specs.get(name)
+        if spec is None and name not in ROS_PARAMETERS:
+            close = difflib.get_close_matches(name, sorted(specs), n=1)
+            raise StartupError(f'{node} has no parameter {name!r}'
+                               + (f'; did you mean {close[0]}?' if close else ''))
+        problem = spec.check(value) if spec is not None else None
+        if problem:
+            raise StartupError(f'{node}: {problem}')
+
+
+class Recording:
+    """A recorder started by :meth:`Twin.record`; a context manager that stops it."""
+
+    def __init__(self, child: Child):
+        self.child = child
+
+    def stop(self) -> int:
+        """Stop the recorder (it closes the bag); return its exit code (0: nothing lost)."""
+        stop_children([self.child])
+        return self.child.process.returncode
+
+    def __enter__(self) -> 'Recording':
+        """Use as a context manager."""
+        return self
+
+    def __exit__(self, *exc) -> None:
+        """Stop on leaving the context."""
+        self.stop()
+
+
+class Twin:
+    """The twin's nodes (any of crank_driver, kinematics, monitor) started from a script.
+
+    ``parameters`` maps a node to its parameter values (they win over ``params_file`` and the
+    package's defaults); ``remaps`` maps topic names to others (``{'crank/joint_state':
+    '/rig/encoder'}``); ``log`` receives the nodes' output lines (default: dropped).
+    """
+
+    def __init__(self, nodes: Sequence[str] = NODES, *, namespace: str = '/',
+                 params_file: str | os.PathLike | None = None,
+                 parameters: Mapping[str, Mapping[str, Any]] | None = None,
+                 remaps: Mapping[str, str] | None = None, single_process: bool = False,
+                 on_exit: Callable[[str, str], None] | None = None,
+                 log: Callable[[str], None] | None = None):
+        unknown = [name for name in nodes if name not in NODES]
+        if unknown:
+            raise StartupError(f'unknown node {unknown[0]!r}; the package has '
+                               + ', '.join(NODES))
+        self.nodes = tuple(nodes)
+        self.namespace = _check_namespace(namespace)
+        self._prefix = '' if self.namespace == '/' else self.namespace
+        parameters = dict(parameters or {})
+        for node, values in parameters.items():
+            if node not in self.nodes:
+                raise StartupError(f'parameters for {node!r}, which is not started '
+                                   f'(nodes: {", ".join(self.nodes)})')
+            _check_parameters(node, values)
+        self.params_file = Path(params_file) if params_file else None
+        if self.params_file is not None:
+            for node in self.nodes:
+                check_parameters_file(self.params_file, node, self.fqn(node))
+        self.parameters = parameters
+        self.remaps = dict(remaps or {})
+        self.single_process = single_process
+        self._on_exit = on_exit
+        self._log = log or (lambda line: None)
+        self._children: dict[str, Child] = {}
+        self._threads: list[NodeThread] = []
+        self._folder: Path | None = None
+        self._profiles = FastDdsProfiles('FASTRTPS_DEFAULT_PROFILES_FILE' not in os.environ)
+        self._context: rclpy.Context | None = None
+        self._helper: Node | None = None
+        self._executor: SingleThreadedExecutor | None = None
+        self._spinner: threading.Thread | None = None
+        self._statuses: dict[str, Any] = {}
+        self._lock = threading.Lock()
+        self._reported: set[str] = set()
+        self._previous_sigterm: Any = None
+        self.started = False
+
+    def fqn(self, node: str) -> str:
+        """Return the fully qualified name of one of the twin's nodes."""
+        return f'{self._prefix}/{node}'
+
+    def _ros_args(self, node: str) -> list[str]:
+        assert self._folder is not None
+        arguments = ['--ros-args', '--params-file', str(default_params_file())]
+        if self.params_file is not None:
+            arguments += ['--params-file', str(self.params_file)]
+        if self.parameters.get(node):
+            # a section of the node's full name, last: it wins over the files' sections
+            path = self._folder / f'{node}.yaml'
+            path.write_text(yaml.safe_dump({self.fqn(node): {
+                'ros__parameters': dict(self.parameters[node])}}))
+            arguments += ['--params-file', str(path)]
+        if self.namespace != '/':
+            arguments += ['-r', f'__ns:={self.namespace}']
+        for source, target in self.remaps.items():
+            arguments += ['-r', f'{source}:={target}']
+        return arguments
+
+    def start(self) -> 'Twin':
+        """Start the nodes (and the script's own helper node); return the twin."""
+        if self.started:
+            return self
+        self.started = True
+        self._folder = Path(tempfile.mkdtemp(prefix='shaker_twin-startup-'))
+        try:
+            os.environ.update(self._profiles.environment([]))
+            self._context = rclpy.Context()
+            rclpy.init(args=[], context=self._context)
+            self._helper = Node('startup', namespace=self.namespace, context=self._context,
+                                start_parameter_services=False)
+            self._helper.create_subscription(DiagnosticArray, topics.DIAGNOSTICS,
+                                             self._on_diagnostics, STATUS)
+            self._executor = SingleThreadedExecutor(context=self._context)
+            self._executor.add_node(self._helper)
+            if self.single_process:
+                self._start_threads()
+            else:
+                for node in self.nodes:
+                    self._children[node] = Child(node, self._ros_args(node), self._log,
+                                                 self._profiles)
+            self._spinner = threading.Thread(target=self._spin, daemon=True)
+            self._spinner.start()
+        except BaseException:
+            self.stop()
+            raise
+        return self
+
+    def _start_threads(self) -> None:
+        from shaker_twin.nodes.crank_driver import CrankDriver
+        from shaker_twin.nodes.kinematics import KinematicsNode
+        from shaker_twin.nodes.monitor import MonitorNode
+        classes = {'crank_driver': CrankDriver, 'kinematics': KinematicsNode,
+                   'monitor': MonitorNode}
+        for node in self.nodes:
+            instance = classes[node](context=self._context, cli_args=self._ros_args(node))
+            self._threads.append(NodeThread(instance))
+
+    def _spin(self) -> None:
+        while self._executor is not None and self._context is not None \
+                and self._context.ok():
+            try:
+                self._executor.spin_once(timeout_sec=0.05)
+            except Exception:  # noqa: B902 - shut down meanwhile
+                return
+
+    def _on_diagnostics(self, message: DiagnosticArray) -> None:
+        prefix = topics.status_prefix(self.fqn('monitor'))
+        with self._lock:
+            for status in message.status:
+                if status.name.startswith(prefix):
+                    self._statuses[status.name] = status
+
+    def check(self) -> None:
+        """Report a node or recorder that ended (``on_exit``, or :class:`ChildExited`)."""
+        for name, child in list(self._children.items()):
+            if child.process.poll() is None or child.stopping or name in self._reported:
+                continue
+            self._reported.add(name)
+            if self._on_exit is not None:
+                self._on_exit(name, child.describe_exit())
+            else:
+                raise ChildExited(name, child.describe_exit())
+
+    def run(self, seconds: float) -> None:
+        """Let the twin run for ``seconds``, reporting a node that dies meanwhile."""
+        deadline = time.monotonic() + seconds
+        while True:
+            self.check()
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return
+            time.sleep(min(0.05, left))
+
+    def _wait(self, condition: Callable[[], bool], timeout: float, what: str) -> None:
+        deadline = time.monotonic() + timeout
+        while not condition():
+            self.check()
+            if time.monotonic() > deadline:
+                raise TimeoutError(f'{what} within {timeout:g} s')
+            time.sleep(0.05)
+
+    def wait_connected(self, timeout: float = 20.0) -> None:
+        """Wait until every started node's inputs and outputs are matched, and it answers.
+
+        The kinematics node sees a crank publisher, the monitor tray accelerations, the script
+        the monitor's diagnostics (where those nodes run); raises TimeoutError otherwise.
+        """
+        helper = self._require_helper()
+        prefix = self._prefix
+
+        def connected() -> bool:
+            ready = True
+            if 'kinematics' in self.nodes:
+                ready &= helper.count_publishers(f'{prefix}/{topics.tray("upper", "accel")}') > 0
+                ready &= helper.count_subscribers(f'{prefix}/{topics.CRANK}') > 0
+            if 'crank_driver' in self.nodes:
+                ready &= helper.count_publishers(f'{prefix}/{topics.CRANK}') > 0
+            if 'monitor' in self.nodes:
+                ready &= helper.count_subscribers(
+                    f'{prefix}/{topics.tray("upper", "accel")}') > 0
+                with self._lock:
+                    ready &= any(name.endswith(f'{TRAYS[0]} tray') for name in self._statuses)
+            return ready
+        self._wait(connected, timeout, 'the twin was not connected')
+
+    def _require_helper(self) -> Node:
+        if self._helper is None:
+            raise RuntimeError('the twin is not started: use it as a context manager or call '
+                               'start()')
+        return self._helper
+
+    def _parameter_client(self, node: str, timeout: float) -> AsyncParameterClient:
+        if node not in self.nodes:
+            raise StartupError(f'{node!r} is not one of the started nodes '
+                               f'({", ".join(self.nodes)})')
+        client = AsyncParameterClient(self._require_helper(), self.fqn(node))
+        if not client.wait_for_services(timeout_sec=timeout):
+            raise TimeoutError(f'{self.fqn(node)} offers no parameter services within '
+                               f'{timeout:g} s')
+        return client
+
+    def _result(self, future, timeout: float, what: str):
+        self._wait(future.done, timeout, what)
+        return future.result()
+
+    def get_parameter(self, node: str, name: str, timeout: float = 5.0) -> Any:
+        """Return a parameter's value, asked of the running node through its services."""
+        client = self._parameter_client(node, timeout)
+        response = self._result(client.get_parameters([name]), timeout,
+                                f'{node} did not answer for {name}')
+        return parameter_value_to_python(response.values[0])
+
+    def set_parameters(self, node: str, values: Mapping[str, Any],
+                       timeout: float = 5.0) -> None:
+        """Set parameters of a running node; raise StartupError with its reason if refused."""
+        _check_parameters(node, values)
+        client = self._parameter_client(node, timeout)
+        response = self._result(
+            client.set_parameters([Parameter(name, value=value) for name, value in
+                                   values.items()]), timeout, f'{node} did not answer')
+        for (name, _), result in zip(values.items(), response.results):
+            if not result.successful:
+                raise StartupError(f'{node} refused {name}: {result.reason}')
+
+    def statuses(self) -> dict[str, Any]:
+        """Return the newest DiagnosticStatus of each of this twin's monitor statuses."""
+        with self._lock:
+            return dict(self._statuses)
+
+    def levels(self) -> dict[str, str]:
+        """Return each monitor status's newest level by subject (``upper tray``: ``OK``)."""
+        prefix = topics.status_prefix(self.fqn('monitor'))
+        return {name[len(prefix):].lstrip(': '): LEVELS.get(int.from_bytes(status.level, 'big')
+                                                            if isinstance(status.level, bytes)
+                                                            else int(status.level), '?')
+                for name, status in self.statuses().items()}
+
+    def record(self, folder: str | os.PathLike, topic_names: Sequence[str] = (),
+               timeout: float = 20.0) -> Recording:
+        """Start a recorder of the twin's topics (or ``topic_names``) into ``folder``.
+
+        Returns once it hears every topic; stop it (or leave its ``with`` block) to close
+        the bag.
+        """
+        self._require_helper()
+        arguments = ['-o', str(folder), *topic_names]
+        if self.namespace != '/':
+            arguments += ['--ros-args', '-r', f'__ns:={self.namespace}']
+        child = Child('record', arguments, self._log, self._profiles,
+                      module='shaker_twin.cli.record', ready_line=RECORD_READY_LINE)
+        self._children[f'record {folder}'] = child
+        try:
+            self._wait(child.ready.is_set, timeout, f'the recorder of {folder} heard not every '
+                       'topic')
+        except BaseException:
+            stop_children([child])
+            raise
+        return Recording(child)
+
+    def stop(self) -> None:
+        """Stop every recorder and node, then the script's helper node."""
+        children = list(self._children.values())
+        recording = [child for child in children if child.name == 'record'
+                     and child.process.poll() is None]
+        # with a recorder running, in the data's order (source first, recorder last), so that
+        # the bag gets everything; else all at once
+        stop_in_order(children, NODES if recording else ())
+        for thread in self._threads:
+            thread.stop()
+            thread.node.destroy_node()
+        self._threads = []
+        if self._context is not None:
+            context, self._context = self._context, None
+            self._executor = None
+            context.try_shutdown()
+        if self._spinner is not None:
+            self._spinner.join(timeout=2.0)
+        self._profiles.close()
+        if self._folder is not None:
+            shutil.rmtree(self._folder, ignore_errors=True)
+            self._folder = None
+
+    def __enter__(self) -> 'Twin':
+        """Start; SIGTERM stops the script as Ctrl-C does, through the ``with`` block's exit."""
+        if threading.current_thread() is threading.main_thread():
+            self._previous_sigterm = signal.signal(signal.SIGTERM, _interrupt)
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        """Stop everything, whatever ended the block."""
+        try:
+            self.stop()
+        finally:
+            if self._previous_sigterm is not None:
+                signal.signal(signal.SIGTERM, self._previous_sigterm)
+
+
+def _interrupt(number, frame) -> None:
+    raise KeyboardInterrupt(f'signal {signal.Signals(number).name}')
