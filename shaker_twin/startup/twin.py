@@ -158,6 +158,7 @@ class Twin:
         self._lock = threading.Lock()
         self._reported: set[str] = set()
         self._previous_sigterm: Any = None
+        self._own_environment: dict[str, str] = {}
         self.started = False
 
     def fqn(self, node: str) -> str:
@@ -188,7 +189,10 @@ class Twin:
         self.started = True
         self._folder = Path(tempfile.mkdtemp(prefix='shaker_twin-startup-'))
         try:
-            os.environ.update(self._profiles.environment([]))
+            # read when this process's first participant starts; taken back in stop(), so
+            # that nothing after the twin reads a removed file
+            self._own_environment = self._profiles.environment([])
+            os.environ.update(self._own_environment)
             self._context = rclpy.Context()
             rclpy.init(args=[], context=self._context)
             self._helper = Node('startup', namespace=self.namespace, context=self._context,
@@ -380,6 +384,9 @@ class Twin:
             context.try_shutdown()
         if self._spinner is not None:
             self._spinner.join(timeout=2.0)
+        for name in self._own_environment:
+            os.environ.pop(name, None)
+        self._own_environment = {}
         self._profiles.close()
         if self._folder is not None:
             shutil.rmtree(self._folder, ignore_errors=True)
