@@ -13,6 +13,7 @@ from shaker_twin.model.geometry import TRAYS
 from shaker_twin.model.limits import LEVEL_NAMES
 from shaker_twin.model.loads import drive_cycle, EXAMPLE_TRAY_MASSES
 from shaker_twin.model.sweep import SweepModel
+from shaker_twin.nodes.messages import level_number
 
 #: The monitor's status prefix in the root namespace (its node name).
 MONITOR = 'monitor'
@@ -46,8 +47,7 @@ class TrayTable:
                 if status.name == (topics.tray_status(self.monitor, tray) if tray != 'drive'
                                    else topics.drive_status(self.monitor)):
                     values = {item.key: item.value for item in status.values}
-                    level = ord(status.level) if isinstance(status.level, bytes) \
-                        else int(status.level)
+                    level = level_number(status.level)
                     self.news |= self.statuses.get(tray, {}).get('level') != level
                     self.statuses[tray] = {'level': level, 'message': status.message,
                                            'values': values}

@@ -213,6 +213,11 @@ def level_byte(level: int) -> bytes:
     return _LEVEL_BYTES[level]
 
 
+def level_number(level: bytes | int) -> int:
+    """Return a received DiagnosticStatus level as the model's int (rclpy gives a byte)."""
+    return ord(level) if isinstance(level, bytes) else int(level)
+
+
 def diagnostic_status(name: str, hardware_id: str, level: int, message: str,
                       values: dict[str, object]) -> DiagnosticStatus:
     """Return one DiagnosticStatus with its values as string KeyValues."""

@@ -44,15 +44,14 @@ import yaml
 
 from shaker_twin import topics
 from shaker_twin.model.geometry import TRAYS
+from shaker_twin.model.limits import LEVEL_NAMES
+from shaker_twin.nodes.messages import level_number
 from shaker_twin.nodes.qos import STATUS
 from shaker_twin.parameters.files import check_parameters_file, default_params_file
 from shaker_twin.parameters.registry import NODE_PARAMETERS, ROS_PARAMETERS
 from shaker_twin.process import RECORD_READY_LINE, UserError
 from shaker_twin.startup.processes import (Child, FastDdsProfiles, NODES, NodeThread,
                                            stop_children, stop_in_order)
-
-#: The diagnostic levels by their byte value (diagnostic_msgs/DiagnosticStatus).
-LEVELS = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}
 
 
 class StartupError(UserError):
@@ -339,9 +338,7 @@ class Twin:
     def levels(self) -> dict[str, str]:
         """Return each monitor status's newest level by subject (``upper tray``: ``OK``)."""
         prefix = topics.status_prefix(self.fqn('monitor'))
-        return {name[len(prefix):].lstrip(': '): LEVELS.get(int.from_bytes(status.level, 'big')
-                                                            if isinstance(status.level, bytes)
-                                                            else int(status.level), '?')
+        return {name[len(prefix):].lstrip(': '): LEVEL_NAMES.get(level_number(status.level), '?')
                 for name, status in self.statuses().items()}
 
     def record(self, folder: str | os.PathLike, topic_names: Sequence[str] = (),
