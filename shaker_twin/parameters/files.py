@@ -214,8 +214,8 @@ class _Sections:
         if isinstance(event, yaml.ScalarEvent):
             if any(state.flow) and event.style in ('', None) and (
                     ':' in event.value or '?' in event.value):
-                # the libyaml rcl is built with (0.2.2, older than PyYAML's) refuses ':' and
-                # '?' in a plain scalar inside [...] or {...}
+                # the libyaml in rcl's wheels (libyaml-0.so.2.0.5, older than PyYAML's) refuses
+                # ':' and '?' in a plain scalar inside [...] or {...}
                 raise ParamsFileError(f'{path}: not valid YAML at line {line} for rcl: quote '
                                       f'{event.value!r} (a plain ":" or "?" inside [...] or '
                                       '{...})')
@@ -333,17 +333,8 @@ def node_fqn(node: str) -> str:
     return node if node.startswith('/') else f'/{node}'
 
 
-def load_parameters(path: str | os.PathLike | Sequence[str | os.PathLike],
-                    node: str = '') -> dict[str, Any]:
-    """Return the flat parameters that ``node`` would get from the file(s) at ``path``.
-
-    Read as rcl reads ``--params-file`` (:func:`scalar_value` for the types, sections matched
-    as rclpy matches them: :func:`section_applies`; several files merge as rcl merges them).
-    ``node`` is the node's name (``kinematics``, that is ``/kinematics``) or its fully
-    qualified name (``/line2/kinematics``); empty: only the ``/**`` section. Raises
-    :class:`ParamsFileError` for a missing file, YAML rcl refuses, an empty list or mapping
-    (which rcl leaves unset), a list of mixed types, or a malformed section.
-    """
+def _read_sections(path: str | os.PathLike | Sequence[str | os.PathLike]) -> _Sections:
+    """Return the sections of the file(s) at ``path``, read as rcl reads them, in order."""
     paths = [path] if isinstance(path, (str, os.PathLike)) else list(path)
     sections = _Sections()
     for one in paths:
@@ -356,7 +347,21 @@ def load_parameters(path: str | os.PathLike | Sequence[str | os.PathLike],
         except UnicodeDecodeError:
             raise ParamsFileError(f'{one}: not a text file (UTF-8)') from None
         sections.read(one, text)
-    return sections.for_node(node_fqn(node) if node else None)
+    return sections
+
+
+def load_parameters(path: str | os.PathLike | Sequence[str | os.PathLike],
+                    node: str = '') -> dict[str, Any]:
+    """Return the flat parameters that ``node`` would get from the file(s) at ``path``.
+
+    Read as rcl reads ``--params-file`` (:func:`scalar_value` for the types, sections matched
+    as rclpy matches them: :func:`section_applies`; several files merge as rcl merges them).
+    ``node`` is the node's name (``kinematics``, that is ``/kinematics``) or its fully
+    qualified name (``/line2/kinematics``); empty: only the ``/**`` section. Raises
+    :class:`ParamsFileError` for a missing file, YAML rcl refuses, an empty list or mapping
+    (which rcl leaves unset), a list of mixed types, or a malformed section.
+    """
+    return _read_sections(path).for_node(node_fqn(node) if node else None)
 
 
 def _namespaces() -> set[str]:
@@ -401,9 +406,11 @@ def check_parameters_file(path: str | os.PathLike, node: str,
     nearest known name as a suggestion. Other keys of the ``/**`` section are left alone (other
     nodes may take them).
     """
-    parameters = load_parameters(path, fqn or node)
+    # read once: the node's parameters, and those of /** alone (the ones of other nodes too)
+    sections = _read_sections(path)
+    parameters = sections.for_node(fqn or (node_fqn(node) if node else None))
     _refuse_sections_without_parameters(Path(path))
-    own = set(parameters) - set(load_parameters(path, ''))
+    own = set(parameters) - set(sections.for_node(None))
     node_names = {spec.name for spec in NODE_PARAMETERS.get(node, ())}
     namespaces = _namespaces()
     for key, value in parameters.items():
