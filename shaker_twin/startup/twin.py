@@ -158,6 +158,7 @@ class Twin:
         self._reported: set[str] = set()
         self._previous_sigterm: Any = None
         self._own_environment: dict[str, str] = {}
+        self._parameter_clients: dict[str, AsyncParameterClient] = {}
         self.started = False
 
     def fqn(self, node: str) -> str:
@@ -301,7 +302,11 @@ class Twin:
         if node not in self.nodes:
             raise StartupError(f'{node!r} is not one of the started nodes '
                                f'({", ".join(self.nodes)})')
-        client = AsyncParameterClient(self._require_helper(), self.fqn(node))
+        # one client per node, made on first use: each one holds six service clients
+        client = self._parameter_clients.get(node)
+        if client is None:
+            client = AsyncParameterClient(self._require_helper(), self.fqn(node))
+            self._parameter_clients[node] = client
         if not client.wait_for_services(timeout_sec=timeout):
             raise TimeoutError(f'{self.fqn(node)} offers no parameter services within '
                                f'{timeout:g} s')
@@ -377,6 +382,7 @@ class Twin:
         self._threads = []
         if self._context is not None:
             context, self._context = self._context, None
+            self._parameter_clients = {}
             self._executor = None
             context.try_shutdown()
         if self._spinner is not None:
