@@ -8,7 +8,6 @@ them from the same files, with the same rules: the ``/**`` section applies to ev
 node's own section overrides it, and nested keys flatten to dotted names (``geometry.l_oa``).
 """
 
-import difflib
 import math
 import os
 from pathlib import Path
@@ -18,7 +17,8 @@ from typing import Any, Sequence
 
 import yaml
 
-from shaker_twin.parameters.registry import ALL_PARAMETERS, NODE_PARAMETERS, ROS_PARAMETERS
+from shaker_twin.parameters.registry import (ALL_PARAMETERS, did_you_mean, NODE_PARAMETERS,
+                                             ROS_PARAMETERS)
 from shaker_twin.process import UserError
 
 PACKAGE = 'shaker_twin'
@@ -420,9 +420,8 @@ def check_parameters_file(path: str | os.PathLike, node: str,
             foreign = key in ROS_PARAMETERS or key.startswith('qos_overrides.')
             if ours or (key in own and not foreign and node in NODE_PARAMETERS):
                 known = sorted(node_names if key in own and node_names else ALL_PARAMETERS)
-                close = difflib.get_close_matches(key, known, n=1)
-                raise ParamsFileError(f'{path}: unknown parameter {key}' + (
-                    f'; did you mean {close[0]}?' if close else ''))
+                raise ParamsFileError(f'{path}: unknown parameter {key}'
+                                      + did_you_mean(key, known))
             continue
         if isinstance(value, float) and math.isnan(value):
             raise ParamsFileError(f'{path}: {key}: value {value!r} is not a number')

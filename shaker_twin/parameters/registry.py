@@ -9,6 +9,9 @@ against them (:func:`shaker_twin.parameters.files.check_parameters_file`), so a 
 error instead of a silently ignored line.
 """
 
+import difflib
+from typing import Iterable
+
 from shaker_twin.model.conveying import CONVEYING_PARAMETERS
 from shaker_twin.model.crank_stream import CRANK_STREAM_PARAMETERS
 from shaker_twin.model.geometry import GEOMETRY_PARAMETERS, TRAY_PARAMETERS
@@ -43,3 +46,9 @@ ALL_PARAMETERS: dict[str, ParameterSpec] = {
 
 #: Parameters every ROS 2 node has, which a parameters file may set for any of them.
 ROS_PARAMETERS = ('use_sim_time', 'start_type_description_service')
+
+
+def did_you_mean(name: str, known: Iterable[str]) -> str:
+    """Return ``'; did you mean <nearest>?'`` for a misspelt parameter name, or ''."""
+    close = difflib.get_close_matches(name, sorted(known), n=1)
+    return f'; did you mean {close[0]}?' if close else ''

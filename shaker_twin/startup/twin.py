@@ -23,7 +23,6 @@ this one); a node that dies is reported through ``on_exit(name, how)`` where giv
 by Ctrl-C or SIGTERM -- stops every node and recorder; nothing is left running.
 """
 
-import difflib
 import os
 from pathlib import Path
 import shutil
@@ -48,7 +47,7 @@ from shaker_twin.model.limits import LEVEL_NAMES
 from shaker_twin.nodes.messages import level_number
 from shaker_twin.nodes.qos import STATUS
 from shaker_twin.parameters.files import check_parameters_file, default_params_file
-from shaker_twin.parameters.registry import NODE_PARAMETERS, ROS_PARAMETERS
+from shaker_twin.parameters.registry import did_you_mean, NODE_PARAMETERS, ROS_PARAMETERS
 from shaker_twin.process import RECORD_READY_LINE, UserError
 from shaker_twin.startup.processes import (Child, FastDdsProfiles, NODES, NodeThread,
                                            stop_children, stop_in_order)
@@ -81,9 +80,7 @@ def _check_parameters(node: str, values: Mapping[str, Any]) -> None:
     for name, value in values.items():
         spec = specs.get(name)
         if spec is None and name not in ROS_PARAMETERS:
-            close = difflib.get_close_matches(name, sorted(specs), n=1)
-            raise StartupError(f'{node} has no parameter {name!r}'
-                               + (f'; did you mean {close[0]}?' if close else ''))
+            raise StartupError(f'{node} has no parameter {name!r}' + did_you_mean(name, specs))
         problem = spec.check(value) if spec is not None else None
         if problem:
             raise StartupError(f'{node}: {problem}')
