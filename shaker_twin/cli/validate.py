@@ -97,8 +97,7 @@ def _main(argv: Sequence[str] | None) -> int:
             done = min(done + args.window_s, total)
             if screen is not None:
                 screen.show([progress_bar(PROG, done, total)])
-            missing = [tray for tray, imu in window.accelerometers.items()
-                       if imu.orientation_unknown and tray not in mountings]
+            missing = validation.measured.without_mounting(window)
             if missing:
                 raise BagError(f'{args.bag}: ' + ', '.join(topics.rig_imu(t) for t in missing)
                                + ' mark their orientation unknown: give ' + ' '.join(

@@ -324,7 +324,8 @@ class _Compared:
         self.late = LateSamples()
         self.match = StampMatch()
 
-    def add(self, crank: CrankWindow, samples: Stamped) -> Stamped:
+    def on_time(self, crank: CrankWindow, samples: Stamped) -> Stamped:
+        """Return the held and new samples up to the newest crank sample; hold the rest."""
         return self.late.split(samples, crank.newest_stamp)
 
     def settle(self) -> None:
@@ -352,7 +353,7 @@ class OutputComparison:
                 if tray not in streams:
                     continue
                 compared = self._compared.setdefault((tray, figure), _Compared())
-                samples = compared.add(crank, streams[tray])
+                samples = compared.on_time(crank, streams[tray])
                 if figure == 'acceleration' and len(samples.stamps):
                     self.levels.setdefault(tray, GLevels()).add(samples.values[:, 0],
                                                                 samples.values[:, 2])
@@ -392,12 +393,12 @@ class DriveComparison:
         zeros = np.zeros(len(loads))
         if window.crank_wrenches is not None:
             self._crank_torque = self._crank_torque or _Compared()
-            samples = self._crank_torque.add(crank, window.crank_wrenches)
+            samples = self._crank_torque.on_time(crank, window.crank_wrenches)
             expected = np.column_stack([zeros, zeros, zeros, zeros, -loads[:, 0], zeros])
             self._crank_torque.match.add(crank, samples, expected)
         if window.frame_wrenches is not None:
             self._frame = self._frame or _Compared()
-            samples = self._frame.add(crank, window.frame_wrenches)
+            samples = self._frame.on_time(crank, window.frame_wrenches)
             self._frame.match.add(crank, Stamped(samples.stamps, samples.values[:, :3]),
                                   np.column_stack([loads[:, 1], zeros, loads[:, 2]]))
             self._frame_moment.add(crank, Stamped(samples.stamps, samples.values[:, 3:]),
@@ -439,23 +440,30 @@ class MeasuredComparison:
         self._fits = {tray: HarmonicFit() for tray in trays}
         self.orientation_from: dict[str, str] = {}
 
+    def without_mounting(self, window: RecordingWindow) -> list[str]:
+        """Return the trays whose accelerometer marks its orientation unknown, with no mounting."""
+        return [tray for tray in self.trays if tray in window.accelerometers
+                and window.accelerometers[tray].orientation_unknown
+                and tray not in self.mountings]
+
     def add(self, crank: CrankWindow, window: RecordingWindow) -> dict:
         """Fit the window's accelerometer samples; return the overlays for the plots.
 
         The overlays map a tray to (seconds since the first crank sample, model (N, 2),
-        measured (N, 3) accelerations). Raises ValueError naming the trays whose messages mark
-        their orientation unknown where no mounting was given.
+        measured (N, 3) accelerations). Raises ValueError naming the trays of
+        :meth:`without_mounting`.
         """
         assert crank.samples is not None and crank.first_stamp is not None
+        missing = self.without_mounting(window)
+        if missing:
+            raise ValueError(f'the accelerometers of the {", ".join(missing)} trays mark their '
+                             'orientation unknown and no mounting was given')
         overlays = {}
         for tray in self.trays:
             imu = window.accelerometers.get(tray)
             if imu is None or not len(imu.stamps):
                 continue
             if imu.orientation_unknown:
-                if tray not in self.mountings:
-                    raise ValueError(f'the {tray} tray accelerometer marks its orientation '
-                                     'unknown and no mounting was given')
                 orientation = self.mountings[tray]
                 self.orientation_from[tray] = 'mounting'
             else:
