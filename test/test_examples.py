@@ -94,5 +94,18 @@ def test_in_one_process_the_nodes_answer_parameters_and_levels():
         assert twin.get_parameter('crank_driver', 'frequency_hz') == 7.0
         with pytest.raises(StartupError, match='refused'):
             twin.set_parameters('kinematics', {'geometry.l_oa': 0.1})
+        with pytest.raises(StartupError, match="no parameter 'frequncy_hz'; did you mean"):
+            twin.get_parameter('crank_driver', 'frequncy_hz')
+        with pytest.raises(StartupError, match="'rig' is not one of the started nodes"):
+            twin.set_parameters('rig', {'x': 1})
         twin.run(1.0)
         assert set(twin.levels()) >= {'lower tray', 'intermediate tray', 'upper tray'}
+
+
+@pytest.mark.ros_graph
+def test_a_recorder_that_cannot_start_says_why(tmp_path):
+    (tmp_path / 'taken').mkdir()
+    with Twin(nodes=('crank_driver',)) as twin:
+        with pytest.raises(ChildExited) as caught:
+            twin.record(tmp_path / 'taken')
+    assert 'exists already' in str(caught.value), caught.value

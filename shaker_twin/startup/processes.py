@@ -9,6 +9,7 @@ What :class:`~shaker_twin.startup.twin.Twin` and ``bringup`` run nodes and recor
 :class:`FastDdsProfiles` and :class:`CrankRelease`.
 """
 
+import collections
 import os
 from pathlib import Path
 import shutil
@@ -30,6 +31,8 @@ from shaker_twin.nodes.spin import finish_node, new_executor
 
 #: The nodes of the twin, in the order the data flows through them.
 NODES = ('crank_driver', 'kinematics', 'monitor')
+#: How many of its last output lines a child keeps (:attr:`Child.last_lines`).
+LAST_LINES = 5
 #: How long the nodes get to stop after SIGINT, and then after SIGTERM [s].
 STOP_GRACE_S, TERMINATE_GRACE_S = 10.0, 2.0
 #: Longest bringup --record holds the crank waiting for the recorder to hear every topic [s].
@@ -123,6 +126,8 @@ class Child:
         self._problem_prefixes = problem_prefixes
         #: The lines it printed that start with one of ``problem_prefixes``.
         self.problems: list[str] = []
+        #: Its last lines of output, to say why it ended where nobody watched its output.
+        self.last_lines: collections.deque[str] = collections.deque(maxlen=LAST_LINES)
         env = dict(os.environ, PYTHONUNBUFFERED='1', **profiles.environment([name]),
                    **{PARENT_VARIABLE: str(os.getpid())})
         self.process = subprocess.Popen(
@@ -139,6 +144,8 @@ class Child:
         for line in self.process.stdout:
             line = line.rstrip()
             log(f'[{self.name}] {line}')
+            if line:
+                self.last_lines.append(line)
             if self._ready_line and self._ready_line in line:
                 self.ready.set()
             if self._problem_prefixes and line.startswith(self._problem_prefixes):

@@ -44,6 +44,7 @@ import yaml
 from shaker_twin import topics
 from shaker_twin.model.geometry import TRAYS
 from shaker_twin.model.limits import LEVEL_NAMES
+from shaker_twin.model.schema import ParameterSpec
 from shaker_twin.nodes.messages import level_number
 from shaker_twin.nodes.qos import STATUS
 from shaker_twin.parameters.files import check_parameters_file, default_params_file
@@ -58,11 +59,11 @@ class StartupError(UserError):
 
 
 class ChildExited(RuntimeError):
-    """A node or recorder process ended while the twin ran."""
+    """A node or recorder process ended while the twin ran; ``output``: its last lines."""
 
-    def __init__(self, name: str, how: str):
-        super().__init__(f'{name} {how}')
-        self.name, self.how = name, how
+    def __init__(self, name: str, how: str, output: Sequence[str] = ()):
+        super().__init__(f'{name} {how}' + (': ' + ' | '.join(output) if output else ''))
+        self.name, self.how, self.output = name, how, list(output)
 
 
 def _check_namespace(namespace: str) -> str:
@@ -75,12 +76,17 @@ def _check_namespace(namespace: str) -> str:
     return namespace
 
 
-def _check_parameters(node: str, values: Mapping[str, Any]) -> None:
+def _spec(node: str, name: str) -> ParameterSpec | None:
+    """Return the node's parameter ``name`` (None: one of rclpy's own); refuse an unknown one."""
     specs = {spec.name: spec for spec in NODE_PARAMETERS[node]}
+    if name not in specs and name not in ROS_PARAMETERS:
+        raise StartupError(f'{node} has no parameter {name!r}' + did_you_mean(name, specs))
+    return specs.get(name)
+
+
+def _check_parameters(node: str, values: Mapping[str, Any]) -> None:
     for name, value in values.items():
-        spec = specs.get(name)
-        if spec is None and name not in ROS_PARAMETERS:
-            raise StartupError(f'{node} has no parameter {name!r}' + did_you_mean(name, specs))
+        spec = _spec(node, name)
         problem = spec.check(value) if spec is not None else None
         if problem:
             raise StartupError(f'{node}: {problem}')
@@ -242,10 +248,11 @@ class Twin:
             if child.process.poll() is None or child.stopping or name in self._reported:
                 continue
             self._reported.add(name)
+            child.finish()   # its last lines, read to the end
             if self._on_exit is not None:
                 self._on_exit(name, child.describe_exit())
             else:
-                raise ChildExited(name, child.describe_exit())
+                raise ChildExited(name, child.describe_exit(), child.last_lines)
 
     def run(self, seconds: float) -> None:
         """Let the twin run for ``seconds``, reporting a node that dies meanwhile."""
@@ -295,10 +302,12 @@ class Twin:
                                'start()')
         return self._helper
 
-    def _parameter_client(self, node: str, timeout: float) -> AsyncParameterClient:
+    def _started(self, node: str) -> None:
         if node not in self.nodes:
             raise StartupError(f'{node!r} is not one of the started nodes '
                                f'({", ".join(self.nodes)})')
+
+    def _parameter_client(self, node: str, timeout: float) -> AsyncParameterClient:
         # one client per node, made on first use: each one holds six service clients
         client = self._parameter_clients.get(node)
         if client is None:
@@ -315,6 +324,8 @@ class Twin:
 
     def get_parameter(self, node: str, name: str, timeout: float = 5.0) -> Any:
         """Return a parameter's value, asked of the running node through its services."""
+        self._started(node)
+        _spec(node, name)
         client = self._parameter_client(node, timeout)
         response = self._result(client.get_parameters([name]), timeout,
                                 f'{node} did not answer for {name}')
@@ -323,6 +334,7 @@ class Twin:
     def set_parameters(self, node: str, values: Mapping[str, Any],
                        timeout: float = 5.0) -> None:
         """Set parameters of a running node; raise StartupError with its reason if refused."""
+        self._started(node)
         _check_parameters(node, values)
         client = self._parameter_client(node, timeout)
         response = self._result(
