@@ -34,6 +34,9 @@ USER_ERRORS = (ModelError, UserError)
 
 #: The line ``record`` prints once it hears every topic it records (supervisors wait for it).
 RECORD_READY_LINE = 'recording every topic asked for'
+#: How ``record``'s lines about what its bag lacks begin (supervisors collect them).
+RECORD_PROBLEM_PREFIXES = ('record: lost:', 'record: not recorded:', 'record: never seen:',
+                           'record: unmatched at the ends:')
 
 
 def user_error_line(prog: str, error: Exception | str) -> str:

@@ -10,7 +10,9 @@ import sys
 import pytest
 
 from shaker_twin.parameters.files import ParamsFileError
-from shaker_twin.startup import ChildExited, StartupError, Twin
+from shaker_twin.process import RECORD_PROBLEM_PREFIXES
+from shaker_twin.startup import ChildExited, IncompleteRecording, Recording, StartupError, Twin
+from shaker_twin.startup.processes import Child, FastDdsProfiles
 
 EXAMPLES = Path(__file__).resolve().parents[1] / 'examples'
 
@@ -109,3 +111,18 @@ def test_a_recorder_that_cannot_start_says_why(tmp_path):
         with pytest.raises(ChildExited) as caught:
             twin.record(tmp_path / 'taken')
     assert 'exists already' in str(caught.value), caught.value
+
+
+def test_a_recording_that_lost_messages_is_said_loudly(tmp_path, monkeypatch):
+    # a stand-in recorder that reports a loss, as record does, and exits 1
+    (tmp_path / 'lossy_record.py').write_text(
+        "print('record: lost: /trays/upper/accel: 3 of 1000 messages', flush=True)\n"
+        'raise SystemExit(1)\n')
+    monkeypatch.setenv('PYTHONPATH', str(tmp_path))
+    child = Child('record', [], lambda line: None, FastDdsProfiles(False),
+                  module='lossy_record', problem_prefixes=RECORD_PROBLEM_PREFIXES)
+    with pytest.raises(IncompleteRecording, match='the bag is incomplete: record: lost: '
+                       '/trays/upper/accel: 3 of 1000') as caught:
+        with Recording(child, 'bag'):
+            child.process.wait(timeout=30)
+    assert caught.value.problems == ['record: lost: /trays/upper/accel: 3 of 1000 messages']

@@ -51,8 +51,8 @@ from shaker_twin.nodes.qos import STATUS
 from shaker_twin.nodes.spin import new_executor, node_fqn
 from shaker_twin.parameters.files import default_params_file
 from shaker_twin.parameters.machine import sweep_model
-from shaker_twin.process import (EXIT_CHECK_FAILED, EXIT_OK, EXIT_USAGE, StopRequest,
-                                 user_error_line)
+from shaker_twin.process import (EXIT_CHECK_FAILED, EXIT_OK, EXIT_USAGE,
+                                 RECORD_PROBLEM_PREFIXES, StopRequest, user_error_line)
 from shaker_twin.startup.processes import (Child, CrankRelease, FastDdsProfiles, NODES,
                                            NodeThread, PROFILES_VARIABLE, Respawner,
                                            stop_in_order, write_hold_file)
@@ -148,9 +148,7 @@ def _main(argv: Sequence[str] | None) -> int:
         if args.record:
             recorder = Child('record', ['-o', args.record, *user_ros_args], screen.log, profiles,
                              module='shaker_twin.cli.record', ready_line=READY_LINE,
-                             problem_prefixes=('record: lost:', 'record: not recorded:',
-                                               'record: never seen:',
-                                               'record: unmatched at the ends:'))
+                             problem_prefixes=RECORD_PROBLEM_PREFIXES)
             children.append(recorder)
         executor = new_executor()
         executor.add_node(viewer)

@@ -49,7 +49,7 @@ from shaker_twin.nodes.messages import level_number
 from shaker_twin.nodes.qos import STATUS
 from shaker_twin.parameters.files import check_parameters_file, default_params_file
 from shaker_twin.parameters.registry import did_you_mean, NODE_PARAMETERS, ROS_PARAMETERS
-from shaker_twin.process import RECORD_READY_LINE, UserError
+from shaker_twin.process import RECORD_PROBLEM_PREFIXES, RECORD_READY_LINE, UserError
 from shaker_twin.startup.processes import (Child, FastDdsProfiles, NODES, NodeThread,
                                            stop_children, stop_in_order)
 
@@ -92,24 +92,47 @@ def _check_parameters(node: str, values: Mapping[str, Any]) -> None:
             raise StartupError(f'{node}: {problem}')
 
 
-class Recording:
-    """A recorder started by :meth:`Twin.record`; a context manager that stops it."""
+class IncompleteRecording(RuntimeError):
+    """A recorder's bag lacks messages; ``problems``: its lines saying what, per topic."""
 
-    def __init__(self, child: Child):
-        self.child = child
+    def __init__(self, folder: str, problems: Sequence[str]):
+        super().__init__(f'{folder}: the bag is incomplete: ' + '; '.join(problems))
+        self.problems = list(problems)
+
+
+class Recording:
+    """A recorder started by :meth:`Twin.record`; a context manager that stops it.
+
+    Leaving the ``with`` block raises :class:`IncompleteRecording` when the bag lacks messages
+    (unless the block is left by an exception already).
+    """
+
+    def __init__(self, child: Child, folder: str):
+        self.child, self.folder = child, folder
 
     def stop(self) -> int:
-        """Stop the recorder (it closes the bag); return its exit code (0: nothing lost)."""
+        """Stop the recorder (it closes the bag); return its exit code (0: nothing lost).
+
+        What it lost, if anything, is in :attr:`problems`.
+        """
         stop_children([self.child])
         return self.child.process.returncode
+
+    @property
+    def problems(self) -> list[str]:
+        """Return the recorder's lines on what the bag lacks (empty: nothing)."""
+        return list(self.child.problems)
 
     def __enter__(self) -> 'Recording':
         """Use as a context manager."""
         return self
 
-    def __exit__(self, *exc) -> None:
-        """Stop on leaving the context."""
-        self.stop()
+    def __exit__(self, kind, *exc) -> None:
+        """Stop on leaving the context; an incomplete bag is said loudly."""
+        code = self.stop()
+        if kind is None and (code or self.problems):
+            raise IncompleteRecording(self.folder, self.problems or [
+                f'the recorder {self.child.describe_exit()}'])
 
 
 class Twin:
@@ -367,7 +390,8 @@ class Twin:
         if self.namespace != '/':
             arguments += ['--ros-args', '-r', f'__ns:={self.namespace}']
         child = Child('record', arguments, self._log, self._profiles,
-                      module='shaker_twin.cli.record', ready_line=RECORD_READY_LINE)
+                      module='shaker_twin.cli.record', ready_line=RECORD_READY_LINE,
+                      problem_prefixes=RECORD_PROBLEM_PREFIXES)
         self._children[f'record {folder}'] = child
         try:
             self._wait(child.ready.is_set, timeout, f'the recorder of {folder} heard not every '
@@ -375,7 +399,7 @@ class Twin:
         except BaseException:
             stop_children([child])
             raise
-        return Recording(child)
+        return Recording(child, str(folder))
 
     def stop(self) -> None:
         """Stop every recorder and node, then the script's helper node."""
