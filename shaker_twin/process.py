@@ -35,8 +35,11 @@ USER_ERRORS = (ModelError, UserError)
 #: The line ``record`` prints once it hears every topic it records (supervisors wait for it).
 RECORD_READY_LINE = 'recording every topic asked for'
 #: How ``record``'s lines about what its bag lacks begin (supervisors collect them).
+#: The last says that crank samples at the bag's ends have no outputs in it: a loss in a bag
+#: meant to hold the whole run (bringup's), the cut of a recording taken while the crank runs.
+RECORD_ENDS_PREFIX = 'record: unmatched at the ends:'
 RECORD_PROBLEM_PREFIXES = ('record: lost:', 'record: not recorded:', 'record: never seen:',
-                           'record: unmatched at the ends:')
+                           RECORD_ENDS_PREFIX)
 
 
 def user_error_line(prog: str, error: Exception | str) -> str:

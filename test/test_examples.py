@@ -126,3 +126,14 @@ def test_a_recording_that_lost_messages_is_said_loudly(tmp_path, monkeypatch):
         with Recording(child, 'bag'):
             child.process.wait(timeout=30)
     assert caught.value.problems == ['record: lost: /trays/upper/accel: 3 of 1000 messages']
+
+
+def test_a_recording_cut_while_the_crank_runs_is_not_called_a_loss(tmp_path, monkeypatch):
+    ends = 'record: unmatched at the ends: /trays/upper/accel: no message for 90 crank samples'
+    (tmp_path / 'cut_record.py').write_text(f'print({ends!r}, flush=True)\nraise SystemExit(1)\n')
+    monkeypatch.setenv('PYTHONPATH', str(tmp_path))
+    child = Child('record', [], lambda line: None, FastDdsProfiles(False),
+                  module='cut_record', problem_prefixes=RECORD_PROBLEM_PREFIXES)
+    with Recording(child, 'bag') as recording:
+        child.process.wait(timeout=30)
+    assert recording.ends == [ends] and recording.problems == []

@@ -49,7 +49,8 @@ from shaker_twin.nodes.messages import level_number
 from shaker_twin.nodes.qos import STATUS
 from shaker_twin.parameters.files import check_parameters_file, default_params_file
 from shaker_twin.parameters.registry import did_you_mean, NODE_PARAMETERS, ROS_PARAMETERS
-from shaker_twin.process import RECORD_PROBLEM_PREFIXES, RECORD_READY_LINE, UserError
+from shaker_twin.process import (RECORD_ENDS_PREFIX, RECORD_PROBLEM_PREFIXES, RECORD_READY_LINE,
+                                 UserError)
 from shaker_twin.startup.processes import (Child, FastDdsProfiles, NODES, NodeThread,
                                            stop_children, stop_in_order)
 
@@ -104,24 +105,31 @@ class Recording:
     """A recorder started by :meth:`Twin.record`; a context manager that stops it.
 
     Leaving the ``with`` block raises :class:`IncompleteRecording` when the bag lacks messages
-    (unless the block is left by an exception already).
+    (unless the block is left by an exception already). A recording started and stopped while
+    the crank runs is cut mid-stream: crank samples at its ends whose outputs fell outside it
+    are that cut, not a loss; they are in :attr:`ends` and raise nothing.
     """
 
     def __init__(self, child: Child, folder: str):
         self.child, self.folder = child, folder
 
     def stop(self) -> int:
-        """Stop the recorder (it closes the bag); return its exit code (0: nothing lost).
+        """Stop the recorder (it closes the bag); return its exit code.
 
-        What it lost, if anything, is in :attr:`problems`.
+        0: the bag lacks nothing; 1: see :attr:`problems` (lost messages) and :attr:`ends`.
         """
         stop_children([self.child])
         return self.child.process.returncode
 
     @property
     def problems(self) -> list[str]:
-        """Return the recorder's lines on what the bag lacks (empty: nothing)."""
-        return list(self.child.problems)
+        """Return the recorder's lines on messages the bag lacks (empty: none lost)."""
+        return [line for line in self.child.problems if not line.startswith(RECORD_ENDS_PREFIX)]
+
+    @property
+    def ends(self) -> list[str]:
+        """Return the recorder's lines on crank samples at the bag's ends without outputs."""
+        return [line for line in self.child.problems if line.startswith(RECORD_ENDS_PREFIX)]
 
     def __enter__(self) -> 'Recording':
         """Use as a context manager."""
@@ -130,7 +138,8 @@ class Recording:
     def __exit__(self, kind, *exc) -> None:
         """Stop on leaving the context; an incomplete bag is said loudly."""
         code = self.stop()
-        if kind is None and (code or self.problems):
+        # record exits 1 for what it lacks, the ends included; anything else is a failure
+        if kind is None and (self.problems or code not in (0, 1) or (code and not self.ends)):
             raise IncompleteRecording(self.folder, self.problems or [
                 f'the recorder {self.child.describe_exit()}'])
 
