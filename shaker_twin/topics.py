@@ -17,6 +17,8 @@ FRAME_WRENCH = 'drive/frame_wrench'
 DRIVE = (CRANK_WRENCH, FRAME_WRENCH)
 MARKERS = 'linkage/markers'
 DIAGNOSTICS = '/diagnostics'
+#: Static transforms, absolute as tf2 has them (a namespaced twin names its own frames).
+TF_STATIC = '/tf_static'
 
 
 def tray(name: str, kind: str) -> str:

@@ -59,7 +59,9 @@ def _run(command, prog, argv, capsys):
     err = capsys.readouterr().err
     assert 'Traceback' not in err
     if code == 2:
-        assert err.startswith(f'{prog}: error: ') and err.count('\n') == 1, err
+        # one line says why; warnings said on the way may come before it
+        said = [line for line in err.splitlines() if not line.startswith(f'{prog}: warning: ')]
+        assert len(said) == 1 and said[0].startswith(f'{prog}: error: '), err
     return code, err
 
 
@@ -158,6 +160,8 @@ def _miscount(info):
 def test_missing_or_inconsistent_metadata(source, tmp_path, capsys, edit, says):
     damaged = _edit_metadata(source, tmp_path, edit)
     for command, prog in ((validate, 'validate'), (replay, 'replay')):
+        if prog == 'replay' and says == 'foo_msgs/msg/Bar':
+            continue    # replay leaves out a topic of a type not installed (the test below)
         code, err = _run(command, prog, [damaged, *FAST_REPLAY] if prog == 'replay'
                          else [damaged], capsys)
         assert code == 2 and says in err, (prog, err)
@@ -179,11 +183,18 @@ def test_a_topic_of_a_type_not_installed(source, tmp_path, capsys):
                 topic['topic_metadata']['type'] = 'foo_msgs/msg/Bar'
 
     damaged = _edit_metadata(source, tmp_path, _yaml_edit(retype))
-    for command, prog in ((validate, 'validate'), (replay, 'replay')):
-        code, err = _run(command, prog, [damaged], capsys)
-        assert code == 2 and f"/{topics.rig_imu('lower')}" in err, (prog, err)
-        assert 'foo_msgs/msg/Bar' in err, (prog, err)
-    # what can be used still is: replay the other topics
+    lower_imu = f"/{topics.rig_imu('lower')}"
+    # validate needs every accelerometer it finds
+    code, err = _run(validate, 'validate', [damaged], capsys)
+    assert code == 2 and lower_imu in err and 'foo_msgs/msg/Bar' in err, err
+    # replay, as ros2 bag play does, plays the rest and says once what it left out
+    code, err = _run(replay, 'replay', [damaged, *FAST_REPLAY], capsys)
+    assert code == 0
+    assert f'replay: warning: not replaying {lower_imu}: foo_msgs/msg/Bar is not installed ' \
+        'here' in err, err
+    # ... unless that topic is asked for by name
+    code, err = _run(replay, 'replay', [damaged, *FAST_REPLAY, '--topics', lower_imu], capsys)
+    assert code == 2 and 'foo_msgs/msg/Bar' in err and 'leave it out of --topics' in err, err
     code, _ = _run(replay, 'replay', [damaged, *FAST_REPLAY, '--topics',
                                       f'/{topics.CRANK}'], capsys)
     assert code == 0

@@ -11,6 +11,7 @@ import signal
 import sys
 import time
 
+from decoding import assert_every_message_decodes
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped, WrenchStamped
 from graph import stamp_ns
@@ -29,7 +30,7 @@ from shaker_twin.model.geometry import Geometry, TRAYS
 from shaker_twin.model.kinematics import Linkage
 from shaker_twin.model.limits import OK, STALE
 from shaker_twin.model.loads import drive_cycle, DriveModel, MassModel
-from shaker_twin.nodes.messages import (crank_message, message_class, seconds_to_stamp,
+from shaker_twin.nodes.messages import (crank_message, seconds_to_stamp,
                                         stamp_to_seconds)
 from shaker_twin.nodes.qos import fast_dds_profiles
 
@@ -464,15 +465,9 @@ def test_record_the_twin_then_validate_the_bag(processes, tmp_path):
     output = processes.output('record')
     assert 'SIGTERM received; wrote' in output and 'never seen' not in output, output
     assert (bag / 'metadata.yaml').is_file()
-    # every recorded message decodes with rosbags' strict decoder and with rclpy
-    from rclpy.serialization import deserialize_message
-    from rosbags.highlevel import AnyReader
-    from rosbags.typesys import get_typestore, Stores
-    typestore = get_typestore(Stores.ROS2_JAZZY)
-    with AnyReader([bag]) as reader:
-        for connection, _, data in reader.messages():
-            typestore.deserialize_cdr(data, connection.msgtype)
-            deserialize_message(bytes(data), message_class(connection.msgtype))
+    # every recorded message decodes with rosbags' strict decoder and with rclpy, and the
+    # bag places the trays (/tf_static, from the kinematics node's own geometry)
+    assert assert_every_message_decodes(bag)['/tf_static'] == 1
     report = tmp_path / 'report.json'
     assert validate([str(bag), '--report', str(report)]) == 0
     result = json.loads(report.read_text())

@@ -7,13 +7,13 @@ import json
 import math
 import shutil
 
+from decoding import assert_every_message_decodes
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 import numpy as np
 import pytest
-from rclpy.serialization import deserialize_message
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import get_typestore, Stores
 
@@ -27,7 +27,6 @@ from shaker_twin.model.accelerometer import (machine_acceleration, quaternion_ma
                                              rpy_quaternion)
 from shaker_twin.model.harmonic import HarmonicFit
 from shaker_twin.model.validation import match_stamps
-from shaker_twin.nodes.messages import message_class
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
@@ -106,10 +105,7 @@ def test_other_masses_than_the_recordings_fail_only_the_drive_check(rig_bag, tmp
 def test_a_rig_that_matches_the_model_passes(tmp_path):
     bag = tmp_path / 'good'
     assert rig_sim(['-o', str(bag), '--duration', '4', '--storage', 'sqlite3']) == 0
-    with AnyReader([bag]) as reader:     # sqlite3 bags decode strictly too
-        for connection, _, data in reader.messages():
-            TYPESTORE.deserialize_cdr(data, connection.msgtype)
-            deserialize_message(bytes(data), message_class(connection.msgtype))
+    assert_every_message_decodes(bag)     # sqlite3 bags decode strictly too
     code, report = _report(tmp_path, bag)
     assert code == 0 and report['pass'] is True
     assert set(report['trays']) == {'lower', 'intermediate', 'upper'}
@@ -184,18 +180,19 @@ def _copy(source, target, pad=False, edit=None, big_endian=False):
 
 @pytest.mark.slow
 def test_every_message_decodes_strictly_with_rosbags_rclpy_and_mcap(rig_bag):
-    count = 0
-    with AnyReader([rig_bag]) as reader:
-        for connection, _, data in reader.messages():
-            TYPESTORE.deserialize_cdr(data, connection.msgtype)     # strict: no trailing bytes
-            deserialize_message(bytes(data), message_class(connection.msgtype))
-            count += 1
-    assert count == 8000 * (1 + 3 + 9 + 2)
+    counts = assert_every_message_decodes(rig_bag)     # strict: no trailing bytes
+    assert sum(counts.values()) == 8000 * (1 + 3 + 9 + 2) + 1 and counts['/tf_static'] == 1
     mcap_file = next(rig_bag.glob('*.mcap'))
     with open(mcap_file, 'rb') as stream:
-        decoded = sum(1 for _ in make_reader(stream, decoder_factories=[DecoderFactory()])
-                      .iter_decoded_messages(topics=[f'/{topics.CRANK}']))
-    assert decoded == 8000
+        decoded = [message for _, _, _, message in
+                   make_reader(stream, decoder_factories=[DecoderFactory()])
+                   .iter_decoded_messages(topics=[f'/{topics.CRANK}', '/tf_static'])]
+    assert len(decoded) == 8001
+    # the transforms decode with mcap's own decoder, from the schema the bag carries
+    children = {t.child_frame_id: t.header.frame_id for t in decoded[0].transforms}
+    assert children == {'lower_tray': 'machine_frame', 'intermediate_tray': 'machine_frame',
+                        'upper_tray': 'machine_frame', 'lower_imu': 'lower_tray',
+                        'intermediate_imu': 'intermediate_tray', 'upper_imu': 'upper_tray'}
 
 
 @pytest.mark.parametrize('make, says', [

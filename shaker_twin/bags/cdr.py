@@ -27,13 +27,13 @@ kinematics node rclpy's), or refuse it with a :class:`BagError` that names the h
 result is right or refused, never silently wrong.
 """
 
-import math
 import struct
 from typing import Callable, Sequence
 
 import numpy as np
 
 from shaker_twin.bags.errors import BagError
+from shaker_twin.model.frames import deck_quaternion
 
 _U32 = struct.Struct('<I')
 _CDR_LE = b'\x00\x01\x00\x00'
@@ -59,14 +59,6 @@ def encapsulation_error(msgtype: str, payload: bytes) -> BagError:
     header = payload[:2]
     what = names.get(header, f'an unknown encapsulation (header {header.hex() or "missing"})')
     return BagError(f'a {msgtype} payload is {what}, which needs a full decoder')
-
-
-def deck_quaternion(deck_angle: float) -> tuple[float, float, float, float]:
-    """Return (x, y, z, w) of a deck rising by ``deck_angle`` along +x in machine_frame.
-
-    Rotating +x towards +z is a rotation about -y (right hand, z up).
-    """
-    return 0.0, -math.sin(deck_angle / 2.0), 0.0, math.cos(deck_angle / 2.0)
 
 
 class FrameEncoder:

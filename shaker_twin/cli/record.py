@@ -15,6 +15,11 @@ from its ``.msg`` definition, found in the ament index or in a ``--msg-dir``; wh
 be recorded is named once, and the rest goes on. Topics that appear later are picked up; once
 every topic asked for is matched, ``record`` says so on one line (``bringup`` waits for it).
 
+When the twin's trays are recorded, the bag also gets their static frames on ``/tf_static``
+(``machine_frame`` -> ``<tray>_tray``), made from the geometry the recorded kinematics node
+reports through its parameter service (:class:`TwinFrames`): viewers such as Foxglove place the
+machine from the bag alone, and this needs no tf2_msgs here.
+
 Ctrl-C, SIGTERM or the end of ``--duration`` takes what is still queued, then closes the bag, so
 it is complete and valid. What never reached the bag is counted from the publishers' sequence
 numbers (:mod:`shaker_twin.bags.sequence`) and reported per topic at the end, with exit code 1;
@@ -34,9 +39,12 @@ from typing import Sequence
 import rclpy
 from rclpy.clock import ClockType
 from rclpy.node import Node
+from rclpy.parameter import parameter_value_to_python
+from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
+from rclpy.task import Future
 from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
                                 QosTime)
 from rosbags.typesys import get_types_from_msg
@@ -49,10 +57,13 @@ from shaker_twin.cli.common import run_command
 from shaker_twin.cli.options import (CommandParser, duration, existing_folder, new_path,
                                      split_ros_args)
 from shaker_twin.cli.terminal import LiveBlock
+from shaker_twin.model.errors import GeometryError
+from shaker_twin.model.geometry import GEOMETRY_PARAMETERS, TRAYS
 from shaker_twin.nodes.messages import message_class
 from shaker_twin.nodes.qos import RECORDER_DEPTH
 from shaker_twin.nodes.queued import take_queued_with_info
 from shaker_twin.nodes.spin import new_executor
+from shaker_twin.parameters.machine import FRAME_PARAMETERS, static_frames
 from shaker_twin.process import EXIT_CHECK_FAILED, EXIT_OK, RECORD_READY_LINE, StopRequest
 
 PROG = 'record'
@@ -160,7 +171,7 @@ class Recorder:
         self.writer = writer
         self.msg_dirs = list(msg_dirs)
         self._namespace = node.get_namespace().rstrip('/')
-        self.wanted = {self._resolve(topic) for topic in names}
+        self.wanted = {self.resolved(topic) for topic in names}
         self.counts: dict[str, int] = {}
         self.gaps: dict[str, SequenceGaps] = {}
         self.seen: set[str] = set()
@@ -169,16 +180,17 @@ class Recorder:
         self._subscriptions: dict[str, Subscription] = {}
         self._last_stamp: dict[str, int] = {}
         # the twin's outputs against its crank samples, by stamp (when both are recorded)
-        self._crank = self._resolve(topics.CRANK)
-        self.matchers = {self._resolve(topic): StampMatcher() for topic in topics.OUTPUTS
-                         if self._resolve(topic) in self.wanted} \
+        self._crank = self.resolved(topics.CRANK)
+        self.matchers = {self.resolved(topic): StampMatcher() for topic in topics.OUTPUTS
+                         if self.resolved(topic) in self.wanted} \
             if self._crank in self.wanted else {}
         # the middleware's reception stamps are system time: usable unless the node's clock
         # is another (use_sim_time)
         self._reception_stamps = node.get_clock().clock_type == ClockType.SYSTEM_TIME and \
             not node.get_parameter('use_sim_time').value
 
-    def _resolve(self, topic: str) -> str:
+    def resolved(self, topic: str) -> str:
+        """Return ``topic`` resolved in the recorder's namespace."""
         return topic if topic.startswith('/') else f'{self._namespace}/{topic}'
 
     def _refuse(self, topic: str, why: str) -> None:
@@ -310,6 +322,63 @@ class Recorder:
         self._subscriptions.clear()
 
 
+class TwinFrames:
+    """Writes the recorded twin's static frames to ``/tf_static``, once.
+
+    They are made from the parameters of the kinematics node that publishes the tray poses
+    being recorded (asked through its parameter service), so the bag places the machine it
+    holds, whatever geometry that node was given; and they need no tf2_msgs on this machine.
+    """
+
+    #: What is asked of the kinematics node.
+    NAMES = [spec.name for spec in GEOMETRY_PARAMETERS] + list(FRAME_PARAMETERS)
+
+    def __init__(self, recorder: Recorder):
+        self._recorder = recorder
+        node = recorder.node
+        self._pose_topic = recorder.resolved(topics.tray(TRAYS[0], 'pose'))
+        #: Whether there is anything to do: the twin's trays recorded, /tf_static not live.
+        self.wanted = (self._pose_topic in recorder.wanted
+                       and topics.TF_STATIC not in recorder.wanted)
+        self.written = False
+        #: Why the frames could not be written, if they could not.
+        self.problem = ''
+        self._node = node
+        self._client: AsyncParameterClient | None = None
+        self._future: Future | None = None
+
+    def poll(self) -> None:
+        """Ask once the kinematics node is found; write once it has answered."""
+        if not self.wanted or self.written or self.problem:
+            return
+        if self._client is None:
+            publishers = self._node.get_publishers_info_by_topic(self._pose_topic)
+            if not publishers:
+                return
+            namespace = publishers[0].node_namespace.rstrip('/')
+            self._client = AsyncParameterClient(self._node,
+                                                f'{namespace}/{publishers[0].node_name}')
+        if self._future is None:
+            if self._client.services_are_ready():
+                self._future = self._client.get_parameters(self.NAMES)
+            return
+        if not self._future.done():
+            return
+        response = self._future.result()
+        if response is None or len(response.values) != len(self.NAMES):
+            self.problem = 'the kinematics node did not report its geometry'
+            return
+        values = dict(zip(self.NAMES, (parameter_value_to_python(v) for v in response.values)))
+        try:
+            frames = static_frames(values)
+        except (GeometryError, KeyError, TypeError, ValueError) as error:
+            self.problem = f'its reported geometry gives no frames: {error}'
+            return
+        self._recorder.writer.write_static_frames(frames,
+                                                  self._node.get_clock().now().nanoseconds)
+        self.written = True
+
+
 def _size(path) -> int:
     return sum(os.path.getsize(os.path.join(root, name))
                for root, _, names in os.walk(path) for name in names)
@@ -331,6 +400,7 @@ def _main(argv: Sequence[str] | None) -> int:
     try:
         node = Node('recorder')
         recorder = Recorder(node, writer, args.topics or TWIN_TOPICS, args.msg_dir)
+        frames = TwinFrames(recorder)
         executor = new_executor()
         executor.add_node(node)
         started = time.monotonic()
@@ -344,6 +414,7 @@ def _main(argv: Sequence[str] | None) -> int:
                 recorder.discover()
                 next_discovery = now + (DISCOVERY_PERIOD_S if recorder.missing()
                                         else SETTLED_DISCOVERY_PERIOD_S)
+            frames.poll()
             if not ready and recorder.matched():
                 ready = True
                 screen.log(f'{PROG}: {READY_LINE} ({len(recorder.counts)} topics)')
@@ -366,6 +437,9 @@ def _main(argv: Sequence[str] | None) -> int:
     why = f'{stop.signal_name} received; ' if stop.signal_name else ''
     print(f'{PROG}: {why}wrote {args.output}: ' + ', '.join(
         f'{topic} {count}' for topic, count in sorted(recorder.counts.items())))
+    if frames.wanted and not frames.written:
+        print(f'{PROG}: no {topics.TF_STATIC} in the bag: '
+              + (frames.problem or 'the kinematics node never answered'))
     if recorder.missing():
         print(f'{PROG}: never seen: {", ".join(recorder.missing())}')
     for topic, why in sorted(recorder.refused.items()):

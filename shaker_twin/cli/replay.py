@@ -27,7 +27,8 @@ from rosgraph_msgs.msg import Clock
 from shaker_twin.bags.errors import BagError
 from shaker_twin.bags.reader import Bag
 from shaker_twin.cli.common import run_command
-from shaker_twin.cli.options import CommandParser, non_negative, positive, split_ros_args
+from shaker_twin.cli.options import (CommandParser, non_negative, positive, split_ros_args,
+                                     warn)
 from shaker_twin.cli.terminal import LiveBlock, progress_bar
 from shaker_twin.nodes.messages import message_class
 from shaker_twin.process import EXIT_OK, StopRequest
@@ -82,9 +83,18 @@ def _main(argv: Sequence[str] | None) -> int:
         try:
             classes[connection.topic] = message_class(connection.msgtype)
         except LookupError:
-            reader.close()
-            raise BagError(f'{args.bag}: topic {connection.topic} is {connection.msgtype}, '
-                           'which is not installed here; leave it out with --topics') from None
+            if args.topics:
+                reader.close()
+                raise BagError(f'{args.bag}: topic {connection.topic} is {connection.msgtype}, '
+                               'which is not installed here; leave it out of --topics') from None
+            # as ros2 bag play does: a topic whose type is not here is left out, said once
+            # (a bag's /tf_static on a machine without tf2_msgs)
+            warn(PROG, f'not replaying {connection.topic}: {connection.msgtype} is not '
+                 'installed here')
+    connections = [c for c in connections if c.topic in classes]
+    if not connections:
+        reader.close()
+        raise BagError(f'{args.bag}: no topic of the bag has its message type installed here')
     stop = StopRequest()
     # --ros-args: remaps of the bag's topics, a namespace for its node, log levels
     rclpy.init(args=[PROG, *ros_args], signal_handler_options=SignalHandlerOptions.NO)

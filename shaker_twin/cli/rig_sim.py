@@ -11,7 +11,8 @@ acceleration delayed by ``--lag-ms`` and scaled by ``1 + --amplitude-error``, as
 with white noise; its orientation field carries the mounting, or is marked unknown with
 ``--unknown-orientation``. ``--with-twin`` also writes the tray outputs the live twin would
 have published for that crank stream: tray poses, twists and accelerations, and the drive
-wrenches (with the parameters file's masses).
+wrenches (with the parameters file's masses). ``/tf_static`` places the trays and the sensors
+(:mod:`shaker_twin.model.frames`).
 """
 
 import argparse
@@ -33,7 +34,9 @@ from shaker_twin.model.geometry import TRAYS
 from shaker_twin.model.loads import DriveModel
 from shaker_twin.model.speed_law import MAX_FREQUENCY_HZ
 from shaker_twin.model.validation import crank_samples
-from shaker_twin.parameters.machine import crank_settings_from_params_file, drive_from_params_file
+from shaker_twin.parameters.machine import (crank_settings_from_params_file,
+                                            drive_from_params_file,
+                                            static_frames_from_params_file)
 from shaker_twin.process import EXIT_OK
 
 PROG = 'rig_sim'
@@ -112,6 +115,11 @@ def _main(argv: Sequence[str] | None) -> int:
     with BagWriter(args.output, args.storage) as bag:
         bag.add_topic(f'/{topics.CRANK}', 'sensor_msgs/msg/JointState')
         imu_trays = () if args.twin_only else TRAYS
+        # where the trays and their sensors are, for viewers (the twin's frames and the
+        # mountings this rig was given)
+        bag.write_static_frames(static_frames_from_params_file(
+            args.params_file, {tray: mounting.get(tray, IDENTITY) for tray in imu_trays}),
+            START_NS)
         for tray in imu_trays:
             bag.add_topic(f'/{topics.rig_imu(tray)}', 'sensor_msgs/msg/Imu')
         for index, stamp in enumerate(stamps.tolist()):

@@ -9,9 +9,11 @@ and ``accel`` for the three trays, and the drive's loads (:mod:`shaker_twin.mode
 force and moment on the frame at O), all stamped with the sample's own stamp and computed by the
 pure model; the angular acceleration comes from the stream
 (:class:`shaker_twin.model.crank_stream.CrankStream`). ``linkage/markers`` shows the mechanism
-at ``marker_rate_hz``. Unusable samples are dropped, counted and reported (a throttled warning,
-and the ``kinematics: crank input`` status on ``/diagnostics``); nothing non-finite is ever
-published. A geometry that cannot assemble ends the node at start-up (exit code 2).
+at ``marker_rate_hz``, and ``/tf_static`` places the trays' frames
+(:mod:`shaker_twin.model.frames`) where tf2_msgs is installed. Unusable samples are dropped,
+counted and reported (a throttled warning, and the ``kinematics: crank input`` status on
+``/diagnostics``); nothing non-finite is ever published. A geometry that cannot assemble ends
+the node at start-up (exit code 2).
 
 The crank stream is taken raw (serialized bytes) and read with the fixed-layout decoder of
 :mod:`shaker_twin.bags.cdr`, several times cheaper than rclpy's typed deserialization; a message
@@ -34,14 +36,15 @@ from visualization_msgs.msg import MarkerArray
 
 from shaker_twin import topics
 from shaker_twin.model.crank_stream import CrankStream, CrankStreamSettings
+from shaker_twin.model.frames import twin_frames
 from shaker_twin.model.geometry import Geometry, TRAY_HINGES, TRAYS
 from shaker_twin.model.kinematics import Linkage
 from shaker_twin.model.limits import OK, STALE, WARN
 from shaker_twin.model.loads import DriveModel, MassModel
 from shaker_twin.nodes.declare import declare
 from shaker_twin.nodes.messages import (crank_sample, diagnostic_array, diagnostic_status,
-                                        FrameEncoder, LinkageMarkers)
-from shaker_twin.nodes.qos import STATUS, STREAM_PUBLISHER, STREAM_SUBSCRIBER
+                                        FrameEncoder, LinkageMarkers, tf_message)
+from shaker_twin.nodes.qos import STATUS, STREAM_PUBLISHER, STREAM_SUBSCRIBER, TF_STATIC
 from shaker_twin.nodes.queued import take_queued
 from shaker_twin.nodes.spin import spin_node
 from shaker_twin.parameters.registry import NODE_PARAMETERS
@@ -98,9 +101,23 @@ class KinematicsNode(Node):
                 {'O': (0.0, 0.0), 'F': (g.x_f, g.y_f), 'L': (g.x_l, g.y_l)}, frame_id,
                 self._deck_angles, TRAY_HINGES)
             self.create_timer(1.0 / self._values['marker_rate_hz'], self._publish_markers)
+        self._static_frames = self._publish_static_frames(frame_id)
         margin = self._linkage.assembly.transmission_margin
         self.get_logger().info(f'geometry assembles (closest to a toggle by {margin * 1e3:.1f} '
                                f'mm), branch {self._linkage.geometry.branch}')
+
+    def _publish_static_frames(self, frame_id: str):
+        """Publish the trays' static frames on /tf_static, latched; None without tf2_msgs."""
+        frames = twin_frames(self._linkage, frame_id, self._deck_angles)
+        try:
+            message = tf_message(frames, self.get_clock().now().to_msg())
+        except LookupError:
+            self.get_logger().info('tf2_msgs is not installed here: no /tf_static (the bags '
+                                   'record writes carry the frames)')
+            return None
+        publisher = self.create_publisher(type(message), topics.TF_STATIC, TF_STATIC)
+        publisher.publish(message)
+        return publisher
 
     def _drop(self, reason: str) -> None:
         self.dropped[reason] += 1

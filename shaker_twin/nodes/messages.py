@@ -14,7 +14,7 @@ import math
 
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Point
+from geometry_msgs.msg import Point, TransformStamped
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker, MarkerArray
@@ -45,6 +45,25 @@ def message_class(msgtype: str):
         return getattr(importlib.import_module(f'{package}.{kind}'), name)
     except (ValueError, ImportError, AttributeError):
         raise LookupError(f'message type {msgtype} is not installed here') from None
+
+
+def tf_message(frames, stamp: Time):
+    """Return a tf2_msgs/TFMessage of static ``frames`` (model.frames.StaticFrame).
+
+    Raises LookupError when tf2_msgs is not installed here (no ROS install): the caller then
+    publishes no /tf_static, and the bags the package writes still carry the frames.
+    """
+    message = message_class('tf2_msgs/msg/TFMessage')()
+    for frame in frames:
+        transform = TransformStamped()
+        transform.header.stamp = stamp
+        transform.header.frame_id = frame.parent
+        transform.child_frame_id = frame.child
+        translation, rotation = transform.transform.translation, transform.transform.rotation
+        translation.x, translation.y, translation.z = frame.translation
+        rotation.x, rotation.y, rotation.z, rotation.w = frame.rotation
+        message.transforms.append(transform)
+    return message
 
 
 def stamp_to_seconds(stamp) -> float:

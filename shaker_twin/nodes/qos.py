@@ -10,7 +10,7 @@ alike (a real encoder driver is often best-effort); their deep queues ride out a
 
 from xml.sax.saxutils import quoteattr
 
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from shaker_twin import topics
 
@@ -91,3 +91,7 @@ def fast_dds_profiles(roles: list[str], preallocate: bool = True) -> str:
 #: more than the 10 of the old depth behind and lost markers.
 STATUS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                     history=HistoryPolicy.KEEP_LAST)
+
+#: /tf_static, as tf2_ros's StaticTransformBroadcaster offers it: latched for late viewers.
+TF_STATIC = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)

@@ -14,6 +14,7 @@ from pathlib import Path
 from shaker_twin.model.conveying import CONVEYING_PARAMETERS
 from shaker_twin.model.crank_stream import CrankStreamSettings
 from shaker_twin.model.errors import GeometryError
+from shaker_twin.model.frames import StaticFrame, twin_frames
 from shaker_twin.model.geometry import Geometry, TRAY_PARAMETERS, TRAYS
 from shaker_twin.model.kinematics import Linkage
 from shaker_twin.model.limits import (bands_from_parameters, drive_bands_from_parameters,
@@ -23,6 +24,7 @@ from shaker_twin.model.schema import values_from
 from shaker_twin.model.sweep import SweepModel
 from shaker_twin.parameters.files import (check_parameters_file, default_params_file,
                                           ParamsFileError)
+from shaker_twin.parameters.registry import NODE_PARAMETERS
 
 
 def resolve_params_file(path: str | os.PathLike | None) -> Path:
@@ -47,6 +49,33 @@ def _linkage(path: Path, parameters: dict) -> Linkage:
             {k: v for k, v in parameters.items() if k.startswith('geometry.')}))
     except GeometryError as error:
         raise GeometryError(f'{path}: {error}', error.parameters) from None
+
+
+#: What the static frames are made of: the kinematics node's parameters that place the trays.
+FRAME_PARAMETERS = ('frame_id', *(f'trays.{tray}.deck_angle' for tray in TRAYS))
+
+
+def static_frames(parameters: dict, mountings: dict | None = None) -> list[StaticFrame]:
+    """Return the static frames of a kinematics node with ``parameters``, and of sensors.
+
+    ``parameters`` holds the geometry, frame_id and deck angles; ``mountings`` maps a tray to
+    its accelerometer's orientation quaternion in machine_frame.
+
+    ``record`` calls it with the parameters the recorded kinematics node reports, ``rig_sim``
+    with its parameters file's, so a bag's ``/tf_static`` is the machine it holds.
+    """
+    linkage = Linkage(Geometry.from_parameters(
+        {k: v for k, v in parameters.items() if k.startswith('geometry.')}))
+    values = values_from(NODE_PARAMETERS['kinematics'], parameters)
+    return twin_frames(linkage, values['frame_id'],
+                       {tray: values[f'trays.{tray}.deck_angle'] for tray in TRAYS}, mountings)
+
+
+def static_frames_from_params_file(path: str | os.PathLike | None,
+                                   mountings: dict | None = None) -> list[StaticFrame]:
+    """Return :func:`static_frames` for the kinematics node of ``path`` (default: ours)."""
+    path = resolve_params_file(path)
+    return static_frames(check_parameters_file(path, 'kinematics'), mountings)
 
 
 def crank_settings_from_params_file(path: str | os.PathLike | None) -> CrankStreamSettings:
