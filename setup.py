@@ -33,7 +33,9 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
-        (f'share/{PACKAGE}/config', glob('config/*.yaml')),
+        # the parameters, and the RViz config and Foxglove layout (README "Seeing the twin")
+        (f'share/{PACKAGE}/config', sorted(glob('config/*.yaml') + glob('config/*.rviz')
+                                           + glob('config/*.json'))),
     ],
     python_requires='>=3.10',
     # What pip must bring besides ROS; in a ROS workspace rosdep provides these (package.xml)

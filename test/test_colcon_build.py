@@ -74,7 +74,8 @@ def test_every_executable_resolves_as_ros2_run_does(workspace):
         assert path.is_file() and os.access(path, os.X_OK), f'{name}: no executable at {path}'
     implemented = [name for name in CONTRACT_EXECUTABLES if name in declared]
     assert set(implemented) <= set(declared)
-    assert (prefix / 'share' / 'shaker_twin' / 'config' / 'shaker_twin.yaml').is_file()
+    for name in ('shaker_twin.yaml', 'shaker_twin.rviz', 'shaker_twin.foxglove.json'):
+        assert (prefix / 'share' / 'shaker_twin' / 'config' / name).is_file(), name
     assert (prefix / 'share' / 'shaker_twin' / 'package.xml').is_file()
 
 

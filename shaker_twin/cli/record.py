@@ -346,18 +346,22 @@ class TwinFrames:
         self._node = node
         self._client: AsyncParameterClient | None = None
         self._future: Future | None = None
+        self._publisher = ''
 
     def poll(self) -> None:
         """Ask once the kinematics node is found; write once it has answered."""
         if not self.wanted or self.written or self.problem:
             return
         if self._client is None:
-            publishers = self._node.get_publishers_info_by_topic(self._pose_topic)
+            # a publisher is seen before its node's name is (_NODE_NAME_UNKNOWN_)
+            publishers = [info for info in
+                          self._node.get_publishers_info_by_topic(self._pose_topic)
+                          if not info.node_name.startswith('_')]
             if not publishers:
                 return
             namespace = publishers[0].node_namespace.rstrip('/')
-            self._client = AsyncParameterClient(self._node,
-                                                f'{namespace}/{publishers[0].node_name}')
+            self._publisher = f'{namespace}/{publishers[0].node_name}'
+            self._client = AsyncParameterClient(self._node, self._publisher)
         if self._future is None:
             if self._client.services_are_ready():
                 self._future = self._client.get_parameters(self.NAMES)
@@ -369,6 +373,10 @@ class TwinFrames:
             self.problem = 'the kinematics node did not report its geometry'
             return
         values = dict(zip(self.NAMES, (parameter_value_to_python(v) for v in response.values)))
+        if None in values.values():
+            self.problem = (f'{self._publisher}, which publishes {self._pose_topic}, has no '
+                            'geometry parameters (not a kinematics node)')
+            return
         try:
             frames = static_frames(values)
         except (GeometryError, KeyError, TypeError, ValueError) as error:

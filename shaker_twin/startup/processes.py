@@ -185,40 +185,44 @@ class Child:
 
 
 class Respawner:
-    """Restarts the nodes that die, in place in ``children``, unless one keeps dying.
+    """Restarts the nodes that die, unless one keeps dying.
 
     A node that dies again within :data:`CRASH_LOOP_S` of being started, :data:`CRASH_LOOP`
     times in a row, is given up on (it cannot start: restarting it would only hide that).
     """
 
-    def __init__(self, children: list[Child], arguments: list[str], log: Callable[[str], None],
+    def __init__(self, arguments: Callable[[str], list[str]], log: Callable[[str], None],
                  profiles: FastDdsProfiles):
-        self.children, self.arguments, self.log = children, arguments, log
+        #: ``arguments(name)``: the ROS arguments a restarted node ``name`` gets
+        self.arguments, self.log = arguments, log
         self.profiles = profiles
         self.restarts: dict[str, list[str]] = {}
-        self._started = {child.name: time.monotonic() for child in children}
+        self._started: dict[str, float] = {}
         self._quick_deaths: dict[str, int] = {}
 
-    def restart(self, child: Child) -> bool:
-        """Restart ``child`` if it is a node that may be; False to give up on it."""
+    def started(self, child: Child) -> None:
+        """Note the time of ``child``'s start: a death soon after counts towards giving up."""
+        self._started[child.name] = time.monotonic()
+
+    def restart(self, child: Child) -> Child | None:
+        """Return ``child`` restarted if it is a node that may be; None to give up on it."""
         if child.name not in NODES:
-            return False
-        quick = time.monotonic() - self._started[child.name] < CRASH_LOOP_S
+            return None
+        quick = time.monotonic() - self._started.get(child.name, 0.0) < CRASH_LOOP_S
         self._quick_deaths[child.name] = self._quick_deaths.get(child.name, 0) + 1 if quick \
             else 0
         if self._quick_deaths[child.name] >= CRASH_LOOP:
             self.log(f'bringup: {child.name} {child.describe_exit()} {CRASH_LOOP} times '
                      f'within {CRASH_LOOP_S:g} s of starting; not restarting it')
-            return False
+            return None
         how = child.describe_exit()
         child.finish()
         self.restarts.setdefault(child.name, []).append(how)
         self.log(f'bringup: {child.name} {how}; restarting it '
                  f'(restart {len(self.restarts[child.name])})')
-        self.children[self.children.index(child)] = Child(child.name, self.arguments,
-                                                          self.log, self.profiles)
-        self._started[child.name] = time.monotonic()
-        return True
+        restarted = Child(child.name, self.arguments(child.name), self.log, self.profiles)
+        self.started(restarted)
+        return restarted
 
     def summary(self) -> list[str]:
         """Return the restarts, for the final report."""

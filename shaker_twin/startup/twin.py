@@ -51,8 +51,9 @@ from shaker_twin.parameters.files import check_parameters_file, default_params_f
 from shaker_twin.parameters.registry import did_you_mean, NODE_PARAMETERS, ROS_PARAMETERS
 from shaker_twin.process import (RECORD_ENDS_PREFIX, RECORD_PROBLEM_PREFIXES, RECORD_READY_LINE,
                                  UserError)
-from shaker_twin.startup.processes import (Child, FastDdsProfiles, NODES, NodeThread,
-                                           stop_children, stop_in_order)
+from shaker_twin.startup.processes import (Child, CrankRelease, FastDdsProfiles, NODES,
+                                           NodeThread, PROFILES_VARIABLE, Respawner,
+                                           stop_children, stop_in_order, write_hold_file)
 
 
 class StartupError(UserError):
@@ -150,6 +151,14 @@ class Twin:
     ``parameters`` maps a node to its parameter values (they win over ``params_file`` and the
     package's defaults); ``remaps`` maps topic names to others (``{'crank/joint_state':
     '/rig/encoder'}``); ``log`` receives the nodes' output lines (default: dropped).
+
+    For supervisors such as ``bringup``: ``ros_args`` are more ROS arguments for every node and
+    recorder (what follows a user's ``--ros-args``); ``respawn`` restarts a node process that
+    dies (:class:`~shaker_twin.startup.processes.Respawner`; ``on_exit`` then hears only of one
+    given up on); ``preallocate=False`` lets Fast DDS grow the stream histories on demand;
+    ``hold_crank`` starts the crank driver held until :meth:`release_crank`, so that a
+    recording begins with the first crank sample; ``on_diagnostics`` receives every
+    ``/diagnostics`` array (on the twin's spinning thread).
     """
 
     def __init__(self, nodes: Sequence[str] = NODES, *, namespace: str = '/',
@@ -157,7 +166,9 @@ class Twin:
                  parameters: Mapping[str, Mapping[str, Any]] | None = None,
                  remaps: Mapping[str, str] | None = None, single_process: bool = False,
                  on_exit: Callable[[str, str], None] | None = None,
-                 log: Callable[[str], None] | None = None):
+                 log: Callable[[str], None] | None = None, ros_args: Sequence[str] = (),
+                 respawn: bool = False, preallocate: bool = True, hold_crank: bool = False,
+                 on_diagnostics: Callable[[DiagnosticArray], None] | None = None):
         unknown = [name for name in nodes if name not in NODES]
         if unknown:
             raise StartupError(f'unknown node {unknown[0]!r}; the package has '
@@ -178,12 +189,27 @@ class Twin:
         self.parameters = parameters
         self.remaps = dict(remaps or {})
         self.single_process = single_process
+        if respawn and single_process:
+            raise StartupError('respawn restarts node processes: it does not go with '
+                               'single_process')
+        if hold_crank and 'crank_driver' not in self.nodes:
+            raise StartupError('hold_crank holds the crank driver, which is not started')
+        self.ros_args = list(ros_args)
+        self.hold_crank = hold_crank
+        self._on_diagnostics_callback = on_diagnostics
         self._on_exit = on_exit
         self._log = log or (lambda line: None)
         self._children: dict[str, Child] = {}
         self._threads: list[NodeThread] = []
         self._folder: Path | None = None
-        self._profiles = FastDdsProfiles('FASTRTPS_DEFAULT_PROFILES_FILE' not in os.environ)
+        #: Whether the user's own Fast DDS profiles file rules (none of the package's is given)
+        self.own_profiles = PROFILES_VARIABLE in os.environ
+        self._profiles = FastDdsProfiles(not self.own_profiles, preallocate)
+        self.respawner = Respawner(self._ros_args, self._log, self._profiles) if respawn \
+            else None
+        self._release: CrankRelease | None = None
+        #: What did not stop cleanly, once :meth:`stop` has run (one line each).
+        self.stop_problems: list[str] = []
         self._context: rclpy.Context | None = None
         self._helper: Node | None = None
         self._executor: SingleThreadedExecutor | None = None
@@ -211,11 +237,14 @@ class Twin:
             path.write_text(yaml.safe_dump({self.fqn(node): {
                 'ros__parameters': dict(self.parameters[node])}}))
             arguments += ['--params-file', str(path)]
+        if node == 'crank_driver' and self.hold_crank:
+            # last of the files: holding wins over the user's
+            arguments += ['--params-file', str(self._folder / 'hold.yaml')]
         if self.namespace != '/':
             arguments += ['-r', f'__ns:={self.namespace}']
         for source, target in self.remaps.items():
             arguments += ['-r', f'{source}:={target}']
-        return arguments
+        return arguments + self.ros_args
 
     def start(self) -> 'Twin':
         """Start the nodes (and the script's own helper node); return the twin."""
@@ -226,22 +255,33 @@ class Twin:
         try:
             # read when this process's first participant starts; taken back in stop(), so
             # that nothing after the twin reads a removed file
-            self._own_environment = self._profiles.environment([])
+            self._own_environment = self._profiles.environment(
+                list(self.nodes) if self.single_process else [])
             os.environ.update(self._own_environment)
+            if self.hold_crank:
+                write_hold_file(self._folder)
             self._context = rclpy.Context()
-            rclpy.init(args=[], context=self._context)
+            # the script's helper takes the ROS arguments too: rcl refuses unusable ones here,
+            # before any node starts
+            rclpy.init(args=['startup', '--ros-args', *self.ros_args] if self.ros_args else [],
+                       context=self._context)
             self._helper = Node('startup', namespace=self.namespace, context=self._context,
                                 start_parameter_services=False)
             self._helper.create_subscription(DiagnosticArray, topics.DIAGNOSTICS,
                                              self._on_diagnostics, STATUS)
             self._executor = SingleThreadedExecutor(context=self._context)
             self._executor.add_node(self._helper)
+            if self.hold_crank:
+                self._release = CrankRelease(self._helper, self._log,
+                                             self._folder / 'hold.yaml')
             if self.single_process:
                 self._start_threads()
             else:
                 for node in self.nodes:
                     self._children[node] = Child(node, self._ros_args(node), self._log,
                                                  self._profiles)
+                    if self.respawner is not None:
+                        self.respawner.started(self._children[node])
             self._spinner = threading.Thread(target=self._spin, daemon=True)
             self._spinner.start()
         except BaseException:
@@ -268,6 +308,8 @@ class Twin:
                 return
 
     def _on_diagnostics(self, message: DiagnosticArray) -> None:
+        if self._on_diagnostics_callback is not None:
+            self._on_diagnostics_callback(message)
         prefix = topics.status_prefix(self.fqn('monitor'))
         with self._lock:
             for status in message.status:
@@ -279,6 +321,11 @@ class Twin:
         for name, child in list(self._children.items()):
             if child.process.poll() is None or child.stopping or name in self._reported:
                 continue
+            if self.respawner is not None:
+                restarted = self.respawner.restart(child)
+                if restarted is not None:
+                    self._children[name] = restarted
+                    continue
             self._reported.add(name)
             child.finish()   # its last lines, read to the end
             if self._on_exit is not None:
@@ -327,6 +374,30 @@ class Twin:
                     ready &= any(name.endswith(f'{TRAYS[0]} tray') for name in self._statuses)
             return ready
         self._wait(connected, timeout, 'the twin was not connected')
+
+    def node(self, name: str) -> Node:
+        """Return the node ``name`` itself (``single_process`` only: the others are processes)."""
+        self._started(name)
+        for thread in self._threads:
+            if thread.node.get_name() == name:
+                return thread.node
+        raise StartupError(f'{name} runs in a process of its own (single_process is off)')
+
+    def release_crank(self, ready: bool = True, waited: float = 0.0) -> bool:
+        """Release the held crank once ``ready`` (or after a long wait); return whether it runs.
+
+        Call it again until it returns True: through the driver's parameter service the
+        release takes a round trip (:class:`~shaker_twin.startup.processes.CrankRelease`).
+        """
+        if self._release is None:
+            return True
+        driver = self.node('crank_driver') if self.single_process else None
+        return self._release.poll(ready, waited, driver)
+
+    @property
+    def crank_released_at(self) -> float | None:
+        """Return when (time.monotonic) the held crank was released; None while held."""
+        return self._release.released_at if self._release is not None else None
 
     def _require_helper(self) -> Node:
         if self._helper is None:
@@ -388,20 +459,24 @@ class Twin:
                 for name, status in self.statuses().items()}
 
     def record(self, folder: str | os.PathLike, topic_names: Sequence[str] = (),
-               timeout: float = 20.0) -> Recording:
+               timeout: float = 20.0, wait: bool = True) -> Recording:
         """Start a recorder of the twin's topics (or ``topic_names``) into ``folder``.
 
-        Returns once it hears every topic; stop it (or leave its ``with`` block) to close
-        the bag.
+        Returns once it hears every topic (``wait=False``: at once; its ``child.ready`` is
+        set when it does); stop it (or leave its ``with`` block) to close the bag.
         """
         self._require_helper()
         arguments = ['-o', str(folder), *topic_names]
-        if self.namespace != '/':
-            arguments += ['--ros-args', '-r', f'__ns:={self.namespace}']
+        ros_args = (['-r', f'__ns:={self.namespace}'] if self.namespace != '/' else []) + \
+            self.ros_args
+        if ros_args:
+            arguments += ['--ros-args', *ros_args]
         child = Child('record', arguments, self._log, self._profiles,
                       module='shaker_twin.cli.record', ready_line=RECORD_READY_LINE,
                       problem_prefixes=RECORD_PROBLEM_PREFIXES)
         self._children[f'record {folder}'] = child
+        if not wait:
+            return Recording(child, str(folder))
         try:
             self._wait(child.ready.is_set, timeout, f'the recorder of {folder} heard not every '
                        'topic')
@@ -418,6 +493,11 @@ class Twin:
         # with a recorder running, in the data's order (source first, recorder last), so that
         # the bag gets everything; else all at once
         stop_in_order(children, NODES if recording else ())
+        for name, child in self._children.items():
+            if name not in self._reported and not child.stopped_cleanly() and \
+                    not (child.name == 'record' and child.problems):
+                self.stop_problems.append(f'{child.name} {child.describe_exit()} while stopping')
+        self._children = {}
         for thread in self._threads:
             thread.stop()
             thread.node.destroy_node()
