@@ -58,6 +58,11 @@ kinematics:
     crank_max_gap_s: 0.1                # a longer gap restarts that fit
     crank_reset_after_s: 1.0            # a stamp this much older than the last: clock restart
     crank_max_frequency_hz: 100.0       # a faster crank sample is dropped as implausible
+    crank_position_window_s: 0.05       # position-only encoder: parabola fit for omega, epsilon
+    crank:                              # a real encoder (README, "Running beside a rig")
+      joint: crank                      # the JointState entry that is the crank
+      direction: 1                      # phi = direction x position + angle_offset (1 or -1)
+      angle_offset: 0.0                 # rad: the paper's phi at the encoder's zero
 
 monitor:
   ros__parameters:

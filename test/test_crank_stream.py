@@ -8,8 +8,11 @@ import math
 import numpy as np
 import pytest
 
-from shaker_twin.model.crank_stream import (ANGLE_OUT_OF_RANGE, CrankStream, NON_FINITE, NOT_NEWER,
+from shaker_twin.model.crank_stream import (ANGLE_OUT_OF_RANGE, CRANK_STREAM_PARAMETERS,
+                                            CrankStream, ENCODER_BACKWARDS, ENCODER_JUMP,
+                                            ESTIMATING, NON_FINITE, NOT_NEWER,
                                             SPEED_OUT_OF_RANGE)
+from shaker_twin.model.encoder import encoder_positions
 from shaker_twin.model.geometry import Geometry
 from shaker_twin.model.kinematics import Linkage
 from shaker_twin.model.speed_law import DriveProfile
@@ -106,3 +109,87 @@ def test_a_nanosecond_stream_gives_the_same_epsilon_wherever_its_samples_start()
         a, b = early.accept(stamp, 0.0, speed), late.accept(stamp, 0.0, speed)
         if stamp - stamps[60] > 25_000_000:    # both windows full
             assert a.acceleration == b.acceleration
+
+
+# --- a position-only encoder ---------------------------------------------------------------
+
+def _positions(stream, times, positions):
+    return [stream.accept(t, p, None) for t, p in zip(times, positions)]
+
+
+@pytest.mark.parametrize('wrap', [lambda a: np.mod(a, 2 * math.pi),
+                                  lambda a: np.remainder(a + math.pi, 2 * math.pi) - math.pi])
+def test_wrapped_positions_give_the_speed_and_acceleration_exactly(wrap):
+    # a constant acceleration from 5 rad/s: the parabola is exact; both wrap conventions
+    times = 3.6e3 + np.arange(0, 0.5, 1e-3)          # an hour in: relative times keep precision
+    t = times - times[0]
+    samples = _positions(CrankStream(), times, wrap(1.0 + 5.0 * t + 0.5 * 40.0 * t ** 2))
+    assert samples[:2] == [ESTIMATING, ESTIMATING]
+    assert [s.speed for s in samples[2:]] == pytest.approx(list(5.0 + 40.0 * t[2:]), abs=1e-6)
+    assert [s.acceleration for s in samples[2:]] == pytest.approx([40.0] * (len(t) - 2),
+                                                                  abs=1e-4)
+
+
+@pytest.mark.parametrize('direction, offset', [(1, 0.3), (-1, 0.0), (-1, -2.5)])
+def test_direction_and_offset_give_the_papers_angle(direction, offset):
+    times = np.arange(0, 0.3, 1e-3)
+    phi = 62.8 * times + 0.1
+    readings = encoder_positions(phi, 0, direction, offset)
+    stream = CrankStream(direction=direction, angle_offset=offset)
+    samples = [s for s in _positions(stream, times, readings) if not isinstance(s, str)]
+    assert len(samples) == len(times) - 2
+    for sample, expected in zip(samples, phi[2:]):
+        assert math.remainder(sample.angle - expected, 2 * math.pi) == pytest.approx(0, abs=1e-9)
+        assert sample.speed == pytest.approx(62.8, rel=1e-9)
+    # with a velocity, the direction applies to it too
+    assert CrankStream(direction=-1).accept(0.0, 1.0, -62.8).speed == 62.8
+
+
+def test_an_encoder_jump_is_dropped_and_restarts_the_fit():
+    stream = CrankStream(max_speed=2 * math.pi * 100)
+    _positions(stream, np.arange(10) * 1e-3, np.arange(10) * 0.0628)
+    # 1 rad in 1 ms is 159 turns a second: a jump (a re-zeroed encoder)
+    assert stream.accept(0.010, 1.5652, None) == ENCODER_JUMP
+    # the fit starts again from the jumped reading: one more to estimate, then on
+    assert stream.accept(0.011, 1.6280, None) == ESTIMATING
+    sample = stream.accept(0.012, 1.6908, None)
+    assert sample.speed == pytest.approx(62.8, rel=1e-6)
+
+
+def test_running_backwards_is_dropped_but_dither_at_a_standstill_is_not():
+    stream = CrankStream()
+    step = 2 * math.pi / 4096
+    dither = [0.0, step, 0.0, step, 0.0, step, 0.0]           # one count back and forth
+    assert not any(s in (ENCODER_BACKWARDS, ENCODER_JUMP)
+                   for s in _positions(stream, np.arange(7) * 1e-3, dither))
+    assert stream.accept(0.008, -0.05, None) == ENCODER_BACKWARDS
+    # and with direction -1, counting down is forwards
+    reverse = CrankStream(direction=-1)
+    results = _positions(reverse, np.arange(5) * 1e-3, -0.0628 * np.arange(5))
+    assert results[-1].speed == pytest.approx(62.8, rel=1e-9)
+
+
+def test_a_switch_between_velocities_and_positions_restarts_the_fit():
+    stream = CrankStream()
+    for index in range(5):
+        stream.accept(index * 1e-3, index * 0.0628, 62.8)
+    assert stream.accept(0.005, 0.314, None) == ESTIMATING
+    assert stream.accept(0.006, 0.3768, None) == ESTIMATING
+    assert stream.accept(0.007, 0.4396, None).speed == pytest.approx(62.8, rel=1e-9)
+    assert stream.accept(0.008, 0.5024, 62.8).acceleration == 0.0
+
+
+def test_direction_must_be_one_or_minus_one():
+    with pytest.raises(ValueError, match='crank.direction must be 1 or -1'):
+        CrankStream(direction=0)
+    problem = [s for s in CRANK_STREAM_PARAMETERS if s.name == 'crank.direction'][0].check(0)
+    assert problem == 'crank.direction must be 1 or -1, got 0'
+
+
+def test_quantised_jittered_encoder_within_the_readmes_tolerance():
+    # README, "Running beside a rig": 4096 counts read at 1 kHz with 20 us of stamp jitter
+    # give the upper tray's acceleration within 0.2 m/s^2 (measured: 0.16)
+    from benchmarks.encoder_accuracy import tray_error
+    for seed in range(3):
+        worst, rms = tray_error(Linkage(Geometry.paper()), 4096, 1000.0, 20e-6, 2.0, seed)
+        assert worst < 0.2 and rms < 0.06, (seed, worst, rms)

@@ -19,7 +19,7 @@ from sensor_msgs.msg import JointState
 from shaker_twin.bags.cdr import decode_fixed
 from shaker_twin.nodes.messages import (crank_message, crank_state, crank_state_bytes,
                                         deck_quaternion, diagnostic_status, FrameEncoder,
-                                        level_byte, NO_CRANK_JOINT, NO_POSITION, NO_VELOCITY,
+                                        level_byte, NO_CRANK_JOINT, NO_POSITION,
                                         seconds_to_stamp)
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -105,7 +105,7 @@ def _joint_state(names, positions, velocities):
     (_joint_state([], [], []), NO_CRANK_JOINT),
     (_joint_state(['wheel'], [1.0], [1.0]), NO_CRANK_JOINT),
     (_joint_state(['crank'], [], [1.0]), NO_POSITION),
-    (_joint_state(['crank'], [1.0], []), NO_VELOCITY),
+    (_joint_state(['crank'], [1.0], []), (1.0, None)),     # a position-only encoder
     (_joint_state(['crank'], [math.nan], [1.0]), 'non-finite angle or speed'),
 ])
 def test_crank_state_finds_the_crank_or_says_why_not(message, expected):

@@ -27,6 +27,7 @@ kinematics node rclpy's), or refuse it with a :class:`BagError` that names the h
 result is right or refused, never silently wrong.
 """
 
+import math
 import struct
 from typing import Callable, Sequence
 
@@ -117,6 +118,40 @@ def crank_state_bytes(sec: int, nanosec: int, angle: float, speed: float) -> byt
     """Return the serialized crank state: JointState name ["crank"], position, velocity."""
     return _CRANK_STATE.pack(_CDR_LE, sec, nanosec, 1, b'\x00', 1, 6, b'crank\x00', 1, angle,
                              1, speed, 0)
+
+
+def joint_state_bytes(sec: int, nanosec: int, joint: str, position: float,
+                      velocity: float | None = None) -> bytes:
+    """Return a serialized JointState of one ``joint``: its position, and velocity if given.
+
+    What an encoder driver publishes; with ``joint`` ``crank`` and a velocity it is byte for
+    byte :func:`crank_state_bytes`.
+    """
+    body = bytearray(struct.pack('<iI', sec, nanosec))
+
+    def align(size: int) -> None:
+        body.extend(b'\x00' * ((-len(body)) % size))
+
+    def string(text: str) -> None:
+        encoded = text.encode('utf-8') + b'\x00'
+        align(4)
+        body.extend(struct.pack('<I', len(encoded)) + encoded)
+
+    def doubles(values: list[float]) -> None:
+        align(4)
+        body.extend(struct.pack('<I', len(values)))
+        if values:
+            align(8)
+            body.extend(struct.pack(f'<{len(values)}d', *values))
+
+    string('')
+    align(4)
+    body.extend(struct.pack('<I', 1))
+    string(joint)
+    doubles([position])
+    doubles([] if velocity is None else [velocity])
+    doubles([])
+    return _CDR_LE + bytes(body)
 
 
 def imu_bytes(sec: int, nanosec: int, frame_id: str, orientation, linear_acceleration,
@@ -284,21 +319,27 @@ def decode_joint_states(payloads: list[bytes], joint: str,
                         fallback: Fallback | None = None) -> dict[str, np.ndarray]:
     """Decode JointState payloads: ``stamps`` [ns], ``position``, ``velocity`` of ``joint``.
 
-    Messages without that joint, or without its position or velocity, get NaN (the caller
-    drops them, as the kinematics node does). A payload that is not little-endian plain CDR
-    goes to ``fallback``, which returns (stamp, (position, velocity)); without one it raises.
+    Messages without that joint or its position get NaN there (the caller drops them, as the
+    kinematics node does); ``has_velocity`` says which have a velocity for it (a position-only
+    encoder's have none, and NaN). A payload that is not little-endian plain CDR goes to
+    ``fallback``, which returns (stamp, (position, velocity)), NaN for what is missing; without
+    one it raises.
     """
     count = len(payloads)
     stamps = np.empty(count, dtype=np.int64)
     position = np.full(count, np.nan)
     velocity = np.full(count, np.nan)
+    has_velocity = np.zeros(count, dtype=bool)
     for index, payload in enumerate(payloads):
         if fallback is not None and not is_plain_cdr_le(payload):
             stamps[index], (position[index], velocity[index]) = fallback(JOINT_STATE, payload)
+            has_velocity[index] = not math.isnan(velocity[index])
             continue
         stamps[index], _, at, speed = joint_state_sample(payload, joint)
         if at is not None:
             position[index] = at
         if speed is not None:
             velocity[index] = speed
-    return {'stamps': stamps, 'position': position, 'velocity': velocity}
+            has_velocity[index] = True
+    return {'stamps': stamps, 'position': position, 'velocity': velocity,
+            'has_velocity': has_velocity}

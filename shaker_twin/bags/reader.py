@@ -17,6 +17,7 @@ bag whose metadata lists messages, its storage files are read directly
 checked against metadata.yaml either way.
 """
 
+import functools
 import math
 from pathlib import Path
 from typing import Any
@@ -42,7 +43,8 @@ _FIELD_PATHS = {
 _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
 
-def rosbags_fallback(msgtype: str, payload: bytes) -> tuple[int, tuple[float, ...]]:
+def rosbags_fallback(msgtype: str, payload: bytes,
+                     joint: str = CRANK_JOINT) -> tuple[int, tuple[float, ...]]:
     """Decode one payload with rosbags (any CDR encapsulation) into the fast layouts' values.
 
     Returns (stamp [ns], the layout's doubles), or for a JointState (stamp, (position,
@@ -56,7 +58,7 @@ def rosbags_fallback(msgtype: str, payload: bytes) -> tuple[int, tuple[float, ..
     stamp = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
     if msgtype == JOINT_STATE:
         names = list(message.name)
-        at = names.index(CRANK_JOINT) if CRANK_JOINT in names else None
+        at = names.index(joint) if joint in names else None
         return stamp, tuple(float(values[at]) if at is not None and at < len(values)
                             else math.nan for values in (message.position, message.velocity))
     if msgtype == 'sensor_msgs/msg/Imu':
@@ -74,9 +76,11 @@ def rosbags_fallback(msgtype: str, payload: bytes) -> tuple[int, tuple[float, ..
 class Bag:
     """An open bag: what topics it has, and their messages as arrays."""
 
-    def __init__(self, path: str | Path, namespace: str = '/'):
+    def __init__(self, path: str | Path, namespace: str = '/', crank_joint: str = CRANK_JOINT):
         self.path = Path(path)
         self.namespace = '/' + namespace.strip('/') if namespace.strip('/') else ''
+        #: the JointState entry read as the crank (the kinematics node's crank.joint)
+        self.crank_joint = crank_joint
         if not self.path.exists():
             raise BagError(f'{self.path}: no such bag')
         if self.path.is_dir() and not (self.path / 'metadata.yaml').exists():
@@ -212,8 +216,9 @@ class Bag:
         for full, relative in wanted.items():
             msgtype = self.topics[full]
             if msgtype == JOINT_STATE:
-                arrays[relative] = decode_joint_states(payloads[full], CRANK_JOINT,
-                                                       rosbags_fallback)
+                arrays[relative] = decode_joint_states(
+                    payloads[full], self.crank_joint,
+                    functools.partial(rosbags_fallback, joint=self.crank_joint))
             else:
                 arrays[relative] = decode_fixed(msgtype, payloads[full], rosbags_fallback)
         return arrays

@@ -28,8 +28,9 @@ def recording_window(arrays: dict[str, dict[str, np.ndarray]]) -> RecordingWindo
     window = RecordingWindow()
     crank = arrays.get(topics.CRANK)
     if crank is not None:
-        window.crank = Stamped(crank['stamps'],
-                               np.column_stack([crank['position'], crank['velocity']]))
+        # position, velocity, and whether there is one (a position-only encoder has none)
+        window.crank = Stamped(crank['stamps'], np.column_stack(
+            [crank['position'], crank['velocity'], crank['has_velocity']]))
     for tray in TRAYS:
         pose = arrays.get(topics.tray(tray, 'pose'))
         if pose is not None:

@@ -3,15 +3,18 @@
 
 """``rig_sim``: write a bag as the real test rig would, for tests and demos of ``validate``.
 
-The crank runs at a constant frequency. The encoder samples it at ``--rate`` with timing
-jitter, quantising the angle to ``--counts`` per turn, and reports the speed with a little
-noise. Each tray's accelerometer (``rig/<tray>/imu``, sensor_msgs/Imu) reads the model's
+The crank runs at a constant frequency. The encoder samples it at ``--rate`` with timing jitter,
+truncating the angle to ``--counts`` per turn and wrapping it to one turn
+(:mod:`shaker_twin.model.encoder`), mounted as the parameters file's ``crank.joint``,
+``crank.direction`` and ``crank.angle_offset`` say (a rig built differently from the drawing:
+``--params-file TRUE.yaml``), and reports the speed with a little noise, or none with ``--position-
+only``. Each tray's accelerometer (``rig/<tray>/imu``, sensor_msgs/Imu) reads the model's
 acceleration delayed by ``--lag-ms`` and scaled by ``1 + --amplitude-error``, as specific force
-(REP 145: +g0 up at rest), rotated into its sensor frame by ``--mounting`` (roll, pitch, yaw),
-with white noise; its orientation field carries the mounting, or is marked unknown with
-``--unknown-orientation``. ``--with-twin`` also writes the tray outputs the live twin would
-have published for that crank stream: tray poses, twists and accelerations, and the drive
-wrenches (with the parameters file's masses). ``/tf_static`` places the trays and the sensors
+(REP 145: +g0 up at rest), rotated into its sensor frame by ``--mounting`` (roll, pitch, yaw), with
+white noise; its orientation field carries the mounting, or is marked unknown with ``--unknown-
+orientation``. ``--with-twin`` also writes the tray outputs the live twin would have published for
+that crank stream: tray poses, twists and accelerations, and the drive wrenches (with the
+parameters file's masses). ``/tf_static`` places the trays and the sensors
 (:mod:`shaker_twin.model.frames`).
 """
 
@@ -23,13 +26,14 @@ from typing import Sequence
 import numpy as np
 
 from shaker_twin import topics
-from shaker_twin.bags.cdr import crank_state_bytes, FrameEncoder, imu_bytes
+from shaker_twin.bags.cdr import FrameEncoder, imu_bytes, joint_state_bytes
 from shaker_twin.bags.writer import BagWriter
 from shaker_twin.cli.common import run_command
 from shaker_twin.cli.options import (add_params_file, CommandParser, new_path, non_negative,
                                      number, per_tray, positive, warn)
 from shaker_twin.model.accelerometer import IDENTITY, rpy_quaternion, sensed_specific_force
 from shaker_twin.model.crank_stream import CrankStreamSettings
+from shaker_twin.model.encoder import encoder_positions
 from shaker_twin.model.geometry import TRAYS
 from shaker_twin.model.loads import DriveModel
 from shaker_twin.model.speed_law import MAX_FREQUENCY_HZ
@@ -58,6 +62,8 @@ def _parser() -> argparse.ArgumentParser:
                         help='encoder and accelerometer sample rate')
     parser.add_argument('--counts', type=number(2, 2 ** 31, integer=True), default=4096,
                         help='encoder counts per turn')
+    parser.add_argument('--position-only', action='store_true',
+                        help='the encoder reports no velocity (the twin estimates it)')
     parser.add_argument('--jitter-us', type=non_negative(1e6), default=50.0,
                         help='RMS jitter of the sample times')
     parser.add_argument('--noise', type=non_negative(1000.0), default=0.05, metavar='MPS2',
@@ -106,9 +112,9 @@ def _main(argv: Sequence[str] | None) -> int:
     times = nominal + rng.normal(0.0, args.jitter_us * 1e-6, count)
     times = np.maximum.accumulate(np.maximum(times, 0.0)) + np.arange(count) * 1e-9
     stamps = START_NS + np.round(times * 1e9).astype(np.int64)
-    step = 2 * math.pi / args.counts
-    angle = np.round(omega * times / step) * step
-    speed = omega + rng.normal(0.0, 0.001 * omega, count)
+    position = encoder_positions(omega * times, args.counts, settings.direction,
+                                 settings.angle_offset)
+    velocity = settings.direction * (omega + rng.normal(0.0, 0.001 * omega, count))
     amplitude = dict((tray, v[0]) for tray, v in args.amplitude_error)
     lag = dict((tray, v[0] * 1e-3) for tray, v in args.lag_ms)
     mounting = {tray: rpy_quaternion(*v) for tray, v in args.mounting}
@@ -122,10 +128,10 @@ def _main(argv: Sequence[str] | None) -> int:
             START_NS)
         for tray in imu_trays:
             bag.add_topic(f'/{topics.rig_imu(tray)}', 'sensor_msgs/msg/Imu')
-        for index, stamp in enumerate(stamps.tolist()):
+        for stamp, reading, rate in zip(stamps.tolist(), position.tolist(), velocity.tolist()):
             sec, nanosec = divmod(stamp, 1_000_000_000)
-            bag.write(f'/{topics.CRANK}', stamp,
-                      crank_state_bytes(sec, nanosec, angle[index], speed[index]))
+            bag.write(f'/{topics.CRANK}', stamp, joint_state_bytes(
+                sec, nanosec, settings.joint, reading, None if args.position_only else rate))
         for tray in imu_trays:
             quaternion = mounting.get(tray, IDENTITY)
             true_time = times - lag.get(tray, 0.0)
@@ -141,7 +147,8 @@ def _main(argv: Sequence[str] | None) -> int:
                           imu_bytes(sec, nanosec, frame, quaternion, sensed[index],
                                     not args.unknown_orientation))
         if args.with_twin or args.twin_only:
-            _write_twin(bag, drive, settings, stamps, angle, speed)
+            _write_twin(bag, drive, settings, stamps, position, velocity,
+                        np.full(count, not args.position_only))
     print(f'{PROG}: wrote {args.output}: {args.duration:g} s at {args.frequency:g} Hz, '
           f'{count} samples per topic'
           + (', the twin outputs only' if args.twin_only else
@@ -150,10 +157,10 @@ def _main(argv: Sequence[str] | None) -> int:
 
 
 def _write_twin(bag: BagWriter, drive: DriveModel, settings: CrankStreamSettings, stamps,
-                angle, speed) -> None:
+                position, velocity, has_velocity) -> None:
     # what the kinematics node publishes for these crank samples, computed the same way, with
     # the crank-stream settings of the same parameters file
-    crank = crank_samples(stamps, angle, speed, settings)
+    crank = crank_samples(stamps, position, velocity, settings, has_velocity)
     encoders = [FrameEncoder('machine_frame') for _ in TRAYS]
     for tray in TRAYS:
         for kind, msgtype in (('pose', 'PoseStamped'), ('twist', 'TwistStamped'),

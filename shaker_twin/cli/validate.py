@@ -82,10 +82,10 @@ def _main(argv: Sequence[str] | None) -> int:
     args = _parser().parse_args(argv)
     drive = drive_from_params_file(args.params_file)
     mountings = {tray: rpy_quaternion(*values) for tray, values in args.mounting}
-    validation = Validation(drive.linkage, TRAYS,
-                            crank_settings_from_params_file(args.params_file), drive=drive,
-                            mountings=mountings)
-    with Bag(args.bag, args.namespace) as bag:
+    settings = crank_settings_from_params_file(args.params_file)
+    validation = Validation(drive.linkage, TRAYS, settings, drive=drive, mountings=mountings)
+    # the crank as the kinematics node reads it: its crank.joint, direction and offset
+    with Bag(args.bag, args.namespace, settings.joint) as bag:
         if bag.topic(topics.CRANK) is None:
             raise BagError(f'{args.bag}: no {topics.CRANK} topic under namespace '
                            f'{args.namespace!r}; topics: {", ".join(sorted(bag.topics))}')

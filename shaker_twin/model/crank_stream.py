@@ -25,6 +25,21 @@ restarted (a replay looping, a driver restarted under sim time, or one sample st
 future) and the stream starts again from that sample. Even a large error matters little: at the
 paper's 10 Hz the epsilon term is ``epsilon / omega**2`` of the centripetal one, 0.25 % for a 10
 rad/s^2 ramp.
+
+**A real encoder** (the contract's "Rig in the loop"): the sample's angle is ``phi = direction *
+position + angle_offset`` (``crank.direction``, ``crank.angle_offset``), its speed ``direction *
+velocity``. Many encoder drivers publish the position only: then the positions are unwrapped
+(each step taken as the shortest way round, so wrapped angles in [0, 2 pi) or [-pi, pi) are
+fine) and omega and epsilon are the slope and twice the curvature, at the newest sample, of a
+least-squares parabola through the unwrapped angles of the last ``position_window`` seconds
+(``crank_position_window_s``, default 0.05 s, at most 256 samples): exact at a constant
+speed and for a constant acceleration, causal, and, for angles quantised to encoder counts, far
+less noisy than differences of successive angles (README, "Running beside a rig", has the
+measured accuracy). Two rules are the encoder's own, each dropping the sample, counting it and
+restarting the fit from it: a step larger than ``crank_max_frequency_hz`` allows (the encoder
+jumped: re-zeroed, a lost count burst), and a step backwards against ``crank.direction`` by
+more than :data:`BACKWARD_TOLERANCE` (counts dithering at a standstill are not a reversal).
+The first two samples after a (re)start only start the fit (:data:`ESTIMATING`).
 """
 
 from collections import deque
@@ -45,6 +60,14 @@ NON_FINITE = 'non-finite angle or speed'
 NOT_NEWER = 'stamp not newer than the last'
 ANGLE_OUT_OF_RANGE = 'angle beyond 1e12 rad'
 SPEED_OUT_OF_RANGE = 'speed beyond crank_max_frequency_hz'
+ENCODER_JUMP = 'encoder jumped further than crank_max_frequency_hz allows'
+ENCODER_BACKWARDS = 'encoder ran backwards against crank.direction'
+#: Not a fault: a position-only stream needs three samples before it has a speed; the nodes
+#: count these apart from the drops.
+ESTIMATING = 'position only: estimating the speed'
+#: A position-only step backwards (against ``crank.direction``) smaller than this is noise
+#: (a count dithering at a standstill: 6 counts of a 4096-count encoder), not a reversal [rad].
+BACKWARD_TOLERANCE = 0.01
 
 
 #: The stream's settings as parameters (the kinematics node's, read by validate and rig_sim
@@ -60,6 +83,16 @@ CRANK_STREAM_PARAMETERS: tuple[ParameterSpec, ...] = (
                   maximum=1e9),
     ParameterSpec('crank_max_frequency_hz', 100.0, 'Hz', 'a crank sample turning faster than '
                   'this (either way) is dropped as implausible', minimum=1e-3, maximum=1e4),
+    ParameterSpec('crank_position_window_s', 0.05, 's', 'window of the least-squares parabola '
+                  "through a position-only encoder's angles that estimates the speed and the "
+                  'angular acceleration', minimum=1e-3, maximum=1.0),
+    ParameterSpec('crank.joint', 'crank', '', 'the JointState entry that is the crank (other '
+                  'joints of the message are ignored)'),
+    ParameterSpec('crank.direction', 1, '', 'phi = direction x position + angle_offset: 1, or '
+                  '-1 for an encoder counting the other way', minimum=-1, maximum=1,
+                  choices=(1, -1)),
+    ParameterSpec('crank.angle_offset', 0.0, 'rad', "the paper's phi at the encoder's zero",
+                  minimum=-100.0, maximum=100.0),
 )
 _DEFAULTS = {spec.name: spec.default for spec in CRANK_STREAM_PARAMETERS}
 
@@ -77,6 +110,10 @@ class CrankStreamSettings:
     max_gap: float = _DEFAULTS['crank_max_gap_s']
     reset_after: float = _DEFAULTS['crank_reset_after_s']
     max_speed: float = 2.0 * math.pi * _DEFAULTS['crank_max_frequency_hz']
+    position_window: float = _DEFAULTS['crank_position_window_s']
+    joint: str = _DEFAULTS['crank.joint']
+    direction: int = _DEFAULTS['crank.direction']
+    angle_offset: float = _DEFAULTS['crank.angle_offset']
 
     @classmethod
     def from_parameters(cls, parameters: Mapping[str, Any]) -> 'CrankStreamSettings':
@@ -87,12 +124,18 @@ class CrankStreamSettings:
         values = values_from(CRANK_STREAM_PARAMETERS, parameters)
         return cls(values['crank_acceleration_window_s'], values['crank_max_gap_s'],
                    values['crank_reset_after_s'],
-                   2.0 * math.pi * values['crank_max_frequency_hz'])
+                   2.0 * math.pi * values['crank_max_frequency_hz'],
+                   values['crank_position_window_s'], values['crank.joint'],
+                   int(values['crank.direction']), values['crank.angle_offset'])
 
 
 @dataclass(frozen=True)
 class CrankSample:
-    """One accepted crank sample: stamp [s], phi [rad], omega [rad/s], epsilon [rad/s^2]."""
+    """One accepted crank sample: stamp, phi [rad], omega [rad/s], epsilon [rad/s^2].
+
+    phi and omega are the paper's (the encoder's direction and offset applied; omega estimated
+    where the message had no velocity).
+    """
 
     stamp: float
     angle: float
@@ -105,7 +148,8 @@ class CrankStream:
 
     def __init__(self, window: float = 0.02, max_gap: float = 0.1, max_samples: int = 64,
                  reset_after: float = 1.0, max_speed: float = DEFAULT_MAX_SPEED,
-                 nanoseconds: bool = False):
+                 nanoseconds: bool = False, direction: int = 1, angle_offset: float = 0.0,
+                 position_window: float = 0.05, max_position_samples: int = 256):
         if not (window > 0.0 and max_gap > 0.0 and reset_after > 0.0 and max_samples >= 2
                 and max_speed > 0.0):
             raise ValueError('window, max_gap, reset_after and max_speed must be positive and '
@@ -117,36 +161,54 @@ class CrankStream:
         self._seconds_per_unit = 1e-9 if nanoseconds else 1.0
         self._resolution = 0 if nanoseconds else _STAMP_RESOLUTION
         self.window = window * self._per_second
+        self.position_window = position_window * self._per_second
         self.max_speed = max_speed
         self.max_gap = max_gap * self._per_second
         self.reset_after = reset_after * self._per_second
+        if direction not in (1, -1):
+            raise ValueError(f'crank.direction must be 1 or -1, got {direction}')
+        self.direction, self.angle_offset = direction, angle_offset
         #: How many times the clock was seen to restart.
         self.resets = 0
+        # (stamp, speed) with velocities; (stamp, unwrapped phi) for positions only
         self._history: deque[tuple[float, float]] = deque(maxlen=max_samples)
+        self._angles: deque[tuple[float, float]] = deque(maxlen=max_position_samples)
         self.last_stamp: float | None = None
+        #: position-only: the last position and its unwrapped phi; None with velocities
+        self._last_position: float | None = None
+        self._unwrapped = 0.0
 
     @classmethod
     def from_settings(cls, settings: CrankStreamSettings) -> 'CrankStream':
         """Return a stream of samples stamped in integer nanoseconds, read as ``settings`` say."""
         return cls(settings.window, settings.max_gap, reset_after=settings.reset_after,
-                   max_speed=settings.max_speed, nanoseconds=True)
+                   max_speed=settings.max_speed, nanoseconds=True,
+                   direction=settings.direction, angle_offset=settings.angle_offset,
+                   position_window=settings.position_window)
 
     def reset(self) -> None:
         """Forget the history (the next sample starts a fresh fit, and any stamp is newer)."""
         self._history.clear()
+        self._angles.clear()
         self.last_stamp = None
+        self._last_position = None
 
-    def accept(self, stamp: float, angle: float, speed: float) -> CrankSample | str:
-        """Return the sample with its epsilon, or the reason it is dropped (a module constant).
+    def accept(self, stamp: float, position: float,
+               velocity: float | None) -> CrankSample | str:
+        """Return the sample with its phi, omega and epsilon, or why it is dropped.
 
-        ``stamp`` is in seconds, or in integer nanoseconds for a stream made with
-        ``nanoseconds``. A dropped sample leaves the stream as it was.
+        ``position`` and ``velocity`` are the encoder's (``velocity`` None: the message had
+        none, and omega is estimated). ``stamp`` is in seconds, or in integer nanoseconds for a
+        stream made with ``nanoseconds``. The reason is a module constant; a dropped sample
+        leaves the stream as it was, except an encoder jump or reversal, which restarts the
+        fit from it.
         """
-        if not (math.isfinite(stamp) and math.isfinite(angle) and math.isfinite(speed)):
+        if not (math.isfinite(stamp) and math.isfinite(position)
+                and (velocity is None or math.isfinite(velocity))):
             return NON_FINITE
-        if abs(angle) > MAX_ANGLE:
+        if abs(position) > MAX_ANGLE:
             return ANGLE_OUT_OF_RANGE
-        if abs(speed) > self.max_speed:
+        if velocity is not None and abs(velocity) > self.max_speed:
             return SPEED_OUT_OF_RANGE
         if self.last_stamp is not None and stamp <= self.last_stamp:
             if self.last_stamp - stamp <= self.reset_after:
@@ -155,15 +217,84 @@ class CrankStream:
             self.resets += 1
         history = self._history
         if self.last_stamp is not None and stamp - self.last_stamp > self.max_gap:
-            history.clear()
+            self.reset()
+        # a switch between velocities and positions only starts the fit afresh
+        if (velocity is None) != (self._last_position is not None) and (history or self._angles):
+            self.reset()
+        angle = self.direction * position + self.angle_offset
+        if velocity is None:
+            return self._accept_position(stamp, position, angle)
         self.last_stamp = stamp
+        speed = self.direction * velocity
         history.append((stamp, speed))
+        self._trim(history, stamp, self.window)
+        return CrankSample(stamp, angle, speed, self._slope())
+
+    def _trim(self, history: deque, stamp: float, window: float) -> None:
         # a sample exactly one window back stays in, whatever the rounding of the caller's
         # float seconds: stamps have nanosecond resolution, round-off is far below it
-        oldest = stamp - self.window - self._resolution
+        oldest = stamp - window - self._resolution
         while history[0][0] < oldest:
             history.popleft()
-        return CrankSample(stamp, angle, speed, self._slope())
+
+    def _accept_position(self, stamp: float, position: float,
+                         angle: float) -> CrankSample | str:
+        history = self._angles
+        last_stamp, last_position = self.last_stamp, self._last_position
+        self.last_stamp, self._last_position = stamp, position
+        if last_position is None or last_stamp is None or not history:
+            self._unwrapped = angle
+            history.clear()
+            history.append((stamp, angle))
+            return ESTIMATING
+        # the shortest way round: wrapped angles, in either convention, unwrap
+        step = math.remainder(position - last_position, 2.0 * math.pi) * self.direction
+        elapsed = (stamp - last_stamp) * self._seconds_per_unit
+        if abs(step) > self.max_speed * elapsed:
+            self._restart_from(stamp, angle)
+            return ENCODER_JUMP
+        if step < -BACKWARD_TOLERANCE:
+            self._restart_from(stamp, angle)
+            return ENCODER_BACKWARDS
+        self._unwrapped += step
+        history.append((stamp, self._unwrapped))
+        self._trim(history, stamp, self.position_window)
+        if len(history) < 3:
+            return ESTIMATING
+        speed, acceleration = self._parabola()
+        return CrankSample(stamp, angle, speed, acceleration)
+
+    def _restart_from(self, stamp: float, angle: float) -> None:
+        self._angles.clear()
+        self._unwrapped = angle
+        self._angles.append((stamp, angle))
+
+    def _parabola(self) -> tuple[float, float]:
+        """Return (slope, twice the curvature) at the newest sample of a parabola fit to phi."""
+        newest_time, newest_angle = self._angles[-1]
+        # times relative to the newest sample and scaled by the window, angles relative to
+        # the newest: small numbers, a well-conditioned 3x3 system
+        scale = self.position_window * self._seconds_per_unit
+        per_unit = self._seconds_per_unit / scale
+        s0 = s1 = s2 = s3 = s4 = y0 = y1 = y2 = 0.0
+        for time, angle in self._angles:
+            u, y = (time - newest_time) * per_unit, angle - newest_angle
+            uu = u * u
+            s0 += 1.0
+            s1 += u
+            s2 += uu
+            s3 += uu * u
+            s4 += uu * uu
+            y0 += y
+            y1 += y * u
+            y2 += y * uu
+        # normal equations of y = a + b u + c u^2, by Cramer's rule
+        det = s0 * (s2 * s4 - s3 * s3) - s1 * (s1 * s4 - s3 * s2) + s2 * (s1 * s3 - s2 * s2)
+        if not det > 0.0:
+            return 0.0, 0.0
+        b = (s0 * (y1 * s4 - s3 * y2) - y0 * (s1 * s4 - s3 * s2) + s2 * (s1 * y2 - y1 * s2)) / det
+        c = (s0 * (s2 * y2 - y1 * s3) - s1 * (s1 * y2 - y1 * s2) + y0 * (s1 * s3 - s2 * s2)) / det
+        return b / scale, 2.0 * c / (scale * scale)
 
     def _slope(self) -> float:
         count = len(self._history)

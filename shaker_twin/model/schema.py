@@ -26,6 +26,8 @@ class ParameterSpec:
     minimum: float | None = None
     maximum: float | None = None
     read_only: bool = True
+    #: The only values allowed, where they are few (``crank.direction``: 1 or -1).
+    choices: tuple | None = None
 
     def accept(self, value: Any) -> Any:
         """Return ``value`` as this parameter takes it, or raise ValueError saying why not.
@@ -51,6 +53,9 @@ class ParameterSpec:
                 f'got {value!r}'
         if math.isnan(value):
             return f'{self.name} must be a number, got NaN'
+        if self.choices is not None and value not in self.choices:
+            return f'{self.name} must be {" or ".join(f"{c:g}" for c in self.choices)}, ' \
+                f'got {value:g}'
         if self.minimum is not None and value < self.minimum:
             return f'{self.name} = {value:g} is below the minimum of {self.minimum:g} {self.unit}'
         if self.maximum is not None and value > self.maximum:

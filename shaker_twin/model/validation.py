@@ -26,7 +26,7 @@ from typing import NamedTuple
 import numpy as np
 
 from shaker_twin.model.accelerometer import machine_acceleration, orientation_unknown
-from shaker_twin.model.crank_stream import CrankStream, CrankStreamSettings
+from shaker_twin.model.crank_stream import CrankStream, CrankStreamSettings, ESTIMATING
 from shaker_twin.model.figures import STANDARD_GRAVITY
 from shaker_twin.model.harmonic import HarmonicFit
 from shaker_twin.model.kinematics import Linkage
@@ -100,24 +100,36 @@ class CrankReplay:
     def __init__(self, settings: CrankStreamSettings = CrankStreamSettings()):
         self._stream = CrankStream.from_settings(settings)
 
-    def accept(self, stamps: np.ndarray, angle: np.ndarray, speed: np.ndarray) -> CrankSamples:
-        """Return the block's accepted samples with their epsilon; ``dropped`` counts the rest."""
-        kept, epsilon = [], []
-        for index, (stamp, phi, omega) in enumerate(zip(stamps.tolist(), angle.tolist(),
-                                                        speed.tolist())):
-            sample = self._stream.accept(stamp, phi, omega)
-            if not isinstance(sample, str):
+    def accept(self, stamps: np.ndarray, position: np.ndarray, velocity: np.ndarray,
+               has_velocity: np.ndarray | None = None) -> CrankSamples:
+        """Return the accepted samples with phi, omega, epsilon; ``dropped`` counts the rest.
+
+        ``position`` and ``velocity`` are the encoder's; ``has_velocity`` (default: all) says
+        which samples have a velocity (the others are a position-only encoder's). The samples
+        that only start a position-only speed estimate are not counted as dropped.
+        """
+        kept, values = [], []
+        present = [True] * len(stamps) if has_velocity is None else has_velocity.tolist()
+        estimating = 0
+        for index, (stamp, phi, omega, has) in enumerate(zip(
+                stamps.tolist(), position.tolist(), velocity.tolist(), present)):
+            sample = self._stream.accept(stamp, phi, omega if has else None)
+            if sample == ESTIMATING:
+                estimating += 1
+            elif not isinstance(sample, str):
                 kept.append(index)
-                epsilon.append(sample.acceleration)
+                values.append((sample.angle, sample.speed, sample.acceleration))
         at = np.asarray(kept, dtype=np.int64)
-        return CrankSamples(stamps[at], angle[at], speed[at],
-                            np.asarray(epsilon, dtype=np.float64), len(stamps) - len(at))
+        columns = np.asarray(values, dtype=np.float64).reshape(-1, 3)
+        return CrankSamples(stamps[at], columns[:, 0], columns[:, 1], columns[:, 2],
+                            len(stamps) - len(at) - estimating)
 
 
-def crank_samples(stamps: np.ndarray, angle: np.ndarray, speed: np.ndarray,
-                  settings: CrankStreamSettings = CrankStreamSettings()) -> CrankSamples:
-    """Return the samples the kinematics node would accept, with its epsilon estimate."""
-    return CrankReplay(settings).accept(stamps, angle, speed)
+def crank_samples(stamps: np.ndarray, position: np.ndarray, velocity: np.ndarray,
+                  settings: CrankStreamSettings = CrankStreamSettings(),
+                  has_velocity: np.ndarray | None = None) -> CrankSamples:
+    """Return the samples the kinematics node would accept, with its phi, omega and epsilon."""
+    return CrankReplay(settings).accept(stamps, position, velocity, has_velocity)
 
 
 def match_stamps(reference: np.ndarray, stamps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -211,7 +223,9 @@ class CrankWindow:
         """Accept a window's crank states and compute the model at the accepted ones."""
         if crank is None:
             return
-        block = self._replay.accept(crank.stamps, crank.values[:, 0], crank.values[:, 1])
+        block = self._replay.accept(crank.stamps, crank.values[:, 0], crank.values[:, 1],
+                                    crank.values[:, 2] > 0.5 if crank.values.shape[1] > 2
+                                    else None)
         self.dropped += block.dropped
         if not len(block.stamps):
             return

@@ -35,7 +35,7 @@ from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
 from shaker_twin import topics
-from shaker_twin.model.crank_stream import CrankStream, CrankStreamSettings
+from shaker_twin.model.crank_stream import CrankStream, CrankStreamSettings, ESTIMATING
 from shaker_twin.model.frames import twin_frames
 from shaker_twin.model.geometry import Geometry, TRAY_HINGES, TRAYS
 from shaker_twin.model.kinematics import Linkage
@@ -68,7 +68,12 @@ class KinematicsNode(Node):
         self._values = values
         self._linkage = Linkage(Geometry.from_parameters(geometry_values))
         self._drive = DriveModel(self._linkage, MassModel.from_parameters(self._values))
-        self._stream = CrankStream.from_settings(CrankStreamSettings.from_parameters(values))
+        settings = CrankStreamSettings.from_parameters(values)
+        self._stream = CrankStream.from_settings(settings)
+        #: the JointState entry that is the crank (crank.joint)
+        self._joint = settings.joint
+        #: position-only samples that only (re)started the speed estimate: not drops
+        self.estimating = 0
         frame_id = self._values['frame_id']
         self._deck_angles = {tray: self._values[f'trays.{tray}.deck_angle'] for tray in TRAYS}
         self._encoders = [FrameEncoder(frame_id, self._deck_angles[tray]) for tray in TRAYS]
@@ -139,21 +144,26 @@ class KinematicsNode(Node):
 
     def _process(self, payload: bytes) -> None:
         self.received += 1
-        state = crank_sample(payload)
+        state = crank_sample(payload, self._joint)
         if isinstance(state, str):
             self._drop(state)
             return
-        sec, nanosec, angle, speed = state
+        sec, nanosec, position, velocity = state
         resets = self._stream.resets
         # integer nanoseconds: exact differences, the same epsilon as validate's to the bit
-        sample = self._stream.accept(sec * 1_000_000_000 + nanosec, angle, speed)
+        sample = self._stream.accept(sec * 1_000_000_000 + nanosec, position, velocity)
+        if sample == ESTIMATING:
+            self.estimating += 1
+            return
         if isinstance(sample, str):
             self._drop(sample)
             return
         if self._stream.resets != resets:
             self.get_logger().warning('crank stamps jumped back: the clock restarted, '
                                       'starting the stream again')
-        acceleration = sample.acceleration
+        # the paper's phi and omega: the encoder's direction and offset applied, omega
+        # estimated for a position-only encoder
+        angle, speed, acceleration = sample.angle, sample.speed, sample.acceleration
         coefficients = self._linkage.sample_coefficients(angle)
         values = self._linkage.motion_from_coefficients(coefficients, speed, acceleration)
         torque, _, force_x, force_z, moment = self._drive.loads_from_coefficients(
@@ -199,6 +209,7 @@ class KinematicsNode(Node):
             level, message = OK, f'{new_samples} samples in the last second'
         values = {'received': self.received, 'published': self.published,
                   'dropped': sum(self.dropped.values()), 'clock_restarts': self._stream.resets,
+                  'speed_estimate_starts': self.estimating,
                   # matched on this node's side: the crank's publishers, and the fewest
                   # subscribers any output has (bringup --record starts the crank on these)
                   'crank_publishers': self._crank_subscription.get_publisher_count(),

@@ -29,9 +29,8 @@ __all__ = ['crank_message', 'crank_sample', 'crank_state', 'crank_state_bytes', 
            'linkage_markers', 'LinkageMarkers', 'message_class', 'seconds_to_stamp',
            'stamp_to_seconds']
 #: Why a crank message could not give a sample (besides the stream's own reasons).
-NO_CRANK_JOINT = 'no "crank" joint'
+NO_CRANK_JOINT = 'no crank.joint entry'
 NO_POSITION = 'no position for the crank'
-NO_VELOCITY = 'no velocity for the crank'
 UNREADABLE = 'not a readable JointState'
 
 
@@ -80,36 +79,41 @@ def seconds_to_stamp(seconds: float) -> Time:
     return Time(sec=int(whole), nanosec=nanoseconds)
 
 
-def crank_state(message: JointState) -> tuple[float, float] | str:
-    """Return (angle, speed) of the ``crank`` joint, or why the message has none."""
+def crank_state(message: JointState,
+                joint: str = CRANK_JOINT) -> tuple[float, float | None] | str:
+    """Return (position, velocity) of ``joint``, or why the message has none.
+
+    velocity is None where the message has none for the joint (a position-only encoder).
+    """
     try:
-        index = list(message.name).index(CRANK_JOINT)
+        index = list(message.name).index(joint)
     except ValueError:
         return NO_CRANK_JOINT
     if index >= len(message.position):
         return NO_POSITION
-    if index >= len(message.velocity):
-        return NO_VELOCITY
-    angle, speed = message.position[index], message.velocity[index]
-    if not (math.isfinite(angle) and math.isfinite(speed)):
+    angle = message.position[index]
+    speed = message.velocity[index] if index < len(message.velocity) else None
+    if not (math.isfinite(angle) and (speed is None or math.isfinite(speed))):
         return NON_FINITE
     return angle, speed
 
 
-def crank_sample(payload: bytes) -> tuple[int, int, float, float] | str:
-    """Return (sec, nanosec, angle, speed) of a serialized crank state, or why not.
+def crank_sample(payload: bytes,
+                 joint: str = CRANK_JOINT) -> tuple[int, int, float, float | None] | str:
+    """Return (sec, nanosec, position, velocity or None) of ``joint`` in a JointState, or why not.
 
     The fixed-layout decoder reads it; a payload it does not read (another encapsulation, or
-    damaged) goes to rclpy's own decoder, which has the last word.
+    damaged) goes to rclpy's own decoder, which has the last word. Other joints of the message
+    are ignored; a joint without a velocity is a position-only encoder's.
     """
     try:
-        stamp_ns, found, angle, speed = joint_state_sample(payload, CRANK_JOINT)
+        stamp_ns, found, angle, speed = joint_state_sample(payload, joint)
     except BagError:
         try:
             message = deserialize_message(payload, JointState)
         except Exception:  # noqa: B902 - rclpy raises several types for bad bytes
             return UNREADABLE
-        state = crank_state(message)
+        state = crank_state(message, joint)
         if isinstance(state, str):
             return state
         return (message.header.stamp.sec, message.header.stamp.nanosec, *state)
@@ -117,9 +121,7 @@ def crank_sample(payload: bytes) -> tuple[int, int, float, float] | str:
         return NO_CRANK_JOINT
     if angle is None:
         return NO_POSITION
-    if speed is None:
-        return NO_VELOCITY
-    if not (math.isfinite(angle) and math.isfinite(speed)):
+    if not (math.isfinite(angle) and (speed is None or math.isfinite(speed))):
         return NON_FINITE
     sec, nanosec = divmod(stamp_ns, 1_000_000_000)
     return sec, nanosec, angle, speed
