@@ -131,9 +131,11 @@ def test_the_fuzzed_kinematics_node_counted_every_sample(processes, probe):
     received, published, dropped = counts()
     accel.raw.clear()
     bad = [(['crank'], [math.nan], [1.0]), (['crank'], [0.0], [math.inf]), (['x'], [0.0], [1.0]),
-           (['crank'], [], [1.0]), (['crank'], [0.0], []), (['crank'], [0.0], [1e300]),
-           (['crank'], [1e300], [1.0])]
+           (['crank'], [], [1.0]), (['crank'], [0.0], [1e300]), (['crank'], [1e300], [1.0])]
     stamp = 10.0
+    # no velocity: a position-only encoder's reading, which starts a speed estimate (not a
+    # drop); the velocity after it starts the velocity fit afresh
+    publisher.publish(_joint_state(stamp - 1e-3, ['crank'], [0.0], []))
     for names, positions, velocities in bad:
         publisher.publish(_joint_state(stamp, names, positions, velocities))
     publisher.publish(_joint_state(stamp, ['crank'], [0.0], [62.8]))      # good
@@ -141,8 +143,9 @@ def test_the_fuzzed_kinematics_node_counted_every_sample(processes, probe):
     publisher.publish(_joint_state(stamp + 1e-3, ['crank'], [0.1], [62.8]))  # good
     assert probe.spin_until(lambda: counts()[0] == received + 10, 5.0), \
         (counts(), received, processes.output('kinematics'))
-    assert counts() == (received + 10, published + 2, dropped + 8)
+    assert counts() == (received + 10, published + 2, dropped + 7)
     values = _status_values(diagnostics, 'kinematics: crank input')
+    assert values['speed_estimate_starts'] == '1'
     assert values['dropped: non-finite angle or speed'] == '2'
     assert values['dropped: speed beyond crank_max_frequency_hz'] == '1'
     assert values['dropped: angle beyond 1e12 rad'] == '1'
