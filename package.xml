@@ -21,6 +21,8 @@
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <!-- calibrate: scipy.optimize.least_squares fits the model to a rig's recording -->
+  <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <!-- rosbags is on PyPI only: rosdep installs it with pip (key python3-rosbags-pip). -->

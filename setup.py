@@ -22,6 +22,7 @@ CONSOLE_SCRIPTS = [
     'rig_sim = shaker_twin.cli.rig_sim:main',
     'figures = shaker_twin.cli.figures:main',
     'sweep = shaker_twin.cli.sweep:main',
+    'calibrate = shaker_twin.cli.calibrate:main',
 ]
 
 setup(
@@ -40,7 +41,9 @@ setup(
     python_requires='>=3.10',
     # What pip must bring besides ROS; in a ROS workspace rosdep provides these (package.xml)
     # and colcon does not check them.
-    install_requires=['setuptools', 'numpy', 'PyYAML', 'rosbags', 'mcap'],
+    # scipy: calibrate's least-squares fit (scipy.optimize.least_squares; README, "Calibrating
+    # the twin to your rig", says why it and not a hand-written Gauss-Newton)
+    install_requires=['setuptools', 'numpy', 'scipy', 'PyYAML', 'rosbags', 'mcap'],
     extras_require={
         # The ROS 2 Jazzy Python stack from PyPI wheels, for a machine without a ROS install.
         'ros': ['ros-jazzy-rclpy[fastrtps]', 'ros-jazzy-common-interfaces'],

@@ -17,6 +17,7 @@ rosdep:
   python3-pytest: '[python3-pytest]'
   python3-pytest-xdist: '[python3-pytest-xdist]'
   python3-rosbags-pip: 'pip: packages: [rosbags]'
+  python3-scipy: '[python3-scipy]'
   python3-yaml: '[python3-yaml]'
 jazzy:
   ament_index_python: ament_index

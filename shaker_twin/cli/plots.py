@@ -6,7 +6,9 @@
 ``validate``, in the manner of the paper's Figs. 3 and 4: ``motion.png``, displacement about
 the mean, velocity and acceleration of the three hinges over the last half second of the
 recording; ``trajectories.png``, each hinge's path in the x-z plane; ``measured_<tray>.png``,
-the model's and the accelerometer's acceleration, overlaid. ``sweep``: g-levels, throw number,
+the model's and the accelerometer's acceleration, overlaid. ``calibrate``:
+``calibration_<tray>.png``, the residuals (measured - model) against the crank angle, before and
+after the fit. ``sweep``: g-levels, throw number,
 conveying speed and drive loads against crank frequency, with the monitor's bands. Drawn with
 matplotlib (the ``plots`` extra).
 """
@@ -178,3 +180,34 @@ def write_sweep_plot(path: str | Path, sweep, tray_bands: dict) -> Path:
     figure.savefig(path, dpi=100)
     pyplot.close(figure)
     return path
+
+
+def write_calibration_plots(folder: str | Path, residuals: dict) -> list[Path]:
+    """Write ``calibration_<tray>.png`` into ``folder``; return their paths.
+
+    ``residuals`` maps a tray to (crank angle [rad], residual before (N, 2), after (N, 2)),
+    x and z in machine_frame [m/s^2].
+    """
+    pyplot = _pyplot('--plots')
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    for tray, (angle, before, after) in residuals.items():
+        figure, axes = pyplot.subplots(2, 1, figsize=(9, 6), sharex=True)
+        degrees = np.degrees(angle)
+        for row, axis_name in enumerate('xz'):
+            axes[row].plot(degrees, before[:, row], '.', markersize=2, alpha=0.5,
+                           label=f'nominal (rms {np.sqrt(np.mean(before[:, row] ** 2)):.3f})')
+            axes[row].plot(degrees, after[:, row], '.', markersize=2, alpha=0.5,
+                           label=f'fitted (rms {np.sqrt(np.mean(after[:, row] ** 2)):.3f})')
+            axes[row].set_ylabel(f'{axis_name}: measured - model [m/s²]')
+            axes[row].legend(loc='upper right')
+            axes[row].grid(True, alpha=0.3)
+        axes[1].set_xlabel('crank angle φ [deg]')
+        figure.suptitle(f'calibrate: {tray} tray ({TRAY_HINGES[tray]}), residuals before and '
+                        'after the fit')
+        path = folder / f'calibration_{tray}.png'
+        figure.savefig(path, dpi=100)
+        pyplot.close(figure)
+        written.append(path)
+    return written
