@@ -10,16 +10,16 @@ stamps on receipt does. The kinematics node's stream (``crank_position_window_s`
 estimates omega and epsilon; the upper tray's acceleration from them is compared with the exact
 one at the true angle. Also: the lag on the crank driver's 2 s ramp to 10 Hz, exact readings.
 
-    .venv/bin/python -m benchmarks.encoder_accuracy [--seconds 3]
+    python -m benchmarks.encoder_accuracy [--seconds 3] [--update BENCHMARKS.md]
 
-Prints a markdown table (README, "Running beside a rig", and BENCHMARKS.md quote it).
+Prints a markdown table (README, "Running beside a rig", quotes it).
 """
 
-import argparse
 import math
 
 import numpy as np
 
+from benchmarks.report import benchmark_parser, publish
 from shaker_twin.model.crank_stream import CrankStream, CrankStreamSettings
 from shaker_twin.model.encoder import encoder_positions
 from shaker_twin.model.geometry import Geometry
@@ -81,30 +81,38 @@ def linkage_index(tray: str) -> int:
     return 6 * ('lower', 'intermediate', 'upper').index(tray) + 4
 
 
-def main() -> None:
-    """Print the table."""
-    parser = argparse.ArgumentParser(description=__doc__.split('\n')[2])
-    parser.add_argument('--seconds', type=float, default=3.0)
-    args = parser.parse_args()
+def run(seconds: float) -> list[str]:
+    """Return the section's lines: the table, and the lag on the ramp."""
     linkage = Linkage(Geometry.paper())
     peak = float(np.max(np.linalg.norm(linkage.solve(
         np.linspace(0, 2 * math.pi, 3600), 2 * math.pi * FREQUENCY_HZ).tray('upper')
         .acceleration, axis=1)))
-    print(f'upper tray at {FREQUENCY_HZ:g} Hz, peak |a| {peak:.2f} m/s^2; error |a - a_exact| '
-          f'max / RMS in m/s^2 (max in % of the peak), over {args.seconds:g} s\n')
+    lines = [f'Upper tray at {FREQUENCY_HZ:g} Hz, peak |a| {peak:.2f} m/s^2; error |a - a_exact| '
+             f'max / RMS in m/s^2 (max in % of the peak), over {seconds:g} s.', '']
     jitters = (0.0, 20e-6, 50e-6)
-    print('| counts per turn | rate | ' + ' | '.join(
+    lines.append('| counts per turn | rate | ' + ' | '.join(
         f'stamp jitter {j * 1e6:g} us' for j in jitters) + ' |')
-    print('| --- | --- |' + ' --- |' * len(jitters))
+    lines.append('| --- | --- |' + ' --- |' * len(jitters))
     for counts in (1024, 4096, 65536):
         for rate in (500.0, 1000.0, 2000.0):
             cells = []
             for jitter in jitters:
-                worst, rms = tray_error(linkage, counts, rate, jitter, args.seconds)
+                worst, rms = tray_error(linkage, counts, rate, jitter, seconds)
                 cells.append(f'{worst:.3f} / {rms:.3f} ({100 * worst / peak:.2f} %)')
-            print(f'| {counts} | {rate:g} Hz | ' + ' | '.join(cells) + ' |')
-    print(f'\nlag on the 2 s ramp to 10 Hz (exact readings at 1 kHz): worst '
-          f'{ramp_error(linkage):.3f} m/s^2')
+            lines.append(f'| {counts} | {rate:g} Hz | ' + ' | '.join(cells) + ' |')
+    lines += ['', f'Lag on the 2 s ramp to 10 Hz (exact readings at 1 kHz): worst '
+              f'{ramp_error(linkage):.3f} m/s^2.']
+    return lines
+
+
+def main() -> None:
+    """Print the table (with --update, into BENCHMARKS.md)."""
+    parser = benchmark_parser(__doc__)
+    parser.add_argument('--seconds', type=float, default=3.0)
+    args = parser.parse_args()
+    publish('encoder', 'Accuracy of a position-only encoder: ' + __doc__.split('\n\n')[1]
+            .replace('\n', ' '), run(args.seconds),
+            'python -m benchmarks.encoder_accuracy --update BENCHMARKS.md', args.update)
 
 
 if __name__ == '__main__':

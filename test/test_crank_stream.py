@@ -188,7 +188,7 @@ def test_direction_must_be_one_or_minus_one():
 
 def test_quantised_jittered_encoder_within_the_readmes_tolerance():
     # README, "Running beside a rig": 4096 counts read at 1 kHz with 20 us of stamp jitter
-    # give the upper tray's acceleration within 0.2 m/s^2 (measured: 0.16)
+    # give the upper tray's acceleration within 0.2 m/s^2 (0.13 to 0.20 over ten seeds)
     from benchmarks.encoder_accuracy import tray_error
     for seed in range(3):
         worst, rms = tray_error(Linkage(Geometry.paper()), 4096, 1000.0, 20e-6, 2.0, seed)

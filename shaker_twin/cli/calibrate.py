@@ -106,7 +106,7 @@ def _check_usable(args, feed: CalibrationFeed, fitted: list[str], mountings: dic
     if feed.crank_count < 2:
         raise BagError(f'{args.bag}: {topics.CRANK} has {feed.crank_count} usable samples')
     used = {tray: gram for tray, gram in feed.grams.items() if gram.samples}
-    if not used:
+    if not used or max(gram.cycles for gram in used.values()) < 1.0:
         raise BagError(f'{args.bag}: the crank never reached a steady speed while the '
                        'accelerometers recorded (calibrate fits steady running: |epsilon| '
                        'under 1 % of omega^2, above 0.5 Hz)')
