@@ -23,6 +23,7 @@ CONSOLE_SCRIPTS = [
     'figures = shaker_twin.cli.figures:main',
     'sweep = shaker_twin.cli.sweep:main',
     'calibrate = shaker_twin.cli.calibrate:main',
+    'rig = shaker_twin.nodes.rig:main',
 ]
 
 setup(

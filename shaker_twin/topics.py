@@ -31,6 +31,11 @@ def rig_imu(name: str) -> str:
     return f'rig/{name}/imu'
 
 
+def rig_accel(name: str) -> str:
+    """Return the topic of the monitor's reading of that accelerometer (machine_frame)."""
+    return f'rig/{name}/accel'
+
+
 #: The twin's high-rate outputs, as kinematics publishes them for every crank sample.
 OUTPUTS = tuple(tray(name, kind) for name in TRAYS for kind in TRAY_KINDS) + DRIVE
 #: The accelerations the monitor judges, per tray.
@@ -51,6 +56,11 @@ def status_prefix(fully_qualified_name: str) -> str:
 def tray_status(node: str, name: str) -> str:
     """Return the name of a monitor's status of tray ``name`` (``monitor: upper tray``)."""
     return f'{node}: {name} tray'
+
+
+def rig_status(node: str, name: str) -> str:
+    """Return the name of a monitor's status of a rig's tray ``name`` (``monitor: upper rig``)."""
+    return f'{node}: {name} rig'
 
 
 def drive_status(node: str) -> str:

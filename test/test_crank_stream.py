@@ -12,9 +12,9 @@ from shaker_twin.model.crank_stream import (ANGLE_OUT_OF_RANGE, CRANK_STREAM_PAR
                                             CrankStream, ENCODER_BACKWARDS, ENCODER_JUMP,
                                             ESTIMATING, NON_FINITE, NOT_NEWER,
                                             SPEED_OUT_OF_RANGE)
-from shaker_twin.model.encoder import encoder_positions
 from shaker_twin.model.geometry import Geometry
 from shaker_twin.model.kinematics import Linkage
+from shaker_twin.model.rig import encoder_positions
 from shaker_twin.model.speed_law import DriveProfile
 
 

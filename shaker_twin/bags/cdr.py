@@ -92,9 +92,9 @@ class FrameEncoder:
         return self._vector.pack(_CDR_LE, sec, nanosec, self._prefix, vx, 0.0, vz, 0.0, 0.0,
                                  0.0)
 
-    def accel(self, sec: int, nanosec: int, ax: float, az: float) -> bytes:
-        """Return a serialized AccelStamped with linear acceleration (ax, 0, az)."""
-        return self._vector.pack(_CDR_LE, sec, nanosec, self._prefix, ax, 0.0, az, 0.0, 0.0,
+    def accel(self, sec: int, nanosec: int, ax: float, az: float, ay: float = 0.0) -> bytes:
+        """Return a serialized AccelStamped with linear acceleration (ax, ay, az)."""
+        return self._vector.pack(_CDR_LE, sec, nanosec, self._prefix, ax, ay, az, 0.0, 0.0,
                                  0.0)
 
     def wrench(self, sec: int, nanosec: int, fx: float, fz: float, moment: float) -> bytes:
@@ -195,6 +195,19 @@ def _doubles_offset(frame_length: int) -> int:
 
 
 _LAYOUT_STRUCTS: dict[tuple[str, int], struct.Struct] = {}
+
+
+def frame_id_of(payload: bytes) -> str:
+    """Return the header's frame_id of a little-endian plain-CDR stamped message.
+
+    Raises :class:`BagError` when the payload is too short for the string it announces.
+    """
+    if len(payload) < 16:
+        raise BagError(f'a payload of {len(payload)} bytes has no header')
+    length = _U32.unpack_from(payload, 12)[0]
+    if length < 1 or 16 + length > len(payload):
+        raise BagError('a header frame_id longer than the payload')
+    return payload[16:16 + length - 1].decode('utf-8', errors='replace')
 
 
 def fixed_sample(msgtype: str, payload: bytes) -> tuple[int, tuple[float, ...]]:

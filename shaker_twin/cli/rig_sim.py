@@ -5,7 +5,7 @@
 
 The crank runs at a constant frequency. The encoder samples it at ``--rate`` with timing jitter,
 truncating the angle to ``--counts`` per turn and wrapping it to one turn
-(:mod:`shaker_twin.model.encoder`), mounted as the parameters file's ``crank.joint``,
+(:mod:`shaker_twin.model.rig`), mounted as the parameters file's ``crank.joint``,
 ``crank.direction`` and ``crank.angle_offset`` say (a rig built differently from the drawing:
 ``--params-file TRUE.yaml``), and reports the speed with a little noise, or none with ``--position-
 only``. Each tray's accelerometer (``rig/<tray>/imu``, sensor_msgs/Imu) reads the model's
@@ -31,11 +31,11 @@ from shaker_twin.bags.writer import BagWriter
 from shaker_twin.cli.common import run_command
 from shaker_twin.cli.options import (add_params_file, CommandParser, new_path, non_negative,
                                      number, per_tray, positive, warn)
-from shaker_twin.model.accelerometer import IDENTITY, rpy_quaternion, sensed_specific_force
+from shaker_twin.model.accelerometer import IDENTITY, rpy_quaternion
 from shaker_twin.model.crank_stream import CrankStreamSettings
-from shaker_twin.model.encoder import encoder_positions
 from shaker_twin.model.geometry import TRAYS
 from shaker_twin.model.loads import DriveModel
+from shaker_twin.model.rig import accelerometer_readings, encoder_positions
 from shaker_twin.model.speed_law import MAX_FREQUENCY_HZ
 from shaker_twin.model.validation import crank_samples
 from shaker_twin.parameters.machine import (crank_settings_from_params_file,
@@ -134,12 +134,10 @@ def _main(argv: Sequence[str] | None) -> int:
                 sec, nanosec, settings.joint, reading, None if args.position_only else rate))
         for tray in imu_trays:
             quaternion = mounting.get(tray, IDENTITY)
-            true_time = times - lag.get(tray, 0.0)
-            acceleration = linkage.solve(omega * true_time, omega).tray(tray).acceleration
-            acceleration = acceleration * (1.0 + amplitude.get(tray, 0.0))
-            sensed = sensed_specific_force(
-                np.column_stack([acceleration[:, 0], np.zeros(count), acceleration[:, 1]]),
-                quaternion) + rng.normal(0.0, args.noise, (count, 3))
+            # the sensor sees the crank lag seconds ago
+            sensed = accelerometer_readings(
+                linkage, tray, omega * (times - lag.get(tray, 0.0)), omega, 0.0, quaternion,
+                amplitude.get(tray, 0.0), args.noise, rng)
             frame = f'{tray}_imu'
             for index, stamp in enumerate(stamps.tolist()):
                 sec, nanosec = divmod(stamp, 1_000_000_000)

@@ -354,8 +354,11 @@ class Calibration:
         return np.concatenate(blocks)
 
     def jacobian(self, values: np.ndarray) -> np.ndarray:
-        """Return d residuals / d values: analytic for shifts and mountings, central differences
-        of the exact model for the geometry."""
+        """Return d residuals / d values.
+
+        Analytic for the shifts and mountings; central differences of the exact model for the
+        geometry.
+        """
         columns = []
         linkage = self.linkage(values)
         base = {tray: model_coefficients(linkage, tray) for tray in self.grams}
@@ -479,9 +482,12 @@ class CalibrationFeed:
             self.crank_count += len(block.stamps)
             self.crank_dropped += block.dropped
             if len(block.stamps):
-                self._crank = block if self._crank is None else CrankSamples(*(
-                    np.concatenate([getattr(self._crank, name), getattr(block, name)])
-                    for name in ('stamps', 'angle', 'speed', 'acceleration')), 0)
+                old = self._crank
+                self._crank = block if old is None else CrankSamples(
+                    np.concatenate([old.stamps, block.stamps]),
+                    np.concatenate([old.angle, block.angle]),
+                    np.concatenate([old.speed, block.speed]),
+                    np.concatenate([old.acceleration, block.acceleration]), 0)
         if self._crank is None:
             return
         carried = self._crank

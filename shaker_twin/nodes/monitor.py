@@ -30,20 +30,23 @@ from geometry_msgs.msg import AccelStamped, WrenchStamped
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import Imu, JointState
 
 from shaker_twin import topics
-from shaker_twin.bags.cdr import fixed_sample
+from shaker_twin.bags.cdr import fixed_sample, frame_id_of, FrameEncoder
 from shaker_twin.bags.errors import BagError
 
+from shaker_twin.model.accelerometer import rpy_quaternion
 from shaker_twin.model.conveying import ideal_speed, ONE_HOP_LIMIT, regime
+from shaker_twin.model.crank_stream import CrankStream
 from shaker_twin.model.geometry import TRAYS
 from shaker_twin.model.limits import (bands_from_parameters, cycle_window,
                                       drive_bands_from_parameters, DriveRule, OK, PeakRule,
                                       TrayRule)
+from shaker_twin.model.rig_watch import RigWatch
 from shaker_twin.nodes.declare import declare
 from shaker_twin.nodes.messages import crank_sample, diagnostic_array, diagnostic_status
-from shaker_twin.nodes.qos import STATUS, STREAM_SUBSCRIBER
+from shaker_twin.nodes.qos import STATUS, STREAM_PUBLISHER, STREAM_SUBSCRIBER
 from shaker_twin.nodes.queued import take_queued
 from shaker_twin.nodes.spin import spin_node
 from shaker_twin.parameters.registry import NODE_PARAMETERS
@@ -51,6 +54,10 @@ from shaker_twin.parameters.registry import NODE_PARAMETERS
 NAME = 'monitor'
 ACCEL = 'geometry_msgs/msg/AccelStamped'
 WRENCH = 'geometry_msgs/msg/WrenchStamped'
+IMU = 'sensor_msgs/msg/Imu'
+#: Where the Imu fields the monitor reads lie among its layout's doubles.
+IMU_ORIENTATION, IMU_UNKNOWN, IMU_LINEAR = slice(0, 4), 4, slice(25, 28)
+ANGLES = ('roll', 'pitch', 'yaw')
 #: Where the fields the monitor reads lie among each layout's doubles (shaker_twin.bags.cdr).
 LINEAR_X, LINEAR_Z, TORQUE_Y = 0, 2, 4
 #: How often levels and staleness are evaluated [s]; the diagnostics go out about once a
@@ -75,6 +82,16 @@ class MonitorNode(Node):
                                       self._values[f'trays.{tray}.deck_angle'],
                                       self._values['limits.hysteresis']) for tray in TRAYS}
         self._drive_rule = DriveRule(*drive_bands_from_parameters(self._values))
+        # a rig's accelerometers, watched once heard (module docstring, "Rig in the loop")
+        self._rig = {tray: RigWatch(tray, bands[tray], self._values[f'trays.{tray}.deck_angle'],
+                                    self._values['limits.hysteresis'], self._values,
+                                    rpy_quaternion(*(self._values[f'rig.{tray}.mounting.{a}']
+                                                     for a in ANGLES))) for tray in TRAYS}
+        self._rig_heard: set[str] = set()
+        self._rig_encoder = FrameEncoder('machine_frame')
+        # the crank's speed, estimated as the kinematics node does for a position-only encoder
+        self._crank_stream = CrankStream(nanoseconds=True)
+        self._joint = self._values['crank.joint']
         self._verdicts = {}
         #: samples refused per subject (tray or drive): non-finite, or overflowing
         self._dropped: Counter[str] = Counter()
@@ -96,6 +113,11 @@ class MonitorNode(Node):
                 raw=True)
         self._crank_subscription = self.create_subscription(
             JointState, topics.CRANK, self._on_crank, STREAM_SUBSCRIBER, raw=True)
+        self._imu_subscriptions = {tray: self.create_subscription(
+            Imu, topics.rig_imu(tray), lambda message, tray=tray: self._on_imu(tray, message),
+            STREAM_SUBSCRIBER, raw=True) for tray in TRAYS}
+        self._rig_accels = {tray: self.create_publisher(AccelStamped, topics.rig_accel(tray),
+                                                        STREAM_PUBLISHER) for tray in TRAYS}
         self._wrench_subscription = self.create_subscription(
             WrenchStamped, topics.CRANK_WRENCH, self._on_wrench, STREAM_SUBSCRIBER, raw=True)
         self.create_timer(CHECK_PERIOD, self._check)
@@ -108,12 +130,22 @@ class MonitorNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_crank(self, payload: bytes) -> None:
-        # only the newest speed matters: take what is queued, keep the last usable one
-        for latest in reversed((payload, *take_queued(self._crank_subscription, DRAIN_LIMIT))):
-            state = crank_sample(latest)
-            if not isinstance(state, str):
+        queued = (payload, *take_queued(self._crank_subscription, DRAIN_LIMIT))
+        # with velocities only the newest speed matters: the last usable one
+        for latest in reversed(queued):
+            state = crank_sample(latest, self._joint)
+            if not isinstance(state, str) and state[3] is not None:
                 self._crank_speed = state[3]
                 return
+        # positions only: every sample through the estimator, in order
+        for item in queued:
+            state = crank_sample(item, self._joint)
+            if isinstance(state, str):
+                continue
+            sample = self._crank_stream.accept(state[0] * 1_000_000_000 + state[1], state[2],
+                                               state[3])
+            if not isinstance(sample, str):
+                self._crank_speed = sample.speed
 
     @staticmethod
     def _sample(msgtype: str, message_class, payload: bytes) -> tuple[float, tuple] | None:
@@ -136,12 +168,57 @@ class MonitorNode(Node):
         rule, now = self._rules[tray], self._checked_at
         for queued in (payload, *take_queued(self._accel_subscriptions[tray], DRAIN_LIMIT)):
             sample = self._sample(ACCEL, AccelStamped, queued)
+            if sample is not None and tray in self._rig_heard:
+                self._rig[tray].add_twin(round(sample[0] * 1e9), sample[1][LINEAR_X],
+                                         sample[1][LINEAR_Z])
             if sample is None or not rule.add(sample[0], sample[1][LINEAR_X],
                                               sample[1][LINEAR_Z], received=now):
                 self._dropped[tray] += 1
                 self.get_logger().warning(f'{tray} tray: dropped an unreadable or non-finite '
                                           f'acceleration ({self._dropped[tray]} so far)',
                                           throttle_duration_sec=1.0)
+
+    def _on_imu(self, tray: str, payload: bytes) -> None:
+        watch, now = self._rig[tray], self._checked_at
+        self._rig_heard.add(tray)
+        publisher = self._rig_accels[tray]
+        for queued in (payload, *take_queued(self._imu_subscriptions[tray], DRAIN_LIMIT)):
+            reading = self._imu_reading(queued)
+            if reading is None:
+                watch.dropped['unreadable'] += 1
+                continue
+            stamp, frame, orientation, unknown, force = reading
+            result = watch.add_imu(stamp, frame, orientation, unknown, force, now)
+            if isinstance(result, str):
+                self.get_logger().warning(f'{tray} rig: dropped an accelerometer message: '
+                                          f'{result} ({sum(watch.dropped.values())} so far)',
+                                          throttle_duration_sec=1.0)
+                continue
+            sec, nanosec = divmod(stamp, 1_000_000_000)
+            publisher.publish(self._rig_encoder.accel(sec, nanosec, result[0], result[2],
+                                                      result[1]))
+        watch.match(self._crank_speed)
+
+    @staticmethod
+    def _imu_reading(payload: bytes):
+        """Return (stamp [ns], frame_id, orientation, unknown, specific force), or None."""
+        try:
+            stamp, doubles = fixed_sample(IMU, payload)
+            frame = frame_id_of(payload)
+            orientation = doubles[IMU_ORIENTATION]
+            unknown = doubles[IMU_UNKNOWN] == -1.0
+            force = doubles[IMU_LINEAR]
+        except BagError:
+            try:
+                message = deserialize_message(payload, Imu)
+            except Exception:  # noqa: B902 - rclpy raises several types for bad bytes
+                return None
+            o, a = message.orientation, message.linear_acceleration
+            stamp = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
+            frame, orientation = message.header.frame_id, (o.x, o.y, o.z, o.w)
+            unknown = message.orientation_covariance[0] == -1.0
+            force = (a.x, a.y, a.z)
+        return stamp, frame, orientation, unknown, force
 
     def _on_wrench(self, payload: bytes) -> None:
         now = self._checked_at
@@ -155,14 +232,18 @@ class MonitorNode(Node):
                                           'non-finite, or no crank speed yet)',
                                           throttle_duration_sec=1.0)
 
-    def _subjects(self) -> dict[str, tuple[PeakRule, str]]:
-        # what is judged: every tray, and the drive once it has been heard
-        subjects = {tray: (rule, f'{tray} tray') for tray, rule in self._rules.items()}
+    def _subjects(self) -> dict[str, tuple[PeakRule | RigWatch, str]]:
+        # what is judged: every tray, the drive once it has been heard, each rig sensor heard
+        subjects: dict[str, tuple[PeakRule | RigWatch, str]] = {
+            tray: (rule, f'{tray} tray') for tray, rule in self._rules.items()}
         if self._drive_rule.samples:
             subjects['drive'] = (self._drive_rule, 'drive')
+        for tray in TRAYS:
+            if tray in self._rig_heard:
+                subjects[f'{tray} rig'] = (self._rig[tray], f'{tray} rig')
         return subjects
 
-    def _evaluate(self, subject: str, rule: PeakRule, label: str) -> bool:
+    def _evaluate(self, subject: str, rule: PeakRule | RigWatch, label: str) -> bool:
         """Update the subject's verdict; publish at once if its level changed."""
         verdict = rule.verdict(
             self._now(), cycle_window(self._crank_speed, self._values['window_s']),
@@ -197,6 +278,17 @@ class MonitorNode(Node):
         for subject, (rule, label) in self._subjects().items():
             verdict = self._verdicts.get(subject)
             if verdict is None:
+                continue
+            if isinstance(rule, RigWatch):
+                values = dict(verdict.values)
+                values.update({'received': rule.received, 'orientation_from':
+                               rule.orientation_from, 'crank_frequency_hz': frequency,
+                               'dropped': sum(rule.dropped.values()),
+                               **{f'dropped: {why}': count
+                                  for why, count in rule.dropped.items()}})
+                statuses.append(diagnostic_status(
+                    topics.rig_status(self._status_prefix, rule.tray),
+                    f'shaker_twin/{rule.tray}_rig', verdict.level, verdict.message, values))
                 continue
             if subject == 'drive':
                 values = {'peak_crank_torque_nm': verdict.values.get('crank_torque'),

@@ -14,9 +14,11 @@ from typing import Iterable
 
 from shaker_twin.model.conveying import CONVEYING_PARAMETERS
 from shaker_twin.model.crank_stream import CRANK_STREAM_PARAMETERS
-from shaker_twin.model.geometry import GEOMETRY_PARAMETERS, TRAY_PARAMETERS
+from shaker_twin.model.geometry import GEOMETRY_PARAMETERS, TRAY_PARAMETERS, TRAYS
 from shaker_twin.model.limits import LIMIT_PARAMETERS
 from shaker_twin.model.loads import DYNAMICS_PARAMETERS
+from shaker_twin.model.rig import RIG_PARAMETERS
+from shaker_twin.model.rig_watch import rig_parameters
 from shaker_twin.model.schema import ParameterSpec
 from shaker_twin.model.speed_law import DRIVE_PARAMETERS
 
@@ -29,12 +31,25 @@ KINEMATICS_PARAMETERS: tuple[ParameterSpec, ...] = (
     *CRANK_STREAM_PARAMETERS,
 )
 
+#: The crank's JointState entry: the monitor reads the crank's speed from it too.
+_CRANK_JOINT = next(spec for spec in CRANK_STREAM_PARAMETERS if spec.name == 'crank.joint')
+#: What the monitor watches a rig's accelerometers with.
+_RIG_WATCH = rig_parameters(TRAYS)
+
 #: Every node's parameters, by node name.
 NODE_PARAMETERS: dict[str, tuple[ParameterSpec, ...]] = {
     'crank_driver': DRIVE_PARAMETERS,
     'kinematics': (*GEOMETRY_PARAMETERS, *TRAY_PARAMETERS, *DYNAMICS_PARAMETERS,
                    *KINEMATICS_PARAMETERS),
-    'monitor': (*LIMIT_PARAMETERS, *TRAY_PARAMETERS),
+    'monitor': (*LIMIT_PARAMETERS, *TRAY_PARAMETERS, _CRANK_JOINT, *_RIG_WATCH),
+    # the simulated rig: its drive as crank_driver's, its geometry and encoder mounting as the
+    # kinematics', its sensors' mountings as the monitor's, and its own sensors and faults
+    'rig': (*(spec for spec in DRIVE_PARAMETERS
+              if spec.name in ('frequency_hz', 'ramp_time_s', 'publish_rate_hz')),
+            *GEOMETRY_PARAMETERS,
+            *(spec for spec in CRANK_STREAM_PARAMETERS if spec.name.startswith('crank.')),
+            *RIG_PARAMETERS,
+            *(spec for spec in _RIG_WATCH if '.mounting.' in spec.name)),
 }
 
 #: Parameters of the machine that the commands read too (``conveying.*``: ``sweep``, ``bringup``).

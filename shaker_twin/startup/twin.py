@@ -51,8 +51,8 @@ from shaker_twin.parameters.files import check_parameters_file, default_params_f
 from shaker_twin.parameters.registry import did_you_mean, NODE_PARAMETERS, ROS_PARAMETERS
 from shaker_twin.process import (RECORD_ENDS_PREFIX, RECORD_PROBLEM_PREFIXES, RECORD_READY_LINE,
                                  UserError)
-from shaker_twin.startup.processes import (Child, CrankRelease, FastDdsProfiles, NODES,
-                                           NodeThread, PROFILES_VARIABLE, Respawner,
+from shaker_twin.startup.processes import (ALL_NODES, Child, CrankRelease, FastDdsProfiles,
+                                           NODES, NodeThread, PROFILES_VARIABLE, Respawner,
                                            stop_children, stop_in_order, write_hold_file)
 
 
@@ -169,10 +169,10 @@ class Twin:
                  log: Callable[[str], None] | None = None, ros_args: Sequence[str] = (),
                  respawn: bool = False, preallocate: bool = True, hold_crank: bool = False,
                  on_diagnostics: Callable[[DiagnosticArray], None] | None = None):
-        unknown = [name for name in nodes if name not in NODES]
+        unknown = [name for name in nodes if name not in ALL_NODES]
         if unknown:
             raise StartupError(f'unknown node {unknown[0]!r}; the package has '
-                               + ', '.join(NODES))
+                               + ', '.join(ALL_NODES))
         self.nodes = tuple(nodes)
         self.namespace = _check_namespace(namespace)
         self._prefix = '' if self.namespace == '/' else self.namespace
@@ -293,8 +293,9 @@ class Twin:
         from shaker_twin.nodes.crank_driver import CrankDriver
         from shaker_twin.nodes.kinematics import KinematicsNode
         from shaker_twin.nodes.monitor import MonitorNode
+        from shaker_twin.nodes.rig import RigNode
         classes = {'crank_driver': CrankDriver, 'kinematics': KinematicsNode,
-                   'monitor': MonitorNode}
+                   'monitor': MonitorNode, 'rig': RigNode}
         for node in self.nodes:
             instance = classes[node](context=self._context, cli_args=self._ros_args(node))
             self._threads.append(NodeThread(instance))
@@ -492,7 +493,7 @@ class Twin:
                      and child.process.poll() is None]
         # with a recorder running, in the data's order (source first, recorder last), so that
         # the bag gets everything; else all at once
-        stop_in_order(children, NODES if recording else ())
+        stop_in_order(children, ALL_NODES if recording else ())
         for name, child in self._children.items():
             if name not in self._reported and not child.stopped_cleanly() and \
                     not (child.name == 'record' and child.problems):

@@ -1,0 +1,308 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""Watching a real tray's accelerometer beside the twin's tray, live (the monitor's rig status).
+
+Per tray, :class:`RigWatch` takes the accelerometer's messages (REP 145: specific force in the
+sensor frame; the orientation from the message, or the ``rig.<tray>.mounting`` angles when the
+message marks it unknown), turns them into the tray's acceleration in machine_frame (gravity
+removed: :func:`shaker_twin.model.accelerometer.machine_acceleration`), and judges:
+
+- the measured g-levels and throw number against the tray's own bands (a
+  :class:`~shaker_twin.model.limits.TrayRule` fed with the measurement);
+- the residual against the twin: first-harmonic amplitude ratios (x, z) and the phase lag of
+  the measurement behind the twin's tray acceleration at the same stamps (interpolated between
+  the twin's samples where the stamps differ), over the last ``window_cycles`` crank cycles.
+  Each cycle's harmonics are fitted on their own (the least squares of
+  :mod:`shaker_twin.model.harmonic`, on the cycle's own time origin) and kept in a deque of
+  ``window_cycles``: nothing grows with the run. The ratio is ``sqrt(sum |H_rig|^2 / sum
+  |H_twin|^2)``, the lag ``-arg(sum H_rig conj(H_twin)) / omega``, as ``validate`` has them.
+
+The level is the worst of the two, each with its hysteresis, STALE when the sensor is silent.
+Unusable messages are dropped and counted by reason; nothing non-finite comes out.
+"""
+
+from collections import Counter, deque
+import math
+
+import numpy as np
+
+from shaker_twin.model.accelerometer import machine_acceleration
+from shaker_twin.model.limits import Band, OK, PeakRule, STALE, TrayRule, Verdict, WARN
+from shaker_twin.model.schema import ParameterSpec
+
+#: Why an accelerometer message was dropped; the monitor counts each reason.
+NON_FINITE = 'non-finite reading'
+WRONG_FRAME = 'frame_id is not rig.<tray>.frame_id'
+NOT_NEWER = 'stamp not newer than the last'
+ZERO_QUATERNION = 'orientation quaternion of length 0'
+#: Twin samples kept for matching [ns]: the twin runs behind the sensor by its latency.
+TWIN_HORIZON_NS = 2_000_000_000
+#: Measured samples waiting for the twin's at their stamp, at most.
+PENDING_LIMIT = 5000
+#: A stamp older than the last by more than this is a restarted clock: start again [ns].
+RESET_AFTER_NS = 1_000_000_000
+RESIDUAL_QUANTITIES = {'amplitude_error': ('', 'amplitude error |rig/twin - 1|'),
+                       'phase_lag_ms': ('ms', 'phase lag |rig behind twin|')}
+
+
+def rig_parameters(trays) -> tuple[ParameterSpec, ...]:
+    """Return the monitor's parameters for watching a rig's accelerometers on ``trays``."""
+    return (
+        ParameterSpec('rig.window_cycles', 4, '', "crank cycles the rig's first harmonic is "
+                      'compared with the twin over', minimum=1, maximum=100),
+        ParameterSpec('rig.expected_rate_hz', 1000.0, 'Hz', "the accelerometers' rate: under "
+                      'half or over twice it is reported (0: not checked)', minimum=0.0,
+                      maximum=1e5),
+        ParameterSpec('limits.rig.amplitude_error.warn_max', 0.05, '', 'warn limit of |rig/twin '
+                      '- 1| of the first harmonic, x or z', minimum=0.0),
+        ParameterSpec('limits.rig.amplitude_error.error_max', 0.10, '', 'error limit of '
+                      '|rig/twin - 1| of the first harmonic, x or z', minimum=0.0),
+        ParameterSpec('limits.rig.amplitude_error.hysteresis', 0.01, '', 'how far back below '
+                      'an amplitude limit the error must come to leave a level', minimum=0.0),
+        ParameterSpec('limits.rig.phase_lag_ms.warn_max', 2.0, 'ms', "warn limit of the rig's "
+                      '|phase lag| behind the twin', minimum=0.0),
+        ParameterSpec('limits.rig.phase_lag_ms.error_max', 5.0, 'ms', 'error limit of the '
+                      "rig's |phase lag| behind the twin", minimum=0.0),
+        ParameterSpec('limits.rig.phase_lag_ms.hysteresis', 0.3, 'ms', 'how far back below a '
+                      'lag limit the lag must come to leave a level', minimum=0.0),
+        *(spec for tray in trays for spec in (
+            ParameterSpec(f'rig.{tray}.frame_id', f'{tray}_imu', '', f'the frame the {tray} '
+                          "tray's accelerometer names (other frames are dropped)"),
+            *(ParameterSpec(f'rig.{tray}.mounting.{angle}', 0.0, 'rad', f'{angle} of the {tray} '
+                            "tray's accelerometer in machine_frame, where its messages mark the "
+                            'orientation unknown', minimum=-math.pi, maximum=math.pi)
+              for angle in ('roll', 'pitch', 'yaw')))),
+    )
+
+
+class _Cycle:
+    """One crank cycle's first-harmonic sums of the rig and the twin, on its own time origin."""
+
+    def __init__(self, start: int, speed: float):
+        self.start, self.speed = start, speed
+        self.gram = np.zeros((3, 3))
+        self.sums = np.zeros((4, 3))      # rig x, rig z, twin x, twin z
+
+    def add(self, stamps: np.ndarray, values: np.ndarray) -> None:
+        phase = self.speed * (stamps - self.start) * 1e-9
+        basis = np.column_stack([np.ones(len(phase)), np.cos(phase), np.sin(phase)])
+        self.gram += basis.T @ basis
+        self.sums += (basis.T @ values).T
+
+    def harmonics(self) -> np.ndarray | None:
+        """Return the cycle's complex first harmonics: rig x, rig z, twin x, twin z (or None)."""
+        if self.gram[0, 0] < 10 or abs(np.linalg.det(self.gram)) < 1e-9 * self.gram[0, 0] ** 3:
+            return None
+        _, cos, sin = np.linalg.solve(self.gram, self.sums.T)
+        return cos - 1j * sin
+
+
+class RigWatch:
+    """One tray's accelerometer against its bands and against the twin (module docstring)."""
+
+    def __init__(self, tray: str, bands: dict[str, Band], deck_angle: float, hysteresis: float,
+                 parameters: dict, mounting: np.ndarray):
+        self.tray = tray
+        self.frame_id = parameters[f'rig.{tray}.frame_id']
+        self.mounting = mounting
+        self.window_cycles = int(parameters['rig.window_cycles'])
+        self.expected_rate = float(parameters['rig.expected_rate_hz'])
+        self.measured = TrayRule(tray, bands, deck_angle, hysteresis)
+        self.residual = PeakRule(
+            RESIDUAL_QUANTITIES,
+            {quantity: Band(warn_max=parameters[f'limits.rig.{quantity}.warn_max'],
+                            error_max=parameters[f'limits.rig.{quantity}.error_max'])
+             for quantity in RESIDUAL_QUANTITIES},
+            {quantity: parameters[f'limits.rig.{quantity}.hysteresis']
+             for quantity in RESIDUAL_QUANTITIES})
+        self.dropped: Counter[str] = Counter()
+        self.received = 0
+        self.orientation_from = ''
+        self._last_stamp: int | None = None
+        self._twin: deque[tuple[int, float, float]] = deque()
+        self._pending: deque[tuple[int, float, float]] = deque()
+        self._cycle: _Cycle | None = None
+        self._cycles: deque[np.ndarray] = deque(maxlen=self.window_cycles)
+        self._speeds: deque[float] = deque(maxlen=self.window_cycles)
+        self._rate_count = 0
+        self._rate_since: float | None = None
+        self._last_rate: float | None = None
+
+    # -- input ----------------------------------------------------------------------------
+
+    def add_twin(self, stamp: int, acceleration_x: float, acceleration_z: float) -> None:
+        """Feed one of the twin's tray accelerations (its stamp in ns)."""
+        if self._twin and stamp <= self._twin[-1][0]:
+            if self._twin[-1][0] - stamp > RESET_AFTER_NS:
+                self._twin.clear()       # its clock restarted
+            else:
+                return
+        self._twin.append((stamp, acceleration_x, acceleration_z))
+        while self._twin[0][0] < stamp - TWIN_HORIZON_NS:
+            self._twin.popleft()
+
+    def add_imu(self, stamp: int, frame_id: str, orientation, orientation_unknown: bool,
+                specific_force, received: float) -> tuple[float, float, float] | str:
+        """Feed one accelerometer message; return its acceleration in machine_frame, or why not.
+
+        ``received`` is the clock time of arrival [s], for staleness and the rate.
+        """
+        self.received += 1
+        reason = self._refusal(stamp, frame_id, orientation, orientation_unknown,
+                               specific_force)
+        if reason:
+            self.dropped[reason] += 1
+            return reason
+        if self._last_stamp is not None and stamp < self._last_stamp:
+            self._restart()         # a clock restart (a looping replay): start again
+        self._last_stamp = stamp
+        rotation = self.mounting if orientation_unknown else np.asarray(orientation, float)
+        self.orientation_from = 'mounting' if orientation_unknown else 'message'
+        x, y, z = machine_acceleration(np.asarray(specific_force, float)[None, :],
+                                       rotation)[0].tolist()
+        self.measured.add(stamp * 1e-9, x, z, received=received)
+        self._pending.append((stamp, x, z))
+        if len(self._pending) > PENDING_LIMIT:
+            self._pending.popleft()
+            self.dropped['no twin sample at its stamp'] += 1
+        self._rate_count += 1
+        if self._rate_since is None:
+            self._rate_since = received
+        return x, y, z
+
+    def _refusal(self, stamp, frame_id, orientation, orientation_unknown, force) -> str:
+        if not all(math.isfinite(v) for v in force) or \
+                not all(math.isfinite(v) for v in orientation):
+            return NON_FINITE
+        if frame_id != self.frame_id:
+            return WRONG_FRAME
+        if not orientation_unknown and sum(v * v for v in orientation) < 1e-12:
+            return ZERO_QUATERNION
+        if self._last_stamp is not None and stamp <= self._last_stamp and \
+                self._last_stamp - stamp <= RESET_AFTER_NS:
+            return NOT_NEWER
+        return ''
+
+    def _restart(self) -> None:
+        self.measured.restart()
+        self._pending.clear()
+        self._twin.clear()
+        self._cycle = None
+        self._cycles.clear()
+        self._speeds.clear()
+
+    # -- the residual -----------------------------------------------------------------------
+
+    def match(self, crank_speed: float | None) -> None:
+        """Pair the waiting measurements with the twin at their stamps; close finished cycles.
+
+        ``crank_speed`` [rad/s] sets a new cycle's period and phase (None: no fit yet).
+        """
+        twin, pending = self._twin, self._pending
+        stamps, values = [], []
+        while pending and twin:
+            stamp, rig_x, rig_z = pending[0]
+            while len(twin) > 1 and twin[1][0] <= stamp:
+                twin.popleft()
+            if twin[0][0] > stamp:
+                pending.popleft()          # before anything the twin still has
+                self.dropped['no twin sample at its stamp'] += 1
+                continue
+            if twin[0][0] == stamp:
+                twin_x, twin_z = twin[0][1], twin[0][2]
+            elif len(twin) > 1:
+                (t0, x0, z0), (t1, x1, z1) = twin[0], twin[1]
+                share = (stamp - t0) / (t1 - t0)
+                twin_x, twin_z = x0 + share * (x1 - x0), z0 + share * (z1 - z0)
+            else:
+                break                      # the twin's sample after it has not come yet
+            pending.popleft()
+            stamps.append(stamp)
+            values.append((rig_x, rig_z, twin_x, twin_z))
+        if not stamps or not crank_speed or not math.isfinite(crank_speed):
+            return
+        speed = abs(crank_speed)
+        stamp_array, value_array = np.asarray(stamps, np.int64), np.asarray(values)
+        period_ns = 2e9 * math.pi / speed
+        while len(stamp_array):
+            if self._cycle is None:
+                self._cycle = _Cycle(int(stamp_array[0]), speed)
+            end = self._cycle.start + period_ns
+            inside = stamp_array < end
+            if np.any(inside):
+                self._cycle.add(stamp_array[inside], value_array[inside])
+            if np.all(inside):
+                break
+            self._close_cycle(int(end))
+            stamp_array, value_array = stamp_array[~inside], value_array[~inside]
+
+    def _close_cycle(self, end: int) -> None:
+        assert self._cycle is not None
+        harmonics = self._cycle.harmonics()
+        if harmonics is not None and abs(harmonics[2]) > 0 and abs(harmonics[3]) > 0:
+            self._cycles.append(harmonics)
+            self._speeds.append(self._cycle.speed)
+            figures = self.figures()
+            if figures:
+                self.residual.add_values(end * 1e-9, (
+                    max(abs(figures['amplitude_ratio_x'] - 1),
+                        abs(figures['amplitude_ratio_z'] - 1)),
+                    abs(figures['phase_lag_ms'])), received=self.measured.last_received)
+        self._cycle = None
+
+    def figures(self) -> dict:
+        """Return the windowed amplitude ratios, phase lag [ms] and the cycles behind them."""
+        if not self._cycles:
+            return {}
+        harmonics = np.array(self._cycles)
+        power = np.sum(np.abs(harmonics) ** 2, axis=0)
+        cross = np.sum(harmonics[:, 0] * np.conj(harmonics[:, 2])
+                       + harmonics[:, 1] * np.conj(harmonics[:, 3]))
+        speed = float(np.mean(self._speeds))
+        return {'amplitude_ratio_x': math.sqrt(power[0] / power[2]),
+                'amplitude_ratio_z': math.sqrt(power[1] / power[3]),
+                'phase_lag_ms': -math.atan2(cross.imag, cross.real) / speed * 1e3,
+                'cycles': len(self._cycles)}
+
+    # -- the verdict ------------------------------------------------------------------------
+
+    def rate(self, now: float) -> float | None:
+        """Return the messages' rate since the last call [Hz] (None: too soon to say)."""
+        if self._rate_since is None or now - self._rate_since < 0.5:
+            return None
+        rate = self._rate_count / (now - self._rate_since)
+        self._rate_count, self._rate_since = 0, now
+        return rate
+
+    def verdict(self, now: float, window: float, stale_timeout: float) -> Verdict:
+        """Return the rig status's verdict at clock time ``now`` (the worst of both judgements)."""
+        measured = self.measured.verdict(now, window, stale_timeout)
+        values = {'measured_peak_horizontal_g': measured.values.get('horizontal_g'),
+                  'measured_peak_vertical_g': measured.values.get('vertical_g'),
+                  'measured_throw_number': measured.values.get('throw_number'),
+                  'amplitude_ratio_x': None, 'amplitude_ratio_z': None,
+                  'phase_lag_ms': None, 'cycles': 0}
+        if measured.level == STALE:
+            self._cycles.clear()
+            return Verdict(STALE, measured.message, values)
+        figures = self.figures()
+        values.update(figures)
+        level, messages = measured.level, [] if measured.level == OK else [measured.message]
+        rate = self.rate(now)
+        if rate is not None:
+            self._last_rate = rate
+        values['rate_hz'] = self._last_rate
+        if self.expected_rate and self._last_rate is not None and not (
+                0.5 * self.expected_rate <= self._last_rate <= 2.0 * self.expected_rate):
+            level = max(level, WARN)
+            messages.append(f'{self._last_rate:.0f} messages a second, expected '
+                            f'{self.expected_rate:g} (rig.expected_rate_hz)')
+        if figures and self.residual.last_stamp is not None:
+            residual = self.residual.verdict(now, 0.0, math.inf)
+            level = max(level, residual.level)
+            if residual.level > OK:
+                messages.append(residual.message)
+        return Verdict(level, '; '.join(messages) if messages else
+                       ('within limits, matching the twin' if figures else
+                        'within limits; comparing with the twin'), values)

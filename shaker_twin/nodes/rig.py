@@ -1,0 +1,157 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""``rig``: a simulated test rig, publishing what its hardware would (for demos and tests).
+
+Its crank runs as ``crank_driver``'s does (``frequency_hz``, reached by a ramp of
+``ramp_time_s``) with the geometry of its own parameters (the rig as built), and every
+``1 / publish_rate_hz`` it publishes:
+
+- the encoder on ``crank/joint_state``: joint ``crank.joint``, mounted as ``crank.direction``
+  and ``crank.angle_offset`` say, wrapped to one turn and in whole ``encoder_counts``, the
+  position only unless ``encoder_velocity``;
+- each tray's accelerometer on ``rig/<tray>/imu`` (sensor_msgs/Imu, frame ``<tray>_imu``): REP
+  145 specific force in the sensor frame that ``rig.<tray>.mounting.*`` rotates, with
+  ``imu_noise_mps2`` of noise, its orientation in the message unless ``unknown_orientation``.
+
+The faults may be set while it runs (``ros2 param set /rig fault.upper.amplitude_error 0.08``):
+``fault.<tray>.amplitude_error`` (the sensor reads (1 + e) x the tray's acceleration) and
+``fault.<tray>.lag_ms``. The readings are :mod:`shaker_twin.model.rig`'s, as ``rig_sim``'s are:
+one rig, live or in a bag. The encoder and accelerometer samples share their stamps, as a rig
+sampling them on one clock does.
+"""
+
+import sys
+
+import numpy as np
+from rclpy.node import Node
+from sensor_msgs.msg import Imu, JointState
+
+from shaker_twin import topics
+from shaker_twin.bags.cdr import imu_bytes, joint_state_bytes
+from shaker_twin.model.accelerometer import rpy_quaternion
+from shaker_twin.model.frames import imu_frame, twin_frames
+from shaker_twin.model.geometry import Geometry, TRAYS
+from shaker_twin.model.kinematics import Linkage
+from shaker_twin.model.rig import accelerometer_readings, encoder_positions
+from shaker_twin.model.speed_law import DriveProfile
+from shaker_twin.nodes.declare import checker, declare
+from shaker_twin.nodes.messages import tf_message
+from shaker_twin.nodes.qos import STREAM_PUBLISHER, TF_STATIC
+from shaker_twin.nodes.spin import spin_node
+from shaker_twin.parameters.registry import NODE_PARAMETERS
+
+NAME = 'rig'
+#: Highest rate of the publishing timer [Hz] (several samples a tick, as crank_driver).
+TICK_RATE_HZ = 200.0
+#: Most sample time published in one tick [s]; further behind, the rig skips ahead.
+MAX_CATCH_UP_S = 0.5
+ANGLES = ('roll', 'pitch', 'yaw')
+
+
+class RigNode(Node):
+    """The simulated rig: encoder and three accelerometers, with faults set at run time."""
+
+    def __init__(self, **kwargs):
+        super().__init__(NAME, **kwargs)
+        self._values = declare(self, NODE_PARAMETERS[NAME])
+        values = self._values
+        self._linkage = Linkage(Geometry.from_parameters(
+            {k: v for k, v in values.items() if k.startswith('geometry.')}))
+        self._mountings = {tray: rpy_quaternion(*(values[f'rig.{tray}.mounting.{angle}']
+                                                  for angle in ANGLES)) for tray in TRAYS}
+        self._rng = np.random.default_rng()
+        self._crank = self.create_publisher(JointState, topics.CRANK, STREAM_PUBLISHER)
+        self._imus = {tray: self.create_publisher(Imu, topics.rig_imu(tray), STREAM_PUBLISHER)
+                      for tray in TRAYS}
+        self._period_ns = max(1, round(1e9 / values['publish_rate_hz']))
+        self._origin_ns = 0
+        self._next_sample_ns = 0
+        self._profile: DriveProfile | None = None
+        self.add_on_set_parameters_callback(checker(NODE_PARAMETERS[NAME]))
+        self.add_post_set_parameters_callback(self._on_parameters_set)
+        self._static = self._publish_static_frames()
+        self.create_timer(1.0 / min(values['publish_rate_hz'], TICK_RATE_HZ), self._tick)
+
+    def _publish_static_frames(self):
+        """Publish the sensors' frames on /tf_static (the trays' are the kinematics node's)."""
+        frames = [frame for frame in twin_frames(self._linkage, mountings=self._mountings)
+                  if frame.child in {imu_frame(tray) for tray in TRAYS}]
+        try:
+            message = tf_message(frames, self.get_clock().now().to_msg())
+        except LookupError:
+            return None     # no tf2_msgs here (no ROS install)
+        publisher = self.create_publisher(type(message), topics.TF_STATIC, TF_STATIC)
+        publisher.publish(message)
+        return publisher
+
+    def _tick(self) -> None:
+        now_ns = self.get_clock().now().nanoseconds
+        if now_ns == 0:
+            return   # use_sim_time and no /clock yet
+        if self._profile is None or now_ns < self._origin_ns:
+            self._origin_ns, self._next_sample_ns = now_ns, now_ns
+            self._profile = DriveProfile()
+            self._profile.ramp_to(0.0, self._values['frequency_hz'], self._values['ramp_time_s'])
+        if now_ns - self._next_sample_ns > MAX_CATCH_UP_S * 1e9:
+            self._next_sample_ns += (now_ns - self._next_sample_ns) // self._period_ns * \
+                self._period_ns
+        stamps = []
+        while self._next_sample_ns <= now_ns:
+            stamps.append(self._next_sample_ns)
+            self._next_sample_ns += self._period_ns
+        if stamps:
+            self._publish(stamps)
+
+    def _crank_at(self, times) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        profile = self._profile
+        assert profile is not None
+        return (np.array([profile.angle(t) for t in times]),
+                np.array([profile.speed(t) for t in times]),
+                np.array([profile.angular_acceleration(t) for t in times]))
+
+    def _publish(self, stamps: list[int]) -> None:
+        values = self._values
+        times = [(stamp - self._origin_ns) * 1e-9 for stamp in stamps]
+        angle, speed, _ = self._crank_at(times)
+        positions = encoder_positions(angle, int(values['encoder_counts']),
+                                      int(values['crank.direction']),
+                                      values['crank.angle_offset'])
+        seconds = [divmod(stamp, 1_000_000_000) for stamp in stamps]
+        joint = values['crank.joint']
+        for (sec, nanosec), position, rate in zip(seconds, positions.tolist(), speed.tolist()):
+            self._crank.publish(joint_state_bytes(
+                sec, nanosec, joint, position,
+                int(values['crank.direction']) * rate if values['encoder_velocity'] else None))
+        known = not values['unknown_orientation']
+        for tray, publisher in self._imus.items():
+            lag = values[f'fault.{tray}.lag_ms'] * 1e-3
+            # the sensor sees the crank lag seconds ago (at rest before the start)
+            seen = self._crank_at([max(t - lag, 0.0) for t in times])
+            forces = accelerometer_readings(
+                self._linkage, tray, *seen, self._mountings[tray],
+                values[f'fault.{tray}.amplitude_error'], values['imu_noise_mps2'], self._rng)
+            frame = imu_frame(tray)
+            for (sec, nanosec), force in zip(seconds, forces):
+                publisher.publish(imu_bytes(sec, nanosec, frame, self._mountings[tray], force,
+                                            known))
+
+    def _on_parameters_set(self, parameters) -> None:
+        for parameter in parameters:
+            self._values[parameter.name] = parameter.value
+            if parameter.name.startswith('fault.'):
+                self.get_logger().info(f'fault: {parameter.name} = {parameter.value:g}')
+        changed = {parameter.name for parameter in parameters}
+        if self._profile is not None and changed & {'frequency_hz', 'ramp_time_s'}:
+            time = (self._next_sample_ns - self._origin_ns) * 1e-9
+            self._profile.ramp_to(time, float(self._values['frequency_hz']),
+                                  float(self._values['ramp_time_s']))
+
+
+def main(args=None) -> int:
+    """Run the rig node (``ros2 run shaker_twin rig``)."""
+    return spin_node(NAME, RigNode, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
