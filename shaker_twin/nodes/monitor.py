@@ -185,6 +185,7 @@ class MonitorNode(Node):
         for queued in (payload, *take_queued(self._imu_subscriptions[tray], DRAIN_LIMIT)):
             reading = self._imu_reading(queued)
             if reading is None:
+                watch.received += 1
                 watch.dropped['unreadable'] += 1
                 continue
             stamp, frame, orientation, unknown, force = reading

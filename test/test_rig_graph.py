@@ -1,0 +1,160 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""Rig in the loop on a real graph: the rig node's faults seen on the monitor's rig statuses."""
+
+import json
+import math
+import sys
+
+from diagnostic_msgs.msg import DiagnosticArray
+from graph import stamp_ns
+import pytest
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import Imu
+
+from shaker_twin import topics
+from shaker_twin.bags.cdr import imu_bytes
+from shaker_twin.cli.rig_sim import main as rig_sim
+from shaker_twin.cli.validate import main as validate
+from shaker_twin.model.geometry import TRAYS
+
+pytestmark = [pytest.mark.ros_graph, pytest.mark.usefixtures('ros_context')]
+
+WINDOW_CYCLES = 4
+FREQUENCY_HZ = 10.0
+#: The issue's bound: within rig.window_cycles crank cycles plus 0.5 s
+DETECTION_S = WINDOW_CYCLES / FREQUENCY_HZ + 0.5
+
+
+def _rig_levels(diagnostics, tray):
+    """Return (stamp [ns], level) of every ``monitor: <tray> rig`` status so far."""
+    return [(stamp_ns(m), ord(s.level)) for m in diagnostics.messages() for s in m.status
+            if s.name == topics.rig_status('monitor', tray)]
+
+
+def _rig_values(diagnostics, tray):
+    statuses = [s for m in diagnostics.messages() for s in m.status
+                if s.name == topics.rig_status('monitor', tray)]
+    return {v.key: v.value for v in statuses[-1].values} if statuses else {}
+
+
+def _set(probe, name, value):
+    client = probe.node.create_client(SetParameters, '/rig/set_parameters')
+    request = SetParameters.Request(parameters=[Parameter(name=name, value=ParameterValue(
+        type=ParameterType.PARAMETER_DOUBLE, double_value=float(value)))])
+    response = probe.call(client, request)
+    probe.node.destroy_client(client)
+    assert response is not None and response.results[0].successful, name
+    return probe.node.get_clock().now().nanoseconds
+
+
+def test_a_loosened_bolt_and_a_lagging_sensor_show_on_their_tray_only(processes, probe):
+    processes.node('rig', '-p', 'ramp_time_s:=0.5')
+    processes.node('kinematics', '-p', 'marker_rate_hz:=0.0')
+    processes.node('monitor')
+    diagnostics = probe.record(topics.DIAGNOSTICS, DiagnosticArray)
+
+    def settled():
+        values = [_rig_values(diagnostics, tray) for tray in TRAYS]
+        return all(v.get('cycles') == str(WINDOW_CYCLES) for v in values) and all(
+            _rig_levels(diagnostics, tray)[-1][1] == 0 for tray in TRAYS)
+
+    assert probe.spin_until(settled, 30.0), (processes.output('monitor')[-3000:],
+                                             processes.output('rig')[-2000:])
+    settled_at = probe.node.get_clock().now().nanoseconds
+    probe.spin_for(1.5)
+    before = len(diagnostics.raw)
+    # nothing before the fault: every rig status OK since the window filled
+    assert all(level == 0 for tray in TRAYS for stamp, level in _rig_levels(diagnostics, tray)
+               if stamp >= settled_at)
+    for tray, fault, value in (('upper', 'amplitude_error', 0.08), ('lower', 'lag_ms', 3.0)):
+        start = len(diagnostics.raw)
+        set_at = _set(probe, f'fault.{tray}.{fault}', value)
+
+        def warned():
+            return any(stamp >= set_at and level >= 1
+                       for stamp, level in _rig_levels(diagnostics, tray))
+
+        assert probe.spin_until(warned, DETECTION_S + 5.0), (tray, _rig_values(diagnostics,
+                                                                               tray))
+        first = min(stamp for stamp, level in _rig_levels(diagnostics, tray)
+                    if stamp >= set_at and level >= 1)
+        assert (first - set_at) * 1e-9 <= DETECTION_S, (tray, (first - set_at) * 1e-9)
+        # the window full of the fault: its figures are the fault's
+        key, expected, tolerance = ('amplitude_ratio_x', 1.08, 0.01) if \
+            fault == 'amplitude_error' else ('phase_lag_ms', 3.0, 0.2)
+        assert probe.spin_until(lambda: abs(float(_rig_values(diagnostics, tray).get(
+            key, 'nan')) - expected) < tolerance, 5.0), _rig_values(diagnostics, tray)
+        # the other trays stayed OK all along
+        for other in TRAYS:
+            if other != tray:
+                recent = [level for m in diagnostics.messages()[start:] for s in m.status
+                          if s.name == topics.rig_status('monitor', other)
+                          for level in [ord(s.level)]]
+                assert set(recent) == {0}, (other, recent)
+        # the fault mended: OK again
+        mended_at = _set(probe, f'fault.{tray}.{fault}', 0.0)
+        assert probe.spin_until(lambda: any(
+            stamp >= mended_at and level == 0 for stamp, level in _rig_levels(diagnostics, tray)),
+            DETECTION_S + 5.0), (tray, _rig_values(diagnostics, tray))
+    assert len(diagnostics.raw) > before
+
+
+def test_bad_accelerometer_messages_are_dropped_and_counted(processes, probe):
+    processes.node('monitor')
+    diagnostics = probe.record(topics.DIAGNOSTICS, DiagnosticArray)
+    publisher = probe.node.create_publisher(Imu, f'/{topics.rig_imu("upper")}',
+                                            QoSProfile(depth=100,
+                                                       reliability=ReliabilityPolicy.RELIABLE))
+    assert probe.spin_until(lambda: publisher.get_subscription_count() > 0, 20.0)
+    probe.spin_for(0.5)
+    base = 1_000_000_000
+    bad = [imu_bytes(1, 0, 'upper_imu', (0, 0, 0, 1), (math.nan, 0.0, 9.8)),      # NaN
+           imu_bytes(1, 1000, 'lower_imu', (0, 0, 0, 1), (0.0, 0.0, 9.8)),        # wrong frame
+           imu_bytes(1, 2000, 'upper_imu', (0, 0, 0, 0), (0.0, 0.0, 9.8)),        # |q| = 0
+           imu_bytes(1, 3000, 'upper_imu', (0, 0, 0, 1), (0.0, 0.0, 9.8)),        # good
+           imu_bytes(1, 3000, 'upper_imu', (0, 0, 0, 1), (0.0, 0.0, 9.8)),        # same stamp
+           b'\x00\x01\x00\x00garbage']                                              # unreadable
+    for payload in bad:
+        publisher.publish(payload)
+    assert probe.spin_until(lambda: _rig_values(diagnostics, 'upper').get('received') == '6',
+                            10.0), (_rig_values(diagnostics, 'upper'),
+                                    processes.output('monitor')[-2000:])
+    probe.spin_for(1.2)
+    values = _rig_values(diagnostics, 'upper')
+    assert values['dropped'] == '5', values
+    for reason in ('non-finite reading', 'frame_id is not rig.<tray>.frame_id',
+                   'orientation quaternion of length 0', 'stamp not newer than the last',
+                   'unreadable'):
+        assert values[f'dropped: {reason}'] == '1', (reason, values)
+    assert processes.started['monitor'].poll() is None
+    assert base
+
+
+def test_a_replayed_rig_bag_gives_validates_ratios_and_lags(processes, probe, tmp_path):
+    bag = tmp_path / 'rig'
+    assert rig_sim(['-o', str(bag), '--duration', '12', '--amplitude-error', 'upper=0.04',
+                    '--lag-ms', 'lower=1.2', '--noise', '0.05', '--seed', '3']) == 0
+    report_path = tmp_path / 'report.json'
+    assert validate([str(bag), '--report', str(report_path)]) in (0, 1)
+    report = json.loads(report_path.read_text())['trays']
+    processes.node('kinematics', '-p', 'use_sim_time:=true', '-p', 'marker_rate_hz:=0.0')
+    processes.node('monitor', '-p', 'use_sim_time:=true', '-p', 'rig.window_cycles:=40')
+    diagnostics = probe.record(topics.DIAGNOSTICS, DiagnosticArray)
+    probe.spin_for(1.0)
+    processes.command('replay', sys.executable, '-m', 'shaker_twin.cli.replay', str(bag),
+                      '--clock', '--delay', '1.5')
+    assert probe.spin_until(lambda: all(_rig_values(diagnostics, tray).get('cycles') == '40'
+                                        for tray in TRAYS), 40.0), \
+        ({tray: _rig_values(diagnostics, tray) for tray in TRAYS},
+         processes.output('monitor')[-1500:])
+    for tray in TRAYS:
+        live, offline = _rig_values(diagnostics, tray), report[tray]['measured']
+        for axis in ('x', 'z'):
+            assert float(live[f'amplitude_ratio_{axis}']) == pytest.approx(
+                offline[f'amplitude_ratio_{axis}'], rel=0.005), (tray, live, offline)
+        assert float(live['phase_lag_ms']) == pytest.approx(offline['phase_lag_ms'], abs=0.2), \
+            (tray, live, offline)
