@@ -29,6 +29,7 @@ did not stop cleanly), 2 for unusable input.
 """
 
 import argparse
+import math
 import sys
 import threading
 import time
@@ -42,15 +43,19 @@ from shaker_twin.cli.options import (CommandParser, duration, existing_file, new
                                      split_ros_args)
 from shaker_twin.cli.terminal import LiveBlock
 from shaker_twin.cli.tray_table import report, TrayTable
+from shaker_twin.model.geometry import TRAYS
 from shaker_twin.nodes.spin import node_fqn, STARTUP_ERRORS
 from shaker_twin.parameters.machine import sweep_model
+from shaker_twin.parameters.registry import ALL_PARAMETERS
 from shaker_twin.process import (EXIT_CHECK_FAILED, EXIT_OK, EXIT_USAGE, StopRequest,
                                  user_error_line)
-from shaker_twin.startup.processes import PROFILES_VARIABLE
+from shaker_twin.startup.processes import NODES, PROFILES_VARIABLE
 from shaker_twin.startup.twin import Recording, Twin
 
 PROG = 'bringup'
 TABLE_PERIOD_S = 1.0
+#: The rig node's faults --fault sets.
+FAULTS = ('amplitude_error', 'lag_ms')
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -73,7 +78,39 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--no-preallocate', action='store_true',
                         help='let Fast DDS grow the stream histories on demand (less memory '
                         'at first; resident memory then steps up when a reader falls behind)')
+    rig = parser.add_mutually_exclusive_group()
+    rig.add_argument('--rig', action='store_true',
+                     help="beside a real rig: kinematics and monitor on the rig's encoder and "
+                     'accelerometers (no crank_driver; remap its topics with --ros-args)')
+    rig.add_argument('--rig-sim', action='store_true',
+                     help='beside the simulated rig node (rig), whose faults --fault schedules')
+    parser.add_argument('--fault', action='append', default=[], type=_fault,
+                        metavar='TRAY.KIND=VALUE@SECONDS',
+                        help="with --rig-sim: at SECONDS into the run set the rig node's "
+                        'fault.TRAY.KIND (amplitude_error, lag_ms) to VALUE; repeatable')
     return parser
+
+
+def _fault(text: str) -> tuple[float, str, float]:
+    """Parse ``upper.amplitude_error=0.08@10`` into (seconds, parameter, value)."""
+    try:
+        name, rest = text.split('=', 1)
+        value, seconds = rest.split('@', 1)
+        tray, kind = name.split('.', 1)
+        number, at = float(value), float(seconds)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not TRAY.KIND=VALUE@SECONDS (say '
+                                         'upper.amplitude_error=0.08@10)') from None
+    if tray not in TRAYS or kind not in FAULTS:
+        raise argparse.ArgumentTypeError(f'{text!r}: TRAY is one of {", ".join(TRAYS)} and KIND '
+                                         f'one of {", ".join(FAULTS)}')
+    if not (math.isfinite(number) and math.isfinite(at) and at >= 0.0):
+        raise argparse.ArgumentTypeError(f'{text!r}: VALUE and SECONDS must be finite, SECONDS '
+                                         'not negative')
+    problem = ALL_PARAMETERS[f'fault.{tray}.{kind}'].check(number)
+    if problem:
+        raise argparse.ArgumentTypeError(problem)
+    return at, f'fault.{tray}.{kind}', number
 
 
 def _main(argv: Sequence[str] | None) -> int:
@@ -82,6 +119,12 @@ def _main(argv: Sequence[str] | None) -> int:
     if args.respawn and args.single_process:
         _parser().error('--respawn restarts node processes: it does not go with '
                         '--single-process')
+    if args.fault and not args.rig_sim:
+        _parser().error("--fault sets the simulated rig's faults: it needs --rig-sim")
+    nodes = ('kinematics', 'monitor') if args.rig else \
+        ('rig', 'kinematics', 'monitor') if args.rig_sim else NODES
+    rig = args.rig or args.rig_sim
+    faults = sorted(args.fault)
     # check the parameters here, so a bad file is one clear message before anything starts
     namespace = node_fqn(user_ros_args, 'kinematics').rpartition('/')[0]
     machine = sweep_model(args.params_file, namespace=namespace)
@@ -102,10 +145,12 @@ def _main(argv: Sequence[str] | None) -> int:
     problems: list[str] = []
     # the user's --ros-args after the package's files: a namespace, remaps, log levels and
     # parameters reach every child (rcl lets a file's value win over a -p of the same key)
-    twin = Twin(namespace=namespace or '/', params_file=args.params_file,
+    # the crank is held for a recording where it is the twin's own (a rig's is not ours)
+    twin = Twin(nodes, namespace=namespace or '/', params_file=args.params_file,
                 ros_args=user_ros_args[1:], single_process=args.single_process,
                 respawn=args.respawn, preallocate=not args.no_preallocate,
-                hold_crank=bool(args.record), log=screen.log, on_diagnostics=on_diagnostics,
+                hold_crank=bool(args.record) and not rig, log=screen.log,
+                on_diagnostics=on_diagnostics,
                 on_exit=lambda name, how: deaths.append(f'{name} {how}'))
     if twin.own_profiles:
         screen.log(f'{PROG}: {PROFILES_VARIABLE} is set; discovery and the stream histories '
@@ -119,7 +164,8 @@ def _main(argv: Sequence[str] | None) -> int:
             print(user_error_line(PROG, error), file=sys.stderr)
             return EXIT_USAGE
         if args.record:
-            recording = twin.record(args.record, wait=False)
+            recorded = [*topics.TWIN, *(topics.rig_imu(tray) for tray in TRAYS)] if rig else ()
+            recording = twin.record(args.record, recorded, wait=False)
         started = time.monotonic()
         next_table = started + TABLE_PERIOD_S
         while not stop_requested.is_set():
@@ -135,7 +181,7 @@ def _main(argv: Sequence[str] | None) -> int:
             # recorder: matching is per side, and under load one side can lag by seconds
             with table_lock:
                 connected = table.kinematics_connected()
-            running = recording is None or twin.release_crank(
+            running = recording is None or rig or twin.release_crank(
                 recording.child.ready.is_set() and connected, now - started)
             released_at = twin.crank_released_at
             if released_at is not None and running and started < released_at:
@@ -143,6 +189,10 @@ def _main(argv: Sequence[str] | None) -> int:
                 screen.log(f'{PROG}: the recorder hears every topic; crank started')
             if running and args.duration is not None and now - started >= args.duration:
                 break
+            while running and faults and now - started >= faults[0][0]:
+                at, name, value = faults.pop(0)
+                twin.set_parameters('rig', {name: value})
+                screen.log(f'{PROG}: {now - started:.1f} s: {name} set to {value:g}')
             with table_lock:
                 if now >= next_table or table.news:
                     screen.show(table.lines(now - started))

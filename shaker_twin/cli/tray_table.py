@@ -31,6 +31,8 @@ class TrayTable:
         #: What the monitor's status names start with (``line2/monitor`` in a namespace).
         self.monitor = monitor
         self.statuses: dict[str, dict] = {}
+        #: The monitor's latest ``<tray> rig`` statuses (a rig's accelerometers), per tray.
+        self.rig: dict[str, dict] = {}
         #: The kinematics node's latest ``crank input`` values (its matches among them).
         self.kinematics: dict[str, str] = {}
         #: Set when a tray or the drive is heard of for the first time or changes its level (the
@@ -43,6 +45,12 @@ class TrayTable:
             if status.name == topics.crank_input_status(
                     self.monitor.removesuffix(MONITOR) + 'kinematics'):
                 self.kinematics = {item.key: item.value for item in status.values}
+            for tray in TRAYS:
+                if status.name == topics.rig_status(self.monitor, tray):
+                    level = level_number(status.level)
+                    self.news |= self.rig.get(tray, {}).get('level') != level
+                    self.rig[tray] = {'level': level, 'message': status.message,
+                                      'values': {item.key: item.value for item in status.values}}
             for tray in (*TRAYS, 'drive'):
                 if status.name == (topics.tray_status(self.monitor, tray) if tray != 'drive'
                                    else topics.drive_status(self.monitor)):
@@ -66,6 +74,35 @@ class TrayTable:
             return float(self.statuses[tray]['values'][key])
         except (KeyError, ValueError):
             return math.nan
+
+    def rig_value(self, tray: str, key: str) -> float:
+        """Return a value of the tray's rig status as a float (NaN when absent)."""
+        try:
+            return float(self.rig[tray]['values'][key])
+        except (KeyError, ValueError):
+            return math.nan
+
+    def rig_lines(self) -> list[str]:
+        """Return the rig's rows beside the twin's: measured peaks, ratios, lag, level."""
+        if not self.rig:
+            return []
+        lines = [f'{"rig":14s}{"peak x [g]":>11s}{"peak z [g]":>11s}{"ratio x":>9s}'
+                 f'{"ratio z":>9s}{"lag [ms]":>10s}  level']
+        for tray in TRAYS:
+            if tray not in self.rig:
+                lines.append(f'{tray:14s}{"-":>11s}{"-":>11s}{"-":>9s}{"-":>9s}{"-":>10s}  '
+                             'not heard')
+                continue
+            status = self.rig[tray]
+            level = LEVEL_NAMES.get(status['level'], str(status['level']))
+            note = '' if status['level'] == 0 else f' ({status["message"]})'
+            peak_x = _shown(self.rig_value(tray, 'measured_peak_horizontal_g'), 11, 3)
+            lines.append(f'{tray:14s}{peak_x}'
+                         f'{_shown(self.rig_value(tray, "measured_peak_vertical_g"), 11, 3)}'
+                         f'{_shown(self.rig_value(tray, "amplitude_ratio_x"), 9, 3)}'
+                         f'{_shown(self.rig_value(tray, "amplitude_ratio_z"), 9, 3)}'
+                         f'{_shown(self.rig_value(tray, "phase_lag_ms"), 10, 2)}  {level}{note}')
+        return lines
 
     def crank_frequency(self) -> float:
         """Return the crank frequency the monitor last reported [Hz] (NaN when unknown)."""
@@ -93,7 +130,7 @@ class TrayTable:
                          f'{_shown(self.value("drive", "peak_crank_torque_nm"), 0, 3)} N m, power '
                          f'{_shown(self.value("drive", "peak_drive_power_w"), 0, 1)} W  '
                          f'{LEVEL_NAMES.get(status["level"], str(status["level"]))}')
-        return lines
+        return lines + self.rig_lines()
 
 
 def report(table: TrayTable, machine: SweepModel, elapsed: float,
@@ -136,6 +173,9 @@ def report(table: TrayTable, machine: SweepModel, elapsed: float,
                      f'{_shown(table.value(tray, "ideal_conveying_speed_mps"), 0, 3)} m/s'
                      + (f'; model: {predicted.regime}, {predicted.particle_speed:.3f} m/s'
                         if predicted else ''))
+    if table.rig:
+        lines += ['', 'how the rig matched the twin (its last window; ratio rig / twin, lag of '
+                  'the rig behind the twin)', *table.rig_lines()]
     if 'drive' in table.statuses and model:
         cycle = drive_cycle(machine.drive, frequency)
         lines.append(f'{"drive":14s}peak torque '

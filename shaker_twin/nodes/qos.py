@@ -13,6 +13,7 @@ from xml.sax.saxutils import quoteattr
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from shaker_twin import topics
+from shaker_twin.model.geometry import TRAYS
 
 #: The streams' history: 5 s at 1 kHz. A reliable subscriber is only as safe as the
 #: publisher's history: one that falls behind by more than ``depth`` samples loses the oldest.
@@ -35,9 +36,12 @@ RECORDER_DEPTH = 10000
 STREAM_ENDPOINTS = {
     'crank_driver': ([topics.CRANK], [], STREAM_DEPTH),
     'kinematics': (list(topics.OUTPUTS), [topics.CRANK], STREAM_DEPTH),
-    'monitor': ([], [topics.CRANK, topics.CRANK_WRENCH, *topics.TRAY_ACCELERATIONS.values()],
-                STREAM_DEPTH),
-    'record': ([], [topics.CRANK, *topics.OUTPUTS], RECORDER_DEPTH),
+    'monitor': ([*(topics.rig_accel(tray) for tray in TRAYS)],
+                [topics.CRANK, topics.CRANK_WRENCH, *topics.TRAY_ACCELERATIONS.values(),
+                 *(topics.rig_imu(tray) for tray in TRAYS)], STREAM_DEPTH),
+    'rig': ([topics.CRANK, *(topics.rig_imu(tray) for tray in TRAYS)], [], STREAM_DEPTH),
+    'record': ([], [topics.CRANK, *topics.OUTPUTS, *(topics.rig_imu(tray) for tray in TRAYS)],
+               RECORDER_DEPTH),
 }
 
 
