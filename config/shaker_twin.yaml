@@ -83,3 +83,42 @@ monitor:
       drive:                 # no torque or power limits by default (the masses are examples)
         crank_torque: {hysteresis: 0.01}     # N m; add warn_max / error_max for your drive
         drive_power: {hysteresis: 0.5}       # W
+      rig:                   # a rig's accelerometers against the twin (README, "Running beside a rig")
+        amplitude_error: {warn_max: 0.05, error_max: 0.1, hysteresis: 0.01}  # |rig/twin - 1|
+        phase_lag_ms: {warn_max: 2.0, error_max: 5.0, hysteresis: 0.3}       # ms
+    crank:
+      joint: crank           # the crank's JointState entry (the monitor reads its speed)
+    rig:
+      window_cycles: 4       # crank cycles of the first-harmonic comparison
+      expected_rate_hz: 1000.0   # the accelerometers' rate (0: not checked)
+      lower:                 # frame_id expected; mounting used where the messages mark the
+        frame_id: lower_imu  # orientation unknown (roll, pitch, yaw in machine_frame, rad)
+        mounting: {roll: 0.0, pitch: 0.0, yaw: 0.0}
+      intermediate:
+        frame_id: intermediate_imu
+        mounting: {roll: 0.0, pitch: 0.0, yaw: 0.0}
+      upper:
+        frame_id: upper_imu
+        mounting: {roll: 0.0, pitch: 0.0, yaw: 0.0}
+
+rig:                         # the simulated rig (ros2 run shaker_twin rig; bringup --rig-sim)
+  ros__parameters:
+    frequency_hz: 10.0
+    ramp_time_s: 2.0
+    publish_rate_hz: 1000.0  # encoder and accelerometer samples, on one clock
+    encoder_counts: 4096
+    encoder_velocity: false  # most encoders report the position only
+    imu_noise_mps2: 0.05
+    unknown_orientation: false
+    crank:                   # how its encoder is mounted (as the kinematics node reads it)
+      joint: crank
+      direction: 1
+      angle_offset: 0.0
+    fault:                   # settable at run time: ros2 param set /rig fault.upper.lag_ms 3.0
+      lower: {amplitude_error: 0.0, lag_ms: 0.0}
+      intermediate: {amplitude_error: 0.0, lag_ms: 0.0}
+      upper: {amplitude_error: 0.0, lag_ms: 0.0}
+    rig:                     # its accelerometers' mountings in machine_frame (rad)
+      lower: {mounting: {roll: 0.0, pitch: 0.0, yaw: 0.0}}
+      intermediate: {mounting: {roll: 0.0, pitch: 0.0, yaw: 0.0}}
+      upper: {mounting: {roll: 0.0, pitch: 0.0, yaw: 0.0}}

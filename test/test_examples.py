@@ -50,7 +50,7 @@ def test_the_replayed_rig_example_follows_the_rig_and_fails_its_upper_tray():
 
 
 @pytest.mark.parametrize('arguments, says', [
-    ({'nodes': ('kinematics', 'rig')}, "unknown node 'rig'"),
+    ({'nodes': ('kinematics', 'rigg')}, "unknown node 'rigg'"),
     ({'parameters': {'crank_driver': {'frequency_hz': 80.0}}}, 'frequency_hz = 80 is above'),
     ({'parameters': {'crank_driver': {'frequncy_hz': 8.0}}}, 'did you mean frequency_hz'),
     ({'parameters': {'monitor': {'marker_rate_hz': 8.0}}}, 'monitor has no parameter'),

@@ -55,7 +55,8 @@ def test_profiles_name_every_stream_endpoint_a_node_creates(role):
 
 def test_recorder_profiles_cover_its_streams_at_its_depth():
     streams = [topic for topic in TWIN_TOPICS if topic in (topics.CRANK, *topics.OUTPUTS)]
-    assert len(streams) == 12
+    streams += [topics.rig_imu(tray) for tray in ('lower', 'intermediate', 'upper')]
+    assert len(streams) == 15
     assert _profiles(['record']) == {('data_reader', '/' + topic): RECORDER_DEPTH
                                      for topic in streams}
 
