@@ -226,7 +226,7 @@ class TrayRule(PeakRule):
     """
 
     def __init__(self, tray: str, bands: dict[str, Band], deck_angle: float = 0.0,
-                 hysteresis: float = 0.05):
+                 hysteresis: float = 0.05, keep_recent: bool = True):
         super().__init__({q: (unit, _LABELS[q]) for q, unit in QUANTITIES.items()}, bands,
                          {quantity: hysteresis for quantity in QUANTITIES})
         self.tray = tray
@@ -235,6 +235,8 @@ class TrayRule(PeakRule):
         self._tangent = (math.cos(deck_angle), math.sin(deck_angle))
         self._throw_scale = 1.0 / (STANDARD_GRAVITY * math.cos(deck_angle))
         self._recent: deque[tuple[float, float, float]] = deque()
+        #: whether to keep the history :meth:`vibration_angle` needs (a rig's sensor: no)
+        self._keep_recent = keep_recent
 
     def add(self, stamp: float, acceleration_x: float, acceleration_z: float,
             received: float | None = None) -> bool:
@@ -252,6 +254,8 @@ class TrayRule(PeakRule):
         self.add_values(stamp, (abs(acceleration_x) / STANDARD_GRAVITY,
                                 abs(acceleration_z) / STANDARD_GRAVITY,
                                 -normal * self._throw_scale), received)
+        if not self._keep_recent:
+            return True
         recent = self._recent
         recent.append((stamp, acceleration_x, acceleration_z))
         while recent[0][0] < stamp - VIBRATION_HORIZON_S:

@@ -6,7 +6,7 @@
 Per tray, :class:`RigWatch` takes the accelerometer's messages (REP 145: specific force in the
 sensor frame; the orientation from the message, or the ``rig.<tray>.mounting`` angles when the
 message marks it unknown), turns them into the tray's acceleration in machine_frame (gravity
-removed: :func:`shaker_twin.model.accelerometer.machine_acceleration`), and judges:
+removed: ``shaker_twin.model.accelerometer.machine_acceleration_sample``), and judges:
 
 - the measured g-levels and throw number against the tray's own bands (a
   :class:`~shaker_twin.model.limits.TrayRule` fed with the measurement);
@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 
-from shaker_twin.model.accelerometer import machine_acceleration
+from shaker_twin.model.accelerometer import machine_acceleration_sample
 from shaker_twin.model.limits import Band, OK, PeakRule, STALE, TrayRule, Verdict, WARN
 from shaker_twin.model.schema import ParameterSpec
 
@@ -38,6 +38,9 @@ NOT_NEWER = 'stamp not newer than the last'
 ZERO_QUATERNION = 'orientation quaternion of length 0'
 #: Twin samples kept for matching [ns]: the twin runs behind the sensor by its latency.
 TWIN_HORIZON_NS = 2_000_000_000
+#: The widest gap between two of the twin's samples that a measurement is interpolated across
+#: [ns]: across a longer one (the twin lost samples) it is dropped, not guessed.
+INTERPOLATION_GAP_NS = 5_000_000
 #: Measured samples waiting for the twin's at their stamp, at most.
 PENDING_LIMIT = 5000
 #: A stamp older than the last by more than this is a restarted clock: start again [ns].
@@ -77,24 +80,27 @@ def rig_parameters(trays) -> tuple[ParameterSpec, ...]:
 
 
 class _Cycle:
-    """One crank cycle's first-harmonic sums of the rig and the twin, on its own time origin."""
+    """One crank cycle's matched samples of the rig and the twin, fitted when it closes.
+
+    At most one cycle of samples (a hundred at 1 kHz and 10 Hz): numpy once per cycle, not
+    per message, which at the monitor's few messages per callback cost more than the rest.
+    """
 
     def __init__(self, start: int, speed: float):
         self.start, self.speed = start, speed
-        self.gram = np.zeros((3, 3))
-        self.sums = np.zeros((4, 3))      # rig x, rig z, twin x, twin z
-
-    def add(self, stamps: np.ndarray, values: np.ndarray) -> None:
-        phase = self.speed * (stamps - self.start) * 1e-9
-        basis = np.column_stack([np.ones(len(phase)), np.cos(phase), np.sin(phase)])
-        self.gram += basis.T @ basis
-        self.sums += (basis.T @ values).T
+        self.stamps: list[int] = []
+        self.values: list[tuple[float, float, float, float]] = []   # rig x, z; twin x, z
 
     def harmonics(self) -> np.ndarray | None:
         """Return the cycle's complex first harmonics: rig x, rig z, twin x, twin z (or None)."""
-        if self.gram[0, 0] < 10 or abs(np.linalg.det(self.gram)) < 1e-9 * self.gram[0, 0] ** 3:
+        if len(self.stamps) < 10:
             return None
-        _, cos, sin = np.linalg.solve(self.gram, self.sums.T)
+        phase = self.speed * (np.asarray(self.stamps, np.int64) - self.start) * 1e-9
+        basis = np.column_stack([np.ones(len(phase)), np.cos(phase), np.sin(phase)])
+        gram = basis.T @ basis
+        if abs(np.linalg.det(gram)) < 1e-9 * gram[0, 0] ** 3:
+            return None
+        _, cos, sin = np.linalg.solve(gram, basis.T @ np.asarray(self.values))
         return cos - 1j * sin
 
 
@@ -108,7 +114,7 @@ class RigWatch:
         self.mounting = mounting
         self.window_cycles = int(parameters['rig.window_cycles'])
         self.expected_rate = float(parameters['rig.expected_rate_hz'])
-        self.measured = TrayRule(tray, bands, deck_angle, hysteresis)
+        self.measured = TrayRule(tray, bands, deck_angle, hysteresis, keep_recent=False)
         self.residual = PeakRule(
             RESIDUAL_QUANTITIES,
             {quantity: Band(warn_max=parameters[f'limits.rig.{quantity}.warn_max'],
@@ -157,10 +163,9 @@ class RigWatch:
         if self._last_stamp is not None and stamp < self._last_stamp:
             self._restart()         # a clock restart (a looping replay): start again
         self._last_stamp = stamp
-        rotation = self.mounting if orientation_unknown else np.asarray(orientation, float)
+        rotation = self.mounting if orientation_unknown else orientation
         self.orientation_from = 'mounting' if orientation_unknown else 'message'
-        x, y, z = machine_acceleration(np.asarray(specific_force, float)[None, :],
-                                       rotation)[0].tolist()
+        x, y, z = machine_acceleration_sample(specific_force, rotation)
         self.measured.add(stamp * 1e-9, x, z, received=received)
         self._pending.append((stamp, x, z))
         if len(self._pending) > PENDING_LIMIT:
@@ -172,8 +177,8 @@ class RigWatch:
         return x, y, z
 
     def _refusal(self, stamp, frame_id, orientation, orientation_unknown, force) -> str:
-        if not all(math.isfinite(v) for v in force) or \
-                not all(math.isfinite(v) for v in orientation):
+        # one test for all seven: a NaN or an infinity makes the sum non-finite
+        if not math.isfinite(sum(force) + sum(orientation)):
             return NON_FINITE
         if frame_id != self.frame_id:
             return WRONG_FRAME
@@ -213,6 +218,10 @@ class RigWatch:
                 twin_x, twin_z = twin[0][1], twin[0][2]
             elif len(twin) > 1:
                 (t0, x0, z0), (t1, x1, z1) = twin[0], twin[1]
+                if t1 - t0 > INTERPOLATION_GAP_NS:
+                    pending.popleft()
+                    self.dropped['no twin sample at its stamp'] += 1
+                    continue
                 share = (stamp - t0) / (t1 - t0)
                 twin_x, twin_z = x0 + share * (x1 - x0), z0 + share * (z1 - z0)
             else:
@@ -223,19 +232,14 @@ class RigWatch:
         if not stamps or not crank_speed or not math.isfinite(crank_speed):
             return
         speed = abs(crank_speed)
-        stamp_array, value_array = np.asarray(stamps, np.int64), np.asarray(values)
-        period_ns = 2e9 * math.pi / speed
-        while len(stamp_array):
+        for stamp, value in zip(stamps, values):
+            if self._cycle is not None and stamp >= self._cycle.start + 2e9 * math.pi / \
+                    self._cycle.speed:
+                self._close_cycle(int(self._cycle.start + 2e9 * math.pi / self._cycle.speed))
             if self._cycle is None:
-                self._cycle = _Cycle(int(stamp_array[0]), speed)
-            end = self._cycle.start + period_ns
-            inside = stamp_array < end
-            if np.any(inside):
-                self._cycle.add(stamp_array[inside], value_array[inside])
-            if np.all(inside):
-                break
-            self._close_cycle(int(end))
-            stamp_array, value_array = stamp_array[~inside], value_array[~inside]
+                self._cycle = _Cycle(stamp, speed)
+            self._cycle.stamps.append(stamp)
+            self._cycle.values.append(value)
 
     def _close_cycle(self, end: int) -> None:
         assert self._cycle is not None

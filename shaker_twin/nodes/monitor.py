@@ -66,6 +66,8 @@ CHECK_PERIOD = 0.05
 #: Most queued messages processed in one callback (see shaker_twin.nodes.queued).
 DRAIN_LIMIT = 200
 PUBLISH_PERIOD = 1.0
+#: Most accelerometer messages taken per tray and check (5 s at 1 kHz: the stream's depth).
+IMU_BATCH_LIMIT = 5000
 
 
 class MonitorNode(Node):
@@ -85,12 +87,14 @@ class MonitorNode(Node):
         # a rig's accelerometers, watched once heard (module docstring, "Rig in the loop")
         self._rig = {tray: RigWatch(tray, bands[tray], self._values[f'trays.{tray}.deck_angle'],
                                     self._values['limits.hysteresis'], self._values,
-                                    rpy_quaternion(*(self._values[f'rig.{tray}.mounting.{a}']
-                                                     for a in ANGLES))) for tray in TRAYS}
+                                    tuple(rpy_quaternion(*(self._values[f'rig.{tray}.mounting.{a}']
+                                                           for a in ANGLES)).tolist()))
+                     for tray in TRAYS}
         self._rig_heard: set[str] = set()
         self._rig_encoder = FrameEncoder('machine_frame')
-        # the crank's speed, estimated as the kinematics node does for a position-only encoder
-        self._crank_stream = CrankStream(nanoseconds=True)
+        # the crank's speed, estimated as the kinematics node does for a position-only encoder;
+        # a short parabola (5 ms): the monitor needs the period, not the twin's precision
+        self._crank_stream = CrankStream(nanoseconds=True, position_window=0.005)
         self._joint = self._values['crank.joint']
         self._verdicts = {}
         #: samples refused per subject (tray or drive): non-finite, or overflowing
@@ -113,9 +117,16 @@ class MonitorNode(Node):
                 raw=True)
         self._crank_subscription = self.create_subscription(
             JointState, topics.CRANK, self._on_crank, STREAM_SUBSCRIBER, raw=True)
-        self._imu_subscriptions = {tray: self.create_subscription(
-            Imu, topics.rig_imu(tray), lambda message, tray=tray: self._on_imu(tray, message),
-            STREAM_SUBSCRIBER, raw=True) for tray in TRAYS}
+        # the accelerometers are taken in batches at each check (CHECK_PERIOD), not message by
+        # message: their subscriptions are on a reader node that no executor spins, so a
+        # message costs its decoding and not an executor wake-up (which at 3 kHz cost more than
+        # all the rest of the rig watching: BENCHMARKS.md, "rig")
+        self._rig_reader = Node(f'_{NAME}_rig_reader', context=self.context,
+                                namespace=self.get_namespace(),
+                                start_parameter_services=False, enable_rosout=False)
+        self._imu_subscriptions = {tray: self._rig_reader.create_subscription(
+            Imu, topics.rig_imu(tray), lambda message: None, STREAM_SUBSCRIBER, raw=True)
+            for tray in TRAYS}
         self._rig_accels = {tray: self.create_publisher(AccelStamped, topics.rig_accel(tray),
                                                         STREAM_PUBLISHER) for tray in TRAYS}
         self._wrench_subscription = self.create_subscription(
@@ -178,11 +189,21 @@ class MonitorNode(Node):
                                           f'acceleration ({self._dropped[tray]} so far)',
                                           throttle_duration_sec=1.0)
 
-    def _on_imu(self, tray: str, payload: bytes) -> None:
+    def _take_imus(self) -> None:
+        """Take and process what each accelerometer has queued since the last check."""
+        for tray, subscription in self._imu_subscriptions.items():
+            payloads = list(take_queued(subscription, IMU_BATCH_LIMIT))
+            if payloads:
+                self._on_imu(tray, payloads)
+
+    def _on_imu(self, tray: str, payloads: list[bytes]) -> None:
         watch, now = self._rig[tray], self._checked_at
         self._rig_heard.add(tray)
         publisher = self._rig_accels[tray]
-        for queued in (payload, *take_queued(self._imu_subscriptions[tray], DRAIN_LIMIT)):
+        # published where someone listens (a viewer, a recorder): the rest of the path is the
+        # status's, and at 1 kHz a publish nobody takes is most of what it costs
+        listened = publisher.get_subscription_count() > 0
+        for queued in payloads:
             reading = self._imu_reading(queued)
             if reading is None:
                 watch.received += 1
@@ -195,9 +216,10 @@ class MonitorNode(Node):
                                           f'{result} ({sum(watch.dropped.values())} so far)',
                                           throttle_duration_sec=1.0)
                 continue
-            sec, nanosec = divmod(stamp, 1_000_000_000)
-            publisher.publish(self._rig_encoder.accel(sec, nanosec, result[0], result[2],
-                                                      result[1]))
+            if listened:
+                sec, nanosec = divmod(stamp, 1_000_000_000)
+                publisher.publish(self._rig_encoder.accel(sec, nanosec, result[0], result[2],
+                                                          result[1]))
         watch.match(self._crank_speed)
 
     @staticmethod
@@ -265,6 +287,7 @@ class MonitorNode(Node):
 
     def _check(self) -> None:
         self._checked_at = self._now()
+        self._take_imus()
         changed = False
         for subject, (rule, label) in self._subjects().items():
             changed |= self._evaluate(subject, rule, label)
@@ -327,6 +350,11 @@ class MonitorNode(Node):
             speed = float(ideal_speed(throw_number, angle, rule.deck_angle, frequency)[0])
         values['ideal_conveying_speed_mps'] = speed
         return values
+
+    def destroy_node(self) -> None:
+        """Destroy the accelerometers' reader node with this one."""
+        self._rig_reader.destroy_node()
+        super().destroy_node()
 
 
 def main(args=None) -> int:
