@@ -12,7 +12,6 @@ repository's top:
     python -m benchmarks.bench_calibrate [--update BENCHMARKS.md]
 """
 
-import argparse
 from pathlib import Path
 import resource
 import subprocess
@@ -20,7 +19,7 @@ import sys
 import tempfile
 import time
 
-from benchmarks.report import benchmark_parser, publish
+from benchmarks.report import child_parser, publish, run_child
 
 SECTION = 'calibrate'
 DURATIONS_S = (60, 600)
@@ -45,9 +44,7 @@ def _child(kind: str, bag: str) -> None:
 
 
 def _run(kind: str, bag: Path) -> tuple[float, float]:
-    result = subprocess.run([sys.executable, '-m', 'benchmarks.bench_calibrate', '--child',
-                             kind, str(bag)], capture_output=True, text=True, check=True)
-    seconds, peak = result.stdout.strip().splitlines()[-1].split()
+    seconds, peak = run_child('benchmarks.bench_calibrate', kind, bag)
     return float(seconds), float(peak)
 
 
@@ -81,9 +78,7 @@ def run() -> list[str]:
 
 def main() -> None:
     """Run the benchmark (or, with --child, one command in its own process)."""
-    parser = benchmark_parser(__doc__)
-    parser.add_argument('--child', nargs=2, metavar=('KIND', 'BAG'), help=argparse.SUPPRESS)
-    args = parser.parse_args()
+    args = child_parser(__doc__).parse_args()
     if args.child:
         return _child(*args.child)
     publish(SECTION, "calibrate's default fit (crank.angle_offset, geometry.l_oa, l_kf, l_lq) "

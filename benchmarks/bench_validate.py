@@ -10,7 +10,6 @@ same run: plain iteration over the bag's raw messages with rosbags (the floor) a
     python -m benchmarks.bench_validate [--update BENCHMARKS.md]
 """
 
-import argparse
 from pathlib import Path
 import resource
 import subprocess
@@ -18,7 +17,7 @@ import sys
 import tempfile
 import time
 
-from benchmarks.report import benchmark_parser, publish
+from benchmarks.report import child_parser, publish, run_child
 
 SECTION = 'validate'
 DURATIONS_S = (60, 600)
@@ -49,9 +48,7 @@ def _child(kind: str, bag: str) -> None:
 
 
 def _run(kind: str, bag: Path) -> tuple[int, float, float]:
-    result = subprocess.run([sys.executable, '-m', 'benchmarks.bench_validate', '--child', kind,
-                             str(bag)], capture_output=True, text=True, check=True)
-    count, seconds, peak = result.stdout.strip().splitlines()[-1].split()
+    count, seconds, peak = run_child('benchmarks.bench_validate', kind, bag)
     return int(count), float(seconds), float(peak)
 
 
@@ -85,9 +82,7 @@ def run() -> list[str]:
 
 def main() -> None:
     """Run the benchmark (or, with --child, one reader in its own process)."""
-    parser = benchmark_parser(__doc__)
-    parser.add_argument('--child', nargs=2, metavar=('KIND', 'BAG'), help=argparse.SUPPRESS)
-    args = parser.parse_args()
+    args = child_parser(__doc__).parse_args()
     if args.child:
         return _child(*args.child)
     publish(SECTION, 'validate on twin bags (crank, the nine tray topics and the two drive '

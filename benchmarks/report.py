@@ -7,6 +7,8 @@ import argparse
 import os
 from pathlib import Path
 import platform
+import subprocess
+import sys
 import time
 from typing import Callable
 
@@ -66,6 +68,23 @@ def benchmark_parser(doc: str) -> argparse.ArgumentParser:
     parser.add_argument('--update', metavar='FILE', type=Path,
                         help="replace this benchmark's section of FILE (BENCHMARKS.md)")
     return parser
+
+
+def child_parser(doc: str) -> argparse.ArgumentParser:
+    """Return :func:`benchmark_parser` with the hidden ``--child KIND BAG`` of fresh processes."""
+    parser = benchmark_parser(doc)
+    parser.add_argument('--child', nargs=2, metavar=('KIND', 'BAG'), help=argparse.SUPPRESS)
+    return parser
+
+
+def run_child(module: str, kind: str, bag: Path) -> list[str]:
+    """Run ``python -m module --child KIND BAG`` in a fresh process (its peak RSS its own).
+
+    Returns the fields of the last line it printed.
+    """
+    result = subprocess.run([sys.executable, '-m', module, '--child', kind, str(bag)],
+                            capture_output=True, text=True, check=True)
+    return result.stdout.strip().splitlines()[-1].split()
 
 
 def best_of(function: Callable[[], object], repeats: int) -> float:
