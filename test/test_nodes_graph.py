@@ -262,7 +262,7 @@ def test_bad_crank_samples_are_dropped_and_the_next_good_one_is_processed(proces
     assert probe.spin_until(lambda: report().get('dropped') == '5', 3.0), report()
     values = report()
     assert values['dropped: non-finite angle or speed'] == '2'
-    assert values['dropped: no "crank" joint'] == '2'
+    assert values['dropped: no crank.joint entry'] == '2'
     assert values['dropped: stamp not newer than the last'] == '1'
     assert processes.started['kinematics'].poll() is None
 

@@ -33,7 +33,7 @@ def _profiles(roles, preallocate=True):
 
 @pytest.mark.ros_graph
 @pytest.mark.usefixtures('ros_context')
-@pytest.mark.parametrize('role', ['crank_driver', 'kinematics', 'monitor'])
+@pytest.mark.parametrize('role', ['crank_driver', 'kinematics', 'monitor', 'rig'])
 def test_profiles_name_every_stream_endpoint_a_node_creates(role):
     # rmw_fastrtps applies a profile only to the endpoint of exactly that topic name: each
     # stream a node creates (a history of STREAM_DEPTH) must have one, and no profile may be
@@ -41,13 +41,16 @@ def test_profiles_name_every_stream_endpoint_a_node_creates(role):
     from shaker_twin.nodes.crank_driver import CrankDriver
     from shaker_twin.nodes.kinematics import KinematicsNode
     from shaker_twin.nodes.monitor import MonitorNode
+    from shaker_twin.nodes.rig import RigNode
     node = {'crank_driver': CrankDriver, 'kinematics': KinematicsNode,
-            'monitor': MonitorNode}[role]()
+            'monitor': MonitorNode, 'rig': RigNode}[role]()
+    # the monitor's accelerometer readers are on its reader node, in the same process
+    nodes = [node, *([node._rig_reader] if role == 'monitor' else [])]
     try:
-        created = {('data_writer', p.topic_name): p.qos_profile.depth for p in node.publishers
-                   if p.qos_profile.depth >= STREAM_DEPTH}
-        created.update({('data_reader', s.topic_name): s.qos_profile.depth
-                        for s in node.subscriptions if s.qos_profile.depth >= STREAM_DEPTH})
+        created = {('data_writer', p.topic_name): p.qos_profile.depth for each in nodes
+                   for p in each.publishers if p.qos_profile.depth >= STREAM_DEPTH}
+        created.update({('data_reader', s.topic_name): s.qos_profile.depth for each in nodes
+                        for s in each.subscriptions if s.qos_profile.depth >= STREAM_DEPTH})
     finally:
         node.destroy_node()
     assert created and _profiles([role]) == created
