@@ -204,3 +204,25 @@ def test_an_unknown_fit_name_is_refused_naming_it(tmp_path, capsys):
     assert calibrate([str(bag), '-o', str(tmp_path / 'o.yaml'), '--fit',
                       'geometry.l_xx']) == 2
     assert 'geometry.l_xx' in capsys.readouterr().err
+
+
+def test_the_readmes_worked_example_runs_as_written(tmp_path, monkeypatch, capsys):
+    # the README's rig_sim, calibrate and validate lines, run as they stand (from a folder of
+    # their own, with the repository's examples/)
+    import shlex
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[1]
+    readme = (root / 'README.md').read_text()
+    section = readme.split('## Beside a rig', 1)[1].split('\n## ', 1)[0]
+    commands = [shlex.split(line) for line in section.splitlines()
+                if line.startswith(('.venv/bin/rig_sim', '.venv/bin/calibrate',
+                                    '.venv/bin/validate'))]
+    assert [c[0] for c in commands] == ['.venv/bin/rig_sim', '.venv/bin/calibrate',
+                                        '.venv/bin/validate']
+    (tmp_path / 'examples').symlink_to(root / 'examples')
+    monkeypatch.chdir(tmp_path)
+    mains = {'rig_sim': rig_sim, 'calibrate': calibrate, 'validate': validate}
+    codes = [mains[command[0].rsplit('/', 1)[1]](command[1:]) for command in commands]
+    assert codes == [0, 0, 0], capsys.readouterr()
+    report = json.loads((tmp_path / 'fit.json').read_text())
+    assert report['parameters']['crank.angle_offset']['fitted'] == pytest.approx(0.3, abs=0.01)
