@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 
-from shaker_twin.model.accelerometer import machine_acceleration_sample
+from shaker_twin.model.accelerometer import machine_acceleration, machine_acceleration_sample
 from shaker_twin.model.limits import Band, OK, PeakRule, STALE, TrayRule, Verdict, WARN
 from shaker_twin.model.schema import ParameterSpec
 
@@ -175,6 +175,68 @@ class RigWatch:
         if self._rate_since is None:
             self._rate_since = received
         return x, y, z
+
+    def add_imus(self, stamps: np.ndarray, frame_ok: np.ndarray, orientation: np.ndarray,
+                 orientation_unknown: np.ndarray, specific_force: np.ndarray,
+                 received: float) -> tuple[np.ndarray, np.ndarray]:
+        """Feed a batch of accelerometer messages, in arrival order: :meth:`add_imu` for many.
+
+        ``stamps`` (N,) [ns], ``frame_ok`` (N,) whether each names ``frame_id``, orientation (N,
+        4), its unknown flags (N,), specific force (N, 3). Returns (the accepted messages'
+        index, their accelerations (M, 3) in machine_frame). A clock restart inside the batch
+        is taken message by message.
+        """
+        count = len(stamps)
+        self.received += count
+        finite = np.isfinite(specific_force).all(axis=1) & np.isfinite(orientation).all(axis=1)
+        frame_ok = frame_ok & finite
+        zero = ~orientation_unknown & (np.sum(orientation ** 2, axis=1) < 1e-12)
+        usable = frame_ok & ~zero
+        # not newer than the newest accepted before it (the running maximum)
+        candidates = np.where(usable, stamps, np.iinfo(np.int64).min)
+        previous = np.maximum.accumulate(np.concatenate([
+            [self._last_stamp if self._last_stamp is not None else np.iinfo(np.int64).min],
+            candidates]))[:-1]
+        older = usable & (stamps <= previous)
+        if np.any(older & (previous - stamps > RESET_AFTER_NS)):
+            # a restarted clock: the slow path keeps the order of what happens
+            accepted, values = [], []
+            for index in range(count):
+                self.received -= 1
+                result = self.add_imu(int(stamps[index]), self.frame_id if frame_ok[index]
+                                      else '', orientation[index].tolist(),
+                                      bool(orientation_unknown[index]),
+                                      specific_force[index].tolist(), received)
+                if not isinstance(result, str):
+                    accepted.append(index)
+                    values.append(result)
+            return np.asarray(accepted, np.int64), np.asarray(values).reshape(-1, 3)
+        for reason, mask in ((NON_FINITE, ~finite), (WRONG_FRAME, finite & ~frame_ok),
+                             (ZERO_QUATERNION, frame_ok & zero), (NOT_NEWER, older)):
+            dropped = int(np.count_nonzero(mask))
+            if dropped:
+                self.dropped[reason] += dropped
+        keep = np.flatnonzero(usable & ~older)
+        if not len(keep):
+            return keep, np.empty((0, 3))
+        rotation = np.where(orientation_unknown[keep, None], np.asarray(self.mounting, float),
+                            orientation[keep])
+        self.orientation_from = 'mounting' if orientation_unknown[keep[-1]] else 'message'
+        acceleration = machine_acceleration(specific_force[keep], rotation)
+        kept_stamps = stamps[keep].tolist()
+        add = self.measured.add
+        x_values, z_values = acceleration[:, 0].tolist(), acceleration[:, 2].tolist()
+        for stamp, x, z in zip(kept_stamps, x_values, z_values):
+            add(stamp * 1e-9, x, z, received=received)
+        self._pending.extend(zip(kept_stamps, x_values, z_values))
+        while len(self._pending) > PENDING_LIMIT:
+            self._pending.popleft()
+            self.dropped['no twin sample at its stamp'] += 1
+        self._last_stamp = kept_stamps[-1]
+        self._rate_count += len(keep)
+        if self._rate_since is None:
+            self._rate_since = received
+        return keep, acceleration
 
     def _refusal(self, stamp, frame_id, orientation, orientation_unknown, force) -> str:
         # one test for all seven: a NaN or an infinity makes the sum non-finite

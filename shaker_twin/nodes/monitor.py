@@ -23,17 +23,20 @@ encapsulation) goes through rclpy's own decoder.
 
 from collections import Counter
 import math
+import struct
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import AccelStamped, WrenchStamped
+import numpy as np
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Imu, JointState
 
 from shaker_twin import topics
-from shaker_twin.bags.cdr import fixed_sample, frame_id_of, FrameEncoder
+from shaker_twin.bags.cdr import (decode_fixed, fixed_sample, frame_id_of, FrameEncoder,
+                                  is_plain_cdr_le)
 from shaker_twin.bags.errors import BagError
 
 from shaker_twin.model.accelerometer import rpy_quaternion
@@ -68,6 +71,8 @@ DRAIN_LIMIT = 200
 PUBLISH_PERIOD = 1.0
 #: Most accelerometer messages taken per tray and check (5 s at 1 kHz: the stream's depth).
 IMU_BATCH_LIMIT = 5000
+#: The shortest Imu payload the batch decoder takes (an empty frame_id); shorter: one by one.
+IMU_MINIMUM_BYTES = 4 + 8 + 8 + 37 * 8
 
 
 class MonitorNode(Node):
@@ -197,8 +202,38 @@ class MonitorNode(Node):
                 self._on_imu(tray, payloads)
 
     def _on_imu(self, tray: str, payloads: list[bytes]) -> None:
-        watch, now = self._rig[tray], self._checked_at
+        """Decode a batch at once where the fixed layout reads it, else message by message."""
+        watch = self._rig[tray]
         self._rig_heard.add(tray)
+        plain = [p for p in payloads if is_plain_cdr_le(p) and len(p) >= IMU_MINIMUM_BYTES]
+        if len(plain) < len(payloads):
+            self._on_imu_messages(tray, [p for p in payloads if not (
+                is_plain_cdr_le(p) and len(p) >= IMU_MINIMUM_BYTES)])
+        if not plain:
+            return
+        frame = watch.frame_id.encode('utf-8') + b'\x00'
+        head = struct.pack('<I', len(frame)) + frame
+        frame_ok = np.array([p[12:16 + len(frame)] == head for p in plain])
+        try:
+            arrays = decode_fixed(IMU, plain)
+        except BagError:
+            self._on_imu_messages(tray, plain)     # a short payload among them: one by one
+            return
+        accepted, acceleration = watch.add_imus(
+            arrays['stamps'], frame_ok, arrays['orientation'],
+            arrays['orientation_covariance'][:, 0] == -1.0, arrays['linear_acceleration'],
+            self._checked_at)
+        publisher = self._rig_accels[tray]
+        if len(accepted) and publisher.get_subscription_count() > 0:
+            for stamp, (x, y, z) in zip(arrays['stamps'][accepted].tolist(),
+                                        acceleration.tolist()):
+                sec, nanosec = divmod(stamp, 1_000_000_000)
+                publisher.publish(self._rig_encoder.accel(sec, nanosec, x, z, y))
+        watch.match(self._crank_speed)
+
+    def _on_imu_messages(self, tray: str, payloads: list[bytes]) -> None:
+        """Take accelerometer messages one by one (another encapsulation, damaged ones)."""
+        watch, now = self._rig[tray], self._checked_at
         publisher = self._rig_accels[tray]
         # published where someone listens (a viewer, a recorder): the rest of the path is the
         # status's, and at 1 kHz a publish nobody takes is most of what it costs
