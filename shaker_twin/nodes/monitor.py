@@ -146,16 +146,19 @@ class MonitorNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_crank(self, payload: bytes) -> None:
-        queued = (payload, *take_queued(self._crank_subscription, DRAIN_LIMIT))
-        # with velocities only the newest speed matters: the last usable one
-        for latest in reversed(queued):
-            state = crank_sample(latest, self._joint)
-            if not isinstance(state, str) and state[3] is not None:
-                self._crank_speed = state[3]
-                return
-        # positions only: every sample through the estimator, in order
-        for item in queued:
-            state = crank_sample(item, self._joint)
+        payloads = (payload, *take_queued(self._crank_subscription, DRAIN_LIMIT))
+        # with velocities only the newest speed matters: the last usable one, decoded first
+        for newest in range(len(payloads) - 1, -1, -1):
+            state = crank_sample(payloads[newest], self._joint)
+            if not isinstance(state, str):
+                break
+        else:
+            return
+        if state[3] is not None:
+            self._crank_speed = state[3]
+            return
+        # positions only: every sample through the estimator, in order (each decoded once)
+        for state in [*(crank_sample(p, self._joint) for p in payloads[:newest]), state]:
             if isinstance(state, str):
                 continue
             sample = self._crank_stream.accept(state[0] * 1_000_000_000 + state[1], state[2],
@@ -164,8 +167,12 @@ class MonitorNode(Node):
                 self._crank_speed = sample.speed
 
     @staticmethod
-    def _sample(msgtype: str, message_class, payload: bytes) -> tuple[float, tuple] | None:
-        """Return (stamp [s], the layout's doubles) of a serialized message, or None."""
+    def _sample(msgtype: str, message_class, payload: bytes) -> tuple[int, tuple] | None:
+        """Return (stamp [ns], the layout's doubles) of a serialized message, or None.
+
+        Integer nanoseconds: a stamp through float seconds is off by up to 256 ns at today's
+        epoch, and the rig watching matches the twin's samples to the accelerometer's by stamp.
+        """
         try:
             stamp_ns, doubles = fixed_sample(msgtype, payload)
         except BagError:
@@ -178,16 +185,15 @@ class MonitorNode(Node):
             first, second = (message.accel.linear, message.accel.angular) \
                 if msgtype == ACCEL else (message.wrench.force, message.wrench.torque)
             doubles = (first.x, first.y, first.z, second.x, second.y, second.z)
-        return stamp_ns * 1e-9, doubles
+        return stamp_ns, doubles
 
     def _on_accel(self, tray: str, payload: bytes) -> None:
         rule, now = self._rules[tray], self._checked_at
         for queued in (payload, *take_queued(self._accel_subscriptions[tray], DRAIN_LIMIT)):
             sample = self._sample(ACCEL, AccelStamped, queued)
             if sample is not None and tray in self._rig_heard:
-                self._rig[tray].add_twin(round(sample[0] * 1e9), sample[1][LINEAR_X],
-                                         sample[1][LINEAR_Z])
-            if sample is None or not rule.add(sample[0], sample[1][LINEAR_X],
+                self._rig[tray].add_twin(sample[0], sample[1][LINEAR_X], sample[1][LINEAR_Z])
+            if sample is None or not rule.add(sample[0] * 1e-9, sample[1][LINEAR_X],
                                               sample[1][LINEAR_Z], received=now):
                 self._dropped[tray] += 1
                 self.get_logger().warning(f'{tray} tray: dropped an unreadable or non-finite '
@@ -284,7 +290,7 @@ class MonitorNode(Node):
             sample = self._sample(WRENCH, WrenchStamped, queued)
             # the torque driving the crank is a planar moment from x towards z: -y
             if sample is None or self._crank_speed is None or not self._drive_rule.add(
-                    sample[0], -sample[1][TORQUE_Y], self._crank_speed, received=now):
+                    sample[0] * 1e-9, -sample[1][TORQUE_Y], self._crank_speed, received=now):
                 self._dropped['drive'] += 1
                 self.get_logger().warning('drive: dropped a crank torque (unreadable, '
                                           'non-finite, or no crank speed yet)',
