@@ -343,14 +343,3 @@ def test_a_recording_made_with_another_crank_window_validates_with_its_parameter
     # with the package's defaults the same bag's epsilon differs: the model check fails
     code, report = _report(tmp_path, bag)
     assert code == 1
-
-
-@given(st.lists(st.floats(-1, 1), min_size=4, max_size=4),
-       st.lists(st.floats(-50, 50), min_size=3, max_size=3))
-def test_the_live_sample_path_of_rep_145_equals_the_vectorised_one(orientation, force):
-    from shaker_twin.model.accelerometer import machine_acceleration_sample
-    if sum(v * v for v in orientation) < 1e-6:
-        return
-    expected = machine_acceleration(np.array([force]), np.array(orientation))[0]
-    np.testing.assert_allclose(machine_acceleration_sample(force, orientation), expected,
-                               atol=1e-12)

@@ -197,19 +197,6 @@ def _doubles_offset(frame_length: int) -> int:
 _LAYOUT_STRUCTS: dict[tuple[str, int], struct.Struct] = {}
 
 
-def frame_id_of(payload: bytes) -> str:
-    """Return the header's frame_id of a little-endian plain-CDR stamped message.
-
-    Raises :class:`BagError` when the payload is too short for the string it announces.
-    """
-    if len(payload) < 16:
-        raise BagError(f'a payload of {len(payload)} bytes has no header')
-    length = _U32.unpack_from(payload, 12)[0]
-    if length < 1 or 16 + length > len(payload):
-        raise BagError('a header frame_id longer than the payload')
-    return payload[16:16 + length - 1].decode('utf-8', errors='replace')
-
-
 def fixed_sample(msgtype: str, payload: bytes) -> tuple[int, tuple[float, ...]]:
     """Return (stamp [ns], the layout's doubles) of one payload of a fixed-layout type.
 

@@ -59,24 +59,6 @@ def machine_acceleration(specific_force: np.ndarray, orientation: np.ndarray) ->
     return force
 
 
-def machine_acceleration_sample(specific_force, orientation) -> tuple[float, float, float]:
-    """Return one reading's acceleration (x, y, z) in machine_frame, with plain floats.
-
-    :func:`machine_acceleration` for one sample: the live monitor's path, where numpy costs 20
-    times more (tested equal). ``orientation`` (x, y, z, w) need not be of unit length; it must
-    not be zero.
-    """
-    x, y, z, w = orientation
-    scale = 1.0 / math.sqrt(x * x + y * y + z * z + w * w)
-    x, y, z, w = x * scale, y * scale, z * scale, w * scale
-    fx, fy, fz = specific_force
-    # v' = v + 2 w (q x v) + 2 q x (q x v)
-    cx, cy, cz = y * fz - z * fy, z * fx - x * fz, x * fy - y * fx
-    return (fx + 2.0 * (w * cx + y * cz - z * cy),
-            fy + 2.0 * (w * cy + z * cx - x * cz),
-            fz + 2.0 * (w * cz + x * cy - y * cx) - STANDARD_GRAVITY)
-
-
 def sensed_specific_force(acceleration: np.ndarray, orientation: np.ndarray) -> np.ndarray:
     """Return what an accelerometer reads (N, 3) for machine_frame accelerations (N, 3).
 

@@ -6,7 +6,7 @@
 Per tray, :class:`RigWatch` takes the accelerometer's messages (REP 145: specific force in the
 sensor frame; the orientation from the message, or the ``rig.<tray>.mounting`` angles when the
 message marks it unknown), turns them into the tray's acceleration in machine_frame (gravity
-removed: ``shaker_twin.model.accelerometer.machine_acceleration_sample``), and judges:
+removed: :func:`shaker_twin.model.accelerometer.machine_acceleration`), and judges:
 
 - the measured g-levels and throw number against the tray's own bands (a
   :class:`~shaker_twin.model.limits.TrayRule` fed with the measurement);
@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 
-from shaker_twin.model.accelerometer import machine_acceleration, machine_acceleration_sample
+from shaker_twin.model.accelerometer import machine_acceleration
 from shaker_twin.model.limits import Band, OK, PeakRule, STALE, TrayRule, Verdict, WARN
 from shaker_twin.model.schema import ParameterSpec
 
@@ -148,71 +148,42 @@ class RigWatch:
         while self._twin[0][0] < stamp - TWIN_HORIZON_NS:
             self._twin.popleft()
 
-    def add_imu(self, stamp: int, frame_id: str, orientation, orientation_unknown: bool,
-                specific_force, received: float) -> tuple[float, float, float] | str:
-        """Feed one accelerometer message; return its acceleration in machine_frame, or why not.
-
-        ``received`` is the clock time of arrival [s], for staleness and the rate.
-        """
-        self.received += 1
-        reason = self._refusal(stamp, frame_id, orientation, orientation_unknown,
-                               specific_force)
-        if reason:
-            self.dropped[reason] += 1
-            return reason
-        if self._last_stamp is not None and stamp < self._last_stamp:
-            self._restart()         # a clock restart (a looping replay): start again
-        self._last_stamp = stamp
-        rotation = self.mounting if orientation_unknown else orientation
-        self.orientation_from = 'mounting' if orientation_unknown else 'message'
-        x, y, z = machine_acceleration_sample(specific_force, rotation)
-        self.measured.add(stamp * 1e-9, x, z, received=received)
-        self._pending.append((stamp, x, z))
-        if len(self._pending) > PENDING_LIMIT:
-            self._pending.popleft()
-            self.dropped['no twin sample at its stamp'] += 1
-        self._rate_count += 1
-        if self._rate_since is None:
-            self._rate_since = received
-        return x, y, z
-
     def add_imus(self, stamps: np.ndarray, frame_ok: np.ndarray, orientation: np.ndarray,
                  orientation_unknown: np.ndarray, specific_force: np.ndarray,
                  received: float) -> tuple[np.ndarray, np.ndarray]:
-        """Feed a batch of accelerometer messages, in arrival order: :meth:`add_imu` for many.
+        """Feed a batch of accelerometer messages, in arrival order.
 
         ``stamps`` (N,) [ns], ``frame_ok`` (N,) whether each names ``frame_id``, orientation (N,
-        4), its unknown flags (N,), specific force (N, 3). Returns (the accepted messages'
-        index, their accelerations (M, 3) in machine_frame). A clock restart inside the batch
-        is taken message by message.
+        4), its unknown flags (N,), specific force (N, 3); ``received`` is the clock time of
+        arrival [s], for staleness and the rate. Returns (the accepted messages' index, their
+        accelerations (M, 3) in machine_frame). The others are dropped and counted by reason.
         """
-        count = len(stamps)
-        self.received += count
         finite = np.isfinite(specific_force).all(axis=1) & np.isfinite(orientation).all(axis=1)
-        frame_ok = frame_ok & finite
+        named = frame_ok & finite
         zero = ~orientation_unknown & (np.sum(orientation ** 2, axis=1) < 1e-12)
-        usable = frame_ok & ~zero
+        usable = named & ~zero
         # not newer than the newest accepted before it (the running maximum)
-        candidates = np.where(usable, stamps, np.iinfo(np.int64).min)
+        lowest = np.iinfo(np.int64).min
+        candidates = np.where(usable, stamps, lowest)
         previous = np.maximum.accumulate(np.concatenate([
-            [self._last_stamp if self._last_stamp is not None else np.iinfo(np.int64).min],
-            candidates]))[:-1]
+            [self._last_stamp if self._last_stamp is not None else lowest], candidates]))[:-1]
         older = usable & (stamps <= previous)
-        if np.any(older & (previous - stamps > RESET_AFTER_NS)):
-            # a restarted clock: the slow path keeps the order of what happens
-            accepted, values = [], []
-            for index in range(count):
-                self.received -= 1
-                result = self.add_imu(int(stamps[index]), self.frame_id if frame_ok[index]
-                                      else '', orientation[index].tolist(),
-                                      bool(orientation_unknown[index]),
-                                      specific_force[index].tolist(), received)
-                if not isinstance(result, str):
-                    accepted.append(index)
-                    values.append(result)
-            return np.asarray(accepted, np.int64), np.asarray(values).reshape(-1, 3)
+        restarts = older & (previous - stamps > RESET_AFTER_NS)
+        if np.any(restarts):
+            # a restarted clock (a looping replay): what came before it, then start again
+            first = int(np.argmax(restarts))
+            parts = [(stamps[:first], frame_ok[:first], orientation[:first],
+                      orientation_unknown[:first], specific_force[:first]),
+                     (stamps[first:], frame_ok[first:], orientation[first:],
+                      orientation_unknown[first:], specific_force[first:])]
+            before = self.add_imus(*parts[0], received)
+            self._restart()
+            after = self.add_imus(*parts[1], received)
+            return (np.concatenate([before[0], after[0] + first]),
+                    np.vstack([before[1], after[1]]))
+        self.received += len(stamps)
         for reason, mask in ((NON_FINITE, ~finite), (WRONG_FRAME, finite & ~frame_ok),
-                             (ZERO_QUATERNION, frame_ok & zero), (NOT_NEWER, older)):
+                             (ZERO_QUATERNION, named & zero), (NOT_NEWER, older)):
             dropped = int(np.count_nonzero(mask))
             if dropped:
                 self.dropped[reason] += dropped
@@ -238,20 +209,8 @@ class RigWatch:
             self._rate_since = received
         return keep, acceleration
 
-    def _refusal(self, stamp, frame_id, orientation, orientation_unknown, force) -> str:
-        # one test for all seven: a NaN or an infinity makes the sum non-finite
-        if not math.isfinite(sum(force) + sum(orientation)):
-            return NON_FINITE
-        if frame_id != self.frame_id:
-            return WRONG_FRAME
-        if not orientation_unknown and sum(v * v for v in orientation) < 1e-12:
-            return ZERO_QUATERNION
-        if self._last_stamp is not None and stamp <= self._last_stamp and \
-                self._last_stamp - stamp <= RESET_AFTER_NS:
-            return NOT_NEWER
-        return ''
-
     def _restart(self) -> None:
+        self._last_stamp = None
         self.measured.restart()
         self._pending.clear()
         self._twin.clear()

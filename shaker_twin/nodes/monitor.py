@@ -35,8 +35,7 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Imu, JointState
 
 from shaker_twin import topics
-from shaker_twin.bags.cdr import (decode_fixed, fixed_sample, frame_id_of, FrameEncoder,
-                                  is_plain_cdr_le)
+from shaker_twin.bags.cdr import decode_fixed, fixed_sample, FrameEncoder, is_plain_cdr_le
 from shaker_twin.bags.errors import BagError
 
 from shaker_twin.model.accelerometer import rpy_quaternion
@@ -58,8 +57,6 @@ NAME = 'monitor'
 ACCEL = 'geometry_msgs/msg/AccelStamped'
 WRENCH = 'geometry_msgs/msg/WrenchStamped'
 IMU = 'sensor_msgs/msg/Imu'
-#: Where the Imu fields the monitor reads lie among its layout's doubles.
-IMU_ORIENTATION, IMU_UNKNOWN, IMU_LINEAR = slice(0, 4), 4, slice(25, 28)
 ANGLES = ('roll', 'pitch', 'yaw')
 #: Where the fields the monitor reads lie among each layout's doubles (shaker_twin.bags.cdr).
 LINEAR_X, LINEAR_Z, TORQUE_Y = 0, 2, 4
@@ -208,81 +205,71 @@ class MonitorNode(Node):
                 self._on_imu(tray, payloads)
 
     def _on_imu(self, tray: str, payloads: list[bytes]) -> None:
-        """Decode a batch at once where the fixed layout reads it, else message by message."""
+        """Judge one accelerometer's batch; publish its accelerations where someone listens."""
         watch = self._rig[tray]
         self._rig_heard.add(tray)
-        plain = [p for p in payloads if is_plain_cdr_le(p) and len(p) >= IMU_MINIMUM_BYTES]
-        if len(plain) < len(payloads):
-            self._on_imu_messages(tray, [p for p in payloads if not (
-                is_plain_cdr_le(p) and len(p) >= IMU_MINIMUM_BYTES)])
-        if not plain:
-            return
-        frame = watch.frame_id.encode('utf-8') + b'\x00'
-        head = struct.pack('<I', len(frame)) + frame
-        frame_ok = np.array([p[12:16 + len(frame)] == head for p in plain])
-        try:
-            arrays = decode_fixed(IMU, plain)
-        except BagError:
-            self._on_imu_messages(tray, plain)     # a short payload among them: one by one
-            return
-        accepted, acceleration = watch.add_imus(
-            arrays['stamps'], frame_ok, arrays['orientation'],
-            arrays['orientation_covariance'][:, 0] == -1.0, arrays['linear_acceleration'],
-            self._checked_at)
+        stamps, frame_ok, orientation, unknown, force, unreadable = self._imu_rows(
+            watch.frame_id, payloads)
+        if unreadable:
+            watch.received += unreadable
+            watch.dropped['unreadable'] += unreadable
+        dropped = sum(watch.dropped.values())
+        accepted, acceleration = watch.add_imus(stamps, frame_ok, orientation, unknown, force,
+                                                self._checked_at)
+        if sum(watch.dropped.values()) > dropped or unreadable:
+            self.get_logger().warning(
+                f'{tray} rig: dropped accelerometer messages ({sum(watch.dropped.values())} so '
+                f'far: ' + ', '.join(f'{count} {why}' for why, count in watch.dropped.items())
+                + ')', throttle_duration_sec=1.0)
+        # published where someone listens (a viewer, a recorder): at 1 kHz a publish nobody
+        # takes would be most of what the rig watching costs
         publisher = self._rig_accels[tray]
         if len(accepted) and publisher.get_subscription_count() > 0:
-            for stamp, (x, y, z) in zip(arrays['stamps'][accepted].tolist(),
-                                        acceleration.tolist()):
+            for stamp, (x, y, z) in zip(stamps[accepted].tolist(), acceleration.tolist()):
                 sec, nanosec = divmod(stamp, 1_000_000_000)
                 publisher.publish(self._rig_encoder.accel(sec, nanosec, x, z, y))
         watch.match(self._crank_speed)
 
-    def _on_imu_messages(self, tray: str, payloads: list[bytes]) -> None:
-        """Take accelerometer messages one by one (another encapsulation, damaged ones)."""
-        watch, now = self._rig[tray], self._checked_at
-        publisher = self._rig_accels[tray]
-        # published where someone listens (a viewer, a recorder): the rest of the path is the
-        # status's, and at 1 kHz a publish nobody takes is most of what it costs
-        listened = publisher.get_subscription_count() > 0
-        for queued in payloads:
-            reading = self._imu_reading(queued)
-            if reading is None:
-                watch.received += 1
-                watch.dropped['unreadable'] += 1
-                continue
-            stamp, frame, orientation, unknown, force = reading
-            result = watch.add_imu(stamp, frame, orientation, unknown, force, now)
-            if isinstance(result, str):
-                self.get_logger().warning(f'{tray} rig: dropped an accelerometer message: '
-                                          f'{result} ({sum(watch.dropped.values())} so far)',
-                                          throttle_duration_sec=1.0)
-                continue
-            if listened:
-                sec, nanosec = divmod(stamp, 1_000_000_000)
-                publisher.publish(self._rig_encoder.accel(sec, nanosec, result[0], result[2],
-                                                          result[1]))
-        watch.match(self._crank_speed)
-
     @staticmethod
-    def _imu_reading(payload: bytes):
-        """Return (stamp [ns], frame_id, orientation, unknown, specific force), or None."""
+    def _imu_rows(frame_id: str, payloads: list[bytes]):
+        """Return a batch of Imu payloads as arrays, in their order, and how many were unreadable.
+
+        (stamps [ns], named ``frame_id``, orientation (N, 4), orientation unknown, specific force
+        (N, 3), unreadable count). The fixed-layout decoder reads the batch at once; a payload
+        it does not read (another encapsulation, a short one) goes through rclpy's decoder.
+        """
+        frame = frame_id.encode('utf-8') + b'\x00'
+        head = struct.pack('<I', len(frame)) + frame
+        fast = [index for index, payload in enumerate(payloads)
+                if is_plain_cdr_le(payload) and len(payload) >= IMU_MINIMUM_BYTES]
         try:
-            stamp, doubles = fixed_sample(IMU, payload)
-            frame = frame_id_of(payload)
-            orientation = doubles[IMU_ORIENTATION]
-            unknown = doubles[IMU_UNKNOWN] == -1.0
-            force = doubles[IMU_LINEAR]
+            arrays = decode_fixed(IMU, [payloads[index] for index in fast]) if fast else None
         except BagError:
+            fast, arrays = [], None      # one of them is shorter than its layout: one by one
+        count = len(payloads)
+        stamps = np.zeros(count, np.int64)
+        orientation, force = np.zeros((count, 4)), np.zeros((count, 3))
+        unknown, named, readable = (np.zeros(count, bool) for _ in range(3))
+        if arrays is not None:
+            stamps[fast] = arrays['stamps']
+            orientation[fast] = arrays['orientation']
+            unknown[fast] = arrays['orientation_covariance'][:, 0] == -1.0
+            force[fast] = arrays['linear_acceleration']
+            named[fast] = [payloads[index][12:16 + len(frame)] == head for index in fast]
+            readable[fast] = True
+        for index in sorted(set(range(count)) - set(fast)):
             try:
-                message = deserialize_message(payload, Imu)
+                message = deserialize_message(payloads[index], Imu)
             except Exception:  # noqa: B902 - rclpy raises several types for bad bytes
-                return None
+                continue
             o, a = message.orientation, message.linear_acceleration
-            stamp = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
-            frame, orientation = message.header.frame_id, (o.x, o.y, o.z, o.w)
-            unknown = message.orientation_covariance[0] == -1.0
-            force = (a.x, a.y, a.z)
-        return stamp, frame, orientation, unknown, force
+            stamps[index] = message.header.stamp.sec * 1_000_000_000 + \
+                message.header.stamp.nanosec
+            orientation[index], force[index] = (o.x, o.y, o.z, o.w), (a.x, a.y, a.z)
+            unknown[index] = message.orientation_covariance[0] == -1.0
+            named[index], readable[index] = message.header.frame_id == frame_id, True
+        return (stamps[readable], named[readable], orientation[readable], unknown[readable],
+                force[readable], count - int(np.count_nonzero(readable)))
 
     def _on_wrench(self, payload: bytes) -> None:
         now = self._checked_at
