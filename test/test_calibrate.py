@@ -53,7 +53,7 @@ def test_the_model_features_reproduce_the_exact_model():
     acceleration = 3.0 * np.cos(angle)
     features = harmonic_features(angle, speed, acceleration)
     for tray in ('lower', 'intermediate', 'upper'):
-        coefficients, _ = shifted(model_coefficients(linkage, tray), 0.4)
+        coefficients, _ = shifted(model_coefficients(linkage)[tray], 0.4)
         exact = linkage.solve(angle + 0.4, speed, acceleration).tray(tray).acceleration
         np.testing.assert_allclose(features @ coefficients.T, exact, rtol=0, atol=1e-11)
 

@@ -23,9 +23,10 @@ numbers per axis and tray whose squared norm is the time-domain sum of squares, 
 whose Jacobian ``S dc/dp`` gives the time-domain ``J^T J``: the standard errors are those of the
 fit to every sample, at the cost of a fit to a few hundred numbers. A shift of the crank angle
 (the encoder offset, or a sensor lag ``tau`` at the mean speed: ``phi(t - tau) = phi - omega
-tau`` for a steady crank) rotates each harmonic's coefficients, analytically differentiable;
-so is a mounting rotation. The geometry enters through the model's Fourier coefficients, whose
-derivatives are taken by central differences of the exact model.
+tau`` for a steady crank) rotates each harmonic's coefficients, analytically differentiable.
+A mounting rotates the specific force: its derivative is a central difference of the rotation
+matrix. The geometry enters through the model's Fourier coefficients, whose derivatives are
+taken by central differences of the exact model.
 """
 
 from dataclasses import dataclass, field
@@ -38,7 +39,7 @@ from shaker_twin.model.accelerometer import quaternion_matrices, rpy_quaternion
 from shaker_twin.model.crank_stream import CrankStreamSettings
 from shaker_twin.model.errors import GeometryError
 from shaker_twin.model.figures import STANDARD_GRAVITY
-from shaker_twin.model.geometry import Geometry
+from shaker_twin.model.geometry import Geometry, TRAYS
 from shaker_twin.model.kinematics import Linkage
 from shaker_twin.model.validation import (crank_at, CrankReplay, CrankSamples, LateSamples,
                                           RecordingWindow, Stamped)
@@ -73,22 +74,27 @@ def harmonic_features(angle: np.ndarray, speed: np.ndarray,
     return np.hstack([basis * (speed ** 2)[:, None], basis * acceleration[:, None]])
 
 
-def model_coefficients(linkage: Linkage, tray: str) -> np.ndarray:
-    """Return (2 axes x, z; 2 (1 + 2 HARMONICS)) coefficients of the tray's model on the features.
+def model_coefficients(linkage: Linkage, trays=TRAYS) -> dict[str, np.ndarray]:
+    """Return per tray the (2 axes x, z; 2 (1 + 2 HARMONICS)) coefficients of its model.
 
-    From the exact model at :data:`_GRID` crank angles: A2 is the acceleration at omega 1,
-    epsilon 0; A1 the velocity at omega 1 (the hinge's derivative with respect to phi).
+    From the exact model at :data:`_GRID` crank angles, solved once for every tray: A2 is the
+    acceleration at omega 1, epsilon 0; A1 the velocity at omega 1 (the hinge's derivative
+    with respect to phi).
     """
     grid = np.arange(_GRID) * (2.0 * math.pi / _GRID)
-    motion = linkage.solve(grid, 1.0, 0.0).tray(tray)
-    coefficients = np.empty((2, 2 * _PER_WEIGHT))
-    for weight, values in enumerate((motion.acceleration, motion.velocity)):
-        spectrum = np.fft.rfft(values, axis=0) / _GRID      # (GRID/2 + 1, 2)
-        block = slice(weight * _PER_WEIGHT, (weight + 1) * _PER_WEIGHT)
-        coefficients[:, block] = np.hstack([
-            spectrum[0:1].real.T, 2.0 * spectrum[1:HARMONICS + 1].real.T,
-            -2.0 * spectrum[1:HARMONICS + 1].imag.T])
-    return coefficients
+    solved = linkage.solve(grid, 1.0, 0.0)
+    result = {}
+    for tray in trays:
+        motion = solved.tray(tray)
+        coefficients = np.empty((2, 2 * _PER_WEIGHT))
+        for weight, values in enumerate((motion.acceleration, motion.velocity)):
+            spectrum = np.fft.rfft(values, axis=0) / _GRID      # (GRID/2 + 1, 2)
+            block = slice(weight * _PER_WEIGHT, (weight + 1) * _PER_WEIGHT)
+            coefficients[:, block] = np.hstack([
+                spectrum[0:1].real.T, 2.0 * spectrum[1:HARMONICS + 1].real.T,
+                -2.0 * spectrum[1:HARMONICS + 1].imag.T])
+        result[tray] = coefficients
+    return result
 
 
 def shifted(coefficients: np.ndarray, shift: float) -> tuple[np.ndarray, np.ndarray]:
@@ -256,6 +262,7 @@ class Calibration:
         self.mountings = {tray: tuple(mountings.get(tray, (0.0, 0.0, 0.0)))
                           for tray in self.grams}
         self._factors = {tray: gram.factor() for tray, gram in self.grams.items()}
+        self._residual_size = 3 * FEATURES * len(self.grams)
         self.parameters = [self._parameter(name) for name in names]
         self.samples = {tray: gram.samples for tray, gram in self.grams.items()}
 
@@ -344,10 +351,11 @@ class Calibration:
         except (GeometryError, ValueError):
             # outside what assembles (the bounds keep each parameter inside on its own; a
             # combination can still fail): a wall the optimiser turns back from
-            return np.full(sum(3 * FEATURES for _ in self.grams), 1e6)
+            return np.full(self._residual_size, 1e6)
+        models = model_coefficients(linkage, tuple(self.grams))
         blocks = []
         for tray, factor in self._factors.items():
-            model, _ = shifted(model_coefficients(linkage, tray), self.shift(tray, values))
+            model, _ = shifted(models[tray], self.shift(tray, values))
             rotation, _ = self.rotation(tray, values)
             c = self._coefficients(tray, model, rotation)
             blocks.append((factor @ c.T).T.ravel())
@@ -356,12 +364,14 @@ class Calibration:
     def jacobian(self, values: np.ndarray) -> np.ndarray:
         """Return d residuals / d values.
 
-        Analytic for the shifts and mountings; central differences of the exact model for the
-        geometry.
+        Analytic for the shifts; central differences of the rotation for the mountings, and of
+        the exact model for the geometry.
         """
         columns = []
-        linkage = self.linkage(values)
-        base = {tray: model_coefficients(linkage, tray) for tray in self.grams}
+        models = model_coefficients(self.linkage(values), tuple(self.grams))
+        # per tray, what every column needs: the shifted model's derivative, the rotation's
+        shifts = {tray: shifted(models[tray], self.shift(tray, values))[1] for tray in self.grams}
+        rotations = {tray: self.rotation(tray, values)[1] for tray in self.grams}
         for index, parameter in enumerate(self.parameters):
             blocks = []
             if parameter.name.startswith('geometry.'):
@@ -372,13 +382,11 @@ class Calibration:
                 try:
                     column = (self.residuals(plus) - self.residuals(minus)) / (2 * step)
                 except (GeometryError, ValueError):
-                    column = np.zeros(len(self.residuals(values)))
+                    column = np.zeros(self._residual_size)
                 columns.append(column)
                 continue
             for tray, factor in self._factors.items():
-                shift = self.shift(tray, values)
-                model, d_model = shifted(base[tray], shift)
-                rotation, d_rotation = self.rotation(tray, values)
+                d_model, d_rotation = shifts[tray], rotations[tray]
                 d_c = np.zeros((3, FEATURES))
                 if parameter.name == 'crank.angle_offset':
                     d_c[0, 4:], d_c[2, 4:] = -d_model[0], -d_model[1]
@@ -475,19 +483,11 @@ class CalibrationFeed:
     def add(self, window: RecordingWindow) -> None:
         """Add one window: its crank samples, then the accelerometer samples they cover."""
         if window.crank is not None:
-            crank = window.crank
-            block = self._replay.accept(crank.stamps, crank.values[:, 0], crank.values[:, 1],
-                                        crank.values[:, 2] > 0.5 if crank.values.shape[1] > 2
-                                        else None)
+            block = self._replay.accept_recorded(window.crank)
             self.crank_count += len(block.stamps)
             self.crank_dropped += block.dropped
             if len(block.stamps):
-                old = self._crank
-                self._crank = block if old is None else CrankSamples(
-                    np.concatenate([old.stamps, block.stamps]),
-                    np.concatenate([old.angle, block.angle]),
-                    np.concatenate([old.speed, block.speed]),
-                    np.concatenate([old.acceleration, block.acceleration]), 0)
+                self._crank = block if self._crank is None else self._crank.extended(block)
         if self._crank is None:
             return
         carried = self._crank

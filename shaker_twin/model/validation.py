@@ -88,6 +88,13 @@ class CrankSamples:
     acceleration: np.ndarray
     dropped: int
 
+    def extended(self, later: 'CrankSamples') -> 'CrankSamples':
+        """Return these samples followed by ``later`` ones (no drops counted)."""
+        return CrankSamples(np.concatenate([self.stamps, later.stamps]),
+                            np.concatenate([self.angle, later.angle]),
+                            np.concatenate([self.speed, later.speed]),
+                            np.concatenate([self.acceleration, later.acceleration]), 0)
+
 
 class CrankReplay:
     """Recorded crank states through the kinematics node's own rules, block by block.
@@ -123,6 +130,16 @@ class CrankReplay:
         columns = np.asarray(values, dtype=np.float64).reshape(-1, 3)
         return CrankSamples(stamps[at], columns[:, 0], columns[:, 1], columns[:, 2],
                             len(stamps) - len(at) - estimating)
+
+    def accept_recorded(self, crank: Stamped) -> CrankSamples:
+        """Return :meth:`accept` of a recording window's crank stream.
+
+        Its values are (position, velocity, whether there is one) per sample, as
+        :mod:`shaker_twin.bags.recording` makes them (two columns: every velocity present).
+        """
+        values = crank.values
+        return self.accept(crank.stamps, values[:, 0], values[:, 1],
+                           values[:, 2] > 0.5 if values.shape[1] > 2 else None)
 
 
 def crank_samples(stamps: np.ndarray, position: np.ndarray, velocity: np.ndarray,
@@ -223,9 +240,7 @@ class CrankWindow:
         """Accept a window's crank states and compute the model at the accepted ones."""
         if crank is None:
             return
-        block = self._replay.accept(crank.stamps, crank.values[:, 0], crank.values[:, 1],
-                                    crank.values[:, 2] > 0.5 if crank.values.shape[1] > 2
-                                    else None)
+        block = self._replay.accept_recorded(crank)
         self.dropped += block.dropped
         if not len(block.stamps):
             return
@@ -247,11 +262,7 @@ class CrankWindow:
         if self.samples is None:
             self.samples, self.motion, self.loads = block, new_motion, new_loads
             return
-        old = self.samples
-        self.samples = CrankSamples(np.concatenate([old.stamps, block.stamps]),
-                                    np.concatenate([old.angle, block.angle]),
-                                    np.concatenate([old.speed, block.speed]),
-                                    np.concatenate([old.acceleration, block.acceleration]), 0)
+        self.samples = self.samples.extended(block)
         self.motion = {tray: tuple(np.concatenate([before, after]) for before, after in
                                    zip(self.motion[tray], new_motion[tray]))
                        for tray in self.trays}
