@@ -113,7 +113,8 @@ class RigNode(Node):
     def _publish(self, stamps: list[int]) -> None:
         values = self._values
         times = [(stamp - self._origin_ns) * 1e-9 for stamp in stamps]
-        angle, speed, _ = self._crank_at(times)
+        crank = self._crank_at(times)
+        angle, speed, _ = crank
         positions = encoder_positions(angle, int(values['encoder_counts']),
                                       int(values['crank.direction']),
                                       values['crank.angle_offset'])
@@ -127,7 +128,7 @@ class RigNode(Node):
         for tray, publisher in self._imus.items():
             lag = values[f'fault.{tray}.lag_ms'] * 1e-3
             # the sensor sees the crank lag seconds ago (at rest before the start)
-            seen = self._crank_at([max(t - lag, 0.0) for t in times])
+            seen = self._crank_at([max(t - lag, 0.0) for t in times]) if lag else crank
             forces = accelerometer_readings(
                 self._linkage, tray, *seen, self._mountings[tray],
                 values[f'fault.{tray}.amplitude_error'], values['imu_noise_mps2'], self._rng)
