@@ -50,7 +50,7 @@ from shaker_twin.parameters.registry import ALL_PARAMETERS
 from shaker_twin.process import (EXIT_CHECK_FAILED, EXIT_OK, EXIT_USAGE, StopRequest,
                                  user_error_line)
 from shaker_twin.startup.processes import NODES, PROFILES_VARIABLE
-from shaker_twin.startup.twin import Recording, Twin
+from shaker_twin.startup.twin import Recording, StartupError, Twin
 
 PROG = 'bringup'
 TABLE_PERIOD_S = 1.0
@@ -191,7 +191,13 @@ def _main(argv: Sequence[str] | None) -> int:
                 break
             while running and faults and now - started >= faults[0][0]:
                 at, name, value = faults.pop(0)
-                twin.set_parameters('rig', {name: value})
+                try:
+                    twin.set_parameters('rig', {name: value})
+                except (TimeoutError, StartupError) as error:
+                    # the rig did not answer, or refused: said, and the run is a failure
+                    problems.append(f'--fault {name}={value:g}@{at:g} not set: {error}')
+                    screen.log(f'{PROG}: {problems[-1]}')
+                    continue
                 screen.log(f'{PROG}: {now - started:.1f} s: {name} set to {value:g}')
             with table_lock:
                 if now >= next_table or table.news:
