@@ -243,9 +243,7 @@ class CrankStream:
         last_stamp, last_position = self.last_stamp, self._last_position
         self.last_stamp, self._last_position = stamp, position
         if last_position is None or last_stamp is None or not history:
-            self._unwrapped = angle
-            history.clear()
-            history.append((stamp, angle))
+            self._restart_from(stamp, angle)
             return ESTIMATING
         # the shortest way round: wrapped angles, in either convention, unwrap
         step = math.remainder(position - last_position, 2.0 * math.pi) * self.direction
