@@ -17,8 +17,8 @@ import math
 import numpy as np
 
 from benchmarks.report import benchmark_parser, best_of, publish
-from shaker_twin.model.geometry import Geometry
-from shaker_twin.model.kinematics import Linkage
+from shaker_twin.model.mechanism.geometry import Geometry
+from shaker_twin.model.mechanism.kinematics import Linkage
 
 SIZES = (1_000, 100_000, 1_000_000)
 SECTION = 'kinematics'

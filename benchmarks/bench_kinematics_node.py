@@ -82,7 +82,7 @@ def floor_node() -> None:
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
 
-    from shaker_twin.model.geometry import TRAYS
+    from shaker_twin.model.mechanism.geometry import TRAYS
     from shaker_twin.nodes.messages import FrameEncoder
     from shaker_twin.nodes.qos import STREAM_PUBLISHER, STREAM_SUBSCRIBER
     from shaker_twin.nodes.queued import take_queued

@@ -23,7 +23,7 @@ import time
 from benchmarks.report import benchmark_parser, publish
 from shaker_twin import topics
 from shaker_twin.bags.reader import Bag
-from shaker_twin.model.geometry import TRAYS
+from shaker_twin.model.mechanism.geometry import TRAYS
 
 SECTION = 'record'
 RATE_HZ = 2000

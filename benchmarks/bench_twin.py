@@ -76,7 +76,7 @@ def floor_monitor() -> None:
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
 
-    from shaker_twin.model.geometry import TRAYS
+    from shaker_twin.model.mechanism.geometry import TRAYS
     from shaker_twin.nodes.qos import STREAM_SUBSCRIBER
     from shaker_twin.nodes.queued import take_queued
     from shaker_twin.nodes.spin import spin_node

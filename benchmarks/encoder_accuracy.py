@@ -4,7 +4,7 @@
 """How close a position-only encoder's tray accelerations come to the exact ones.
 
 The crank turns at 10 Hz (the paper's operating point); an encoder of ``counts`` per turn is read
-``rate`` times a second, its readings truncated to counts and wrapped (model/rig.py), each
+``rate`` times a second, its readings truncated to counts and wrapped (model/rig/), each
 stamped with an error of ``jitter`` (RMS, Gaussian) against its true instant, as a driver that
 stamps on receipt does. The kinematics node's stream (``crank_position_window_s`` 0.05 s)
 estimates omega and epsilon; the upper tray's acceleration from them is compared with the exact
@@ -20,11 +20,11 @@ import math
 import numpy as np
 
 from benchmarks.report import benchmark_parser, publish
-from shaker_twin.model.crank_stream import CrankStream, CrankStreamSettings
-from shaker_twin.model.geometry import Geometry
-from shaker_twin.model.kinematics import Linkage
-from shaker_twin.model.rig import encoder_positions
-from shaker_twin.model.speed_law import DriveProfile
+from shaker_twin.model.mechanism.crank_stream import CrankStream, CrankStreamSettings
+from shaker_twin.model.mechanism.geometry import Geometry
+from shaker_twin.model.mechanism.kinematics import Linkage
+from shaker_twin.model.mechanism.speed_law import DriveProfile
+from shaker_twin.model.rig.simulation import encoder_positions
 
 FREQUENCY_HZ = 10.0
 

@@ -7,7 +7,7 @@ Topics are relative, so a namespace moves them all; ``/diagnostics`` is absolute
 diagnostics tool expects. The nodes, the commands and the tests take their names from here.
 """
 
-from shaker_twin.model.geometry import TRAYS
+from shaker_twin.model.mechanism.geometry import TRAYS
 
 CRANK = 'crank/joint_state'
 #: What kinematics publishes per tray, in this order.

@@ -8,7 +8,7 @@ import math
 from hypothesis import assume
 from hypothesis import strategies as st
 
-from shaker_twin.model.geometry import BRANCHES, Geometry
+from shaker_twin.model.mechanism.geometry import BRANCHES, Geometry
 
 
 @st.composite

@@ -18,10 +18,10 @@ from shaker_twin.bags.writer import BagWriter
 from shaker_twin.cli.calibrate import main as calibrate
 from shaker_twin.cli.rig_sim import main as rig_sim
 from shaker_twin.cli.validate import main as validate
-from shaker_twin.model.calibration import (AccelerometerGram, harmonic_features,
-                                           model_coefficients, shifted)
-from shaker_twin.model.geometry import Geometry
-from shaker_twin.model.kinematics import Linkage
+from shaker_twin.model.mechanism.geometry import Geometry
+from shaker_twin.model.mechanism.kinematics import Linkage
+from shaker_twin.model.rig.calibration import (AccelerometerGram, harmonic_features,
+                                               model_coefficients, shifted)
 from shaker_twin.parameters.files import check_parameters_file
 
 NOMINAL = Geometry.paper().as_parameters()

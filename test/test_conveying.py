@@ -8,13 +8,14 @@ import math
 import numpy as np
 import pytest
 
-from shaker_twin.model.conveying import (BEYOND_ONE_HOP, DeckMotion, flight_fraction,
-                                         harmonic_conveying, harmonic_motion, ideal_speed,
-                                         motions_conveying, NOT_THROWN, ONE_HOP_LIMIT, regime,
-                                         REST, simulate_particle, SLIDING, THROWING)
-from shaker_twin.model.figures import cycle_figures, STANDARD_GRAVITY
-from shaker_twin.model.geometry import Geometry, TRAYS
-from shaker_twin.model.kinematics import Linkage
+from shaker_twin.model.material.conveying import (BEYOND_ONE_HOP, DeckMotion, flight_fraction,
+                                                  harmonic_conveying, harmonic_motion, ideal_speed,
+                                                  motions_conveying, NOT_THROWN, ONE_HOP_LIMIT,
+                                                  regime, REST, simulate_particle, SLIDING,
+                                                  THROWING)
+from shaker_twin.model.mechanism.figures import cycle_figures, STANDARD_GRAVITY
+from shaker_twin.model.mechanism.geometry import Geometry, TRAYS
+from shaker_twin.model.mechanism.kinematics import Linkage
 
 # the worked case: horizontal deck, A = 7.9 mm, f = 10 Hz, beta = 24 deg
 AMPLITUDE, FREQUENCY, BETA = 0.0079, 10.0, math.radians(24.0)
@@ -90,7 +91,8 @@ def test_speed_rises_with_friction_below_the_ideal_then_overtakes_it():
     assert speeds[4] == motions_conveying([motion], FREQUENCY, 0.5)[0][0].particle_speed
     ideal = harmonic_conveying(AMPLITUDE, FREQUENCY, BETA).ideal_speed
     assert np.all(np.diff(speeds[:7]) > 0)
-    # documented in shaker_twin.model.conveying: up to about 0.6 the point mass is slower than
+    # documented in shaker_twin.model.material.conveying: up to about 0.6 the point mass is
+    # slower than
     # ideal adhesion, above it faster, and a very high friction sticks and tends to it
     assert speeds[4] < ideal < speeds[5]
     assert speeds[7] == pytest.approx(ideal, rel=2e-3)

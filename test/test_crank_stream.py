@@ -8,14 +8,14 @@ import math
 import numpy as np
 import pytest
 
-from shaker_twin.model.crank_stream import (ANGLE_OUT_OF_RANGE, CRANK_STREAM_PARAMETERS,
-                                            CrankStream, ENCODER_BACKWARDS, ENCODER_JUMP,
-                                            ESTIMATING, NON_FINITE, NOT_NEWER,
-                                            SPEED_OUT_OF_RANGE)
-from shaker_twin.model.geometry import Geometry
-from shaker_twin.model.kinematics import Linkage
-from shaker_twin.model.rig import encoder_positions
-from shaker_twin.model.speed_law import DriveProfile
+from shaker_twin.model.mechanism.crank_stream import (ANGLE_OUT_OF_RANGE, CRANK_STREAM_PARAMETERS,
+                                                      CrankStream, ENCODER_BACKWARDS, ENCODER_JUMP,
+                                                      ESTIMATING, NON_FINITE, NOT_NEWER,
+                                                      SPEED_OUT_OF_RANGE)
+from shaker_twin.model.mechanism.geometry import Geometry
+from shaker_twin.model.mechanism.kinematics import Linkage
+from shaker_twin.model.mechanism.speed_law import DriveProfile
+from shaker_twin.model.rig.simulation import encoder_positions
 
 
 def _feed(stream, times, speeds):
@@ -97,7 +97,7 @@ def test_implausible_speeds_and_angles_are_dropped_and_leave_the_fit_alone():
 
 def test_a_nanosecond_stream_gives_the_same_epsilon_wherever_its_samples_start():
     # a live node's first sample and a bag's first one differ; epsilon must not
-    from shaker_twin.model.crank_stream import CrankStream
+    from shaker_twin.model.mechanism.crank_stream import CrankStream
     stamps = [1_765_000_000_000_000_000 + 1_000_000 * index + (index * 7919) % 50_000
               for index in range(200)]
     speeds = [62.8 + 0.01 * index + 0.001 * (index % 3) for index in range(200)]

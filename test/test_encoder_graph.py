@@ -13,9 +13,9 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from shaker_twin import topics
-from shaker_twin.model.geometry import Geometry
-from shaker_twin.model.kinematics import Linkage
-from shaker_twin.model.rig import encoder_positions
+from shaker_twin.model.mechanism.geometry import Geometry
+from shaker_twin.model.mechanism.kinematics import Linkage
+from shaker_twin.model.rig.simulation import encoder_positions
 from shaker_twin.nodes.messages import seconds_to_stamp
 
 pytestmark = [pytest.mark.ros_graph, pytest.mark.usefixtures('ros_context')]

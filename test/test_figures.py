@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pytest
 
-from shaker_twin.model.figures import cycle_figures, STANDARD_GRAVITY, tray_figures
-from shaker_twin.model.geometry import Geometry
-from shaker_twin.model.kinematics import Linkage, PointMotion
-from shaker_twin.model.paper import compare_with_paper, PAPER_FIGURES
+from shaker_twin.model.mechanism.figures import cycle_figures, STANDARD_GRAVITY, tray_figures
+from shaker_twin.model.mechanism.geometry import Geometry
+from shaker_twin.model.mechanism.kinematics import Linkage, PointMotion
+from shaker_twin.model.mechanism.paper import compare_with_paper, PAPER_FIGURES
 
 
 def _figures(branch='lower', frequency=10.0):

@@ -7,9 +7,9 @@ import math
 
 import pytest
 
-from shaker_twin.model.geometry import (check_assembly, Geometry, GEOMETRY_PARAMETERS,
-                                        GeometryError)
-from shaker_twin.model.kinematics import Linkage
+from shaker_twin.model.mechanism.geometry import (check_assembly, Geometry, GEOMETRY_PARAMETERS,
+                                                  GeometryError)
+from shaker_twin.model.mechanism.kinematics import Linkage
 
 PAPER_MM = {'l_oa': 2, 'l_ab': 261.2, 'l_bc': 0, 'l_cf': 72.8, 'l_bb1': 72.8, 'l_kf': 90.4,
             'l_lq': 285, 'x_b1': 213.2, 'y_b1': 162.7, 'x_f': 213.2, 'y_f': 162.7,

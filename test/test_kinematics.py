@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from shaker_twin.model.errors import CrankInputError
-from shaker_twin.model.geometry import Geometry
-from shaker_twin.model.kinematics import HINGES, Linkage, TRAY_HINGES, TRAYS
+from shaker_twin.model.mechanism.geometry import Geometry
+from shaker_twin.model.mechanism.kinematics import HINGES, Linkage, TRAY_HINGES, TRAYS
 from strategies import feasible_geometries  # noqa: I100, I201 - test/ helper beside this file
 
 CLOSURE_TOLERANCE_M = 1e-12

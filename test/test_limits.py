@@ -9,11 +9,11 @@ import re
 import numpy as np
 import pytest
 
-from shaker_twin.model.geometry import Geometry, TRAYS
-from shaker_twin.model.kinematics import Linkage
-from shaker_twin.model.limits import (Band, bands_from_parameters, CYCLE_MARGIN, cycle_window,
-                                      DriveRule, ERROR, LIMIT_PARAMETERS, OK, STALE, TrayRule,
-                                      WARN)
+from shaker_twin.model.mechanism.geometry import Geometry, TRAYS
+from shaker_twin.model.mechanism.kinematics import Linkage
+from shaker_twin.model.monitoring.limits import (Band, bands_from_parameters, CYCLE_MARGIN,
+                                                 cycle_window, DriveRule, ERROR, LIMIT_PARAMETERS,
+                                                 OK, STALE, TrayRule, WARN)
 from shaker_twin.model.schema import values_from
 
 BANDS = bands_from_parameters(values_from(LIMIT_PARAMETERS, {}))

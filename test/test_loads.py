@@ -10,12 +10,12 @@ from hypothesis import strategies as st
 import numpy as np
 import pytest
 
-from shaker_twin.model.figures import STANDARD_GRAVITY
-from shaker_twin.model.geometry import Geometry, TRAYS
-from shaker_twin.model.kinematics import Linkage
-from shaker_twin.model.loads import (drive_cycle, DriveModel, DynamicsError, EXAMPLE_TRAY_MASSES,
-                                     MassModel)
-from shaker_twin.model.speed_law import DriveProfile
+from shaker_twin.model.drive.loads import (drive_cycle, DriveModel, DynamicsError,
+                                           EXAMPLE_TRAY_MASSES, MassModel)
+from shaker_twin.model.mechanism.figures import STANDARD_GRAVITY
+from shaker_twin.model.mechanism.geometry import Geometry, TRAYS
+from shaker_twin.model.mechanism.kinematics import Linkage
+from shaker_twin.model.mechanism.speed_law import DriveProfile
 
 LINKAGE = Linkage(Geometry.paper())
 WITH_LINKS = MassModel(connecting_rod_mass=1.3, rocker_mass=0.9, upper_guide_mass=1.7,

@@ -19,8 +19,7 @@ from sensor_msgs.msg import JointState
 from shaker_twin.bags.cdr import decode_fixed
 from shaker_twin.nodes.messages import (crank_message, crank_state, crank_state_bytes,
                                         deck_quaternion, diagnostic_status, FrameEncoder,
-                                        level_byte, NO_CRANK_JOINT, NO_POSITION,
-                                        seconds_to_stamp)
+                                        level_byte, NO_CRANK_JOINT, NO_POSITION, seconds_to_stamp)
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 FINITE = st.floats(-1e6, 1e6, allow_nan=False)
@@ -153,7 +152,7 @@ def _hinges(linkage, angle):
 
 def test_moved_markers_equal_markers_built_afresh():
     from shaker_twin.parameters.machine import linkage_from_params_file
-    from shaker_twin.model.geometry import TRAY_HINGES
+    from shaker_twin.model.mechanism.geometry import TRAY_HINGES
     from shaker_twin.nodes.messages import linkage_markers, LinkageMarkers
     linkage = linkage_from_params_file(None)
     g = linkage.geometry

@@ -23,15 +23,14 @@ from rcl_interfaces.srv import SetParameters
 from sensor_msgs.msg import JointState
 
 from shaker_twin import topics
-from shaker_twin.model.conveying import ideal_speed
-from shaker_twin.model.crank_stream import CrankStream
-from shaker_twin.model.figures import cycle_figures
-from shaker_twin.model.geometry import Geometry, TRAYS
-from shaker_twin.model.kinematics import Linkage
-from shaker_twin.model.limits import OK, STALE
-from shaker_twin.model.loads import drive_cycle, DriveModel, MassModel
-from shaker_twin.nodes.messages import (crank_message, seconds_to_stamp,
-                                        stamp_to_seconds)
+from shaker_twin.model.drive.loads import drive_cycle, DriveModel, MassModel
+from shaker_twin.model.material.conveying import ideal_speed
+from shaker_twin.model.mechanism.crank_stream import CrankStream
+from shaker_twin.model.mechanism.figures import cycle_figures
+from shaker_twin.model.mechanism.geometry import Geometry, TRAYS
+from shaker_twin.model.mechanism.kinematics import Linkage
+from shaker_twin.model.monitoring.limits import OK, STALE
+from shaker_twin.nodes.messages import crank_message, seconds_to_stamp, stamp_to_seconds
 from shaker_twin.nodes.qos import fast_dds_profiles
 
 # the fixtures ros_context, processes and probe: conftest.py
@@ -495,8 +494,8 @@ def test_bringup_records_the_twin_it_starts(processes, tmp_path):
 def test_replay_with_clock_reproduces_the_monitors_verdicts(processes, probe, tmp_path):
     from shaker_twin.bags.reader import Bag
     from shaker_twin.cli.rig_sim import main as rig_sim
-    from shaker_twin.model.limits import (bands_from_parameters, cycle_window,
-                                          LIMIT_PARAMETERS, TrayRule)
+    from shaker_twin.model.monitoring.limits import (bands_from_parameters, cycle_window,
+                                                     LIMIT_PARAMETERS, TrayRule)
     from shaker_twin.model.schema import values_from
     bag = tmp_path / 'at_13_hz'
     assert rig_sim(['-o', str(bag), '--duration', '3', '--frequency', '13', '--with-twin',

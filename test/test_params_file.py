@@ -8,10 +8,10 @@ from pathlib import Path
 
 import pytest
 
-from shaker_twin.model.conveying import CONVEYING_PARAMETERS
+from shaker_twin.model.drive.loads import DYNAMICS_PARAMETERS
 from shaker_twin.model.errors import GeometryError
-from shaker_twin.model.geometry import Geometry, GEOMETRY_PARAMETERS, TRAY_PARAMETERS
-from shaker_twin.model.loads import DYNAMICS_PARAMETERS
+from shaker_twin.model.material.conveying import CONVEYING_PARAMETERS
+from shaker_twin.model.mechanism.geometry import Geometry, GEOMETRY_PARAMETERS, TRAY_PARAMETERS
 from shaker_twin.nodes.spin import node_fqn
 from shaker_twin.parameters.files import (check_parameters_file, default_params_file,
                                           load_parameters, ParamsFileError)

@@ -6,7 +6,7 @@
 from pathlib import Path
 import re
 
-from shaker_twin.model.geometry import GEOMETRY_PARAMETERS
+from shaker_twin.model.mechanism.geometry import GEOMETRY_PARAMETERS
 
 ROOT = Path(__file__).resolve().parent.parent
 README = (ROOT / 'README.md').read_text(encoding='utf-8')
@@ -52,11 +52,11 @@ def _node_row(spec):
 
 
 def test_node_parameter_tables_are_the_schemas():
-    from shaker_twin.model.conveying import CONVEYING_PARAMETERS
-    from shaker_twin.model.speed_law import DRIVE_PARAMETERS
-    from shaker_twin.model.loads import DYNAMICS_PARAMETERS
-    from shaker_twin.model.geometry import TRAY_PARAMETERS, TRAYS
-    from shaker_twin.model.limits import LIMIT_PARAMETERS
+    from shaker_twin.model.material.conveying import CONVEYING_PARAMETERS
+    from shaker_twin.model.mechanism.speed_law import DRIVE_PARAMETERS
+    from shaker_twin.model.drive.loads import DYNAMICS_PARAMETERS
+    from shaker_twin.model.mechanism.geometry import TRAY_PARAMETERS, TRAYS
+    from shaker_twin.model.monitoring.limits import LIMIT_PARAMETERS
     from shaker_twin.parameters.registry import KINEMATICS_PARAMETERS
     # the trays' bands are in the band table (test_band_table_is_the_default_bands)
     bands = [s for s in LIMIT_PARAMETERS if s.name.split('.')[:2] in
@@ -69,7 +69,7 @@ def test_node_parameter_tables_are_the_schemas():
 
 
 def test_band_table_is_the_default_bands():
-    from shaker_twin.model.limits import DEFAULT_BANDS
+    from shaker_twin.model.monitoring.limits import DEFAULT_BANDS
     for tray, quantities in DEFAULT_BANDS.items():
         h, v = quantities['horizontal_g'], quantities['vertical_g']
         throw = quantities.get('throw_number', {}).get('warn_min')

@@ -23,8 +23,8 @@ from sensor_msgs.msg import JointState
 
 from shaker_twin import topics
 from shaker_twin.bags.cdr import decode_fixed
-from shaker_twin.model.geometry import Geometry, TRAYS
-from shaker_twin.model.kinematics import Linkage
+from shaker_twin.model.mechanism.geometry import Geometry, TRAYS
+from shaker_twin.model.mechanism.kinematics import Linkage
 from shaker_twin.nodes.messages import seconds_to_stamp
 
 # the fixtures ros_context, processes and probe: conftest.py

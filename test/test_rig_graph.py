@@ -19,7 +19,7 @@ from shaker_twin import topics
 from shaker_twin.bags.cdr import imu_bytes
 from shaker_twin.cli.rig_sim import main as rig_sim
 from shaker_twin.cli.validate import main as validate
-from shaker_twin.model.geometry import TRAYS
+from shaker_twin.model.mechanism.geometry import TRAYS
 
 pytestmark = [pytest.mark.ros_graph, pytest.mark.usefixtures('ros_context')]
 

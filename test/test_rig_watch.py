@@ -5,10 +5,10 @@
 
 import numpy as np
 
-from shaker_twin.model.geometry import TRAYS
-from shaker_twin.model.limits import bands_from_parameters
-from shaker_twin.model.rig_watch import (NON_FINITE, NOT_NEWER, RigWatch, WRONG_FRAME,
-                                         ZERO_QUATERNION)
+from shaker_twin.model.mechanism.geometry import TRAYS
+from shaker_twin.model.monitoring.limits import bands_from_parameters
+from shaker_twin.model.monitoring.rig_watch import (NON_FINITE, NOT_NEWER, RigWatch, WRONG_FRAME,
+                                                    ZERO_QUATERNION)
 from shaker_twin.model.schema import values_from
 from shaker_twin.parameters.registry import NODE_PARAMETERS
 

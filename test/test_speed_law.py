@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from shaker_twin.model.speed_law import DriveProfile, MAX_FREQUENCY_HZ
+from shaker_twin.model.mechanism.speed_law import DriveProfile, MAX_FREQUENCY_HZ
 
 
 def _integral(profile, start, stop, count=200_001):

@@ -8,12 +8,12 @@ import math
 import numpy as np
 import pytest
 
-from shaker_twin.model.conveying import DeckMotion, motions_conveying
-from shaker_twin.model.figures import cycle_figures
-from shaker_twin.model.geometry import Geometry, TRAYS
-from shaker_twin.model.kinematics import Linkage
-from shaker_twin.model.limits import Band, DEFAULT_BANDS, ERROR, OK, WARN
-from shaker_twin.model.loads import drive_cycle, DriveModel, MassModel
+from shaker_twin.model.drive.loads import drive_cycle, DriveModel, MassModel
+from shaker_twin.model.material.conveying import DeckMotion, motions_conveying
+from shaker_twin.model.mechanism.figures import cycle_figures
+from shaker_twin.model.mechanism.geometry import Geometry, TRAYS
+from shaker_twin.model.mechanism.kinematics import Linkage
+from shaker_twin.model.monitoring.limits import Band, DEFAULT_BANDS, ERROR, OK, WARN
 from shaker_twin.model.sweep import frequency_grid, operating_point, Sweep, sweep, SweepModel
 
 BANDS = {tray: {quantity: Band(**bounds) for quantity, bounds in quantities.items()}

@@ -23,10 +23,10 @@ from shaker_twin.bags.reader import Bag
 from shaker_twin.bags.writer import BagWriter
 from shaker_twin.cli.rig_sim import main as rig_sim
 from shaker_twin.cli.validate import main as validate
-from shaker_twin.model.accelerometer import (machine_acceleration, quaternion_matrices,
-                                             rpy_quaternion)
-from shaker_twin.model.harmonic import HarmonicFit
-from shaker_twin.model.validation import match_stamps
+from shaker_twin.model.rig.accelerometer import (machine_acceleration, quaternion_matrices,
+                                                 rpy_quaternion)
+from shaker_twin.model.rig.harmonic import HarmonicFit
+from shaker_twin.model.rig.validation import match_stamps
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 

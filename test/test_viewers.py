@@ -13,8 +13,8 @@ import yaml
 from shaker_twin import topics
 from shaker_twin.bags.reader import Bag
 from shaker_twin.cli.rig_sim import main as rig_sim
-from shaker_twin.model.geometry import TRAYS
-from shaker_twin.model.limits import LEVEL_NAMES
+from shaker_twin.model.mechanism.geometry import TRAYS
+from shaker_twin.model.monitoring.limits import LEVEL_NAMES
 from shaker_twin.parameters.machine import static_frames_from_params_file
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'

@@ -34,7 +34,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from shaker_twin.bags.errors import BagError
-from shaker_twin.model.frames import deck_quaternion
+from shaker_twin.model.mechanism.frames import deck_quaternion
 
 _U32 = struct.Struct('<I')
 _CDR_LE = b'\x00\x01\x00\x00'

@@ -1,7 +1,7 @@
 # Copyright 2026 shaker_twin maintainers
 # Licensed under the Apache License, Version 2.0 (see package.xml).
 
-"""A bag's twin and rig topics as :class:`~shaker_twin.model.validation.RecordingWindow` s.
+"""A bag's twin and rig topics as :class:`~shaker_twin.model.rig.validation.RecordingWindow` s.
 
 The one place where the topic names of a recording meet the pure comparison: ``validate`` (and
 anything else that reads a recording window by window) asks for windows of streams, not of
@@ -14,8 +14,8 @@ import numpy as np
 
 from shaker_twin import topics
 from shaker_twin.bags.reader import Bag
-from shaker_twin.model.geometry import TRAYS
-from shaker_twin.model.validation import AccelerometerSamples, RecordingWindow, Stamped
+from shaker_twin.model.mechanism.geometry import TRAYS
+from shaker_twin.model.rig.validation import AccelerometerSamples, RecordingWindow, Stamped
 
 #: Every topic a recording window is made of, relative to the bag's namespace.
 RECORDING_TOPICS = [topics.CRANK] + [topics.tray(tray, kind) for tray in TRAYS

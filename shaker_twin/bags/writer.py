@@ -14,7 +14,7 @@ from rosbags.typesys import get_typestore, Stores
 
 from shaker_twin import topics
 from shaker_twin.bags.errors import BagError
-from shaker_twin.model.frames import StaticFrame
+from shaker_twin.model.mechanism.frames import StaticFrame
 
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)

@@ -43,7 +43,7 @@ from shaker_twin.cli.options import (CommandParser, duration, existing_file, new
                                      split_ros_args)
 from shaker_twin.cli.terminal import LiveBlock
 from shaker_twin.cli.tray_table import report, TrayTable
-from shaker_twin.model.geometry import TRAYS
+from shaker_twin.model.mechanism.geometry import TRAYS
 from shaker_twin.nodes.spin import node_fqn, STARTUP_ERRORS
 from shaker_twin.parameters.machine import sweep_model
 from shaker_twin.parameters.registry import ALL_PARAMETERS

@@ -7,7 +7,7 @@ Reads the crank encoder (``crank/joint_state``, through the kinematics node's ow
 nominal parameters file's ``crank.*``) and each tray's accelerometer (``rig/<tray>/imu``, REP
 145: the orientation from the messages, or ``--mounting`` where they mark it unknown), window
 by window, and fits by nonlinear least squares on every sample of the measured accelerations
-(:mod:`shaker_twin.model.calibration`): by default ``crank.angle_offset``, ``geometry.l_oa``,
+(:mod:`shaker_twin.model.rig.calibration`): by default ``crank.angle_offset``, ``geometry.l_oa``,
 ``geometry.l_kf`` and ``geometry.l_lq``; ``--fit`` adds others. Writes a parameters file (the
 nominal values, the fitted ones replaced) that every node and ``validate`` take as it is, and a
 report with standard errors and correlations. Exit 0: converged and supported by the data; 1:
@@ -33,11 +33,11 @@ from shaker_twin.cli.common import run_command
 from shaker_twin.cli.options import (add_params_file, CommandParser, number, output_file,
                                      output_folder, per_tray)
 from shaker_twin.cli.terminal import LiveBlock, progress_bar
-from shaker_twin.model.calibration import (Calibration, CalibrationFeed, CalibrationResult,
-                                           MIN_CYCLES)
 from shaker_twin.model.errors import GeometryError
-from shaker_twin.model.figures import STANDARD_GRAVITY
-from shaker_twin.model.geometry import TRAYS
+from shaker_twin.model.mechanism.figures import STANDARD_GRAVITY
+from shaker_twin.model.mechanism.geometry import TRAYS
+from shaker_twin.model.rig.calibration import (Calibration, CalibrationFeed, CalibrationResult,
+                                               MIN_CYCLES)
 from shaker_twin.model.schema import values_from
 from shaker_twin.parameters.files import check_parameters_file
 from shaker_twin.parameters.machine import (crank_settings_from_params_file,

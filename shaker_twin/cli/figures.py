@@ -11,11 +11,11 @@ from typing import Sequence
 
 from shaker_twin.cli.common import run_command
 from shaker_twin.cli.options import add_params_file, CommandParser, output_file, positive
-from shaker_twin.model.figures import cycle_figures, STANDARD_GRAVITY
-from shaker_twin.model.kinematics import TRAY_HINGES, TRAYS
-from shaker_twin.model.paper import (compare_with_paper, Comparison, PAPER_FREQUENCY_HZ,
-                                     READING_TOLERANCE)
-from shaker_twin.model.speed_law import MAX_FREQUENCY_HZ
+from shaker_twin.model.mechanism.figures import cycle_figures, STANDARD_GRAVITY
+from shaker_twin.model.mechanism.kinematics import TRAY_HINGES, TRAYS
+from shaker_twin.model.mechanism.paper import (compare_with_paper, Comparison, PAPER_FREQUENCY_HZ,
+                                               READING_TOLERANCE)
+from shaker_twin.model.mechanism.speed_law import MAX_FREQUENCY_HZ
 from shaker_twin.parameters.machine import linkage_from_params_file, resolve_params_file
 from shaker_twin.process import EXIT_OK
 

@@ -15,7 +15,7 @@ from pathlib import Path
 import sys
 from typing import Callable, NoReturn, Sequence
 
-from shaker_twin.model.geometry import TRAYS
+from shaker_twin.model.mechanism.geometry import TRAYS
 
 #: The longest a command may be asked to run [s]: ten years; beyond it is a typo.
 LONGEST_RUN_S = 3.2e8

@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from shaker_twin.model.conveying import ONE_HOP_LIMIT
-from shaker_twin.model.geometry import TRAY_HINGES, TRAYS
-from shaker_twin.model.limits import ERROR, WARN
+from shaker_twin.model.material.conveying import ONE_HOP_LIMIT
+from shaker_twin.model.mechanism.geometry import TRAY_HINGES, TRAYS
+from shaker_twin.model.monitoring.limits import ERROR, WARN
 from shaker_twin.process import CommandError
 
 WINDOW_S = 0.5

@@ -58,7 +58,7 @@ from shaker_twin.cli.options import (CommandParser, duration, existing_folder, n
                                      split_ros_args)
 from shaker_twin.cli.terminal import LiveBlock
 from shaker_twin.model.errors import GeometryError
-from shaker_twin.model.geometry import GEOMETRY_PARAMETERS, TRAYS
+from shaker_twin.model.mechanism.geometry import GEOMETRY_PARAMETERS, TRAYS
 from shaker_twin.nodes.messages import message_class
 from shaker_twin.nodes.qos import RECORDER_DEPTH
 from shaker_twin.nodes.queued import take_queued_with_info

@@ -27,8 +27,7 @@ from rosgraph_msgs.msg import Clock
 from shaker_twin.bags.errors import BagError
 from shaker_twin.bags.reader import Bag
 from shaker_twin.cli.common import run_command
-from shaker_twin.cli.options import (CommandParser, non_negative, positive, split_ros_args,
-                                     warn)
+from shaker_twin.cli.options import CommandParser, non_negative, positive, split_ros_args, warn
 from shaker_twin.cli.terminal import LiveBlock, progress_bar
 from shaker_twin.nodes.messages import message_class
 from shaker_twin.process import EXIT_OK, StopRequest

@@ -5,7 +5,7 @@
 
 The crank runs at a constant frequency. The encoder samples it at ``--rate`` with timing jitter,
 truncating the angle to ``--counts`` per turn and wrapping it to one turn
-(:mod:`shaker_twin.model.rig`), mounted as the parameters file's ``crank.joint``,
+(:mod:`shaker_twin.model.rig.simulation`), mounted as the parameters file's ``crank.joint``,
 ``crank.direction`` and ``crank.angle_offset`` say (a rig built differently from the drawing:
 ``--params-file TRUE.yaml``), and reports the speed with a little noise, or none with ``--position-
 only``. Each tray's accelerometer (``rig/<tray>/imu``, sensor_msgs/Imu) reads the model's
@@ -15,7 +15,7 @@ white noise; its orientation field carries the mounting, or is marked unknown wi
 orientation``. ``--with-twin`` also writes the tray outputs the live twin would have published for
 that crank stream: tray poses, twists and accelerations, and the drive wrenches (with the
 parameters file's masses). ``/tf_static`` places the trays and the sensors
-(:mod:`shaker_twin.model.frames`).
+(:mod:`shaker_twin.model.mechanism.frames`).
 """
 
 import argparse
@@ -31,16 +31,15 @@ from shaker_twin.bags.writer import BagWriter
 from shaker_twin.cli.common import run_command
 from shaker_twin.cli.options import (add_params_file, CommandParser, new_path, non_negative,
                                      number, per_tray, positive, warn)
-from shaker_twin.model.accelerometer import IDENTITY, rpy_quaternion
-from shaker_twin.model.crank_stream import CrankStreamSettings
-from shaker_twin.model.geometry import TRAYS
-from shaker_twin.model.loads import DriveModel
-from shaker_twin.model.rig import accelerometer_readings, encoder_positions
-from shaker_twin.model.speed_law import MAX_FREQUENCY_HZ
-from shaker_twin.model.validation import crank_samples
+from shaker_twin.model.drive.loads import DriveModel
+from shaker_twin.model.mechanism.crank_stream import CrankStreamSettings
+from shaker_twin.model.mechanism.geometry import TRAYS
+from shaker_twin.model.mechanism.speed_law import MAX_FREQUENCY_HZ
+from shaker_twin.model.rig.accelerometer import IDENTITY, rpy_quaternion
+from shaker_twin.model.rig.simulation import accelerometer_readings, encoder_positions
+from shaker_twin.model.rig.validation import crank_samples
 from shaker_twin.parameters.machine import (crank_settings_from_params_file,
-                                            drive_from_params_file,
-                                            static_frames_from_params_file)
+                                            drive_from_params_file, static_frames_from_params_file)
 from shaker_twin.process import EXIT_OK
 
 PROG = 'rig_sim'

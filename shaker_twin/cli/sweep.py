@@ -19,10 +19,10 @@ from typing import Sequence
 from shaker_twin.cli.common import run_command
 from shaker_twin.cli.options import (add_params_file, CommandParser, non_negative, output_figure,
                                      output_file, positive)
-from shaker_twin.model.conveying import BEYOND_ONE_HOP, REST, SLIDING, THROWING
-from shaker_twin.model.geometry import TRAYS
-from shaker_twin.model.limits import LEVEL_NAMES
-from shaker_twin.model.speed_law import MAX_FREQUENCY_HZ
+from shaker_twin.model.material.conveying import BEYOND_ONE_HOP, REST, SLIDING, THROWING
+from shaker_twin.model.mechanism.geometry import TRAYS
+from shaker_twin.model.mechanism.speed_law import MAX_FREQUENCY_HZ
+from shaker_twin.model.monitoring.limits import LEVEL_NAMES
 from shaker_twin.model.sweep import frequency_grid, sweep
 from shaker_twin.parameters.machine import resolve_params_file, sweep_model
 from shaker_twin.process import EXIT_OK

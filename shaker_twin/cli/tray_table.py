@@ -8,10 +8,10 @@ import math
 from diagnostic_msgs.msg import DiagnosticArray
 
 from shaker_twin import topics
-from shaker_twin.model.figures import cycle_figures
-from shaker_twin.model.geometry import TRAYS
-from shaker_twin.model.limits import LEVEL_NAMES
-from shaker_twin.model.loads import drive_cycle, EXAMPLE_TRAY_MASSES
+from shaker_twin.model.drive.loads import drive_cycle, EXAMPLE_TRAY_MASSES
+from shaker_twin.model.mechanism.figures import cycle_figures
+from shaker_twin.model.mechanism.geometry import TRAYS
+from shaker_twin.model.monitoring.limits import LEVEL_NAMES
 from shaker_twin.model.sweep import SweepModel
 from shaker_twin.nodes.messages import level_number
 

@@ -36,9 +36,9 @@ from shaker_twin.cli.common import run_command
 from shaker_twin.cli.options import (add_params_file, CommandParser, non_negative, number,
                                      output_file, output_folder, per_tray)
 from shaker_twin.cli.terminal import LiveBlock, progress_bar
-from shaker_twin.model.accelerometer import rpy_quaternion
-from shaker_twin.model.geometry import TRAYS
-from shaker_twin.model.validation import Validation
+from shaker_twin.model.mechanism.geometry import TRAYS
+from shaker_twin.model.rig.accelerometer import rpy_quaternion
+from shaker_twin.model.rig.validation import Validation
 from shaker_twin.parameters.machine import crank_settings_from_params_file, drive_from_params_file
 from shaker_twin.process import EXIT_CHECK_FAILED, EXIT_OK
 

@@ -7,11 +7,12 @@ Start with :class:`Linkage`: ``Linkage(Geometry.paper()).solve(crank_angle, cran
 """
 
 from shaker_twin.model.errors import CrankInputError, GeometryError, ModelError
-from shaker_twin.model.figures import cycle_figures, STANDARD_GRAVITY, tray_figures, TrayFigures
-from shaker_twin.model.geometry import (AssemblyReport, BRANCHES, check_assembly,
-                                        Geometry, GEOMETRY_PARAMETERS, TRAY_PARAMETERS)
-from shaker_twin.model.kinematics import (HINGES, Linkage, LinkageMotion, PointMotion,
-                                          TRAY_HINGES, TRAYS)
+from shaker_twin.model.mechanism.figures import (cycle_figures, STANDARD_GRAVITY, tray_figures,
+                                                 TrayFigures)
+from shaker_twin.model.mechanism.geometry import (AssemblyReport, BRANCHES, check_assembly,
+                                                  Geometry, GEOMETRY_PARAMETERS, TRAY_PARAMETERS)
+from shaker_twin.model.mechanism.kinematics import (HINGES, Linkage, LinkageMotion, PointMotion,
+                                                    TRAY_HINGES, TRAYS)
 from shaker_twin.model.schema import ParameterSpec
 
 __all__ = [

@@ -6,7 +6,8 @@
 :func:`operating_point` is one frequency; :func:`sweep` many, through the same functions (the
 kinematic figures and drive figures one frequency at a time, the point-mass model for all
 frequencies of a tray at once), so a sweep's row equals the single point at its frequency.
-Levels use the monitor's bands (:mod:`shaker_twin.model.limits`) on the steady-state peaks, with
+Levels use the monitor's bands (:mod:`shaker_twin.model.monitoring.limits`) on the steady-state
+peaks, with
 no hysteresis; the recommended window is the widest run of frequencies where every tray and
 the drive are OK.
 """
@@ -16,11 +17,11 @@ import math
 
 import numpy as np
 
-from shaker_twin.model.conveying import Conveying, DeckMotion, motions_conveying
-from shaker_twin.model.figures import cycle_figures
-from shaker_twin.model.geometry import TRAYS
-from shaker_twin.model.limits import Band, LEVEL_NAMES, OK
-from shaker_twin.model.loads import drive_cycle, DriveCycle, DriveModel
+from shaker_twin.model.drive.loads import drive_cycle, DriveCycle, DriveModel
+from shaker_twin.model.material.conveying import Conveying, DeckMotion, motions_conveying
+from shaker_twin.model.mechanism.figures import cycle_figures
+from shaker_twin.model.mechanism.geometry import TRAYS
+from shaker_twin.model.monitoring.limits import Band, LEVEL_NAMES, OK
 
 #: Samples per crank turn for every figure of a point.
 SAMPLES_PER_CYCLE = 3600

@@ -3,7 +3,7 @@
 
 """``crank_driver``: the simulated drive, publishing the crank state on ``crank/joint_state``.
 
-The speed law is :class:`shaker_twin.model.speed_law.DriveProfile`: from rest it ramps to
+The speed law is :class:`shaker_twin.model.mechanism.speed_law.DriveProfile`: from rest it ramps to
 ``frequency_hz`` over ``ramp_time_s``; a run-time change of ``frequency_hz`` (or of
 ``ramp_time_s``) ramps from the present speed. With ``sweep.duration_s`` > 0 it ramps to
 ``sweep.start_hz``, sweeps linearly to ``sweep.stop_hz`` and holds there. The angle is the exact
@@ -28,7 +28,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from shaker_twin import topics
-from shaker_twin.model.speed_law import DriveProfile
+from shaker_twin.model.mechanism.speed_law import DriveProfile
 from shaker_twin.nodes.declare import checker, declare
 from shaker_twin.nodes.messages import crank_state_bytes
 from shaker_twin.nodes.qos import STREAM_PUBLISHER

@@ -4,13 +4,15 @@
 """``kinematics``: crank state in, tray poses, twists and accelerations out.
 
 For every usable sample on ``crank/joint_state`` it publishes ``trays/<tray>/pose``, ``twist``
-and ``accel`` for the three trays, and the drive's loads (:mod:`shaker_twin.model.loads`):
+and ``accel`` for the three trays, and the drive's loads (:mod:`shaker_twin.model.drive.loads`):
 ``drive/crank_wrench`` (the torque driving the crank) and ``drive/frame_wrench`` (the shaking
 force and moment on the frame at O), all stamped with the sample's own stamp and computed by the
 pure model; the angular acceleration comes from the stream
-(:class:`shaker_twin.model.crank_stream.CrankStream`). ``linkage/markers`` shows the mechanism
+(:class:`shaker_twin.model.mechanism.crank_stream.CrankStream`). ``linkage/markers`` shows the
+mechanism
 at ``marker_rate_hz``, and ``/tf_static`` places the trays' frames
-(:mod:`shaker_twin.model.frames`) where tf2_msgs is installed. Unusable samples are dropped,
+(:mod:`shaker_twin.model.mechanism.frames`) where tf2_msgs is installed. Unusable samples are
+dropped,
 counted and reported (a throttled warning, and the ``kinematics: crank input`` status on
 ``/diagnostics``); nothing non-finite is ever published. A geometry that cannot assemble ends
 the node at start-up (exit code 2).
@@ -35,12 +37,12 @@ from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
 from shaker_twin import topics
-from shaker_twin.model.crank_stream import CrankStream, CrankStreamSettings, ESTIMATING
-from shaker_twin.model.frames import twin_frames
-from shaker_twin.model.geometry import Geometry, TRAY_HINGES, TRAYS
-from shaker_twin.model.kinematics import Linkage
-from shaker_twin.model.limits import OK, STALE, WARN
-from shaker_twin.model.loads import DriveModel, MassModel
+from shaker_twin.model.drive.loads import DriveModel, MassModel
+from shaker_twin.model.mechanism.crank_stream import CrankStream, CrankStreamSettings, ESTIMATING
+from shaker_twin.model.mechanism.frames import twin_frames
+from shaker_twin.model.mechanism.geometry import Geometry, TRAY_HINGES, TRAYS
+from shaker_twin.model.mechanism.kinematics import Linkage
+from shaker_twin.model.monitoring.limits import OK, STALE, WARN
 from shaker_twin.nodes.declare import declare
 from shaker_twin.nodes.messages import (crank_sample, diagnostic_array, diagnostic_status,
                                         FrameEncoder, LinkageMarkers, tf_message)

@@ -22,7 +22,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from shaker_twin.bags.cdr import (CRANK_JOINT, crank_state_bytes, deck_quaternion, FrameEncoder,
                                   joint_state_sample)
 from shaker_twin.bags.errors import BagError
-from shaker_twin.model.crank_stream import NON_FINITE
+from shaker_twin.model.mechanism.crank_stream import NON_FINITE
 
 __all__ = ['crank_message', 'crank_sample', 'crank_state', 'crank_state_bytes', 'deck_quaternion',
            'diagnostic_array', 'diagnostic_status', 'FrameEncoder', 'level_byte',

@@ -3,14 +3,16 @@
 
 """``monitor``: tray accelerations in, one g-level diagnostic per tray out on ``/diagnostics``.
 
-The rules are :mod:`shaker_twin.model.limits` (peaks over the last crank cycle, bands with
+The rules are :mod:`shaker_twin.model.monitoring.limits` (peaks over the last crank cycle, bands
+with
 hysteresis, STALE after ``stale_timeout_s`` without data); this node only feeds them and
 publishes what they say: about once a second, and at once when a tray's level changes (levels
 are evaluated every :data:`CHECK_PERIOD`). Every time it uses is the node clock's, so it follows
 ``/clock`` under ``use_sim_time``.
 
 Each tray's status also carries what its motion means for the material
-(:mod:`shaker_twin.model.conveying`): the vibration angle (the principal axis of its recent
+(:mod:`shaker_twin.model.material.conveying`): the vibration angle (the principal axis of its
+recent
 accelerations), the regime, and the ideal-adhesion conveying speed at the crank's
 frequency. Once ``drive/crank_wrench`` has been heard, a ``monitor: drive`` status judges the
 peak crank torque and drive power (torque times the latest crank speed) against
@@ -38,14 +40,14 @@ from shaker_twin import topics
 from shaker_twin.bags.cdr import decode_fixed, fixed_sample, FrameEncoder, is_plain_cdr_le
 from shaker_twin.bags.errors import BagError
 
-from shaker_twin.model.accelerometer import rpy_quaternion
-from shaker_twin.model.conveying import ideal_speed, ONE_HOP_LIMIT, regime
-from shaker_twin.model.crank_stream import CrankStream
-from shaker_twin.model.geometry import TRAYS
-from shaker_twin.model.limits import (bands_from_parameters, cycle_window,
-                                      drive_bands_from_parameters, DriveRule, OK, PeakRule,
-                                      TrayRule)
-from shaker_twin.model.rig_watch import RigWatch
+from shaker_twin.model.material.conveying import ideal_speed, ONE_HOP_LIMIT, regime
+from shaker_twin.model.mechanism.crank_stream import CrankStream
+from shaker_twin.model.mechanism.geometry import TRAYS
+from shaker_twin.model.monitoring.limits import (bands_from_parameters, cycle_window,
+                                                 drive_bands_from_parameters, DriveRule, OK,
+                                                 PeakRule, TrayRule)
+from shaker_twin.model.monitoring.rig_watch import RigWatch
+from shaker_twin.model.rig.accelerometer import rpy_quaternion
 from shaker_twin.nodes.declare import declare
 from shaker_twin.nodes.messages import crank_sample, diagnostic_array, diagnostic_status
 from shaker_twin.nodes.qos import STATUS, STREAM_PUBLISHER, STREAM_SUBSCRIBER

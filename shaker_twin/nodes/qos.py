@@ -13,7 +13,7 @@ from xml.sax.saxutils import quoteattr
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from shaker_twin import topics
-from shaker_twin.model.geometry import TRAYS
+from shaker_twin.model.mechanism.geometry import TRAYS
 
 #: The streams' history: 5 s at 1 kHz. A reliable subscriber is only as safe as the
 #: publisher's history: one that falls behind by more than ``depth`` samples loses the oldest.

@@ -16,7 +16,8 @@ Its crank runs as ``crank_driver``'s does (``frequency_hz``, reached by a ramp o
 
 The faults may be set while it runs (``ros2 param set /rig fault.upper.amplitude_error 0.08``):
 ``fault.<tray>.amplitude_error`` (the sensor reads (1 + e) x the tray's acceleration) and
-``fault.<tray>.lag_ms``. The readings are :mod:`shaker_twin.model.rig`'s, as ``rig_sim``'s are:
+``fault.<tray>.lag_ms``. The readings are :mod:`shaker_twin.model.rig.simulation`'s, as
+``rig_sim``'s are:
 one rig, live or in a bag. The encoder and accelerometer samples share their stamps, as a rig
 sampling them on one clock does.
 """
@@ -29,12 +30,12 @@ from sensor_msgs.msg import Imu, JointState
 
 from shaker_twin import topics
 from shaker_twin.bags.cdr import imu_bytes, joint_state_bytes
-from shaker_twin.model.accelerometer import rpy_quaternion
-from shaker_twin.model.frames import imu_frame, twin_frames
-from shaker_twin.model.geometry import Geometry, TRAYS
-from shaker_twin.model.kinematics import Linkage
-from shaker_twin.model.rig import accelerometer_readings, encoder_positions
-from shaker_twin.model.speed_law import DriveProfile
+from shaker_twin.model.mechanism.frames import imu_frame, twin_frames
+from shaker_twin.model.mechanism.geometry import Geometry, TRAYS
+from shaker_twin.model.mechanism.kinematics import Linkage
+from shaker_twin.model.mechanism.speed_law import DriveProfile
+from shaker_twin.model.rig.accelerometer import rpy_quaternion
+from shaker_twin.model.rig.simulation import accelerometer_readings, encoder_positions
 from shaker_twin.nodes.declare import checker, declare
 from shaker_twin.nodes.messages import tf_message
 from shaker_twin.nodes.qos import STREAM_PUBLISHER, TF_STATIC

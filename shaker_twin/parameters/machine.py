@@ -11,15 +11,15 @@ names the file and the parameter at fault.
 import os
 from pathlib import Path
 
-from shaker_twin.model.conveying import CONVEYING_PARAMETERS
-from shaker_twin.model.crank_stream import CrankStreamSettings
+from shaker_twin.model.drive.loads import DriveModel, DynamicsError, MassModel
 from shaker_twin.model.errors import GeometryError
-from shaker_twin.model.frames import StaticFrame, twin_frames
-from shaker_twin.model.geometry import Geometry, TRAY_PARAMETERS, TRAYS
-from shaker_twin.model.kinematics import Linkage
-from shaker_twin.model.limits import (bands_from_parameters, drive_bands_from_parameters,
-                                      LIMIT_PARAMETERS)
-from shaker_twin.model.loads import DriveModel, DynamicsError, MassModel
+from shaker_twin.model.material.conveying import CONVEYING_PARAMETERS
+from shaker_twin.model.mechanism.crank_stream import CrankStreamSettings
+from shaker_twin.model.mechanism.frames import StaticFrame, twin_frames
+from shaker_twin.model.mechanism.geometry import Geometry, TRAY_PARAMETERS, TRAYS
+from shaker_twin.model.mechanism.kinematics import Linkage
+from shaker_twin.model.monitoring.limits import (bands_from_parameters,
+                                                 drive_bands_from_parameters, LIMIT_PARAMETERS)
 from shaker_twin.model.schema import values_from
 from shaker_twin.model.sweep import SweepModel
 from shaker_twin.parameters.files import (check_parameters_file, default_params_file,

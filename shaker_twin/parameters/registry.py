@@ -12,15 +12,15 @@ error instead of a silently ignored line.
 import difflib
 from typing import Iterable
 
-from shaker_twin.model.conveying import CONVEYING_PARAMETERS
-from shaker_twin.model.crank_stream import CRANK_STREAM_PARAMETERS
-from shaker_twin.model.geometry import GEOMETRY_PARAMETERS, TRAY_PARAMETERS, TRAYS
-from shaker_twin.model.limits import LIMIT_PARAMETERS
-from shaker_twin.model.loads import DYNAMICS_PARAMETERS
-from shaker_twin.model.rig import RIG_PARAMETERS
-from shaker_twin.model.rig_watch import rig_parameters
+from shaker_twin.model.drive.loads import DYNAMICS_PARAMETERS
+from shaker_twin.model.material.conveying import CONVEYING_PARAMETERS
+from shaker_twin.model.mechanism.crank_stream import CRANK_STREAM_PARAMETERS
+from shaker_twin.model.mechanism.geometry import GEOMETRY_PARAMETERS, TRAY_PARAMETERS, TRAYS
+from shaker_twin.model.mechanism.speed_law import DRIVE_PARAMETERS
+from shaker_twin.model.monitoring.limits import LIMIT_PARAMETERS
+from shaker_twin.model.monitoring.rig_watch import rig_parameters
+from shaker_twin.model.rig.simulation import RIG_PARAMETERS
 from shaker_twin.model.schema import ParameterSpec
-from shaker_twin.model.speed_law import DRIVE_PARAMETERS
 
 #: The kinematics node's own parameters (besides the geometry and the decks).
 KINEMATICS_PARAMETERS: tuple[ParameterSpec, ...] = (

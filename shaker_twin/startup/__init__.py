@@ -7,7 +7,7 @@
 :mod:`~shaker_twin.startup.processes` the process supervision it and ``bringup`` share.
 """
 
-from shaker_twin.startup.twin import (ChildExited, IncompleteRecording, Recording,
-                                      StartupError, Twin)
+from shaker_twin.startup.twin import (ChildExited, IncompleteRecording, Recording, StartupError,
+                                      Twin)
 
 __all__ = ['ChildExited', 'IncompleteRecording', 'Recording', 'StartupError', 'Twin']

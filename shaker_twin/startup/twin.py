@@ -42,8 +42,8 @@ from rclpy.validate_namespace import validate_namespace
 import yaml
 
 from shaker_twin import topics
-from shaker_twin.model.geometry import TRAYS
-from shaker_twin.model.limits import LEVEL_NAMES
+from shaker_twin.model.mechanism.geometry import TRAYS
+from shaker_twin.model.monitoring.limits import LEVEL_NAMES
 from shaker_twin.model.schema import ParameterSpec
 from shaker_twin.nodes.messages import level_number
 from shaker_twin.nodes.qos import STATUS
@@ -51,9 +51,9 @@ from shaker_twin.parameters.files import check_parameters_file, default_params_f
 from shaker_twin.parameters.registry import did_you_mean, NODE_PARAMETERS, ROS_PARAMETERS
 from shaker_twin.process import (RECORD_ENDS_PREFIX, RECORD_PROBLEM_PREFIXES, RECORD_READY_LINE,
                                  UserError)
-from shaker_twin.startup.processes import (ALL_NODES, Child, CrankRelease, FastDdsProfiles,
-                                           NODES, NodeThread, PROFILES_VARIABLE, Respawner,
-                                           stop_children, stop_in_order, write_hold_file)
+from shaker_twin.startup.processes import (ALL_NODES, Child, CrankRelease, FastDdsProfiles, NODES,
+                                           NodeThread, PROFILES_VARIABLE, Respawner, stop_children,
+                                           stop_in_order, write_hold_file)
 
 
 class StartupError(UserError):

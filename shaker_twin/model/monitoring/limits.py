@@ -29,8 +29,8 @@ from collections import deque
 from dataclasses import dataclass, field
 import math
 
-from shaker_twin.model.figures import STANDARD_GRAVITY
-from shaker_twin.model.geometry import TRAYS
+from shaker_twin.model.mechanism.figures import STANDARD_GRAVITY
+from shaker_twin.model.mechanism.geometry import TRAYS
 from shaker_twin.model.schema import ParameterSpec
 
 OK, WARN, ERROR, STALE = 0, 1, 2, 3

@@ -6,15 +6,15 @@
 Per tray, :class:`RigWatch` takes the accelerometer's messages (REP 145: specific force in the
 sensor frame; the orientation from the message, or the ``rig.<tray>.mounting`` angles when the
 message marks it unknown), turns them into the tray's acceleration in machine_frame (gravity
-removed: :func:`shaker_twin.model.accelerometer.machine_acceleration`), and judges:
+removed: :func:`shaker_twin.model.rig.accelerometer.machine_acceleration`), and judges:
 
 - the measured g-levels and throw number against the tray's own bands (a
-  :class:`~shaker_twin.model.limits.TrayRule` fed with the measurement);
+  :class:`~shaker_twin.model.monitoring.limits.TrayRule` fed with the measurement);
 - the residual against the twin: first-harmonic amplitude ratios (x, z) and the phase lag of
   the measurement behind the twin's tray acceleration at the same stamps (interpolated between
   the twin's samples where the stamps differ), over the last ``window_cycles`` crank cycles.
   Each cycle's harmonics are fitted on their own (the least squares of
-  :mod:`shaker_twin.model.harmonic`, on the cycle's own time origin) and kept in a deque of
+  :mod:`shaker_twin.model.rig.harmonic`, on the cycle's own time origin) and kept in a deque of
   ``window_cycles``: nothing grows with the run. The ratio is ``sqrt(sum |H_rig|^2 / sum
   |H_twin|^2)``, the lag ``-arg(sum H_rig conj(H_twin)) / omega``, as ``validate`` has them.
 
@@ -27,8 +27,8 @@ import math
 
 import numpy as np
 
-from shaker_twin.model.accelerometer import machine_acceleration
-from shaker_twin.model.limits import Band, OK, PeakRule, STALE, TrayRule, Verdict, WARN
+from shaker_twin.model.monitoring.limits import Band, OK, PeakRule, STALE, TrayRule, Verdict, WARN
+from shaker_twin.model.rig.accelerometer import machine_acceleration
 from shaker_twin.model.schema import ParameterSpec
 
 #: Why an accelerometer message was dropped; the monitor counts each reason.

@@ -35,14 +35,14 @@ import math
 import numpy as np
 from scipy.optimize import least_squares
 
-from shaker_twin.model.accelerometer import quaternion_matrices, rpy_quaternion
-from shaker_twin.model.crank_stream import CrankStreamSettings
 from shaker_twin.model.errors import GeometryError
-from shaker_twin.model.figures import STANDARD_GRAVITY
-from shaker_twin.model.geometry import Geometry, TRAYS
-from shaker_twin.model.kinematics import Linkage
-from shaker_twin.model.validation import (crank_at, CrankReplay, CrankSamples, LateSamples,
-                                          RecordingWindow, Stamped)
+from shaker_twin.model.mechanism.crank_stream import CrankStreamSettings
+from shaker_twin.model.mechanism.figures import STANDARD_GRAVITY
+from shaker_twin.model.mechanism.geometry import Geometry, TRAYS
+from shaker_twin.model.mechanism.kinematics import Linkage
+from shaker_twin.model.rig.accelerometer import quaternion_matrices, rpy_quaternion
+from shaker_twin.model.rig.validation import (crank_at, CrankReplay, CrankSamples, LateSamples,
+                                              RecordingWindow, Stamped)
 
 #: Harmonics of the crank angle the model is represented by (see the module's docstring).
 HARMONICS = 16

@@ -10,7 +10,8 @@ the tray's acceleration, ``lag`` seconds late.
 The encoder is the inverse of the kinematics node's encoder parameters.
 
 The node reads ``phi = direction * position + angle_offset``
-(:class:`~shaker_twin.model.crank_stream.CrankStream`); an encoder mounted with that direction
+(:class:`~shaker_twin.model.mechanism.crank_stream.CrankStream`); an encoder mounted with that
+direction
 and zero reports ``position = (phi - angle_offset) / direction``, truncated to whole counts as an
 incremental encoder counts, and wrapped to [0, 2 pi) as a single-turn reading is. A count is
 reported at its centre (rounded, not truncated): a truncating encoder reads half a count late
@@ -24,9 +25,9 @@ import math
 
 import numpy as np
 
-from shaker_twin.model.accelerometer import sensed_specific_force
-from shaker_twin.model.geometry import TRAYS
-from shaker_twin.model.kinematics import Linkage
+from shaker_twin.model.mechanism.geometry import TRAYS
+from shaker_twin.model.mechanism.kinematics import Linkage
+from shaker_twin.model.rig.accelerometer import sensed_specific_force
 from shaker_twin.model.schema import ParameterSpec
 
 

@@ -27,8 +27,8 @@ import math
 import numpy as np
 
 from shaker_twin.model.errors import CrankInputError
-from shaker_twin.model.geometry import (AssemblyReport, check_assembly, Geometry, TRAY_HINGES,
-                                        TRAYS)
+from shaker_twin.model.mechanism.geometry import (AssemblyReport, check_assembly, Geometry,
+                                                  TRAY_HINGES, TRAYS)
 
 #: Every hinge the model computes: crank pin A, hinges B and C of the lower tray, K, Q.
 HINGES = ('A', 'B', 'C', 'K', 'Q')

@@ -48,7 +48,7 @@ import math
 
 import numpy as np
 
-from shaker_twin.model.figures import STANDARD_GRAVITY
+from shaker_twin.model.mechanism.figures import STANDARD_GRAVITY
 from shaker_twin.model.schema import ParameterSpec
 
 #: Where the one-hop regime ends: the flight lasts a whole period at Gamma = sqrt(1 + pi**2).

@@ -38,9 +38,9 @@ from typing import Any, Mapping
 import numpy as np
 
 from shaker_twin.model.errors import ModelError
-from shaker_twin.model.figures import STANDARD_GRAVITY
-from shaker_twin.model.geometry import TRAY_HINGES, TRAYS
-from shaker_twin.model.kinematics import Linkage
+from shaker_twin.model.mechanism.figures import STANDARD_GRAVITY
+from shaker_twin.model.mechanism.geometry import TRAY_HINGES, TRAYS
+from shaker_twin.model.mechanism.kinematics import Linkage
 from shaker_twin.model.schema import ParameterSpec, values_from
 
 #: Example tray masses [kg], with their load: the paper gives none. Set your rig's own.

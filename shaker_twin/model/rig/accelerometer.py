@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from shaker_twin.model.figures import STANDARD_GRAVITY
+from shaker_twin.model.mechanism.figures import STANDARD_GRAVITY
 
 #: The orientation of a sensor aligned with machine_frame, as (x, y, z, w).
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from shaker_twin.model.kinematics import Linkage, PointMotion, TRAYS
+from shaker_twin.model.mechanism.kinematics import Linkage, PointMotion, TRAYS
 
 #: Standard gravity [m/s^2]; the contract's g-levels are multiples of it.
 STANDARD_GRAVITY = 9.80665

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import math
 from typing import Any
 
-from shaker_twin.model.figures import STANDARD_GRAVITY, TrayFigures
+from shaker_twin.model.mechanism.figures import STANDARD_GRAVITY, TrayFigures
 
 #: The paper's operating point: crank at 10 Hz.
 PAPER_FREQUENCY_HZ = 10.0

@@ -21,8 +21,8 @@ import math
 
 import numpy as np
 
-from shaker_twin.model.geometry import TRAYS
-from shaker_twin.model.kinematics import Linkage
+from shaker_twin.model.mechanism.geometry import TRAYS
+from shaker_twin.model.mechanism.kinematics import Linkage
 
 #: Crank angles the mid-stroke position is averaged over.
 _TURN_SAMPLES = 360

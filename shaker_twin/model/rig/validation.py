@@ -8,14 +8,15 @@ a bag nor a ROS graph, nor topic names: the caller hands each window over as a
 :class:`RecordingWindow`. The parts, each doing one thing:
 
 - :class:`CrankWindow` runs the recorded crank states through the kinematics node's own
-  :class:`~shaker_twin.model.crank_stream.CrankStream` (so the angular acceleration, and every
+  :class:`~shaker_twin.model.mechanism.crank_stream.CrankStream` (so the angular acceleration,
+  and every
   recomputed output, is the node's own) and carries the last seconds of crank samples, with the
   model at them, from one window to the next;
 - :class:`OutputComparison` matches the twin's recorded tray poses and accelerations to crank
   samples by their exact stamps; :class:`DriveComparison` does the same for the drive wrenches;
 - :class:`MeasuredComparison` turns a rig's accelerometers into machine_frame accelerations
-  (:mod:`~shaker_twin.model.accelerometer`) and fits their first harmonic against the model's
-  (:mod:`~shaker_twin.model.harmonic`);
+  (:mod:`~shaker_twin.model.rig.accelerometer`) and fits their first harmonic against the model's
+  (:mod:`~shaker_twin.model.rig.harmonic`);
 - :class:`Validation` feeds a window to each and gathers their reports.
 """
 
@@ -25,12 +26,12 @@ from typing import NamedTuple
 
 import numpy as np
 
-from shaker_twin.model.accelerometer import machine_acceleration, orientation_unknown
-from shaker_twin.model.crank_stream import CrankStream, CrankStreamSettings, ESTIMATING
-from shaker_twin.model.figures import STANDARD_GRAVITY
-from shaker_twin.model.harmonic import HarmonicFit
-from shaker_twin.model.kinematics import Linkage
-from shaker_twin.model.loads import DriveModel
+from shaker_twin.model.drive.loads import DriveModel
+from shaker_twin.model.mechanism.crank_stream import CrankStream, CrankStreamSettings, ESTIMATING
+from shaker_twin.model.mechanism.figures import STANDARD_GRAVITY
+from shaker_twin.model.mechanism.kinematics import Linkage
+from shaker_twin.model.rig.accelerometer import machine_acceleration, orientation_unknown
+from shaker_twin.model.rig.harmonic import HarmonicFit
 
 
 class Stamped(NamedTuple):
