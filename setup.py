@@ -22,6 +22,8 @@ CONSOLE_SCRIPTS = [
     'rig_sim = shaker_twin.cli.rig_sim:main',
     'figures = shaker_twin.cli.figures:main',
     'sweep = shaker_twin.cli.sweep:main',
+    'screening = shaker_twin.cli.screening:main',
+    'material = shaker_twin.nodes.material:main',
     'calibrate = shaker_twin.cli.calibrate:main',
     'rig = shaker_twin.nodes.rig:main',
 ]

@@ -22,22 +22,34 @@
       y_l: 0.1627
       branch: lower    # solution of eq. (4): lower reproduces the paper, upper is the other
     trays:                   # masses: EXAMPLE values with load (the paper gives none)
-      lower:
-        deck_angle: 0.0      # rad, rising along +x; the attitude in each pose
+      lower:                 # decks and screens: a LABORATORY set-up (the paper gives none;
+        deck_angle: 0.0      #   shaker_twin/model/material/properties.py says why these)
         mass: 6.0            # kg
+        deck: {length: 0.6, width: 0.2}                         # m
+        screen: {kind: none, aperture: 0.0, open_area: 0.0}     # plain
       intermediate:
-        deck_angle: 0.0
+        deck_angle: 0.0      # rad, rising along +x; the attitude in each pose
         mass: 4.0
+        deck: {length: 0.6, width: 0.2}
+        screen: {kind: round, aperture: 0.003, open_area: 0.35}  # punched plate, 3 mm holes
       upper:
         deck_angle: 0.0
         mass: 2.0
+        deck: {length: 0.6, width: 0.2}
+        screen: {kind: slot, aperture: 0.006, open_area: 0.5}    # rod deck, 6 mm gaps
     links:                   # uniform slender rods; 0 leaves a link out of the dynamics
       connecting_rod: {mass: 0.0}    # kg, AB
       rocker: {mass: 0.0}            # kg, C-F-K
       upper_guide: {mass: 0.0}       # kg, LQ
       crank: {inertia: 0.0}          # kg m^2, crank, rotor and flywheel about O
-    conveying:
-      friction: 0.5          # Coulomb coefficient of the material on the decks (point mass)
+    feed:
+      rate: 0.02             # kg/s onto the upper tray's feed end (72 kg/h); settable live
+    material:                # an EXAMPLE crushed quartz-like material, 0.5 to 10 mm
+      sizes: [0.0005, 0.0008, 0.0012, 0.0016, 0.002, 0.0025, 0.0032, 0.004, 0.005, 0.0063, 0.008, 0.01]
+      mass_fractions: [0.04, 0.05, 0.06, 0.07, 0.08, 0.09, 0.1, 0.11, 0.11, 0.1, 0.1, 0.09]
+      particle_density: 2650.0   # kg/m^3
+      bulk_density: 1500.0       # kg/m^3, loose
+      friction: 0.5          # Coulomb coefficient on the decks (static = kinetic): the point mass
 
 crank_driver:
   ros__parameters:
@@ -122,3 +134,9 @@ rig:                         # the simulated rig (ros2 run shaker_twin rig; brin
       lower: {mounting: {roll: 0.0, pitch: 0.0, yaw: 0.0}}
       intermediate: {mounting: {roll: 0.0, pitch: 0.0, yaw: 0.0}}
       upper: {mounting: {roll: 0.0, pitch: 0.0, yaw: 0.0}}
+
+material:
+  ros__parameters:
+    motion_source: twin      # twin: trays/<tray>/accel; rig: the monitor's rig/<tray>/accel
+    update_rate_hz: 2.0      # material figures and statuses
+    motion_timeout_s: 1.0    # a tray's motion unheard this long: STALE

@@ -42,7 +42,7 @@ def test_friction_and_range_options(capsys, tmp_path):
 def test_the_params_file_sets_masses_decks_and_bands(tmp_path, capsys):
     path = tmp_path / 'rig.yaml'
     path.write_text('/**:\n  ros__parameters:\n    trays:\n      upper: {mass: 3.5, '
-                    'deck_angle: 0.05}\n    conveying: {friction: 0.8}\n'
+                    'deck_angle: 0.05}\n    material: {friction: 0.8}\n'
                     'monitor:\n  ros__parameters:\n    limits:\n      drive:\n'
                     '        crank_torque: {warn_max: 0.3}\n')
     model = sweep_model(path)
@@ -57,8 +57,8 @@ def test_the_params_file_sets_masses_decks_and_bands(tmp_path, capsys):
 @pytest.mark.parametrize('text, says', [
     ('/**:\n  ros__parameters:\n    trays:\n      lower: {mass: -2.0}\n',
      'trays.lower.mass = -2 is below the minimum of 0 kg'),
-    ('/**:\n  ros__parameters:\n    conveying: {friction: high}\n',
-     'conveying.friction must be a number'),
+    ('/**:\n  ros__parameters:\n    material: {friction: high}\n',
+     'material.friction must be a number'),
     ('/**:\n  ros__parameters:\n    geometry:\n      l_ab: 0.1\n', 'geometry.l_ab'),
 ])
 def test_unusable_parameters_are_one_line_naming_file_and_key(tmp_path, capsys, text, says):

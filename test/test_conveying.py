@@ -84,7 +84,7 @@ def test_speed_rises_with_friction_below_the_ideal_then_overtakes_it():
     omega_sq = (2 * math.pi * FREQUENCY) ** 2
     frictions = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 0.7, 1.0, 1e4])
     # one run, a friction per case
-    speeds, _ = simulate_particle(
+    speeds, _, _ = simulate_particle(
         np.tile(omega_sq * motion.unit_acceleration[:, 0], (len(frictions), 1)),
         np.tile(omega_sq * motion.unit_acceleration[:, 1], (len(frictions), 1)),
         FREQUENCY, 0.0, frictions)
@@ -103,8 +103,8 @@ def test_the_point_mass_converges_with_the_step():
     omega_sq = (2 * math.pi * FREQUENCY) ** 2
     tangential = omega_sq * motion.unit_acceleration[:, 0]
     normal = omega_sq * motion.unit_acceleration[:, 1]
-    coarse, _ = simulate_particle(tangential, normal, FREQUENCY, 0.0, 0.5)
-    fine, _ = simulate_particle(tangential, normal, FREQUENCY, 0.0, 0.5, steps_per_cycle=5760)
+    coarse, _, _ = simulate_particle(tangential, normal, FREQUENCY, 0.0, 0.5)
+    fine, _, _ = simulate_particle(tangential, normal, FREQUENCY, 0.0, 0.5, steps_per_cycle=5760)
     assert coarse[0] == pytest.approx(fine[0], rel=0.01)
 
 

@@ -10,13 +10,12 @@ import pytest
 
 from shaker_twin.model.drive.loads import DYNAMICS_PARAMETERS
 from shaker_twin.model.errors import GeometryError
-from shaker_twin.model.material.conveying import CONVEYING_PARAMETERS
 from shaker_twin.model.mechanism.geometry import Geometry, GEOMETRY_PARAMETERS, TRAY_PARAMETERS
 from shaker_twin.nodes.spin import node_fqn
 from shaker_twin.parameters.files import (check_parameters_file, default_params_file,
                                           load_parameters, ParamsFileError)
 from shaker_twin.parameters.machine import linkage_from_params_file
-from shaker_twin.parameters.registry import NODE_PARAMETERS
+from shaker_twin.parameters.registry import NODE_PARAMETERS, SHARED_PARAMETERS
 
 SHIPPED = Path(__file__).resolve().parent.parent / 'config' / 'shaker_twin.yaml'
 
@@ -34,12 +33,13 @@ def test_shipped_yaml_holds_exactly_the_schema_defaults(node):
     parameters = load_parameters(SHIPPED, node)
     schema = {spec.name: spec for spec in NODE_SCHEMAS[node]}
     shared = {s.name for s in (*GEOMETRY_PARAMETERS, *TRAY_PARAMETERS, *DYNAMICS_PARAMETERS,
-                               *CONVEYING_PARAMETERS)}
+                               *SHARED_PARAMETERS)}
     for name, value in parameters.items():
         if name in shared and name not in schema:
             continue  # /** gives every node the machine; this one does not use all of it
         assert name in schema, f'{node}: {name} in the YAML is no parameter of the node'
         default = schema[name].default
+        value = tuple(value) if isinstance(value, list) else value   # a double array
         assert value == default and type(value) is type(default), name
     missing = [n for n, s in schema.items() if n not in parameters and not _unlimited(s)]
     assert not missing, f'{node}: not in the YAML: {missing}'

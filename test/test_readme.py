@@ -52,7 +52,7 @@ def _node_row(spec):
 
 
 def test_node_parameter_tables_are_the_schemas():
-    from shaker_twin.model.material.conveying import CONVEYING_PARAMETERS
+    from shaker_twin.model.material.properties import DECK_PARAMETERS, MATERIAL_PARAMETERS
     from shaker_twin.model.mechanism.speed_law import DRIVE_PARAMETERS
     from shaker_twin.model.drive.loads import DYNAMICS_PARAMETERS
     from shaker_twin.model.mechanism.geometry import TRAY_PARAMETERS, TRAYS
@@ -62,7 +62,8 @@ def test_node_parameter_tables_are_the_schemas():
     bands = [s for s in LIMIT_PARAMETERS if s.name.split('.')[:2] in
              [['limits', tray] for tray in TRAYS]]
     documented = [s for s in (*DRIVE_PARAMETERS, *KINEMATICS_PARAMETERS, *TRAY_PARAMETERS,
-                              *DYNAMICS_PARAMETERS, *CONVEYING_PARAMETERS, *LIMIT_PARAMETERS)
+                              *DYNAMICS_PARAMETERS, *MATERIAL_PARAMETERS, *DECK_PARAMETERS,
+                              *LIMIT_PARAMETERS)
                   if s not in bands]
     missing = [_node_row(s) for s in documented if _node_row(s) not in DOCS]
     assert not missing, '\n'.join(missing)

@@ -211,3 +211,62 @@ def write_calibration_plots(folder: str | Path, residuals: dict) -> list[Path]:
         pyplot.close(figure)
         written.append(path)
     return written
+
+
+def write_screening_plots(folder: str | Path, sizes, points: list[dict]) -> list[Path]:
+    """Write ``screening``'s figures into ``folder`` (made if needed); return their paths.
+
+    ``partition.png``: each screen's partition (Tromp) curve at every operating point, over
+    the sizes (log); ``products.png`` (two points or more): each product's flow and each
+    screen's cut size d50 against the crank frequency.
+    """
+    pyplot = _pyplot('--plot')
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    sizes_mm = np.asarray(sizes) * 1000.0
+    screens = [tray for tray in ('upper', 'intermediate', 'lower')
+               if any(point['trays'][tray]['d50_m'] is not None
+                      or any(point['trays'][tray]['partition']) for point in points)]
+    written = []
+    figure, axes = pyplot.subplots(1, max(1, len(screens)), figsize=(5 * max(1, len(screens)), 4),
+                                   squeeze=False)
+    for axis, tray in zip(axes[0], screens):
+        for point in points:
+            if not point['trays'][tray]['conveyed']:
+                continue   # no steady state: no partition to draw
+            axis.plot(sizes_mm, point['trays'][tray]['partition'], marker='o', markersize=3,
+                      label=f'{point["frequency_hz"]:g} Hz')
+        axis.set_xscale('log')
+        axis.set_ylim(-0.02, 1.02)
+        axis.axhline(0.5, color='grey', linewidth=0.8, linestyle=':')
+        axis.set_title(f'{tray} screen')
+        axis.set_xlabel('particle size [mm]')
+        axis.set_ylabel('fraction passing (partition)')
+        axis.grid(True, alpha=0.3)
+        axis.legend(fontsize='small')
+    figure.tight_layout()
+    written.append(folder / 'partition.png')
+    figure.savefig(written[-1], dpi=110)
+    pyplot.close(figure)
+    if len(points) < 2:
+        return written
+    frequencies = [point['frequency_hz'] for point in points]
+    figure, axes = pyplot.subplots(2, 1, figsize=(8, 7), sharex=True)
+    for tray in ('upper', 'intermediate', 'lower'):
+        axes[0].plot(frequencies, [point['products'][tray]['rate_kg_s'] * 3600.0
+                                   for point in points], marker='o', label=f'{tray} product')
+    axes[0].set_ylabel('product flow [kg/h]')
+    for tray in screens:
+        axes[1].plot(frequencies, [np.nan if point['trays'][tray]['d50_m'] is None
+                                   else point['trays'][tray]['d50_m'] * 1000.0
+                                   for point in points], marker='o', label=f'{tray} d50')
+    axes[1].set_ylabel('cut size d50 [mm]')
+    axes[1].set_xlabel('crank frequency [Hz]')
+    for axis in axes:
+        axis.grid(True, alpha=0.3)
+        axis.legend(fontsize='small')
+    figure.tight_layout()
+    written.append(folder / 'products.png')
+    figure.savefig(written[-1], dpi=110)
+    pyplot.close(figure)
+    return written

@@ -50,7 +50,7 @@ def _parser() -> argparse.ArgumentParser:
                         help='write every figure, SI units, as JSON')
     add_params_file(parser, "geometry, decks, masses, friction and the monitor's bands")
     parser.add_argument('--friction', type=non_negative(1e3), metavar='MU',
-                        help='friction coefficient of the material (default: conveying.friction '
+                        help='friction coefficient of the material (default: material.friction '
                         'from the parameters file)')
     return parser
 

@@ -18,7 +18,7 @@ from typing import Any, Sequence
 import yaml
 
 from shaker_twin.parameters.registry import (ALL_PARAMETERS, did_you_mean, NODE_PARAMETERS,
-                                             ROS_PARAMETERS)
+                                             RENAMED_PARAMETERS, ROS_PARAMETERS)
 from shaker_twin.process import UserError
 
 PACKAGE = 'shaker_twin'
@@ -415,6 +415,9 @@ def check_parameters_file(path: str | os.PathLike, node: str,
     namespaces = _namespaces()
     for key, value in parameters.items():
         spec = ALL_PARAMETERS.get(key)
+        if key in RENAMED_PARAMETERS:
+            raise ParamsFileError(f'{path}: {key} is now called {RENAMED_PARAMETERS[key]} '
+                                  '(shaker_twin 0.7.0): rename it')
         if spec is None:
             ours = key.split('.', 1)[0] in namespaces
             foreign = key in ROS_PARAMETERS or key.startswith('qos_overrides.')

@@ -13,7 +13,9 @@ from pathlib import Path
 
 from shaker_twin.model.drive.loads import DriveModel, DynamicsError, MassModel
 from shaker_twin.model.errors import GeometryError
-from shaker_twin.model.material.conveying import CONVEYING_PARAMETERS
+from shaker_twin.model.material.prediction import MaterialModel
+from shaker_twin.model.material.properties import (decks_from_parameters, FRICTION,
+                                                   material_from_parameters, MaterialError)
 from shaker_twin.model.mechanism.crank_stream import CrankStreamSettings
 from shaker_twin.model.mechanism.frames import StaticFrame, twin_frames
 from shaker_twin.model.mechanism.geometry import Geometry, TRAY_PARAMETERS, TRAYS
@@ -119,14 +121,38 @@ def sweep_model(params_file, friction: float | None = None, namespace: str = '')
     machine = check_parameters_file(path, 'kinematics', f'{namespace}/kinematics')
     drive = _drive(path, machine)
     try:
-        values = values_from((*TRAY_PARAMETERS, *CONVEYING_PARAMETERS), machine)
+        values = values_from((*TRAY_PARAMETERS, FRICTION), machine)
         limits = values_from((*TRAY_PARAMETERS, *LIMIT_PARAMETERS),
                              check_parameters_file(path, 'monitor', f'{namespace}/monitor'))
         if friction is not None:
-            values['conveying.friction'] = CONVEYING_PARAMETERS[0].accept(friction)
+            values[FRICTION.name] = FRICTION.accept(friction)
     except ValueError as error:
         raise ParamsFileError(f'{path}: {error}') from None
     drive_bands, _ = drive_bands_from_parameters(limits)
     return SweepModel(drive,
                       {tray: values[f'trays.{tray}.deck_angle'] for tray in TRAYS},
-                      values['conveying.friction'], bands_from_parameters(limits), drive_bands)
+                      values[FRICTION.name], bands_from_parameters(limits), drive_bands)
+
+
+def material_model(params_file, namespace: str = '',
+                   overrides: dict | None = None) -> MaterialModel:
+    """Return the material on the decks the parameters file describes (default: the package's).
+
+    Read as the ``material`` node reads its file (in ``namespace``): its geometry, deck angles,
+    material and decks; ``overrides`` replaces values (a command's options). Raises an error
+    naming the file and the parameter when a value cannot be used.
+    """
+    path = resolve_params_file(params_file)
+    parameters = {**check_parameters_file(path, 'material', f'{namespace}/material'),
+                  **(overrides or {})}
+    linkage = _linkage(path, parameters)
+    try:
+        deck_angles = values_from(TRAY_PARAMETERS, parameters)
+        return MaterialModel(linkage, {tray: deck_angles[f'trays.{tray}.deck_angle']
+                                       for tray in TRAYS},
+                             material_from_parameters(parameters),
+                             decks_from_parameters(parameters))
+    except ValueError as error:
+        raise ParamsFileError(f'{path}: {error}') from None
+    except MaterialError as error:
+        raise MaterialError(f'{path}: {error}', error.parameter) from None

@@ -13,7 +13,7 @@ import difflib
 from typing import Iterable
 
 from shaker_twin.model.drive.loads import DYNAMICS_PARAMETERS
-from shaker_twin.model.material.conveying import CONVEYING_PARAMETERS
+from shaker_twin.model.material.properties import DECK_PARAMETERS, MATERIAL_PARAMETERS
 from shaker_twin.model.mechanism.crank_stream import CRANK_STREAM_PARAMETERS
 from shaker_twin.model.mechanism.geometry import GEOMETRY_PARAMETERS, TRAY_PARAMETERS, TRAYS
 from shaker_twin.model.mechanism.speed_law import DRIVE_PARAMETERS
@@ -29,6 +29,17 @@ KINEMATICS_PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec('marker_rate_hz', 30.0, 'Hz', 'rate of linkage/markers (0: none)',
                   minimum=0.0, maximum=1000.0),
     *CRANK_STREAM_PARAMETERS,
+)
+
+#: The material node's own parameters (besides the material, the decks and the machine).
+MATERIAL_NODE_PARAMETERS: tuple[ParameterSpec, ...] = (
+    ParameterSpec('motion_source', 'twin', '', "the trays' motion the material follows: twin "
+                  "(the kinematics' trays/<tray>/accel) or rig (the monitor's "
+                  'rig/<tray>/accel, the measured motion)', choices=('twin', 'rig')),
+    ParameterSpec('update_rate_hz', 2.0, 'Hz', 'rate of the material figures and statuses',
+                  minimum=0.1, maximum=20.0),
+    ParameterSpec('motion_timeout_s', 1.0, 's', "a tray's motion unheard this long: STALE",
+                  minimum=0.05, maximum=60.0),
 )
 
 #: The crank's JointState entry: the monitor reads the crank's speed from it too.
@@ -50,10 +61,17 @@ NODE_PARAMETERS: dict[str, tuple[ParameterSpec, ...]] = {
             *(spec for spec in CRANK_STREAM_PARAMETERS if spec.name.startswith('crank.')),
             *RIG_PARAMETERS,
             *(spec for spec in _RIG_WATCH if '.mounting.' in spec.name)),
+    # the material on the decks: it follows the trays' motion (the geometry gives its shape)
+    'material': (*MATERIAL_PARAMETERS, *DECK_PARAMETERS, *GEOMETRY_PARAMETERS, *TRAY_PARAMETERS,
+                 *MATERIAL_NODE_PARAMETERS),
 }
 
-#: Parameters of the machine that the commands read too (``conveying.*``: ``sweep``, ``bringup``).
-SHARED_PARAMETERS: tuple[ParameterSpec, ...] = CONVEYING_PARAMETERS
+#: Parameters of the machine that the commands read too (the material: ``screening``,
+#: ``sweep``'s friction, ``bringup``'s report).
+SHARED_PARAMETERS: tuple[ParameterSpec, ...] = (*MATERIAL_PARAMETERS, *DECK_PARAMETERS)
+
+#: Parameters that were renamed, and their new names (a file with the old one is told so).
+RENAMED_PARAMETERS = {'conveying.friction': 'material.friction'}
 
 #: Every parameter any part of shaker_twin reads, by name.
 ALL_PARAMETERS: dict[str, ParameterSpec] = {

@@ -49,7 +49,6 @@ import math
 import numpy as np
 
 from shaker_twin.model.mechanism.figures import STANDARD_GRAVITY
-from shaker_twin.model.schema import ParameterSpec
 
 #: Where the one-hop regime ends: the flight lasts a whole period at Gamma = sqrt(1 + pi**2).
 ONE_HOP_LIMIT = math.sqrt(1.0 + math.pi ** 2)
@@ -70,13 +69,6 @@ MEASURED_CYCLES = 4
 #: tolerance (or 0.1 mm/s), for every case, or until MAX_CYCLES.
 SETTLED_TOLERANCE = 1e-3
 MAX_CYCLES = 200
-
-#: The conveying parameters (shared by every node and command that predicts conveying).
-CONVEYING_PARAMETERS: tuple[ParameterSpec, ...] = (
-    ParameterSpec('conveying.friction', 0.5, '', 'Coulomb friction coefficient of the material '
-                  'on the decks (static = kinetic), for the point-mass model', minimum=0.0,
-                  maximum=100.0),
-)
 
 
 def flight_fraction(throw_number) -> np.ndarray:
@@ -141,14 +133,16 @@ def simulate_particle(tangential: np.ndarray, normal: np.ndarray, frequency_hz, 
                       friction, steps_per_cycle: int = STEPS_PER_CYCLE,
                       settle_cycles: int = SETTLE_CYCLES,
                       measured_cycles: int = MEASURED_CYCLES,
-                      max_cycles: int = MAX_CYCLES) -> tuple[np.ndarray, np.ndarray]:
+                      max_cycles: int = MAX_CYCLES) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Run the point-mass model (module doc) for several decks at once.
 
     ``tangential`` and ``normal`` (cases, M) are the deck's acceleration along and normal to it
     [m/s^2] at M instants uniform over one period, starting at phase 0; ``frequency_hz``,
     ``deck_angle`` [rad] and ``friction`` are per case (or scalars). Returns the mean conveying
-    speed along the deck [m/s] and the fraction of time in flight, per case, over the last
-    ``measured_cycles`` once settled (see :data:`SETTLED_TOLERANCE`).
+    speed along the deck [m/s], the fraction of time in flight, and the mean sliding speed
+    (the path slid over the deck in contact, per second [m/s]: how many openings of a screen a
+    particle passes over), per case, over the last ``measured_cycles`` once settled (see
+    :data:`SETTLED_TOLERANCE`).
     """
     tangential, normal = np.atleast_2d(tangential), np.atleast_2d(normal)
     cases, samples = tangential.shape
@@ -184,9 +178,11 @@ def simulate_particle(tangential: np.ndarray, normal: np.ndarray, frequency_hz, 
     flying = np.zeros(shape, dtype=bool)
     travel = np.zeros(shape)
     airborne_steps = np.zeros(shape)
+    slid = np.zeros(shape)
     previous = np.full(shape, np.nan)
     # each case keeps the window it settled in, so its result does not depend on the others
     speed_settled, airborne_settled = np.full(shape, np.nan), np.full(shape, np.nan)
+    sliding_settled = np.full(shape, np.nan)
     settled = np.zeros(shape, dtype=bool)
     window = measured_cycles * steps_per_cycle
     settle = settle_cycles * steps_per_cycle
@@ -201,12 +197,14 @@ def simulate_particle(tangential: np.ndarray, normal: np.ndarray, frequency_hz, 
                     now = ~settled  # out of cycles: the last window is what there is
                 speed_settled[now] = speed[now]
                 airborne_settled[now] = airborne_steps[now] / window
+                sliding_settled[now] = slid[now] / (window * dt[now])
                 settled |= now
                 if settled.all():
                     break
                 previous = speed
             travel[:] = 0.0
             airborne_steps[:] = 0.0
+            slid[:] = 0.0
         row = step % steps_per_cycle
         flying |= lifts[row]
         # flight: free under gravity relative to the accelerating deck
@@ -224,13 +222,15 @@ def simulate_particle(tangential: np.ndarray, normal: np.ndarray, frequency_hz, 
         if lands.any():
             checked = np.maximum(np.abs(slip_next) - mu * np.abs(rise_next), 0.0)
             slip_next = np.where(lands, np.sign(slip_next) * checked, slip_next)
-        travel += (slip + slip_next) * (0.5 * dt)
+        step_travel = (slip + slip_next) * (0.5 * dt)
+        travel += step_travel
+        slid += np.where(flying, 0.0, np.abs(step_travel))
         airborne_steps += flying
         flying &= ~lands
         gap = np.where(flying, gap_next, 0.0)
         rise = np.where(flying, rise_next, 0.0)
         slip = slip_next
-    return speed_settled, airborne_settled
+    return speed_settled, airborne_settled, sliding_settled
 
 
 @dataclass(frozen=True)
@@ -310,8 +310,9 @@ def motions_conveying(motions: list[DeckMotion], frequencies,
     deck_angles = np.concatenate(angle_parts)
     tangential, normal = np.concatenate(tangential_parts), np.concatenate(normal_parts)
     slides = _slides(tangential, normal, deck_angles, friction)
-    particle, airborne = simulate_particle(tangential, normal, np.tile(frequencies, len(motions)),
-                                           deck_angles, friction)
+    particle, airborne, _ = simulate_particle(tangential, normal,
+                                              np.tile(frequencies, len(motions)), deck_angles,
+                                              friction)
     results = []
     for index, (amplitude, vibration_angle, machine_index, throw_number) in enumerate(figures):
         cases = slice(index * len(frequencies), (index + 1) * len(frequencies))

@@ -1,0 +1,111 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""The DEM cases: each tray's computed motion, the two materials and the decks of the check.
+
+Every case is a JSON file that ``yade_deck.py`` runs in Yade. The deck velocity comes from the
+twin's linkage (the paper's geometry) at constant crank speed, sampled over one turn: the
+deck is driven by the machine's real motion, not a sinusoid of the same amplitude.
+"""
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+from shaker_twin.model.mechanism.geometry import Geometry
+from shaker_twin.model.mechanism.kinematics import Linkage
+
+#: Samples of the deck velocity per crank turn (Yade interpolates between them).
+VELOCITY_SAMPLES = 720
+
+
+@dataclass(frozen=True)
+class DemMaterial:
+    """A DEM material: the spheres' density, friction (sphere-sphere and sphere-deck), restitution.
+
+    ``restitution`` is the ViscElMat parameter; the effective one, measured by a drop test, is
+    reported beside every comparison (a normal force that may not pull makes it larger).
+    """
+
+    name: str
+    density: float
+    friction: float
+    restitution: float
+    young: float = 2.0e6
+
+    def as_dict(self) -> dict:
+        """Return the material as the case file holds it."""
+        return {'density': self.density, 'friction': self.friction,
+                'restitution': self.restitution, 'young': self.young}
+
+
+#: The two materials of the check: a crushed stone (quartz-like, rough) and a smoother,
+#: lighter granulate.
+MATERIALS = (
+    DemMaterial('stone', density=2650.0, friction=0.5, restitution=0.25),
+    DemMaterial('granulate', density=1200.0, friction=0.35, restitution=0.4),
+)
+#: The DEM's sphere sizes: the conveying runs' one size, and the screening runs' classes.
+CONVEYING_SIZE = 0.004
+SCREENING_SIZES = {'slot': (0.003, 0.004, 0.005, 0.006, 0.0075),
+                   'round': (0.002, 0.0028, 0.0036, 0.0044, 0.0055)}
+#: The DEM's screens: the upper tray's rod (slot) deck and the intermediate tray's hole deck.
+SCREENS = {'upper': {'kind': 'slot', 'aperture': 0.0065, 'open_area': 0.5},
+           'intermediate': {'kind': 'round', 'aperture': 0.0045, 'open_area': 0.4}}
+
+
+def deck_velocity(tray: str, frequency_hz: float, deck_angle: float = 0.0,
+                  geometry: Geometry | None = None) -> np.ndarray:
+    """Return the tray's velocity over one turn in the deck's frame [m/s], (samples, 2)."""
+    linkage = Linkage(geometry or Geometry.paper())
+    omega = 2.0 * math.pi * frequency_hz
+    phase = np.linspace(0.0, 2.0 * math.pi, VELOCITY_SAMPLES, endpoint=False)
+    velocity = linkage.solve(phase, omega, 0.0).tray(tray).velocity
+    cos, sin = math.cos(deck_angle), math.sin(deck_angle)
+    return np.column_stack([velocity[:, 0] * cos + velocity[:, 1] * sin,
+                            -velocity[:, 0] * sin + velocity[:, 1] * cos])
+
+
+def conveying_case(tray: str, frequency_hz: float, material: DemMaterial, layers: int,
+                   seed: int = 1) -> dict:
+    """Return a conveying case: one sphere size, ``layers`` deep, on a plain deck."""
+    length, width = 0.08, 0.04 if layers == 1 else 0.024
+    # spheres for the layers at a random packing's solid fraction (0.6 in the bed; a layer
+    # covers about 0.8 of a hexagonal one's area)
+    if layers == 1:
+        count = int(0.8 * length * width / (CONVEYING_SIZE ** 2 * math.sqrt(3) / 2))
+    else:
+        count = int(0.6 * length * width * layers * CONVEYING_SIZE
+                    / (math.pi / 6 * CONVEYING_SIZE ** 3))
+    return {
+        'name': f'conveying-{tray}-{frequency_hz:g}hz-{material.name}-{layers}layer',
+        'seed': seed, 'frequency_hz': frequency_hz,
+        'deck_velocity': deck_velocity(tray, frequency_hz).tolist(),
+        'deck': {'kind': 'none', 'cell_length': length, 'cell_width': width},
+        'material': material.as_dict(),
+        'particles': {'sizes': [CONVEYING_SIZE], 'counts': [count]},
+        'settle_cycles': 20, 'measure_cycles': 20, 'blocks': 4,
+    }
+
+
+def screening_case(tray: str, frequency_hz: float, material: DemMaterial, per_class: int,
+                   cycles: int, seed: int = 1) -> dict:
+    """Return a batch screening case on ``tray``'s screen: ``per_class`` spheres of each class."""
+    screen = SCREENS[tray]
+    deck = {'kind': screen['kind'], 'aperture': screen['aperture'], 'thickness': 0.002}
+    if screen['kind'] == 'slot':
+        pitch = screen['aperture'] / screen['open_area']
+        deck.update(periods=4, cell_width=4 * pitch, cell_length=0.08)
+    else:
+        pitch = screen['aperture'] * math.sqrt(math.pi / (4.0 * screen['open_area']))
+        deck.update(pitch=pitch, cell_length=12 * pitch, cell_width=5 * pitch)
+    return {
+        'name': f'screening-{tray}-{frequency_hz:g}hz-{material.name}',
+        'seed': seed, 'frequency_hz': frequency_hz,
+        'deck_velocity': deck_velocity(tray, frequency_hz).tolist(),
+        'deck': deck, 'material': material.as_dict(),
+        'particles': {'sizes': list(SCREENING_SIZES[screen['kind']]),
+                      'counts': [per_class] * len(SCREENING_SIZES[screen['kind']])},
+        'gate_cycles': 3, 'settle_cycles': 0, 'measure_cycles': cycles, 'blocks': 4,
+    }

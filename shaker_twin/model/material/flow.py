@@ -1,0 +1,302 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""The material's flow through the three trays: conveying, staged screening, products.
+
+Each deck is a row of ``cells`` along its length. Material enters the upper deck's first cell
+(the feed), moves along at the bed's conveying speed ``v`` and leaves over the discharge end,
+or through the screen. What passes a deck at a distance x from its feed end lands at the same
+x on the deck below (the trays lie one above the other, feed ends aligned; past the end of a
+shorter deck, on its last cell). Three products leave: the upper and intermediate oversize and
+what the lower deck carries.
+
+In a cell, class i passes at the rate ``k_i * phi * M_i`` [kg/s], M_i the class's mass in the
+cell:
+
+- ``k_i = r * -ln(1 - p_i)``: r trials per second (a landing per hop, and one per opening
+  slid over, both from the point mass on the deck's real motion:
+  :func:`shaker_twin.model.material.conveying.simulate_particle`), p_i Gaudin's probability
+  for one trial (:mod:`shaker_twin.model.material.screening`);
+- ``phi = min(1, lambda / H)``: only the particles at the screen take trials. While the bed is
+  no deeper than one layer (H <= lambda, the mass-mean particle size in the cell) all are
+  there: separated screening. In a deeper bed only a layer's worth is, and the passage is
+  limited by the bed, not the openings: crowded screening (the bed taken as mixed, which
+  fines percolating to the bottom make pessimistic; docs/material.md compares with DEM).
+
+The bed depth is ``H = sum(M) / (rho_bulk * W * dx)`` and the bed moves at the point mass's
+speed (a bed several layers deep conveys like one particle within the figures of
+docs/material.md). Mass is conserved class by class exactly: what enters a cell leaves it
+over its end or through the screen. The steady state (:meth:`MaterialFlow.steady`) is the
+time-stepped state's (:class:`FlowState`) fixed point, so the live node settles to exactly
+what ``screening`` prints.
+"""
+
+from dataclasses import dataclass, field
+import math
+
+import numpy as np
+
+from shaker_twin.model.material.conveying import DeckMotion, simulate_particle
+from shaker_twin.model.material.properties import Deck, Material
+from shaker_twin.model.material.screening import passage_rate_per_trial
+from shaker_twin.model.mechanism.geometry import TRAYS
+
+#: Cells along each deck. The steady cascade is a loop over them; the partition moves by
+#: less than 0.005 between 60 and 480 cells for the default set-up (test_material).
+CELLS = 60
+#: Below this speed along the deck [m/s] a tray does not convey (100 m/h would be 28 mm/s:
+#: this is 0.36 m/h, where the point mass's own settling tolerance lies).
+MIN_CONVEYING_SPEED = 1e-4
+#: Fixed-point rounds per cell of the steady cascade (the bed depth depends on what stays).
+STEADY_ROUNDS = 4
+#: The cascade's order: the feed meets the upper deck first.
+CASCADE = ('upper', 'intermediate', 'lower')
+
+
+@dataclass(frozen=True)
+class DeckConveying:
+    """What each tray's motion does to the material, per operating point (arrays, P).
+
+    ``speed``: the bed's mean conveying speed along the deck [m/s], positive towards the
+    discharge end; ``landings``: hops landed per second [1/s]; ``sliding``: the path slid over
+    the deck per second [m/s].
+    """
+
+    speed: np.ndarray
+    landings: np.ndarray
+    sliding: np.ndarray
+
+    def trial_rate(self, deck: Deck) -> np.ndarray:
+        """Return the trials per second a particle at the screen gets (module doc)."""
+        if deck.screen.is_plain:
+            return np.zeros_like(self.speed)
+        return self.landings + self.sliding / deck.screen.pitch
+
+
+def deck_conveying(motions: dict[str, DeckMotion], frequencies, friction: float,
+                   scales=None) -> dict[str, DeckConveying]:
+    """Return each tray's :class:`DeckConveying` at constant crank ``frequencies`` [Hz].
+
+    ``motions`` are the trays' motions over one turn (unit crank speed); ``scales`` (optional,
+    one per frequency) multiplies every acceleration, for a rig whose trays move more or less
+    than the twin's. One point-mass run covers every tray and frequency.
+    """
+    frequencies = np.atleast_1d(np.asarray(frequencies, dtype=np.float64))
+    scale = np.ones_like(frequencies) if scales is None else np.broadcast_to(
+        np.asarray(scales, dtype=np.float64), frequencies.shape)
+    factor = (2.0 * math.pi * frequencies) ** 2 * scale
+    tangential, normal, angles = [], [], []
+    for tray in TRAYS:
+        motion = motions[tray]
+        along = np.array([math.cos(motion.deck_angle), math.sin(motion.deck_angle)])
+        across = np.array([-math.sin(motion.deck_angle), math.cos(motion.deck_angle)])
+        tangential.append(factor[:, None] * (motion.unit_acceleration @ along)[None, :])
+        normal.append(factor[:, None] * (motion.unit_acceleration @ across)[None, :])
+        angles.append(np.full(frequencies.shape, motion.deck_angle))
+    speed, airborne, sliding = simulate_particle(
+        np.concatenate(tangential), np.concatenate(normal), np.tile(frequencies, len(TRAYS)),
+        np.concatenate(angles), friction)
+    count = len(frequencies)
+    result = {}
+    for index, tray in enumerate(TRAYS):
+        part = slice(index * count, (index + 1) * count)
+        # one hop per cycle while the point mass flies at all (the one-hop regime)
+        landings = np.where(airborne[part] > 0.0, frequencies, 0.0)
+        result[tray] = DeckConveying(speed[part], landings, sliding[part])
+    return result
+
+
+@dataclass
+class TrayFlow:
+    """One tray's flows per operating point: arrays (P,) or (P, classes) [kg/s, m, s].
+
+    ``rate_in``, ``rate_through`` and ``rate_over_end`` are per class; ``bed_depth`` the mean
+    over the deck, ``peak_bed_depth`` the deepest cell's, ``layer`` the mass-mean particle size
+    where the bed is deepest (crowded screening beyond it); ``conveyed`` False where the tray
+    does not carry the material to its end (its flows are then zero: no steady state exists).
+    """
+
+    conveyed: np.ndarray
+    speed: np.ndarray
+    residence: np.ndarray
+    bed_depth: np.ndarray
+    peak_bed_depth: np.ndarray
+    layer: np.ndarray
+    rate_in: np.ndarray
+    rate_through: np.ndarray
+    rate_over_end: np.ndarray
+
+    @property
+    def partition(self) -> np.ndarray:
+        """Return the fraction of each class's inflow that passes the screen (P, classes)."""
+        with np.errstate(invalid='ignore', divide='ignore'):
+            share = self.rate_through / self.rate_in
+        return np.where(self.rate_in > 0.0, share, 0.0)
+
+    @property
+    def crowded(self) -> np.ndarray:
+        """Return where the bed is deeper than a layer somewhere on the deck (P,)."""
+        return self.peak_bed_depth > self.layer
+
+
+@dataclass
+class Flow:
+    """The three trays' flows and the three products per operating point."""
+
+    trays: dict[str, TrayFlow]
+    feed_rate: np.ndarray
+    sizes: np.ndarray = field(repr=False)
+
+    def product(self, tray: str) -> np.ndarray:
+        """Return the product a tray delivers over its end, per class (P, classes) [kg/s]."""
+        return self.trays[tray].rate_over_end
+
+
+class MaterialFlow:
+    """The flow through the three decks of a material: steady (offline) and stepped (live)."""
+
+    def __init__(self, material: Material, decks: dict[str, Deck], cells: int = CELLS):
+        self.material = material
+        self.decks = decks
+        self.cells = cells
+        self._rate_per_trial = {tray: passage_rate_per_trial(decks[tray].screen, material.sizes)
+                                for tray in TRAYS}
+        # where on the deck below each cell's passage lands
+        self._landing = {}
+        for above, below in zip(CASCADE, CASCADE[1:]):
+            centres = (np.arange(cells) + 0.5) * decks[above].length / cells
+            self._landing[below] = np.minimum(
+                (centres / (decks[below].length / cells)).astype(int), cells - 1)
+
+    def rate_constants(self, tray: str, conveying: DeckConveying) -> np.ndarray:
+        """Return each class's passage rate at the screen, k_i [1/s], per point (P, classes)."""
+        trials = conveying.trial_rate(self.decks[tray])
+        return trials[:, None] * self._rate_per_trial[tray][None, :]
+
+    def bed(self, tray: str, mass) -> tuple[np.ndarray, np.ndarray]:
+        """Return the bed depth [m] and a layer's thickness [m] of cells holding ``mass``.
+
+        ``mass`` (..., classes) [kg] in one cell; the layer is the mass-mean size there.
+        """
+        deck = self.decks[tray]
+        total = np.sum(mass, axis=-1)
+        depth = total / (self.material.bulk_density * deck.width * deck.length / self.cells)
+        with np.errstate(invalid='ignore', divide='ignore'):
+            layer = np.where(total > 0.0, (mass @ self.material.sizes) / total,
+                             self.material.sizes[0])
+        return depth, layer
+
+    def steady(self, feed_rate, conveying: dict[str, DeckConveying]) -> Flow:
+        """Return the steady flows at each operating point (feed rates (P,), conveying (P,)).
+
+        A tray that does not convey (speed below :data:`MIN_CONVEYING_SPEED`) has no steady
+        state: its flows are zero and ``conveyed`` False; the trays below it get nothing.
+        """
+        feed_rate = np.atleast_1d(np.asarray(feed_rate, dtype=np.float64))
+        fractions = self.material.mass_fractions
+        points, classes = len(feed_rate), len(fractions)
+        source = np.zeros((points, self.cells, classes))
+        source[:, 0, :] = feed_rate[:, None] * fractions[None, :]
+        trays = {}
+        for tray in CASCADE:
+            deck = self.decks[tray]
+            speed = np.broadcast_to(conveying[tray].speed, (points,)).astype(np.float64)
+            conveyed = speed >= MIN_CONVEYING_SPEED
+            moving = np.where(conveyed, speed, 1.0)
+            cell_time = (deck.length / self.cells) / moving          # residence in one cell
+            constants = self.rate_constants(tray, conveying[tray])
+            passed = np.zeros_like(source)
+            depth_sum = np.zeros(points)
+            peak, peak_layer = np.zeros(points), np.full(points, self.material.sizes[0])
+            flowing = np.zeros((points, classes))
+            for cell in range(self.cells):
+                inflow = flowing + source[:, cell, :]
+                outflow = inflow
+                for _ in range(STEADY_ROUNDS):
+                    depth, layer = self.bed(tray, outflow * cell_time[:, None])
+                    crowding = np.minimum(1.0, layer / np.maximum(depth, 1e-300))
+                    outflow = inflow / (1.0 + constants * (crowding * cell_time)[:, None])
+                depth, layer = self.bed(tray, outflow * cell_time[:, None])
+                deeper = depth > peak
+                peak, peak_layer = np.where(deeper, depth, peak), np.where(deeper, layer,
+                                                                           peak_layer)
+                depth_sum += depth
+                passed[:, cell, :] = inflow - outflow
+                flowing = outflow
+            passed = np.where(conveyed[:, None, None], passed, 0.0)
+            trays[tray] = TrayFlow(
+                conveyed, speed, np.where(conveyed, deck.length / moving, math.inf),
+                np.where(conveyed, depth_sum / self.cells, 0.0), np.where(conveyed, peak, 0.0),
+                peak_layer, source.sum(axis=1), passed.sum(axis=1),
+                np.where(conveyed[:, None], flowing, 0.0))
+            below = CASCADE.index(tray) + 1
+            if below < len(CASCADE):
+                source = np.zeros_like(source)
+                np.add.at(source, (slice(None), self._landing[CASCADE[below]]), passed)
+        return Flow(trays, feed_rate, self.material.sizes)
+
+
+class FlowState:
+    """The material on the three decks over time, for one machine (the live node's model).
+
+    Holds each deck's mass per cell and class; :meth:`step` moves it on by a time step at the
+    current feed rate and conveying. Its fixed point is :meth:`MaterialFlow.steady`.
+    """
+
+    def __init__(self, flow: MaterialFlow):
+        self.flow = flow
+        classes = len(flow.material.sizes)
+        self.mass = {tray: np.zeros((flow.cells, classes)) for tray in TRAYS}
+        self.rates = {tray: {'in': np.zeros(classes), 'through': np.zeros(classes),
+                             'over_end': np.zeros(classes)} for tray in TRAYS}
+
+    def step(self, duration: float, feed_rate: float,
+             conveying: dict[str, DeckConveying]) -> None:
+        """Advance by ``duration`` [s] with this feed rate and the trays' conveying (P = 1).
+
+        Explicit steps, each short enough that no cell empties more than half its content in
+        one (a tray that does not convey keeps its material: it piles up).
+        """
+        flow = self.flow
+        classes = len(flow.material.sizes)
+        constants = {tray: flow.rate_constants(tray, conveying[tray])[0] for tray in TRAYS}
+        speeds = {tray: max(float(conveying[tray].speed[0]), 0.0) for tray in TRAYS}
+        fastest = max(max(speeds[tray] / (flow.decks[tray].length / flow.cells),
+                          float(np.max(constants[tray], initial=0.0))) for tray in TRAYS)
+        count = max(1, int(math.ceil(duration * fastest / 0.5)))
+        dt = duration / count
+        totals = {tray: {key: np.zeros(classes) for key in ('in', 'through', 'over_end')}
+                  for tray in TRAYS}
+        feed = feed_rate * flow.material.mass_fractions
+        for _ in range(count):
+            source = np.zeros((flow.cells, classes))
+            source[0] = feed
+            for tray in CASCADE:
+                mass = self.mass[tray]
+                cell_length = flow.decks[tray].length / flow.cells
+                depth, layer = flow.bed(tray, mass)
+                crowding = np.minimum(1.0, layer / np.maximum(depth, 1e-300))
+                passing = constants[tray][None, :] * crowding[:, None] * mass
+                moving = mass * (speeds[tray] / cell_length)
+                arriving = np.zeros_like(mass)
+                arriving[1:] = moving[:-1]
+                self.mass[tray] = mass + dt * (source + arriving - moving - passing)
+                totals[tray]['in'] += dt * source.sum(axis=0)
+                totals[tray]['through'] += dt * passing.sum(axis=0)
+                totals[tray]['over_end'] += dt * moving[-1]
+                below = CASCADE.index(tray) + 1
+                if below < len(CASCADE):
+                    source = np.zeros((flow.cells, classes))
+                    np.add.at(source, flow._landing[CASCADE[below]], passing)
+        for tray in TRAYS:
+            for key in totals[tray]:
+                self.rates[tray][key] = totals[tray][key] / duration
+
+    def bed_depth(self, tray: str) -> float:
+        """Return the mean bed depth on a deck now [m]."""
+        depth, _ = self.flow.bed(tray, self.mass[tray])
+        return float(np.mean(depth))
+
+    def held(self, tray: str) -> float:
+        """Return the mass on a deck now [kg]."""
+        return float(np.sum(self.mass[tray]))

@@ -1,0 +1,210 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""The material fed to the machine and the three decks it meets: parameters and their checks.
+
+The paper gives no deck or screen dimensions and no material. The defaults are a documented,
+plausible LABORATORY set-up, chosen so that at the paper's 10 Hz every tray conveys and the
+two screens cut where a staged screening would (the upper, rod deck's gap larger than the
+intermediate, hole deck's opening; the lower deck plain):
+
+- decks 0.6 m long and 0.2 m wide, horizontal (the kinematics' ``trays.<tray>.deck_angle``);
+- upper: a rod screen (``slot``), 6 mm gaps between rods as wide (open area 0.5);
+- intermediate: a punched plate with 3 mm round holes (open area 0.35);
+- lower: plain;
+- a crushed quartz-like material, 0.5 to 10 mm in 12 classes (particle density 2650 kg/m^3,
+  loose bulk density 1500 kg/m^3, friction 0.5 on steel), fed at 0.02 kg/s (72 kg/h).
+
+Replace them with your machine's and your material's: every value is a parameter.
+"""
+
+from dataclasses import dataclass
+import math
+from typing import Any, Mapping
+
+import numpy as np
+
+from shaker_twin.model.errors import ModelError
+from shaker_twin.model.mechanism.geometry import TRAYS
+from shaker_twin.model.schema import ParameterSpec, values_from
+
+#: Screen kinds: no openings, round holes, square holes, slots (the gap between rods).
+SCREEN_KINDS = ('none', 'round', 'square', 'slot')
+#: How far the fractions may sum from 1 (they are written with a few digits).
+FRACTION_SUM_TOLERANCE = 1e-6
+
+_DEFAULT_SIZES = (0.0005, 0.0008, 0.0012, 0.0016, 0.002, 0.0025, 0.0032, 0.004, 0.005, 0.0063,
+                  0.008, 0.01)
+_DEFAULT_FRACTIONS = (0.04, 0.05, 0.06, 0.07, 0.08, 0.09, 0.10, 0.11, 0.11, 0.10, 0.10, 0.09)
+_DEFAULT_SCREENS = {'upper': ('slot', 0.006, 0.5), 'intermediate': ('round', 0.003, 0.35),
+                    'lower': ('none', 0.0, 0.0)}
+
+#: The material and its feed (node ``material``; the same names in a file for ``screening``).
+MATERIAL_PARAMETERS: tuple[ParameterSpec, ...] = (
+    ParameterSpec('feed.rate', 0.02, 'kg/s', "mass flow fed onto the upper tray's feed end",
+                  minimum=0.0, maximum=1000.0, read_only=False),
+    ParameterSpec('material.sizes', _DEFAULT_SIZES, 'm',
+                  'size classes: representative particle diameters, ascending',
+                  minimum=1e-6, maximum=1.0),
+    ParameterSpec('material.mass_fractions', _DEFAULT_FRACTIONS, '',
+                  "the feed's mass share of each size class; sums to 1", minimum=0.0,
+                  maximum=1.0),
+    ParameterSpec('material.particle_density', 2650.0, 'kg/m^3',
+                  'solid density of the particles', minimum=10.0, maximum=25000.0),
+    ParameterSpec('material.bulk_density', 1500.0, 'kg/m^3', 'loose bulk density of the bed',
+                  minimum=1.0, maximum=25000.0),
+    ParameterSpec('material.friction', 0.5, '', 'particle-deck Coulomb friction coefficient '
+                  '(static = kinetic) of the conveying model', minimum=0.0, maximum=100.0),
+)
+
+#: The material's friction on the decks: the point mass's mu (``sweep``, ``bringup``) too.
+FRICTION = MATERIAL_PARAMETERS[-1]
+
+#: Per tray: the deck's size and its screen.
+DECK_PARAMETERS: tuple[ParameterSpec, ...] = tuple(
+    spec for tray in TRAYS for spec in (
+        ParameterSpec(f'trays.{tray}.deck.length', 0.6, 'm',
+                      f'length of the {tray} deck, feed end to discharge end', minimum=0.01,
+                      maximum=100.0),
+        ParameterSpec(f'trays.{tray}.deck.width', 0.2, 'm', f'width of the {tray} deck',
+                      minimum=0.005, maximum=20.0),
+        ParameterSpec(f'trays.{tray}.screen.kind', _DEFAULT_SCREENS[tray][0], '',
+                      f"the {tray} deck's screen: none (plain), round or square holes, or slot "
+                      '(the gap between rods)', choices=SCREEN_KINDS),
+        ParameterSpec(f'trays.{tray}.screen.aperture', _DEFAULT_SCREENS[tray][1], 'm',
+                      'hole diameter, square side or slot gap (0 for a plain deck)',
+                      minimum=0.0, maximum=1.0),
+        ParameterSpec(f'trays.{tray}.screen.open_area', _DEFAULT_SCREENS[tray][2], '',
+                      'open fraction of the deck (0 for a plain deck)', minimum=0.0,
+                      maximum=1.0),
+    ))
+
+
+class MaterialError(ModelError):
+    """A material or deck that cannot be used; the message names the parameter.
+
+    ``parameter`` is its name.
+    """
+
+    def __init__(self, message: str, parameter: str = ''):
+        super().__init__(message)
+        self.parameter = parameter
+
+
+@dataclass(frozen=True)
+class Material:
+    """The fed material: size classes [m] with the feed's mass fractions, densities, friction."""
+
+    sizes: np.ndarray
+    mass_fractions: np.ndarray
+    particle_density: float
+    bulk_density: float
+    friction: float
+
+    @property
+    def solid_fraction(self) -> float:
+        """Return the share of the bed's volume that is solid (bulk over particle density)."""
+        return self.bulk_density / self.particle_density
+
+
+@dataclass(frozen=True)
+class Screen:
+    """A deck's openings: kind (:data:`SCREEN_KINDS`), aperture [m], open area fraction."""
+
+    kind: str
+    aperture: float
+    open_area: float
+
+    @property
+    def is_plain(self) -> bool:
+        """Return whether the deck has no openings."""
+        return self.kind == 'none'
+
+    @property
+    def pitch(self) -> float:
+        """Return the distance between neighbouring openings [m] (square pattern for holes).
+
+        A particle sliding over the deck passes over one opening per pitch. Infinite for a
+        plain deck.
+        """
+        if self.is_plain:
+            return math.inf
+        if self.kind == 'round':
+            return self.aperture * math.sqrt(math.pi / (4.0 * self.open_area))
+        if self.kind == 'square':
+            return self.aperture / math.sqrt(self.open_area)
+        return self.aperture / self.open_area
+
+
+@dataclass(frozen=True)
+class Deck:
+    """A tray's deck: length and width [m] and its screen."""
+
+    length: float
+    width: float
+    screen: Screen
+
+
+def material_from_parameters(parameters: Mapping[str, Any]) -> Material:
+    """Return the material of ``parameters`` (defaults for those absent), checked.
+
+    Raises :class:`MaterialError` naming the parameter: a value out of range, sizes not
+    strictly ascending, fractions of another length or not summing to 1.
+    """
+    values = _values(MATERIAL_PARAMETERS, parameters)
+    sizes = np.asarray(values['material.sizes'], dtype=np.float64)
+    fractions = np.asarray(values['material.mass_fractions'], dtype=np.float64)
+    if np.any(np.diff(sizes) <= 0.0):
+        where = int(np.argmax(np.diff(sizes) <= 0.0))
+        raise MaterialError(f'material.sizes must be strictly ascending: {sizes[where]:g} m is '
+                            f'followed by {sizes[where + 1]:g} m', 'material.sizes')
+    if len(fractions) != len(sizes):
+        raise MaterialError(f'material.mass_fractions has {len(fractions)} values for '
+                            f'{len(sizes)} material.sizes', 'material.mass_fractions')
+    total = float(np.sum(fractions))
+    if abs(total - 1.0) > FRACTION_SUM_TOLERANCE:
+        raise MaterialError(f'material.mass_fractions must sum to 1, they sum to {total:.6g}',
+                            'material.mass_fractions')
+    if values['material.bulk_density'] > values['material.particle_density']:
+        raise MaterialError(
+            f'material.bulk_density ({values["material.bulk_density"]:g} kg/m^3) is above '
+            f'material.particle_density ({values["material.particle_density"]:g} kg/m^3)',
+            'material.bulk_density')
+    return Material(sizes, fractions / total, values['material.particle_density'],
+                    values['material.bulk_density'], values['material.friction'])
+
+
+def decks_from_parameters(parameters: Mapping[str, Any]) -> dict[str, Deck]:
+    """Return each tray's deck from ``parameters`` (defaults for those absent), checked.
+
+    Raises :class:`MaterialError` naming the parameter: a value out of range, an aperture or
+    an open area on a plain deck, a screen without either.
+    """
+    values = _values(DECK_PARAMETERS, parameters)
+    decks = {}
+    for tray in TRAYS:
+        prefix = f'trays.{tray}.screen'
+        kind = values[f'{prefix}.kind']
+        aperture, open_area = values[f'{prefix}.aperture'], values[f'{prefix}.open_area']
+        if kind == 'none':
+            for name, value in (('aperture', aperture), ('open_area', open_area)):
+                if value != 0.0:
+                    raise MaterialError(f'{prefix}.{name} = {value:g} on a plain deck '
+                                        f'({prefix}.kind none): set it to 0 or choose a screen',
+                                        f'{prefix}.{name}')
+        else:
+            for name, value in (('aperture', aperture), ('open_area', open_area)):
+                if value <= 0.0:
+                    raise MaterialError(f'{prefix}.{name} must be above 0 for a {kind} screen',
+                                        f'{prefix}.{name}')
+        decks[tray] = Deck(values[f'trays.{tray}.deck.length'],
+                           values[f'trays.{tray}.deck.width'], Screen(kind, aperture, open_area))
+    return decks
+
+
+def _values(specs, parameters) -> dict:
+    try:
+        return values_from(specs, parameters)
+    except ValueError as error:
+        name = str(error).split(' ', 1)[0].split('[', 1)[0]
+        raise MaterialError(str(error), name) from None

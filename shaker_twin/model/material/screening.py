@@ -1,0 +1,71 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""Passage through a screen: the probability of one trial, and the partition curve's figures.
+
+One trial is a particle at the screen surface meeting the deck once: a landing after a hop,
+or sliding over one opening. It passes when its centre falls where the opening leaves room
+for it (Gaudin's geometric probability, for a sphere of diameter d landing at random):
+
+- round holes of diameter a, or square holes of side a: ``open_area * (1 - d/a)**2``;
+- slots of gap a (between rods): ``open_area * (1 - d/a)``;
+- never for d >= a, and never through a plain deck.
+
+After n trials a particle has passed with probability ``1 - (1 - p)**n``; a rate of trials
+r [1/s] gives the passage rate ``r * -ln(1 - p)`` [1/s], which reproduces that law exactly for
+one particle (the single-layer limit).
+"""
+
+import math
+
+import numpy as np
+
+from shaker_twin.model.material.properties import Screen
+
+
+def passage_probability(screen: Screen, sizes) -> np.ndarray:
+    """Return the probability that a particle of each size passes in one trial."""
+    sizes = np.asarray(sizes, dtype=np.float64)
+    if screen.is_plain:
+        return np.zeros_like(sizes)
+    room = np.clip(1.0 - sizes / screen.aperture, 0.0, 1.0)
+    power = 1.0 if screen.kind == 'slot' else 2.0
+    return screen.open_area * room ** power
+
+
+def passage_rate_per_trial(screen: Screen, sizes) -> np.ndarray:
+    """Return ``-ln(1 - p)``: the passage rate per unit trial rate of each size (module doc)."""
+    return -np.log1p(-passage_probability(screen, sizes))
+
+
+def size_at(partition, sizes, level: float) -> float | None:
+    """Return the size at which the partition curve falls to ``level`` (log-interpolated).
+
+    The curve ``partition`` (fraction passing per class) falls with size. None when it does
+    not cross ``level`` within the classes.
+    """
+    partition = np.asarray(partition, dtype=np.float64)
+    sizes = np.asarray(sizes, dtype=np.float64)
+    above = partition >= level
+    if not above.any() or above.all():
+        return None
+    # the last class at or above the level, and the first below it after that
+    last = int(np.max(np.nonzero(above)[0]))
+    if last + 1 >= len(sizes):
+        return None
+    high, low = partition[last], partition[last + 1]
+    weight = (high - level) / (high - low) if high > low else 0.0
+    return float(math.exp(math.log(sizes[last])
+                          + weight * (math.log(sizes[last + 1]) - math.log(sizes[last]))))
+
+
+def cut_figures(partition, sizes) -> dict:
+    """Return a partition curve's cut size and sharpness.
+
+    ``d50_m``: the size that passes with probability 0.5; ``sharpness``: d75 / d25, the size
+    passing with probability 0.75 over the one passing with 0.25 (1 is a perfect cut, smaller
+    is blunter). None where the curve does not reach the level within the classes.
+    """
+    d50, d75, d25 = (size_at(partition, sizes, level) for level in (0.5, 0.75, 0.25))
+    return {'d50_m': d50,
+            'sharpness': None if d75 is None or d25 is None else d75 / d25}
