@@ -37,6 +37,21 @@ def rig_accel(name: str) -> str:
 
 
 #: The twin's high-rate outputs, as kinematics publishes them for every crank sample.
+#: The material node's figures per tray, and per product.
+MATERIAL_TRAY_FIGURES = ('speed_m_s', 'bed_depth_m', 'rate_in_kg_s', 'rate_through_kg_s',
+                         'rate_over_end_kg_s')
+
+
+def material_figure(name: str, figure: str) -> str:
+    """Return the topic of the material node's ``figure`` of tray ``name`` (std_msgs/Float64)."""
+    return f'material/{name}/{figure}'
+
+
+def product_rate(name: str) -> str:
+    """Return the topic of the product tray ``name`` delivers [kg/s] (std_msgs/Float64)."""
+    return f'material/products/{name}/rate_kg_s'
+
+
 OUTPUTS = tuple(tray(name, kind) for name in TRAYS for kind in TRAY_KINDS) + DRIVE
 #: The accelerations the monitor judges, per tray.
 TRAY_ACCELERATIONS = {name: tray(name, 'accel') for name in TRAYS}

@@ -45,7 +45,8 @@ from shaker_twin.cli.terminal import LiveBlock
 from shaker_twin.cli.tray_table import report, TrayTable
 from shaker_twin.model.mechanism.geometry import TRAYS
 from shaker_twin.nodes.spin import node_fqn, STARTUP_ERRORS
-from shaker_twin.parameters.machine import sweep_model
+from shaker_twin.parameters.files import check_parameters_file
+from shaker_twin.parameters.machine import material_model, sweep_model
 from shaker_twin.parameters.registry import ALL_PARAMETERS
 from shaker_twin.process import (EXIT_CHECK_FAILED, EXIT_OK, EXIT_USAGE, StopRequest,
                                  user_error_line)
@@ -84,6 +85,10 @@ def _parser() -> argparse.ArgumentParser:
                      'accelerometers (no crank_driver; remap its topics with --ros-args)')
     rig.add_argument('--rig-sim', action='store_true',
                      help='beside the simulated rig node (rig), whose faults --fault schedules')
+    parser.add_argument('--material', nargs='?', const='', metavar='FILE', type=_material_file,
+                        help='also run the material node: what the trays deliver (live table '
+                        'and report); FILE: a parameters file for it (material, decks, feed), '
+                        'over --params-file')
     parser.add_argument('--fault', action='append', default=[], type=_fault,
                         metavar='TRAY.KIND=VALUE@SECONDS',
                         help="with --rig-sim: at SECONDS into the run set the rig node's "
@@ -113,6 +118,11 @@ def _fault(text: str) -> tuple[float, str, float]:
     return at, f'fault.{tray}.{kind}', number
 
 
+def _material_file(text: str) -> str:
+    """Argparse type: '' (no file) or an existing parameters file."""
+    return text if text == '' else existing_file(text)
+
+
 def _main(argv: Sequence[str] | None) -> int:
     own, user_ros_args = split_ros_args(argv)
     args = _parser().parse_args(own)
@@ -128,6 +138,14 @@ def _main(argv: Sequence[str] | None) -> int:
     # check the parameters here, so a bad file is one clear message before anything starts
     namespace = node_fqn(user_ros_args, 'kinematics').rpartition('/')[0]
     machine = sweep_model(args.params_file, namespace=namespace)
+    material_parameters = {}
+    if args.material is not None:
+        nodes = (*nodes, 'material')
+        if args.material:
+            material_parameters = {'material': check_parameters_file(args.material, 'material')}
+        # the material's model, checked here: a bad material is one clear line before any start
+        material_model(args.params_file, namespace=namespace,
+                       overrides=material_parameters.get('material'))
     stop_requested = StopRequest()
     screen = LiveBlock()
     table = TrayTable(topics.status_prefix(f'{namespace}/monitor'))
@@ -147,6 +165,7 @@ def _main(argv: Sequence[str] | None) -> int:
     # parameters reach every child (rcl lets a file's value win over a -p of the same key)
     # the crank is held for a recording where it is the twin's own (a rig's is not ours)
     twin = Twin(nodes, namespace=namespace or '/', params_file=args.params_file,
+                parameters=material_parameters,
                 ros_args=user_ros_args[1:], single_process=args.single_process,
                 respawn=args.respawn, preallocate=not args.no_preallocate,
                 hold_crank=bool(args.record) and not rig, log=screen.log,

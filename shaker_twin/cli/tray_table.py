@@ -15,8 +15,8 @@ from shaker_twin.model.monitoring.limits import LEVEL_NAMES
 from shaker_twin.model.sweep import SweepModel
 from shaker_twin.nodes.messages import level_number
 
-#: The monitor's status prefix in the root namespace (its node name).
-MONITOR = 'monitor'
+#: The monitor's and the material node's status prefixes in the root namespace (their names).
+MONITOR, MATERIAL = 'monitor', 'material'
 
 
 def _shown(value: float, width: int, decimals: int) -> str:
@@ -33,6 +33,8 @@ class TrayTable:
         self.statuses: dict[str, dict] = {}
         #: The monitor's latest ``<tray> rig`` statuses (a rig's accelerometers), per tray.
         self.rig: dict[str, dict] = {}
+        #: The material node's latest ``<tray> tray`` statuses (what the trays deliver).
+        self.material: dict[str, dict] = {}
         #: The kinematics node's latest ``crank input`` values (its matches among them).
         self.kinematics: dict[str, str] = {}
         #: Set when a tray or the drive is heard of for the first time or changes its level (the
@@ -46,6 +48,13 @@ class TrayTable:
                     self.monitor.removesuffix(MONITOR) + 'kinematics'):
                 self.kinematics = {item.key: item.value for item in status.values}
             for tray in TRAYS:
+                if status.name == topics.tray_status(
+                        self.monitor.removesuffix(MONITOR) + MATERIAL, tray):
+                    level = level_number(status.level)
+                    self.news |= self.material.get(tray, {}).get('level') != level
+                    self.material[tray] = {'level': level, 'message': status.message,
+                                           'values': {item.key: item.value
+                                                      for item in status.values}}
                 if status.name == topics.rig_status(self.monitor, tray):
                     level = level_number(status.level)
                     self.news |= self.rig.get(tray, {}).get('level') != level
@@ -104,6 +113,32 @@ class TrayTable:
                          f'{_shown(self.rig_value(tray, "phase_lag_ms"), 10, 2)}  {level}{note}')
         return lines
 
+    def material_lines(self) -> list[str]:
+        """Return the material's rows: speed, bed depth, flows over the end and through, level."""
+        if not self.material:
+            return []
+        lines = [f'{"material":14s}{"speed [m/s]":>12s}{"bed [mm]":>10s}{"over end":>10s}'
+                 f'{"through":>9s} [kg/h]  level']
+        for tray in TRAYS:
+            if tray not in self.material:
+                lines.append(f'{tray:14s}{"-":>12s}{"-":>10s}{"-":>10s}{"-":>9s}         waiting')
+                continue
+            status = self.material[tray]
+
+            def value(key: str, scale: float = 1.0) -> float:
+                try:
+                    return float(status['values'][key]) * scale
+                except (KeyError, ValueError):
+                    return math.nan
+            level = LEVEL_NAMES.get(status['level'], str(status['level']))
+            note = '' if status['level'] == 0 else f' ({status["message"]})'
+            lines.append(f'{tray:14s}{_shown(value("speed_m_s"), 12, 3)}'
+                         f'{_shown(value("bed_depth_m", 1000.0), 10, 2)}'
+                         f'{_shown(value("rate_over_end_kg_s", 3600.0), 10, 1)}'
+                         f'{_shown(value("rate_through_kg_s", 3600.0), 9, 1)}         '
+                         f'{level}{note}')
+        return lines
+
     def crank_frequency(self) -> float:
         """Return the crank frequency the monitor last reported [Hz] (NaN when unknown)."""
         frequencies = [self.value(tray, 'crank_frequency_hz') for tray in self.statuses]
@@ -130,7 +165,7 @@ class TrayTable:
                          f'{_shown(self.value("drive", "peak_crank_torque_nm"), 0, 3)} N m, power '
                          f'{_shown(self.value("drive", "peak_drive_power_w"), 0, 1)} W  '
                          f'{LEVEL_NAMES.get(status["level"], str(status["level"]))}')
-        return lines + self.rig_lines()
+        return lines + self.rig_lines() + self.material_lines()
 
 
 def report(table: TrayTable, machine: SweepModel, elapsed: float,
@@ -173,6 +208,9 @@ def report(table: TrayTable, machine: SweepModel, elapsed: float,
                      f'{_shown(table.value(tray, "ideal_conveying_speed_mps"), 0, 3)} m/s'
                      + (f'; model: {predicted.regime}, {predicted.particle_speed:.3f} m/s'
                         if predicted else ''))
+    if table.material:
+        lines += ['', 'what the trays delivered (the material node, at the end; over end: each '
+                  "tray's product)", *table.material_lines()]
     if table.rig:
         lines += ['', 'how the rig matched the twin (its last window; ratio rig / twin, lag of '
                   'the rig behind the twin)', *table.rig_lines()]

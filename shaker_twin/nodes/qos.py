@@ -40,6 +40,8 @@ STREAM_ENDPOINTS = {
                 [topics.CRANK, topics.CRANK_WRENCH, *topics.TRAY_ACCELERATIONS.values(),
                  *(topics.rig_imu(tray) for tray in TRAYS)], STREAM_DEPTH),
     'rig': ([topics.CRANK, *(topics.rig_imu(tray) for tray in TRAYS)], [], STREAM_DEPTH),
+    'material': ([], [*topics.TRAY_ACCELERATIONS.values(),
+                      *(topics.rig_accel(tray) for tray in TRAYS)], STREAM_DEPTH),
     'record': ([], [topics.CRANK, *topics.OUTPUTS, *(topics.rig_imu(tray) for tray in TRAYS)],
                RECORDER_DEPTH),
 }

@@ -31,9 +31,9 @@ from shaker_twin.nodes.spin import finish_node, new_executor
 
 #: The nodes of the twin, in the order the data flows through them.
 NODES = ('crank_driver', 'kinematics', 'monitor')
-#: Every node the package has, in the data's order (a source first): the twin's, and the
-#: simulated ``rig``, which stands in for the crank driver.
-ALL_NODES = ('rig', *NODES)
+#: Every node the package has, in the data's order (a source first): the twin's, the
+#: simulated ``rig``, which stands in for the crank driver, and the ``material`` on the decks.
+ALL_NODES = ('rig', *NODES, 'material')
 #: How many of its last output lines a child keeps (:attr:`Child.last_lines`).
 LAST_LINES = 5
 #: How long the nodes get to stop after SIGINT, and then after SIGTERM [s].

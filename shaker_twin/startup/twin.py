@@ -86,6 +86,16 @@ def _spec(node: str, name: str) -> ParameterSpec | None:
     return specs.get(name)
 
 
+def _number(text: str) -> Any:
+    """Return a status value as a float where it is one, else the text (None where empty)."""
+    if not text:
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
 def _check_parameters(node: str, values: Mapping[str, Any]) -> None:
     for name, value in values.items():
         spec = _spec(node, name)
@@ -215,6 +225,7 @@ class Twin:
         self._executor: SingleThreadedExecutor | None = None
         self._spinner: threading.Thread | None = None
         self._statuses: dict[str, Any] = {}
+        self._material: dict[str, Any] = {}
         self._lock = threading.Lock()
         self._reported: set[str] = set()
         self._previous_sigterm: Any = None
@@ -292,10 +303,11 @@ class Twin:
     def _start_threads(self) -> None:
         from shaker_twin.nodes.crank_driver import CrankDriver
         from shaker_twin.nodes.kinematics import KinematicsNode
+        from shaker_twin.nodes.material import MaterialNode
         from shaker_twin.nodes.monitor import MonitorNode
         from shaker_twin.nodes.rig import RigNode
         classes = {'crank_driver': CrankDriver, 'kinematics': KinematicsNode,
-                   'monitor': MonitorNode, 'rig': RigNode}
+                   'monitor': MonitorNode, 'rig': RigNode, 'material': MaterialNode}
         for node in self.nodes:
             instance = classes[node](context=self._context, cli_args=self._ros_args(node))
             self._threads.append(NodeThread(instance))
@@ -312,10 +324,13 @@ class Twin:
         if self._on_diagnostics_callback is not None:
             self._on_diagnostics_callback(message)
         prefix = topics.status_prefix(self.fqn('monitor'))
+        material = topics.status_prefix(self.fqn('material'))
         with self._lock:
             for status in message.status:
                 if status.name.startswith(prefix):
                     self._statuses[status.name] = status
+                elif status.name.startswith(material):
+                    self._material[status.name[len(material):].lstrip(': ')] = status
 
     def check(self) -> None:
         """Report a node or recorder that ended (``on_exit``, or :class:`ChildExited`)."""
@@ -452,6 +467,19 @@ class Twin:
         """Return the newest DiagnosticStatus of each of this twin's monitor statuses."""
         with self._lock:
             return dict(self._statuses)
+
+    def material(self) -> dict[str, dict]:
+        """Return the material node's newest status per subject (``upper tray``).
+
+        Each: ``level`` (``OK``...), ``message`` and ``values`` (the figures, floats where
+        they are numbers: ``speed_m_s``, ``bed_depth_m``, ``rate_over_end_kg_s``, ...).
+        """
+        with self._lock:
+            statuses = dict(self._material)
+        return {subject: {'level': LEVEL_NAMES.get(level_number(status.level), '?'),
+                          'message': status.message,
+                          'values': {item.key: _number(item.value) for item in status.values}}
+                for subject, status in statuses.items()}
 
     def levels(self) -> dict[str, str]:
         """Return each monitor status's newest level by subject (``upper tray``: ``OK``)."""

@@ -39,6 +39,7 @@ import numpy as np
 from shaker_twin.model.material.conveying import DeckMotion, simulate_particle
 from shaker_twin.model.material.properties import Deck, Material
 from shaker_twin.model.material.screening import passage_rate_per_trial
+from shaker_twin.model.mechanism.figures import STANDARD_GRAVITY
 from shaker_twin.model.mechanism.geometry import TRAYS
 
 #: Cells along each deck. The steady cascade is a loop over them; the partition moves by
@@ -59,12 +60,14 @@ class DeckConveying:
 
     ``speed``: the bed's mean conveying speed along the deck [m/s], positive towards the
     discharge end; ``landings``: hops landed per second [1/s]; ``sliding``: the path slid over
-    the deck per second [m/s].
+    the deck per second [m/s]; ``peak_tangential_g``: the deck's peak acceleration along
+    itself, in g (what a particle seated in a hole must climb out with).
     """
 
     speed: np.ndarray
     landings: np.ndarray
     sliding: np.ndarray
+    peak_tangential_g: np.ndarray
 
     def trial_rate(self, deck: Deck) -> np.ndarray:
         """Return the trials per second a particle at the screen gets (module doc)."""
@@ -102,7 +105,8 @@ def deck_conveying(motions: dict[str, DeckMotion], frequencies, friction: float,
         part = slice(index * count, (index + 1) * count)
         # one hop per cycle while the point mass flies at all (the one-hop regime)
         landings = np.where(airborne[part] > 0.0, frequencies, 0.0)
-        result[tray] = DeckConveying(speed[part], landings, sliding[part])
+        peak = np.max(np.abs(tangential[index]), axis=1) / STANDARD_GRAVITY
+        result[tray] = DeckConveying(speed[part], landings, sliding[part], peak)
     return result
 
 
@@ -291,6 +295,23 @@ class FlowState:
         for tray in TRAYS:
             for key in totals[tray]:
                 self.rates[tray][key] = totals[tray][key] / duration
+
+    def snapshot(self, tray: str, conveying: DeckConveying) -> TrayFlow:
+        """Return a deck's state now as a :class:`TrayFlow` of one point (its verdict's input).
+
+        The rates are the means over the last :meth:`step`.
+        """
+        depth, layer = self.flow.bed(tray, self.mass[tray])
+        deepest = int(np.argmax(depth))
+        speed = np.asarray(conveying.speed, dtype=np.float64)[:1]
+        conveyed = speed >= MIN_CONVEYING_SPEED
+        rates = self.rates[tray]
+        return TrayFlow(conveyed, speed,
+                        np.where(conveyed, self.flow.decks[tray].length
+                                 / np.where(conveyed, speed, 1.0), math.inf),
+                        np.array([float(np.mean(depth))]), np.array([float(depth[deepest])]),
+                        np.array([float(layer[deepest])]), rates['in'][None, :],
+                        rates['through'][None, :], rates['over_end'][None, :])
 
     def bed_depth(self, tray: str) -> float:
         """Return the mean bed depth on a deck now [m]."""

@@ -61,9 +61,34 @@ def _optional(value) -> float | None:
     return None if not math.isfinite(value) else value
 
 
+def seating_sizes(deck: Deck, conveying: DeckConveying, point: int,
+                  friction: float) -> tuple[float, float] | None:
+    """Return the sizes [m] that can seat in a hole screen's openings and stop the bed.
+
+    A particle a little larger than a round or square hole sinks into it. Thrown, it leaves
+    it at the next hop; sliding, it must climb over the rim, which takes a tangential deck
+    acceleration of ``tan(asin(a/d) + atan(mu))`` g. So on a deck that does not throw, sizes
+    from the aperture a up to ``a / sin(atan(K) - atan(mu))`` (K the deck's peak tangential
+    acceleration in g; every size when K <= mu) stay seated: a bed with them locks onto the
+    deck (seen in DEM, docs/material.md). None where nothing can seat: a plain or slot deck
+    (a particle slides along its slot), or a deck that throws.
+    """
+    if deck.screen.kind not in ('round', 'square') or conveying.landings[point] > 0.0:
+        return None
+    spare = math.atan(float(conveying.peak_tangential_g[point])) - math.atan(friction)
+    largest = deck.screen.aperture / math.sin(spare) if spare > 0.0 else math.inf
+    return deck.screen.aperture, largest
+
+
 def tray_verdict(tray: str, flow: TrayFlow, point: int, deck: Deck,
-                 capacity: float | None = None) -> tuple[int, str]:
-    """Return the level and message of a ``material: <tray> tray`` status at one point."""
+                 capacity: float | None = None,
+                 seating: tuple[float, float] | None = None,
+                 sizes: np.ndarray | None = None) -> tuple[int, str]:
+    """Return the level and message of a ``material: <tray> tray`` status at one point.
+
+    ``seating``: the sizes that can seat in the holes (:func:`seating_sizes`); a WARN when
+    any of them arrives (``sizes`` the classes).
+    """
     speed = float(flow.speed[point])
     if not flow.conveyed[point]:
         how = 'moves backwards' if speed < -MIN_CONVEYING_SPEED else 'does not move'
@@ -77,6 +102,14 @@ def tray_verdict(tray: str, flow: TrayFlow, point: int, deck: Deck,
         return WARN, message
     if float(flow.rate_in[point].sum()) <= 0.0:
         return OK, 'conveys; no material arrives'
+    if seating is not None and sizes is not None:
+        low, high = seating
+        seated = (sizes > low) & (sizes < high) & (flow.rate_in[point] > 0.0)
+        if seated.any():
+            reach = 'any larger size' if math.isinf(high) else f'{high * 1000:.1f} mm'
+            return WARN, (f'near-size particles ({low * 1000:.1f} mm to {reach}) can seat in the '
+                          'holes and stop the bed: the deck does not throw and cannot lift them '
+                          'out (docs/material.md, seating)')
     return OK, 'conveys and screens as designed' if not deck.screen.is_plain else 'conveys'
 
 
@@ -125,7 +158,8 @@ class MaterialModel:
         points = len(conveying[TRAYS[0]].speed)
         feeds = len(CAPACITY_FEEDS)
         repeated = {tray: DeckConveying(*(np.repeat(getattr(conveying[tray], name), feeds)
-                                          for name in ('speed', 'landings', 'sliding')))
+                                          for name in ('speed', 'landings', 'sliding',
+                                                       'peak_tangential_g')))
                     for tray in TRAYS}
         flow = self.flow.steady(np.tile(CAPACITY_FEEDS, points), repeated)
         result: dict[str, list[float | None]] = {}
@@ -148,7 +182,10 @@ class MaterialModel:
                 tray_flow, deck = flow.trays[tray], self.decks[tray]
                 conveyed = bool(tray_flow.conveyed[index])
                 capacity = prediction.capacities[tray][index]
-                level, message = tray_verdict(tray, tray_flow, index, deck, capacity)
+                seating = seating_sizes(deck, prediction.conveying[tray], index,
+                                        self.material.friction)
+                level, message = tray_verdict(tray, tray_flow, index, deck, capacity, seating,
+                                              sizes)
                 partition = tray_flow.partition[index]
                 cut = cut_figures(partition, sizes) if not deck.screen.is_plain and conveyed \
                     else {'d50_m': None, 'sharpness': None}
@@ -168,6 +205,8 @@ class MaterialModel:
                         tray_flow, deck, sizes)[index]) if conveyed else None,
                     'capacity_feed_kg_s': capacity,
                     'trials_per_s': float(prediction.conveying[tray].trial_rate(deck)[index]),
+                    'seating_sizes_m': None if seating is None else [
+                        seating[0], None if math.isinf(seating[1]) else seating[1]],
                     'level': level, 'message': message,
                 }
             products = {}

@@ -10,7 +10,11 @@ intermediate, hole deck's opening; the lower deck plain):
 
 - decks 0.6 m long and 0.2 m wide, horizontal (the kinematics' ``trays.<tray>.deck_angle``);
 - upper: a rod screen (``slot``), 6 mm gaps between rods as wide (open area 0.5);
-- intermediate: a punched plate with 3 mm round holes (open area 0.35);
+- intermediate: a rod screen with 3 mm gaps (open area 0.4). The paper's machine has a hole
+  screen there, but its intermediate tray does not throw at 10 Hz (throw number 0.38): on a
+  punched plate near-size particles seat in the holes and lock the bed (DEM,
+  docs/material.md), and the twin warns of it (``screen.kind: round`` shows it); along the
+  slots of a rod deck they slide on;
 - lower: plain;
 - a crushed quartz-like material, 0.5 to 10 mm in 12 classes (particle density 2650 kg/m^3,
   loose bulk density 1500 kg/m^3, friction 0.5 on steel), fed at 0.02 kg/s (72 kg/h).
@@ -36,7 +40,7 @@ FRACTION_SUM_TOLERANCE = 1e-6
 _DEFAULT_SIZES = (0.0005, 0.0008, 0.0012, 0.0016, 0.002, 0.0025, 0.0032, 0.004, 0.005, 0.0063,
                   0.008, 0.01)
 _DEFAULT_FRACTIONS = (0.04, 0.05, 0.06, 0.07, 0.08, 0.09, 0.10, 0.11, 0.11, 0.10, 0.10, 0.09)
-_DEFAULT_SCREENS = {'upper': ('slot', 0.006, 0.5), 'intermediate': ('round', 0.003, 0.35),
+_DEFAULT_SCREENS = {'upper': ('slot', 0.006, 0.5), 'intermediate': ('slot', 0.003, 0.4),
                     'lower': ('none', 0.0, 0.0)}
 
 #: The material and its feed (node ``material``; the same names in a file for ``screening``).

@@ -1,0 +1,230 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""``material``: what the trays deliver, live, from the trays' motion.
+
+It hears each tray's accelerations -- the twin's ``trays/<tray>/accel``, or with
+``motion_source: rig`` the monitor's reading of the rig's accelerometers,
+``rig/<tray>/accel``, so a degraded rig shows degraded screening -- and estimates each tray's
+crank frequency and amplitude (:mod:`shaker_twin.model.material.live`). The material model
+(:mod:`shaker_twin.model.material`) steps the material on the three decks in time
+(:class:`~shaker_twin.model.material.flow.FlowState`): a change of feed or crank speed reaches
+the products after the trays' residence times, and a steady state is exactly what
+``screening`` prints. At ``update_rate_hz`` it publishes each tray's figures and each
+product's flow (std_msgs/Float64, a plotter's numbers) and one ``/diagnostics`` status per
+tray, ``material: <tray> tray``: OK while the tray conveys and screens as designed; WARN when
+its screen is overloaded or near-size particles can seat in its holes; ERROR when it does not
+convey; STALE when its motion is not heard for ``motion_timeout_s``. ``feed.rate`` may be set
+at run time. Every time it uses is the node clock's (``use_sim_time`` follows ``/clock``).
+
+Its accelerations are taken in batches at each update, from a reader node that no executor
+spins, and read with the fixed-layout decoder: a message costs its decoding, not an
+executor wake-up.
+"""
+
+import math
+import sys
+import threading
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import AccelStamped
+import numpy as np
+from rclpy.node import Node
+from rclpy.serialization import deserialize_message
+from std_msgs.msg import Float64
+
+from shaker_twin import topics
+from shaker_twin.bags.cdr import decode_fixed
+from shaker_twin.bags.errors import BagError
+from shaker_twin.model.material.flow import FlowState
+from shaker_twin.model.material.live import ConveyingTable, MotionWindow
+from shaker_twin.model.material.prediction import MaterialModel, seating_sizes, tray_verdict
+from shaker_twin.model.material.properties import (decks_from_parameters,
+                                                   material_from_parameters, MaterialError)
+from shaker_twin.model.mechanism.geometry import Geometry, TRAYS
+from shaker_twin.model.mechanism.kinematics import Linkage
+from shaker_twin.model.monitoring.limits import STALE
+from shaker_twin.nodes.declare import checker, declare, ParameterError
+from shaker_twin.nodes.messages import diagnostic_array, diagnostic_status
+from shaker_twin.nodes.qos import STATUS, STREAM_PUBLISHER, STREAM_SUBSCRIBER
+from shaker_twin.nodes.queued import take_queued
+from shaker_twin.nodes.spin import spin_node
+from shaker_twin.parameters.registry import NODE_PARAMETERS
+
+NAME = 'material'
+ACCEL = 'geometry_msgs/msg/AccelStamped'
+#: Most accelerations taken per tray and update (5 s at 1 kHz: the stream's depth).
+BATCH_LIMIT = 5000
+#: Where x and z lie in an AccelStamped's linear acceleration.
+LINEAR_X, LINEAR_Z = 0, 2
+
+
+class MaterialNode(Node):
+    """The material on the three decks, following the trays' motion (module doc)."""
+
+    def __init__(self, **kwargs):
+        super().__init__(NAME, **kwargs)
+        self._status_prefix = topics.status_prefix(self.get_fully_qualified_name())
+        specs = NODE_PARAMETERS[NAME]
+        self._values = declare(self, specs)
+        try:
+            geometry = Geometry.from_parameters(
+                {k: v for k, v in self._values.items() if k.startswith('geometry.')})
+            self._model = MaterialModel(
+                Linkage(geometry),
+                {tray: self._values[f'trays.{tray}.deck_angle'] for tray in TRAYS},
+                material_from_parameters(self._values), decks_from_parameters(self._values))
+        except MaterialError as error:
+            raise ParameterError(str(error), error.parameter) from None
+        # the point mass over frequency and amplitude, once, beside the spinning node (a few
+        # seconds; live.py says why): until it is done the statuses say so (STALE)
+        self._table: ConveyingTable | None = None
+        self._table_thread = threading.Thread(target=self._build_table, daemon=True)
+        self._table_thread.start()
+        self._flow_state = FlowState(self._model.flow)
+        self._windows = {tray: MotionWindow(self._model.motions[tray]) for tray in TRAYS}
+        self._heard_at: dict[str, float] = {}
+        self._feed_rate = self._values['feed.rate']
+        self._source = self._values['motion_source']
+        self._timeout = self._values['motion_timeout_s']
+        self.add_on_set_parameters_callback(checker(specs))
+        self.add_post_set_parameters_callback(self._on_parameters_set)
+        accel_topic = topics.rig_accel if self._source == 'rig' else (
+            lambda tray: topics.TRAY_ACCELERATIONS[tray])
+        self._reader = Node(f'_{NAME}_reader', context=self.context,
+                            namespace=self.get_namespace(), start_parameter_services=False,
+                            enable_rosout=False)
+        self._accel_readers = {tray: self._reader.create_subscription(
+            AccelStamped, accel_topic(tray), lambda message: None, STREAM_SUBSCRIBER, raw=True)
+            for tray in TRAYS}
+        self._figure_publishers = {(tray, figure): self.create_publisher(
+            Float64, topics.material_figure(tray, figure), STREAM_PUBLISHER)
+            for tray in TRAYS for figure in topics.MATERIAL_TRAY_FIGURES}
+        self._product_publishers = {
+            tray: self.create_publisher(Float64, topics.product_rate(tray), STREAM_PUBLISHER)
+            for tray in TRAYS}
+        self._status_publisher = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, STATUS)
+        self._last_update = self._now()
+        self._dropped = 0
+        self.create_timer(1.0 / self._values['update_rate_hz'], self._update)
+        self.get_logger().info(
+            f'following the {"rig" if self._source == "rig" else "twin"}\'s tray motion; feed '
+            f'{self._feed_rate * 3600:.1f} kg/h; publishing at '
+            f'{self._values["update_rate_hz"]:g} Hz')
+
+    def _build_table(self) -> None:
+        self._table = ConveyingTable(self._model.conveying)
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_parameters_set(self, parameters) -> None:
+        for parameter in parameters:
+            if parameter.name == 'feed.rate':
+                self._feed_rate = float(parameter.value)
+                self.get_logger().info(f'feed rate now {self._feed_rate * 3600:.1f} kg/h')
+
+    def _take(self, tray: str) -> None:
+        payloads = list(take_queued(self._accel_readers[tray], BATCH_LIMIT))
+        if not payloads:
+            return
+        try:
+            decoded = decode_fixed(ACCEL, payloads, self._decode_one)
+        except BagError as error:
+            self._dropped += len(payloads)
+            self.get_logger().warning(f'{tray}: dropped {len(payloads)} unreadable '
+                                      f'accelerations: {error}', throttle_duration_sec=5.0)
+            return
+        acceleration = decoded['linear'][:, [LINEAR_X, LINEAR_Z]]
+        usable = np.all(np.isfinite(acceleration), axis=1)
+        if not usable.all():
+            self._dropped += int(np.count_nonzero(~usable))
+            self.get_logger().warning(f'{tray}: dropped non-finite accelerations',
+                                      throttle_duration_sec=5.0)
+        if usable.any():
+            self._windows[tray].add(decoded['stamps'][usable], acceleration[usable])
+            self._heard_at[tray] = self._now()
+
+    @staticmethod
+    def _decode_one(msgtype: str, payload: bytes):
+        # another encapsulation than plain little-endian CDR: rclpy's own decoder
+        message = deserialize_message(payload, AccelStamped)
+        stamp = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
+        linear, angular = message.accel.linear, message.accel.angular
+        return stamp, (linear.x, linear.y, linear.z, angular.x, angular.y, angular.z)
+
+    def _update(self) -> None:
+        now = self._now()
+        elapsed = now - self._last_update
+        self._last_update = now
+        if elapsed <= 0.0 or elapsed > 10.0:
+            # the clock went back or jumped ahead (a replay looping, a suspended machine):
+            # the flows go on from here without a step of that length
+            elapsed = 0.0
+        for tray in TRAYS:
+            self._take(tray)
+        heard = {tray: now - self._heard_at.get(tray, -math.inf) <= self._timeout
+                 for tray in TRAYS}
+        estimates = {tray: self._windows[tray].estimate() if heard[tray] else None
+                     for tray in TRAYS}
+        if self._table is None:
+            self._publish_starting()
+            return
+        conveying = self._table.lookup(estimates)
+        if elapsed > 0.0:
+            self._flow_state.step(elapsed, self._feed_rate, conveying)
+        statuses = []
+        for tray in TRAYS:
+            snapshot = self._flow_state.snapshot(tray, conveying[tray])
+            deck = self._model.decks[tray]
+            estimate = estimates[tray]
+            if not heard[tray]:
+                level, message = STALE, (f'no motion heard on the {tray} tray for '
+                                         f'{self._timeout:g} s')
+            else:
+                level, message = tray_verdict(
+                    tray, snapshot, 0, deck, None,
+                    seating_sizes(deck, conveying[tray], 0, self._model.material.friction),
+                    self._model.material.sizes)
+            rates = self._flow_state.rates[tray]
+            figures = {'speed_m_s': float(conveying[tray].speed[0]),
+                       'bed_depth_m': float(snapshot.bed_depth[0]),
+                       'rate_in_kg_s': float(rates['in'].sum()),
+                       'rate_through_kg_s': float(rates['through'].sum()),
+                       'rate_over_end_kg_s': float(rates['over_end'].sum())}
+            for figure, value in figures.items():
+                self._figure_publishers[(tray, figure)].publish(Float64(data=value))
+            self._product_publishers[tray].publish(Float64(data=figures['rate_over_end_kg_s']))
+            statuses.append(diagnostic_status(
+                topics.tray_status(self._status_prefix, tray), f'shaker_twin/{tray}_material',
+                level, message, {
+                    **figures,
+                    'residence_s': float(snapshot.residence[0]) if snapshot.conveyed[0]
+                    else None,
+                    'held_kg': self._flow_state.held(tray),
+                    'frequency_hz': None if estimate is None else estimate.frequency_hz,
+                    'amplitude_scale': None if estimate is None else estimate.scale,
+                    'feed_rate_kg_s': self._feed_rate if tray == 'upper' else None,
+                    'motion_source': self._source}))
+        self._status_publisher.publish(diagnostic_array(self.get_clock().now().to_msg(), statuses))
+
+    def _publish_starting(self) -> None:
+        self._status_publisher.publish(diagnostic_array(self.get_clock().now().to_msg(), [
+            diagnostic_status(topics.tray_status(self._status_prefix, tray),
+                              f'shaker_twin/{tray}_material', STALE,
+                              'starting: computing the conveying over frequency and amplitude',
+                              {'motion_source': self._source}) for tray in TRAYS]))
+
+    def destroy_node(self) -> None:
+        """Destroy the accelerations' reader node with this one."""
+        self._reader.destroy_node()
+        super().destroy_node()
+
+
+def main(args=None) -> int:
+    """Run the material node (``ros2 run shaker_twin material``)."""
+    return spin_node(NAME, MaterialNode, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

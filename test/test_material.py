@@ -1,0 +1,305 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""The material on the decks: mass balance, the classical limits, trends, refusals, the state."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from shaker_twin.cli.screening import main as screening
+from shaker_twin.model.material.flow import (DeckConveying, FlowState, MaterialFlow,
+                                             MIN_CONVEYING_SPEED)
+from shaker_twin.model.material.live import ConveyingTable, MotionEstimate, MotionWindow
+from shaker_twin.model.material.prediction import MaterialModel, seating_sizes
+from shaker_twin.model.material.properties import (decks_from_parameters,
+                                                   material_from_parameters, MaterialError,
+                                                   Screen)
+from shaker_twin.model.material.screening import (cut_figures, passage_probability,
+                                                  passage_rate_per_trial)
+from shaker_twin.model.mechanism.geometry import Geometry, TRAYS
+from shaker_twin.model.mechanism.kinematics import Linkage
+from shaker_twin.model.monitoring.limits import ERROR, OK, WARN
+
+FREQUENCIES = (8.0, 10.0, 12.0)
+
+
+@pytest.fixture(scope='module')
+def model():
+    return MaterialModel(Linkage(Geometry.paper()), {}, material_from_parameters({}),
+                         decks_from_parameters({}))
+
+
+@pytest.fixture(scope='module')
+def conveying(model):
+    return model.conveying(FREQUENCIES)
+
+
+def _one(conveying, index):
+    return {tray: DeckConveying(*(np.atleast_1d(getattr(c, name)[index]) for name in (
+        'speed', 'landings', 'sliding', 'peak_tangential_g'))) for tray, c in conveying.items()}
+
+
+def test_mass_is_conserved_class_by_class_through_the_cascade(model, conveying):
+    feeds = np.array([0.001, 0.02, 0.5])
+    for index in range(len(FREQUENCIES)):
+        one = _one(conveying, index)
+        flow = model.flow.steady(feeds, {t: DeckConveying(*(np.repeat(getattr(c, n), 3) for n in (
+            'speed', 'landings', 'sliding', 'peak_tangential_g'))) for t, c in one.items()})
+        fed = feeds[:, None] * model.material.mass_fractions[None, :]
+        np.testing.assert_allclose(flow.trays['upper'].rate_in, fed, rtol=1e-12)
+        for tray in TRAYS:
+            part = flow.trays[tray]
+            np.testing.assert_allclose(part.rate_through + part.rate_over_end, part.rate_in,
+                                       rtol=1e-10, atol=1e-15)
+        np.testing.assert_allclose(flow.trays['intermediate'].rate_in,
+                                   flow.trays['upper'].rate_through, rtol=1e-12)
+        np.testing.assert_allclose(flow.trays['lower'].rate_in,
+                                   flow.trays['intermediate'].rate_through, rtol=1e-12)
+        products = sum(flow.product(tray) for tray in TRAYS)
+        np.testing.assert_allclose(products, fed, rtol=1e-10, atol=1e-15)
+
+
+def test_nothing_at_or_above_the_opening_passes_and_a_plain_deck_passes_nothing(model,
+                                                                                conveying):
+    flow = model.flow.steady(np.full(3, 0.02), conveying)
+    sizes = model.material.sizes
+    for tray in ('upper', 'intermediate'):
+        aperture = model.decks[tray].screen.aperture
+        assert np.all(flow.trays[tray].partition[:, sizes >= aperture] == 0.0)
+        assert np.all(flow.trays[tray].partition[:, sizes < aperture / 2] > 0.9)
+    assert model.decks['lower'].screen.is_plain
+    assert np.all(flow.trays['lower'].rate_through == 0.0)
+    assert np.all(passage_probability(Screen('none', 0.0, 0.0), sizes) == 0.0)
+
+
+def test_the_partition_curve_falls_with_size(model, conveying):
+    flow = model.flow.steady(np.array([0.02, 0.3, 3.0]), _repeat(_one(conveying, 1), 3))
+    for tray in ('upper', 'intermediate'):
+        assert np.all(np.diff(flow.trays[tray].partition, axis=1) <= 1e-12)
+
+
+def _repeat(one, count):
+    return {t: DeckConveying(*(np.repeat(getattr(c, n), count) for n in (
+        'speed', 'landings', 'sliding', 'peak_tangential_g'))) for t, c in one.items()}
+
+
+def test_a_deeper_bed_or_a_shorter_deck_screens_no_better(model, conveying):
+    feeds = np.geomspace(0.005, 20.0, 12)
+    one = _repeat(_one(conveying, 1), len(feeds))
+    flow = model.flow.steady(feeds, one)
+    for tray in ('upper', 'intermediate'):
+        partition = flow.trays[tray].partition
+        assert np.all(np.diff(partition, axis=0) <= 1e-12), tray
+        assert flow.trays[tray].crowded[-1] and not flow.trays[tray].crowded[0]
+    shorter = {tray: decks_from_parameters({f'trays.{tray}.deck.length': 0.2})[tray]
+               for tray in TRAYS}
+    short_flow = MaterialFlow(model.material, shorter).steady(np.full(len(feeds), 0.02), one)
+    long_flow = model.flow.steady(np.full(len(feeds), 0.02), one)
+    assert np.all(short_flow.trays['upper'].partition
+                  <= long_flow.trays['upper'].partition + 1e-12)
+    assert short_flow.trays['upper'].partition[0, 8] < long_flow.trays['upper'].partition[0, 8]
+
+
+def test_gaudins_probability_for_one_trial():
+    sizes = np.array([0.001, 0.002, 0.003, 0.004, 0.006])
+    round_holes = Screen('round', 0.004, 0.4)
+    np.testing.assert_allclose(passage_probability(round_holes, sizes),
+                               0.4 * np.clip(1 - sizes / 0.004, 0, 1) ** 2)
+    slots = Screen('slot', 0.004, 0.5)
+    np.testing.assert_allclose(passage_probability(slots, sizes),
+                               0.5 * np.clip(1 - sizes / 0.004, 0, 1))
+    assert passage_probability(Screen('square', 0.004, 0.5), [0.004])[0] == 0.0
+    np.testing.assert_allclose(passage_rate_per_trial(slots, sizes),
+                               -np.log(1 - passage_probability(slots, sizes)))
+
+
+def test_a_single_layer_passes_as_one_particle_after_its_trials():
+    # a bed far thinner than a layer: each particle gets r trials a second for L / v seconds,
+    # and passes with 1 - (1 - p)**n (the cell model converges to it as the cells shrink)
+    material = material_from_parameters({})
+    decks = decks_from_parameters({})
+    conveying = {tray: DeckConveying(np.array([0.2]), np.array([10.0]), np.array([0.0]),
+                                     np.array([3.0])) for tray in TRAYS}
+    flow = MaterialFlow(material, decks, cells=4000).steady(np.array([1e-7]), conveying)
+    trials = 10.0 * decks['upper'].length / 0.2
+    p = passage_probability(decks['upper'].screen, material.sizes)
+    np.testing.assert_allclose(flow.trays['upper'].partition[0], 1 - (1 - p) ** trials,
+                               atol=2e-3)
+
+
+def test_the_cells_are_fine_enough(model, conveying):
+    coarse = model.flow.steady(np.full(3, 0.02), conveying)
+    fine = MaterialFlow(model.material, model.decks, cells=480).steady(
+        np.full(3, 0.02), conveying)
+    for tray in TRAYS:
+        assert np.max(np.abs(coarse.trays[tray].partition - fine.trays[tray].partition)) < 0.005
+
+
+def test_cut_figures_of_a_known_curve():
+    sizes = np.array([0.001, 0.002, 0.004, 0.008])
+    figures = cut_figures([1.0, 0.75, 0.25, 0.0], sizes)
+    assert figures['d50_m'] == pytest.approx(math.sqrt(0.002 * 0.004))
+    assert figures['sharpness'] == pytest.approx(0.5)
+    assert cut_figures([0.0, 0.0, 0.0, 0.0], sizes) == {'d50_m': None, 'sharpness': None}
+
+
+@pytest.mark.parametrize('parameters, says', [
+    ({'material.mass_fractions': (0.5, 0.4)}, 'has 2 values for 12 material.sizes'),
+    ({'material.sizes': (0.001, 0.002), 'material.mass_fractions': (0.5, 0.4)},
+     'must sum to 1, they sum to 0.9'),
+    ({'material.sizes': (0.002, 0.001), 'material.mass_fractions': (0.5, 0.5)},
+     'strictly ascending'),
+    ({'material.sizes': (0.0, 0.001), 'material.mass_fractions': (0.5, 0.5)},
+     r'material.sizes\[0\] = 0 is below the minimum'),
+    ({'material.sizes': (0.001, math.nan), 'material.mass_fractions': (0.5, 0.5)},
+     r'material.sizes\[1\] must be a number'),
+    ({'material.bulk_density': 3000.0}, 'bulk_density .* is above material.particle_density'),
+])
+def test_bad_material_is_refused_with_the_parameter_named(parameters, says):
+    with pytest.raises(MaterialError, match=says):
+        material_from_parameters(parameters)
+
+
+@pytest.mark.parametrize('parameters, says', [
+    ({'trays.lower.screen.aperture': 0.002}, 'aperture = 0.002 on a plain deck'),
+    ({'trays.upper.screen.open_area': 1.5}, 'open_area = 1.5 is above the maximum of 1'),
+    ({'trays.upper.screen.open_area': 0.0}, 'open_area must be above 0 for a slot screen'),
+    ({'trays.upper.screen.kind': 'mesh'}, 'must be one of none, round, square, slot'),
+])
+def test_bad_decks_are_refused_with_the_parameter_named(parameters, says):
+    with pytest.raises(MaterialError, match=says):
+        decks_from_parameters(parameters)
+
+
+def test_a_tray_at_rest_or_conveying_backwards_is_not_conveyed_and_says_why(model):
+    rest = {tray: DeckConveying(np.array([0.0, -0.05]), np.zeros(2), np.zeros(2), np.zeros(2))
+            for tray in TRAYS}
+    flow = model.flow.steady(np.full(2, 0.02), rest)
+    points = model.operating_points(type('P', (), {
+        'frequencies': np.array([3.0, 3.0]), 'flow': flow, 'conveying': rest,
+        'capacities': {tray: [None, None] for tray in TRAYS}})())
+    for point, how in zip(points, ('does not move', 'moves backwards')):
+        upper = point['trays']['upper']
+        assert not upper['conveyed'] and upper['level'] == ERROR and how in upper['message']
+        assert upper['residence_s'] is None and upper['bed_depth_m'] is None
+        assert json.dumps(point, allow_nan=False)   # no NaN anywhere
+        assert point['trays']['intermediate']['rate_in_kg_s'] == 0.0
+
+
+def test_at_10_hz_every_tray_conveys_and_screens_at_3_hz_none_conveys(model):
+    points = model.operating_points(model.predict([3.0, 10.0], 0.02))
+    assert all(not points[0]['trays'][t]['conveyed'] for t in TRAYS)
+    assert all(points[1]['trays'][t]['level'] == OK for t in TRAYS), points[1]['trays']
+    assert points[1]['trays']['upper']['d50_m'] > points[1]['trays']['intermediate']['d50_m']
+
+
+def test_a_hole_screen_that_does_not_throw_warns_of_seating(model, conveying):
+    holes = decks_from_parameters({'trays.intermediate.screen.kind': 'round',
+                                   'trays.intermediate.screen.open_area': 0.35})
+    seating = seating_sizes(holes['intermediate'], conveying['intermediate'], 1, 0.5)
+    assert seating[0] == 0.003 and 0.005 < seating[1] < 0.02
+    # the thrown upper deck lifts seated particles out; a slot deck has no rim along the flow
+    assert seating_sizes(holes['intermediate'], conveying['upper'], 1, 0.5) is None
+    assert seating_sizes(model.decks['intermediate'], conveying['intermediate'], 1, 0.5) is None
+    warned = MaterialModel(model.linkage, {}, model.material, holes)
+    point = warned.operating_points(warned.predict([10.0], 0.02, capacities=False))[0]
+    assert point['trays']['intermediate']['level'] == WARN
+    assert 'seat in the holes' in point['trays']['intermediate']['message']
+
+
+def test_the_live_state_settles_to_the_steady_flows_and_lags_by_the_residence(model, conveying):
+    one = _one(conveying, 1)
+    steady = model.flow.steady(np.array([0.02]), one)
+    state = FlowState(model.flow)
+    state.step(1.0, 0.02, one)
+    assert state.rates['lower']['over_end'].sum() == 0.0   # nothing has arrived yet
+    residence = sum(float(steady.trays[tray].residence[0]) for tray in TRAYS)
+    for _ in range(int(6 * residence)):
+        state.step(1.0, 0.02, one)
+    for tray in TRAYS:
+        np.testing.assert_allclose(state.rates[tray]['over_end'],
+                                   steady.trays[tray].rate_over_end[0], rtol=2e-3, atol=1e-9)
+        assert state.bed_depth(tray) == pytest.approx(float(steady.trays[tray].bed_depth[0]),
+                                                      rel=2e-3)
+
+
+def test_a_conveying_speed_below_the_floor_piles_up_in_the_live_state(model):
+    stopped = {tray: DeckConveying(np.array([MIN_CONVEYING_SPEED / 10]), np.zeros(1),
+                                   np.zeros(1), np.zeros(1)) for tray in TRAYS}
+    state = FlowState(model.flow)
+    for _ in range(10):
+        state.step(1.0, 0.02, stopped)
+    assert state.held('upper') == pytest.approx(0.2, rel=0.01)
+
+
+def test_screening_prints_the_contracts_json(capsys):
+    assert screening(['--frequency', '10', '--json']) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert len(data['sizes_m']) == 12
+    point = data['operating_points'][0]
+    assert point['frequency_hz'] == 10.0 and point['feed_rate_kg_s'] == 0.02
+    for tray in TRAYS:
+        figures = point['trays'][tray]
+        for key in ('conveyed', 'speed_m_s', 'residence_s', 'bed_depth_m', 'rate_in_kg_s',
+                    'rate_through_kg_s', 'rate_over_end_kg_s', 'partition'):
+            assert key in figures, key
+        assert len(figures['partition']) == 12
+        assert sum(point['products'][tray]['mass_fractions']) == pytest.approx(1.0)
+    assert sum(point['products'][t]['rate_kg_s'] for t in TRAYS) == pytest.approx(0.02)
+
+
+def test_screening_says_which_tray_does_not_convey_and_exits_1(capsys):
+    assert screening(['--frequency', '3', '10']) == 1
+    captured = capsys.readouterr()
+    assert 'at 3 Hz the upper tray: not conveyed' in captured.err
+    assert 'at 10 Hz' not in captured.err and '10 Hz, feed 72.0 kg/h' in captured.out
+
+
+def test_screening_refuses_a_bad_file_in_one_line(tmp_path, capsys):
+    path = tmp_path / 'bad.yaml'
+    path.write_text('/**:\n  ros__parameters:\n    material:\n      sizes: [0.002, 0.001]\n'
+                    '      mass_fractions: [0.5, 0.5]\n')
+    assert screening(['--params-file', str(path)]) == 2
+    error = capsys.readouterr().err.strip()
+    assert error.count('\n') == 0 and 'material.sizes must be strictly ascending' in error
+    assert str(path) in error
+    path.write_text('/**:\n  ros__parameters:\n    conveying: {friction: 0.4}\n')
+    assert screening(['--params-file', str(path)]) == 2
+    assert 'conveying.friction is now called material.friction' in capsys.readouterr().err
+
+
+def test_screening_plots(tmp_path, capsys):
+    assert screening(['--frequency', '8', '10', '--plot', str(tmp_path / 'plots')]) == 0
+    assert (tmp_path / 'plots' / 'partition.png').stat().st_size > 10_000
+    assert (tmp_path / 'plots' / 'products.png').stat().st_size > 10_000
+
+
+def test_a_trays_motion_window_gives_its_frequency_and_amplitude(model):
+    window = MotionWindow(model.motions['upper'])
+    assert window.estimate() is None
+    omega = 2 * math.pi * 10.0
+    seconds = np.arange(0.0, 2.5, 0.001)
+    phase = (omega * seconds) % (2 * math.pi)
+    index = (phase / (2 * math.pi) * len(model.motions['upper'].unit_acceleration)).astype(int)
+    acceleration = 1.1 * omega ** 2 * model.motions['upper'].unit_acceleration[index]
+    stamps = (seconds * 1e9).astype(np.int64) + 10 ** 12
+    window.add(stamps, acceleration)
+    estimate = window.estimate()
+    assert estimate.frequency_hz == pytest.approx(10.0, rel=2e-3)
+    assert estimate.scale == pytest.approx(1.1, rel=1e-2)
+    # a clock that goes back starts afresh; a tray at rest says so
+    window.add(stamps[:100] - 10 ** 11, np.zeros((100, 2)))
+    assert window.estimate() is None
+
+
+def test_the_conveying_table_is_the_model_on_its_grid(model):
+    table = ConveyingTable(model.conveying, frequencies=[9.0, 10.0, 11.0], scales=[0.9, 1.0])
+    exact = model.conveying([10.0])
+    looked = table.lookup({tray: MotionEstimate(10.0, 1.0) for tray in TRAYS})
+    for tray in TRAYS:
+        assert looked[tray].speed[0] == pytest.approx(float(exact[tray].speed[0]), rel=1e-12)
+    stopped = table.lookup({'upper': MotionEstimate(0.2, 1.0)})
+    assert all(stopped[tray].speed[0] == 0.0 for tray in TRAYS)

@@ -1,0 +1,61 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""The material node on a real graph: its statuses follow the crank speed and the feed."""
+
+import subprocess
+import sys
+import time
+
+import pytest
+
+from shaker_twin.startup import Twin
+
+TRAYS = ('lower', 'intermediate', 'upper')
+
+
+def _wait(twin: Twin, condition, timeout: float, what: str) -> dict:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        statuses = twin.material()
+        if condition(statuses):
+            return statuses
+        twin.run(0.2)
+    raise AssertionError(f'{what} within {timeout} s; the material said {twin.material()}')
+
+
+def _levels(statuses) -> dict:
+    return {tray: statuses.get(f'{tray} tray', {}).get('level') for tray in TRAYS}
+
+
+@pytest.mark.ros_graph
+def test_the_statuses_follow_a_crank_speed_change_and_the_feed():
+    with Twin(('crank_driver', 'kinematics', 'material'),
+              parameters={'crank_driver': {'ramp_time_s': 0.5},
+                          'material': {'update_rate_hz': 5.0}}) as twin:
+        twin.wait_connected()
+        statuses = _wait(twin, lambda s: _levels(s) == dict.fromkeys(TRAYS, 'OK'), 90.0,
+                         'every tray conveys and screens at 10 Hz')
+        upper = statuses['upper tray']['values']
+        assert upper['frequency_hz'] == pytest.approx(10.0, rel=0.01)
+        assert upper['speed_m_s'] == pytest.approx(0.203, rel=0.02)
+        assert upper['rate_in_kg_s'] == pytest.approx(0.02, rel=1e-3)
+        twin.set_parameters('crank_driver', {'frequency_hz': 3.0})
+        statuses = _wait(twin, lambda s: _levels(s) == dict.fromkeys(TRAYS, 'ERROR'), 20.0,
+                         'no tray conveys at 3 Hz')
+        assert 'not conveyed' in statuses['upper tray']['message']
+        twin.set_parameters('crank_driver', {'frequency_hz': 10.0})
+        _wait(twin, lambda s: _levels(s)['upper'] == 'OK', 20.0, 'the upper tray conveys again')
+        twin.set_parameters('material', {'feed.rate': 0.04})
+        _wait(twin, lambda s: abs(s['upper tray']['values']['rate_in_kg_s'] - 0.04) < 1e-6,
+              10.0, 'the new feed reaches the upper tray')
+
+
+@pytest.mark.ros_graph
+def test_a_material_that_cannot_be_used_stops_the_node_with_its_parameter_named():
+    result = subprocess.run(
+        [sys.executable, '-m', 'shaker_twin.nodes.material', '--ros-args', '-p',
+         'material.mass_fractions:=[0.5, 0.4]'], capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2
+    assert 'material.mass_fractions has 2 values for 12 material.sizes' in result.stderr
+    assert 'Traceback' not in result.stderr
