@@ -13,10 +13,11 @@ what the lower deck carries.
 In a cell, class i passes at the rate ``k_i * phi * M_i`` [kg/s], M_i the class's mass in the
 cell:
 
-- ``k_i = r * -ln(1 - p_i)``: r trials per second (a landing per hop, and one per opening
-  slid over, both from the point mass on the deck's real motion:
-  :func:`shaker_twin.model.material.conveying.simulate_particle`), p_i Gaudin's probability
-  for one trial (:mod:`shaker_twin.model.material.screening`);
+- ``k_i = n * -ln(1 - p_i) + s * c_i``: n landings per second (one per hop) with Gaudin's
+  probability p_i for each, and s metres slid per second with c_i the holes per metre slid
+  that the particle fits (both n and s from the point mass on the deck's real motion:
+  :func:`shaker_twin.model.material.conveying.simulate_particle`; p_i and c_i:
+  :mod:`shaker_twin.model.material.screening`);
 - ``phi = min(1, lambda / H)``: only the particles at the screen take trials. While the bed is
   no deeper than one layer (H <= lambda, the mass-mean particle size in the cell) all are
   there: separated screening. In a deeper bed only a layer's worth is, and the passage is
@@ -38,7 +39,7 @@ import numpy as np
 
 from shaker_twin.model.material.conveying import DeckMotion, simulate_particle
 from shaker_twin.model.material.properties import Deck, Material
-from shaker_twin.model.material.screening import passage_rate_per_trial
+from shaker_twin.model.material.screening import passage_rate_per_trial, sliding_capture
 from shaker_twin.model.mechanism.figures import STANDARD_GRAVITY
 from shaker_twin.model.mechanism.geometry import TRAYS
 
@@ -165,6 +166,8 @@ class MaterialFlow:
         self.cells = cells
         self._rate_per_trial = {tray: passage_rate_per_trial(decks[tray].screen, material.sizes)
                                 for tray in TRAYS}
+        self._per_metre_slid = {tray: sliding_capture(decks[tray].screen, material.sizes)
+                                for tray in TRAYS}
         # where on the deck below each cell's passage lands
         self._landing = {}
         for above, below in zip(CASCADE, CASCADE[1:]):
@@ -173,9 +176,15 @@ class MaterialFlow:
                 (centres / (decks[below].length / cells)).astype(int), cells - 1)
 
     def rate_constants(self, tray: str, conveying: DeckConveying) -> np.ndarray:
-        """Return each class's passage rate at the screen, k_i [1/s], per point (P, classes)."""
-        trials = conveying.trial_rate(self.decks[tray])
-        return trials[:, None] * self._rate_per_trial[tray][None, :]
+        """Return each class's passage rate at the screen, k_i [1/s], per point (P, classes).
+
+        Landings with Gaudin's law, sliding with the holes the particle's path sweeps
+        (:mod:`shaker_twin.model.material.screening`).
+        """
+        if self.decks[tray].screen.is_plain:
+            return np.zeros((len(conveying.speed), len(self.material.sizes)))
+        return (conveying.landings[:, None] * self._rate_per_trial[tray][None, :]
+                + conveying.sliding[:, None] * self._per_metre_slid[tray][None, :])
 
     def bed(self, tray: str, mass) -> tuple[np.ndarray, np.ndarray]:
         """Return the bed depth [m] and a layer's thickness [m] of cells holding ``mass``.

@@ -14,6 +14,13 @@ for it (Gaudin's geometric probability, for a sphere of diameter d landing at ra
 After n trials a particle has passed with probability ``1 - (1 - p)**n``; a rate of trials
 r [1/s] gives the passage rate ``r * -ln(1 - p)`` [1/s], which reproduces that law exactly for
 one particle (the single-layer limit).
+
+That is a landing's law. A particle sliding over a plate with holes is not placed at random:
+it drops into every hole whose centre passes within ``(a - d) / 2`` of its own path, so per
+metre slid it meets ``(a - d) / pitch**2`` holes it fits (the band it sweeps, times the holes
+per square metre): linear in ``a - d``, where a landing's chance is quadratic
+(:func:`sliding_capture`; docs/material.md compares both with DEM). Along the slots of a rod
+deck a sliding particle crosses no opening; there each pitch slid counts as one trial.
 """
 
 import math
@@ -36,6 +43,16 @@ def passage_probability(screen: Screen, sizes) -> np.ndarray:
 def passage_rate_per_trial(screen: Screen, sizes) -> np.ndarray:
     """Return ``-ln(1 - p)``: the passage rate per unit trial rate of each size (module doc)."""
     return -np.log1p(-passage_probability(screen, sizes))
+
+
+def sliding_capture(screen: Screen, sizes) -> np.ndarray:
+    """Return each size's passage rate per metre slid over the deck [1/m] (module doc)."""
+    sizes = np.asarray(sizes, dtype=np.float64)
+    if screen.is_plain:
+        return np.zeros_like(sizes)
+    if screen.kind == 'slot':
+        return passage_rate_per_trial(screen, sizes) / screen.pitch
+    return np.maximum(screen.aperture - sizes, 0.0) / screen.pitch ** 2
 
 
 def size_at(partition, sizes, level: float) -> float | None:

@@ -1,0 +1,284 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""The model beside the DEM: ``python -m benchmarks.dem.compare [--plots DIR] [--json FILE]``.
+
+Reads ``benchmarks/dem/results/`` (written by ``benchmarks.dem.run``) and prints, as Markdown
+tables (docs/material.md holds them):
+
+- conveying: each tray's bed speed in DEM (one layer, and a bed four spheres deep) beside the
+  model's (the point mass on the same computed motion, the same friction);
+- screening: per class, the fraction passed after 1, 2 and 3 s on the deck in DEM (a batch on
+  the screen: a strip of bed followed along the deck) beside the model's, for the same load;
+- the product split of a cascade built from each deck's passage at 3 s, DEM beside model;
+- what each costs: DEM's wall time per simulated second and per case, the model's per case.
+"""
+
+import argparse
+import json
+import math
+from pathlib import Path
+import sys
+import time
+
+import numpy as np
+
+from benchmarks.dem.cases import CONVEYING_SIZE, MATERIALS, SCREENS
+from shaker_twin.model.material.flow import deck_conveying, DeckConveying, MaterialFlow
+from shaker_twin.model.material.prediction import tray_motions
+from shaker_twin.model.material.properties import Deck, Material, Screen
+from shaker_twin.model.mechanism.geometry import Geometry, TRAYS
+from shaker_twin.model.mechanism.kinematics import Linkage
+
+RESULTS = Path(__file__).resolve().parent / 'results'
+#: The times on the screen the passage is compared at [s].
+CHECKPOINTS = (1.0, 2.0, 3.0)
+#: A random packing's solid fraction: the DEM bed's bulk density over the particle density.
+SOLID_FRACTION = 0.6
+
+
+def _load(name: str) -> dict | None:
+    path = RESULTS / f'{name}.json'
+    if not path.exists():
+        return None
+    data = json.loads(path.read_text(encoding='utf-8'))
+    return None if data.get('placeholder') else data
+
+
+def _material(name: str):
+    return next(material for material in MATERIALS if material.name == name)
+
+
+def conveying_rows(motions) -> list[dict]:
+    """Return a row per DEM conveying run: DEM speed (with its halves' spread) and the model's."""
+    rows = []
+    for material in MATERIALS:
+        for frequency in (8.0, 10.0, 12.0):
+            started = time.perf_counter()
+            model = deck_conveying(motions, [frequency], material.friction)
+            model_seconds = time.perf_counter() - started
+            for tray in TRAYS:
+                for layers in (1, 4):
+                    result = _load(f'conveying-{tray}-{frequency:g}hz-{material.name}-'
+                                   f'{layers}layer')
+                    if result is None:
+                        continue
+                    blocks = np.asarray(result['block_speeds_m_s'], dtype=float)
+                    half = len(blocks) // 2
+                    rows.append({
+                        'material': material.name, 'frequency_hz': frequency, 'tray': tray,
+                        'layers': layers, 'spheres': result['spheres'],
+                        'dem_speed_m_s': float(blocks.mean()),
+                        'dem_halves_m_s': [float(blocks[:half].mean()),
+                                           float(blocks[half:].mean())],
+                        'dem_bed_depth_m': float(np.mean(result['block_depths_m'])),
+                        'model_speed_m_s': float(model[tray].speed[0]),
+                        'largest_sphere_speed_m_s': result['largest_sphere_speed_m_s'],
+                        'dem_wall_s': result['wall_s'], 'dem_simulated_s': result['simulated_s'],
+                        'model_s': model_seconds})
+    return rows
+
+
+def _dem_passed(result: dict, seconds: float) -> np.ndarray:
+    counts = np.asarray(result['counts'], dtype=float)
+    passed = np.zeros(len(counts))
+    for at, index, _travel in result['passages']:
+        if at <= seconds:
+            passed[int(index)] += 1
+    return passed / counts
+
+
+def screening_rows(motions) -> list[dict]:
+    """Return a row per DEM screening run: per class, DEM's and the model's passage over time."""
+    rows = []
+    for tray, screen in SCREENS.items():
+        for material in MATERIALS:
+            for frequency in (8.0, 10.0, 12.0):
+                result = _load(f'screening-{tray}-{frequency:g}hz-{material.name}')
+                if result is None:
+                    continue
+                sizes = np.asarray(result['sizes'])
+                counts = np.asarray(result['counts'], dtype=float)
+                masses = counts * material.density * math.pi / 6.0 * sizes ** 3
+                case = json.loads((RESULTS.parent / 'cases' / f'{result["case"]}.json')
+                                  .read_text(encoding='utf-8')) \
+                    if (RESULTS.parent / 'cases' / f'{result["case"]}.json').exists() else None
+                started = time.perf_counter()
+                conveying = deck_conveying(motions, [frequency], material.friction)
+                speed = float(conveying[tray].speed[0])
+                width = case['deck']['cell_width'] if case else 0.05
+                length = case['deck']['cell_length'] if case else 0.08
+                dem_material = Material(sizes, masses / masses.sum(), material.density,
+                                        material.density * SOLID_FRACTION, material.friction)
+                # the batch is a strip of bed of this mass per deck length, followed along the
+                # deck: the same as a feed of (mass per length) x speed onto a deck as long as
+                # the strip has travelled
+                feed = masses.sum() / length * speed
+                model = {}
+                for seconds in CHECKPOINTS:
+                    decks = {name: Deck(max(speed * seconds, 1e-3), width,
+                                        Screen(screen['kind'], screen['aperture'],
+                                               screen['open_area']) if name == 'upper'
+                                        else Screen('none', 0.0, 0.0)) for name in TRAYS}
+                    one = {name: DeckConveying(*(np.atleast_1d(getattr(conveying[tray], key))
+                                                 for key in ('speed', 'landings', 'sliding',
+                                                             'peak_tangential_g')))
+                           for name in TRAYS}
+                    flow = MaterialFlow(dem_material, decks).steady(np.array([feed]), one)
+                    model[seconds] = flow.trays['upper'].partition[0]
+                model_seconds = time.perf_counter() - started
+                rows.append({
+                    'tray': tray, 'screen': screen, 'material': material.name,
+                    'frequency_hz': frequency, 'sizes_m': sizes.tolist(),
+                    'spheres': result['spheres'],
+                    'dem_speed_m_s': float(np.mean(result['block_speeds_m_s'])),
+                    'model_speed_m_s': speed,
+                    'dem_bed_depth_m': float(np.mean(result['block_depths_m'])),
+                    'dem_passed': {f'{s:g}': _dem_passed(result, s).tolist()
+                                   for s in CHECKPOINTS},
+                    'model_passed': {f'{s:g}': model[s].tolist() for s in CHECKPOINTS},
+                    'largest_sphere_speed_m_s': result['largest_sphere_speed_m_s'],
+                    'dem_wall_s': result['wall_s'], 'dem_simulated_s': result['simulated_s'],
+                    'model_s': model_seconds, 'class_masses_kg': masses.tolist()})
+    return rows
+
+
+def product_rows(screening: list[dict]) -> list[dict]:
+    """Return the products of a rod deck over a hole deck, each deck's passage at 3 s.
+
+    The classes differ between the decks' runs; the cascade follows the hole deck's classes
+    (the finer), taking the rod deck's passage of each at its size (interpolated).
+    """
+    rows = []
+    by_key = {(row['tray'], row['material'], row['frequency_hz']): row for row in screening}
+    for material in MATERIALS:
+        for frequency in (10.0, 12.0):
+            upper = by_key.get(('upper', material.name, frequency))
+            lower_deck = by_key.get(('intermediate', material.name, frequency))
+            if upper is None or lower_deck is None:
+                continue
+            sizes = np.asarray(lower_deck['sizes_m'])
+            masses = np.asarray(lower_deck['class_masses_kg'])
+            result = {'material': material.name, 'frequency_hz': frequency}
+            for source in ('dem', 'model'):
+                through_upper = np.interp(sizes, upper['sizes_m'], upper[f'{source}_passed']['3'])
+                through_holes = np.asarray(lower_deck[f'{source}_passed']['3'])
+                result[source] = {
+                    'upper': float(np.sum(masses * (1 - through_upper))),
+                    'intermediate': float(np.sum(masses * through_upper * (1 - through_holes))),
+                    'lower': float(np.sum(masses * through_upper * through_holes))}
+            rows.append(result)
+    return rows
+
+
+def _markdown(conveying, screening, products, drops) -> list[str]:
+    lines = ['| material | f [Hz] | tray | layers | spheres | DEM speed [m/s] (halves) | '
+             'model [m/s] | model / DEM | DEM bed [mm] |', '|' + '---|' * 9]
+    for row in conveying:
+        ratio = row['model_speed_m_s'] / row['dem_speed_m_s'] \
+            if abs(row['dem_speed_m_s']) > 1e-4 else math.nan
+        lines.append(f'| {row["material"]} | {row["frequency_hz"]:g} | {row["tray"]} | '
+                     f'{row["layers"]} | {row["spheres"]} | {row["dem_speed_m_s"]:.4f} '
+                     f'({row["dem_halves_m_s"][0]:.4f}, {row["dem_halves_m_s"][1]:.4f}) | '
+                     f'{row["model_speed_m_s"]:.4f} | {ratio:.2f} | '
+                     f'{row["dem_bed_depth_m"] * 1000:.1f} |')
+    lines += ['', '| deck | material | f [Hz] | DEM / model speed [m/s] | sizes [mm] | '
+              'passed at 1 s, DEM / model | at 3 s, DEM / model | largest difference |',
+              '|' + '---|' * 8]
+    for row in screening:
+        sizes = ' '.join(f'{s * 1000:g}' for s in row['sizes_m'])
+        one = ' '.join(f'{d:.2f}/{m:.2f}' for d, m in zip(row['dem_passed']['1'],
+                                                            row['model_passed']['1']))
+        three = ' '.join(f'{d:.2f}/{m:.2f}' for d, m in zip(row['dem_passed']['3'],
+                                                              row['model_passed']['3']))
+        worst = max(abs(d - m) for s in row['dem_passed'] for d, m in
+                    zip(row['dem_passed'][s], row['model_passed'][s]))
+        lines.append(f'| {row["tray"]} ({row["screen"]["kind"]} '
+                     f'{row["screen"]["aperture"] * 1000:g} mm) | {row["material"]} | '
+                     f'{row["frequency_hz"]:g} | {row["dem_speed_m_s"]:.3f} / '
+                     f'{row["model_speed_m_s"]:.3f} | {sizes} | {one} | {three} | '
+                     f'{worst:.2f} |')
+    lines += ['', '| material | f [Hz] | product | DEM [g] | model [g] | model / DEM |',
+              '|' + '---|' * 6]
+    for row in products:
+        for product in ('upper', 'intermediate', 'lower'):
+            dem, model = row['dem'][product], row['model'][product]
+            lines.append(f'| {row["material"]} | {row["frequency_hz"]:g} | {product} | '
+                         f'{dem * 1000:.2f} | {model * 1000:.2f} | '
+                         f'{model / dem if dem > 0 else math.nan:.2f} |')
+    lines += ['', 'Effective restitution (drop test, sphere on the deck): ' + ', '.join(
+        f'{name} {drop["effective_restitution"]:.2f} (set {drop["set_restitution"]:g})'
+        for name, drop in drops.items())]
+    return lines
+
+
+def _plots(folder: Path, conveying, screening) -> None:
+    import matplotlib
+    matplotlib.use('Agg')
+    from matplotlib import pyplot
+    folder.mkdir(parents=True, exist_ok=True)
+    figure, axis = pyplot.subplots(figsize=(6, 5))
+    for layers, marker in ((1, 'o'), (4, 's')):
+        rows = [row for row in conveying if row['layers'] == layers]
+        axis.scatter([row['dem_speed_m_s'] for row in rows],
+                     [row['model_speed_m_s'] for row in rows], marker=marker,
+                     label=f'{layers} layer{"s" if layers > 1 else ""}')
+    top = max([row['dem_speed_m_s'] for row in conveying] + [0.3])
+    line = np.array([0.0, top])
+    axis.plot(line, line, color='grey')
+    axis.fill_between(line, 0.9 * line, 1.1 * line, color='grey', alpha=0.2, label='±10 %')
+    axis.set_xlabel('DEM bed speed [m/s]')
+    axis.set_ylabel('model speed [m/s]')
+    axis.set_title('conveying: model against DEM')
+    axis.legend()
+    axis.grid(True, alpha=0.3)
+    figure.tight_layout()
+    figure.savefig(folder / 'dem_conveying.png', dpi=110)
+    pyplot.close(figure)
+    figure, axes = pyplot.subplots(1, max(1, len(screening)),
+                                   figsize=(3.2 * max(1, len(screening)), 3.6), squeeze=False)
+    for axis, row in zip(axes[0], screening):
+        sizes = np.asarray(row['sizes_m']) * 1000
+        for seconds, colour in zip(('1', '3'), ('tab:blue', 'tab:red')):
+            axis.plot(sizes, row['dem_passed'][seconds], 'o-', color=colour,
+                      label=f'DEM {seconds} s')
+            axis.plot(sizes, row['model_passed'][seconds], '--', color=colour,
+                      label=f'model {seconds} s')
+        axis.set_title(f'{row["tray"]} {row["material"]} {row["frequency_hz"]:g} Hz',
+                       fontsize='small')
+        axis.set_ylim(-0.02, 1.02)
+        axis.set_xlabel('size [mm]')
+        axis.grid(True, alpha=0.3)
+    axes[0][0].set_ylabel('fraction passed')
+    axes[0][0].legend(fontsize='x-small')
+    figure.tight_layout()
+    figure.savefig(folder / 'dem_screening.png', dpi=100)
+    pyplot.close(figure)
+
+
+def main(argv=None) -> int:
+    """Print the comparison; optionally write its plots and its numbers."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--plots', type=Path, help='write the comparison plots here')
+    parser.add_argument('--json', type=Path, help='write every number here')
+    options = parser.parse_args(argv)
+    motions = tray_motions(Linkage(Geometry.paper()), {})
+    conveying = conveying_rows(motions)
+    screening = screening_rows(motions)
+    products = product_rows(screening)
+    drops = {material.name: _load(f'drop-{material.name}') for material in MATERIALS}
+    drops = {name: drop for name, drop in drops.items() if drop}
+    for line in _markdown(conveying, screening, products, drops):
+        print(line)
+    if options.plots:
+        _plots(options.plots, conveying, screening)
+    if options.json:
+        options.json.write_text(json.dumps({'conveying': conveying, 'screening': screening,
+                                            'products': products, 'drops': drops,
+                                            'conveying_size_m': CONVEYING_SIZE}, indent=1),
+                                encoding='utf-8')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
