@@ -31,7 +31,8 @@
         deck_angle: 0.0      # rad, rising along +x; the attitude in each pose
         mass: 4.0
         deck: {length: 0.6, width: 0.2}
-        screen: {kind: round, aperture: 0.003, open_area: 0.35}  # punched plate, 3 mm holes
+        screen: {kind: slot, aperture: 0.003, open_area: 0.4}    # rod deck, 3 mm gaps (why not
+                                                                #   holes: properties.py)
       upper:
         deck_angle: 0.0
         mass: 2.0

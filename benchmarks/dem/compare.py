@@ -187,10 +187,8 @@ def _markdown(conveying, screening, products, drops) -> list[str]:
               '|' + '---|' * 8]
     for row in screening:
         sizes = ' '.join(f'{s * 1000:g}' for s in row['sizes_m'])
-        one = ' '.join(f'{d:.2f}/{m:.2f}' for d, m in zip(row['dem_passed']['1'],
-                                                            row['model_passed']['1']))
-        three = ' '.join(f'{d:.2f}/{m:.2f}' for d, m in zip(row['dem_passed']['3'],
-                                                              row['model_passed']['3']))
+        one, three = (' '.join(f'{d:.2f}/{m:.2f}' for d, m in zip(
+            row['dem_passed'][at], row['model_passed'][at])) for at in ('1', '3'))
         worst = max(abs(d - m) for s in row['dem_passed'] for d, m in
                     zip(row['dem_passed'][s], row['model_passed'][s]))
         lines.append(f'| {row["tray"]} ({row["screen"]["kind"]} '

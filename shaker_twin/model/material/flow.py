@@ -222,13 +222,19 @@ class MaterialFlow:
             depth_sum = np.zeros(points)
             peak, peak_layer = np.zeros(points), np.full(points, self.material.sizes[0])
             flowing = np.zeros((points, classes))
+            rate_time = constants * cell_time[:, None]
             for cell in range(self.cells):
                 inflow = flowing + source[:, cell, :]
-                outflow = inflow
-                for _ in range(STEADY_ROUNDS):
-                    depth, layer = self.bed(tray, outflow * cell_time[:, None])
-                    crowding = np.minimum(1.0, layer / np.maximum(depth, 1e-300))
-                    outflow = inflow / (1.0 + constants * (crowding * cell_time)[:, None])
+                depth, layer = self.bed(tray, inflow * cell_time[:, None])
+                outflow = inflow / (1.0 + rate_time)
+                # a bed no deeper than a layer as it enters stays so (what leaves only thins it,
+                # and takes the fines first): separated screening, exactly; only a crowded cell
+                # needs the fixed point, its depth depending on what stays
+                if np.any(depth > layer):
+                    for _ in range(STEADY_ROUNDS):
+                        depth, layer = self.bed(tray, outflow * cell_time[:, None])
+                        crowding = np.minimum(1.0, layer / np.maximum(depth, 1e-300))
+                        outflow = inflow / (1.0 + rate_time * crowding[:, None])
                 depth, layer = self.bed(tray, outflow * cell_time[:, None])
                 deeper = depth > peak
                 peak, peak_layer = np.where(deeper, depth, peak), np.where(deeper, layer,
