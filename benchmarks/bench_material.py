@@ -29,7 +29,8 @@ import time
 import numpy as np
 import psutil
 
-from benchmarks.report import benchmark_parser, best_of, publish
+from benchmarks.report import (benchmark_parser, best_of, publish, reference_workload,
+                               stop_processes)
 from shaker_twin.model.material.prediction import MaterialModel
 from shaker_twin.model.material.properties import decks_from_parameters, material_from_parameters
 from shaker_twin.model.mechanism.geometry import Geometry
@@ -38,16 +39,6 @@ from shaker_twin.model.mechanism.kinematics import Linkage
 SECTION = 'material'
 CPU_SECONDS = 10.0
 DEM_RESULTS = Path(__file__).resolve().parent / 'dem' / 'results'
-
-
-def _reference() -> float:
-    """Return the seconds of a fixed pure-Python workload (the machine's speed right now)."""
-    def work():
-        total = 0.0
-        for index in range(300_000):
-            total += (index % 7) * 0.5
-        return total
-    return best_of(work, 5)
 
 
 def _model(classes: int) -> MaterialModel:
@@ -61,7 +52,7 @@ def _model(classes: int) -> MaterialModel:
 
 def model_speed() -> list[str]:
     """Time the model; return the table's lines."""
-    reference = _reference()
+    reference = reference_workload()
     rows = []
     for classes in (12, 20):
         model = _model(classes)
@@ -132,16 +123,6 @@ def _start(names: list[str], folder: str) -> list[subprocess.Popen]:
     return processes
 
 
-def _stop(processes: list[subprocess.Popen]) -> None:
-    for process in processes:
-        process.terminate()
-    for process in processes:
-        try:
-            process.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            process.kill()
-
-
 def _cpu(names: list[str], folder: str) -> dict[str, float]:
     processes = _start(names, folder)
     try:
@@ -152,7 +133,7 @@ def _cpu(names: list[str], folder: str) -> dict[str, float]:
         return {name: (sum(h.cpu_times()[:2]) - before[name]) / CPU_SECONDS
                 for name, h in handles.items()}
     finally:
-        _stop(processes)
+        stop_processes(processes)
 
 
 def node_cpu() -> list[str]:
@@ -161,7 +142,7 @@ def node_cpu() -> list[str]:
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     twin = ['crank_driver', 'kinematics', 'monitor']
     with tempfile.TemporaryDirectory() as folder:
-        reference = _reference()
+        reference = reference_workload()
         alone, beside = [], []
         for _ in range(2):      # interleaved: the machine's load drifts
             alone.append(_cpu(twin, folder))

@@ -25,7 +25,7 @@ import time
 
 import psutil
 
-from benchmarks.report import benchmark_parser, best_of, publish
+from benchmarks.report import benchmark_parser, publish, reference_workload, stop_processes
 from shaker_twin import topics
 
 SECTION = 'rig'
@@ -45,26 +45,6 @@ def _start(names: list[str], folder: str) -> list[subprocess.Popen]:
             stdout=log, stderr=subprocess.STDOUT, start_new_session=True))
         log.close()
     return processes
-
-
-def _stop(processes: list[subprocess.Popen]) -> None:
-    for process in processes:
-        process.terminate()
-    for process in processes:
-        try:
-            process.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            process.kill()
-
-
-def _reference() -> float:
-    """Return the seconds of a fixed pure-Python workload (the machine's speed right now)."""
-    def work():
-        total = 0.0
-        for index in range(300_000):
-            total += (index % 7) * 0.5
-        return total
-    return best_of(work, 5)
 
 
 def _latencies(folder: str) -> list[float]:
@@ -128,7 +108,7 @@ def _latencies(folder: str) -> list[float]:
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
-        _stop(processes)
+        stop_processes(processes)
     return latencies
 
 
@@ -142,7 +122,7 @@ def _monitor_cpu(names: list[str], folder: str) -> float:
         time.sleep(CPU_SECONDS)
         return (sum(monitor.cpu_times()[:2]) - before) / CPU_SECONDS
     finally:
-        _stop(processes)
+        stop_processes(processes)
 
 
 def run() -> list[str]:
@@ -151,14 +131,14 @@ def run() -> list[str]:
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     with tempfile.TemporaryDirectory() as folder:
         latencies = _latencies(folder)
-        reference_before = _reference()
+        reference_before = reference_workload()
         # interleaved, twice each: the machine's load drifts over a minute
         runs = {'twin': [], 'rig': []}
         for _ in range(2):
             runs['twin'].append(_monitor_cpu(['crank_driver', 'kinematics', 'monitor'], folder))
             runs['rig'].append(_monitor_cpu(['rig', 'kinematics', 'monitor'], folder))
         twin_only, with_rig = (statistics.mean(runs[kind]) for kind in ('twin', 'rig'))
-        reference_after = _reference()
+        reference_after = reference_workload()
     detected = all(latency <= BOUND_S for latency in latencies)
     added = with_rig / twin_only - 1.0
     return [

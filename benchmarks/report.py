@@ -95,3 +95,24 @@ def best_of(function: Callable[[], object], repeats: int) -> float:
         function()
         times.append(time.perf_counter() - start)
     return min(times)
+
+
+def reference_workload() -> float:
+    """Return the seconds of a fixed pure-Python workload (the machine's speed right now)."""
+    def work():
+        total = 0.0
+        for index in range(300_000):
+            total += (index % 7) * 0.5
+        return total
+    return best_of(work, 5)
+
+
+def stop_processes(processes: list[subprocess.Popen]) -> None:
+    """Ask each process to stop (SIGTERM), then kill the ones still running after 10 s."""
+    for process in processes:
+        process.terminate()
+    for process in processes:
+        try:
+            process.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            process.kill()

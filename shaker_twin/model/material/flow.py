@@ -251,7 +251,9 @@ class MaterialFlow:
             below = CASCADE.index(tray) + 1
             if below < len(CASCADE):
                 source = np.zeros_like(source)
-                np.add.at(source, (slice(None), self._landing[CASCADE[below]]), passed)
+                # each cell's passage onto the cell below it (several may land on one)
+                for cell, landing in enumerate(self._landing[CASCADE[below]]):
+                    source[:, landing, :] += passed[:, cell, :]
         return Flow(trays, feed_rate, self.material.sizes)
 
 

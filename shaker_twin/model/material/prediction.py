@@ -17,7 +17,7 @@ import math
 import numpy as np
 
 from shaker_twin.model.material.conveying import DeckMotion
-from shaker_twin.model.material.flow import (CASCADE, deck_conveying, DeckConveying, Flow,
+from shaker_twin.model.material.flow import (deck_conveying, DeckConveying, Flow,
                                              MaterialFlow, MIN_CONVEYING_SPEED, TrayFlow)
 from shaker_twin.model.material.properties import Deck, Material
 from shaker_twin.model.material.screening import cut_figures
@@ -143,7 +143,8 @@ class MaterialModel:
         frequencies = np.atleast_1d(np.asarray(frequencies, dtype=np.float64))
         conveying = self.conveying(frequencies)
         flow = self.flow.steady(np.full(frequencies.shape, feed_rate), conveying)
-        found = {tray: [None] * len(frequencies) for tray in TRAYS}
+        found: dict[str, list[float | None]] = {tray: [None] * len(frequencies)
+                                                for tray in TRAYS}
         if capacities:
             found = self.capacities(conveying)
         return Prediction(frequencies, flow, conveying, found)
@@ -234,7 +235,3 @@ def _capacity(recovery: np.ndarray) -> float | None:
     weight = (high - threshold) / (high - low) if high > low else 0.0
     feeds = np.log(CAPACITY_FEEDS)
     return float(math.exp(feeds[last - 1] + weight * (feeds[last] - feeds[last - 1])))
-
-
-#: The order the products and trays are listed in: as the material meets them.
-ORDER = CASCADE

@@ -105,11 +105,6 @@ class Material:
     bulk_density: float
     friction: float
 
-    @property
-    def solid_fraction(self) -> float:
-        """Return the share of the bed's volume that is solid (bulk over particle density)."""
-        return self.bulk_density / self.particle_density
-
 
 @dataclass(frozen=True)
 class Screen:
