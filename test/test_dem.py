@@ -1,0 +1,64 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""The material model against a real DEM engine (Yade), in a case small enough for the suite.
+
+The full comparison is ``benchmarks/dem`` (docs/material.md, "Checked against DEM"); here one
+layer of stone on the upper deck at 10 Hz, driven by the linkage's computed motion, conveys
+at the model's speed within 10 %. Skipped, and said, where Yade is not installed.
+"""
+
+import json
+import shutil
+import subprocess
+
+import pytest
+
+from benchmarks.dem.cases import conveying_case, MATERIALS
+from benchmarks.dem.compare import conveying_rows
+from benchmarks.dem.run import SCRIPT
+from shaker_twin.model.material.flow import deck_conveying
+from shaker_twin.model.material.prediction import tray_motions
+from shaker_twin.model.mechanism.geometry import Geometry
+from shaker_twin.model.mechanism.kinematics import Linkage
+
+YADE = shutil.which('yade')
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(YADE is None, reason='yade is not installed (Debian: apt-get install yade); '
+                    'the stored DEM results are checked without it')
+def test_one_layer_conveys_in_yade_at_the_models_speed(tmp_path):
+    stone = MATERIALS[0]
+    case = conveying_case('upper', 10.0, stone, 1)
+    case.update(settle_cycles=6, measure_cycles=8, blocks=2)
+    case['deck'].update(cell_length=0.04, cell_width=0.03)
+    case['particles']['counts'] = [60]
+    (tmp_path / 'case.json').write_text(json.dumps(case))
+    completed = subprocess.run([YADE, '-n', '-x', str(SCRIPT), str(tmp_path / 'case.json'),
+                                str(tmp_path / 'result.json')], capture_output=True, text=True,
+                               timeout=600)
+    assert completed.returncode == 0, completed.stdout[-2000:] + completed.stderr[-2000:]
+    result = json.loads((tmp_path / 'result.json').read_text())
+    dem = sum(result['block_speeds_m_s']) / len(result['block_speeds_m_s'])
+    model = deck_conveying(tray_motions(Linkage(Geometry.paper()), {}), [10.0],
+                           stone.friction)['upper'].speed[0]
+    assert dem == pytest.approx(model, rel=0.10)
+    assert result['largest_sphere_speed_m_s'] < 2.0   # no contact exploded
+
+
+def test_the_stored_dem_runs_convey_as_docs_material_md_says():
+    # every stored conveying run (docs/material.md's table), one layer and a bed four deep:
+    # sliding (lower, intermediate) within 10 %; thrown (upper) within 13 %, but for one layer
+    # at a throw number of 1.7 (12 Hz), which bounces (its restitution is not 0, the model's
+    # landing is plastic) and conveys faster than the model says
+    rows = conveying_rows(tray_motions(Linkage(Geometry.paper()), {}))
+    assert len(rows) == 36, 'the stored DEM results are not all there'
+    for row in rows:
+        ratio = row['model_speed_m_s'] / row['dem_speed_m_s']
+        if row['tray'] != 'upper':
+            assert abs(ratio - 1.0) <= 0.10, row
+        elif row['layers'] == 1 and row['frequency_hz'] == 12.0:
+            assert 0.65 <= ratio <= 1.0, row
+        else:
+            assert abs(ratio - 1.0) <= 0.13, row
