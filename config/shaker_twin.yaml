@@ -138,6 +138,8 @@ rig:                         # the simulated rig (ros2 run shaker_twin rig; brin
 
 material:
   ros__parameters:
-    motion_source: twin      # twin: trays/<tray>/accel; rig: the monitor's rig/<tray>/accel
+    motion_source: twin      # twin: the linkage's motion; rig: scaled to rig/<tray>/accel
     update_rate_hz: 2.0      # material figures and statuses
-    motion_timeout_s: 1.0    # a tray's motion unheard this long: STALE
+    motion_timeout_s: 1.0    # the crank (or a rig's tray) unheard this long: STALE
+    crank:
+      joint: crank           # the crank's JointState entry (its speed is the trays')

@@ -12,7 +12,8 @@ import pytest
 from shaker_twin.cli.screening import main as screening
 from shaker_twin.model.material.flow import (DeckConveying, FlowState, MaterialFlow,
                                              MIN_CONVEYING_SPEED)
-from shaker_twin.model.material.live import ConveyingTable, MotionEstimate, MotionWindow
+from shaker_twin.model.material.live import (amplitude_scale, ConveyingTable, crank_frequency,
+                                             MotionEstimate)
 from shaker_twin.model.material.prediction import MaterialModel, seating_sizes
 from shaker_twin.model.material.properties import (decks_from_parameters,
                                                    material_from_parameters, MaterialError,
@@ -277,22 +278,20 @@ def test_screening_plots(tmp_path, capsys):
     assert (tmp_path / 'plots' / 'products.png').stat().st_size > 10_000
 
 
-def test_a_trays_motion_window_gives_its_frequency_and_amplitude(model):
-    window = MotionWindow(model.motions['upper'])
-    assert window.estimate() is None
+def test_the_crank_gives_the_frequency_and_a_rig_tray_its_amplitude(model):
+    stamps = np.arange(20) * 1_000_000 + 10 ** 12
     omega = 2 * math.pi * 10.0
-    seconds = np.arange(0.0, 2.5, 0.001)
+    angles = (omega * stamps * 1e-9) % (2 * math.pi)     # wrapped, as an encoder reports
+    assert crank_frequency(stamps, angles, np.full(20, np.nan)) == pytest.approx(10.0, rel=1e-9)
+    assert crank_frequency(stamps, angles, np.full(20, omega)) == pytest.approx(10.0, rel=1e-12)
+    assert crank_frequency(stamps[:1], angles[:1], np.full(1, np.nan)) is None
+    motion = model.motions['upper']
+    seconds = np.arange(0.0, 0.4, 0.001)
     phase = (omega * seconds) % (2 * math.pi)
-    index = (phase / (2 * math.pi) * len(model.motions['upper'].unit_acceleration)).astype(int)
-    acceleration = 1.1 * omega ** 2 * model.motions['upper'].unit_acceleration[index]
-    stamps = (seconds * 1e9).astype(np.int64) + 10 ** 12
-    window.add(stamps, acceleration)
-    estimate = window.estimate()
-    assert estimate.frequency_hz == pytest.approx(10.0, rel=2e-3)
-    assert estimate.scale == pytest.approx(1.1, rel=1e-2)
-    # a clock that goes back starts afresh; a tray at rest says so
-    window.add(stamps[:100] - 10 ** 11, np.zeros((100, 2)))
-    assert window.estimate() is None
+    index = (phase / (2 * math.pi) * len(motion.unit_acceleration)).astype(int)
+    measured = 1.1 * omega ** 2 * motion.unit_acceleration[index]
+    assert amplitude_scale(motion, 10.0, measured) == pytest.approx(1.1, rel=1e-2)
+    assert amplitude_scale(motion, 10.0, np.zeros((400, 2))) is None   # at rest
 
 
 def test_the_conveying_table_is_the_model_on_its_grid(model):

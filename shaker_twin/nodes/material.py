@@ -3,10 +3,10 @@
 
 """``material``: what the trays deliver, live, from the trays' motion.
 
-It hears each tray's accelerations -- the twin's ``trays/<tray>/accel``, or with
-``motion_source: rig`` the monitor's reading of the rig's accelerometers,
-``rig/<tray>/accel``, so a degraded rig shows degraded screening -- and estimates each tray's
-crank frequency and amplitude (:mod:`shaker_twin.model.material.live`). The material model
+It follows the trays' motion at the crank's speed (``crank/joint_state``): the twin's trays
+move as the linkage does; with ``motion_source: rig`` each tray's motion is scaled to what the
+monitor reads of the rig's accelerometers (``rig/<tray>/accel``), so a degraded rig shows
+degraded screening (:mod:`shaker_twin.model.material.live`). The material model
 (:mod:`shaker_twin.model.material`) steps the material on the three decks in time
 (:class:`~shaker_twin.model.material.flow.FlowState`): a change of feed or crank speed reaches
 the products after the trays' residence times, and a steady state is exactly what
@@ -14,12 +14,13 @@ the products after the trays' residence times, and a steady state is exactly wha
 product's flow (std_msgs/Float64, a plotter's numbers) and one ``/diagnostics`` status per
 tray, ``material: <tray> tray``: OK while the tray conveys and screens as designed; WARN when
 its screen is overloaded or near-size particles can seat in its holes; ERROR when it does not
-convey; STALE when its motion is not heard for ``motion_timeout_s``. ``feed.rate`` may be set
-at run time. Every time it uses is the node clock's (``use_sim_time`` follows ``/clock``).
+convey; STALE when the crank (or, on a rig, the tray's accelerometer) is not heard for
+``motion_timeout_s``. ``feed.rate`` may be set at run time. Every time it uses is the node
+clock's (``use_sim_time`` follows ``/clock``).
 
-Its accelerations are taken in batches at each update, from a reader node that no executor
-spins, and read with the fixed-layout decoder: a message costs its decoding, not an
-executor wake-up.
+Its inputs are taken at each update from a reader node that no executor spins, from shallow
+histories: the crank's latest 20 samples, a rig tray's latest 0.4 s (``nodes/qos.py``); the
+rest of a 1 kHz stream never reaches Python.
 """
 
 import math
@@ -31,13 +32,15 @@ from geometry_msgs.msg import AccelStamped
 import numpy as np
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from shaker_twin import topics
 from shaker_twin.bags.cdr import decode_fixed
 from shaker_twin.bags.errors import BagError
 from shaker_twin.model.material.flow import FlowState
-from shaker_twin.model.material.live import ConveyingTable, MotionWindow
+from shaker_twin.model.material.live import (amplitude_scale, ConveyingTable, crank_frequency,
+                                             MotionEstimate)
 from shaker_twin.model.material.prediction import MaterialModel, seating_sizes, tray_verdict
 from shaker_twin.model.material.properties import (decks_from_parameters,
                                                    material_from_parameters, MaterialError)
@@ -45,8 +48,8 @@ from shaker_twin.model.mechanism.geometry import Geometry, TRAYS
 from shaker_twin.model.mechanism.kinematics import Linkage
 from shaker_twin.model.monitoring.limits import STALE
 from shaker_twin.nodes.declare import checker, declare, ParameterError
-from shaker_twin.nodes.messages import diagnostic_array, diagnostic_status
-from shaker_twin.nodes.qos import STATUS, STREAM_PUBLISHER, STREAM_SUBSCRIBER
+from shaker_twin.nodes.messages import crank_sample, diagnostic_array, diagnostic_status
+from shaker_twin.nodes.qos import MATERIAL_CRANK, MATERIAL_RIG, STATUS, STREAM_PUBLISHER
 from shaker_twin.nodes.queued import take_queued
 from shaker_twin.nodes.spin import spin_node
 from shaker_twin.parameters.registry import NODE_PARAMETERS
@@ -82,20 +85,25 @@ class MaterialNode(Node):
         self._table_thread = threading.Thread(target=self._build_table, daemon=True)
         self._table_thread.start()
         self._flow_state = FlowState(self._model.flow)
-        self._windows = {tray: MotionWindow(self._model.motions[tray]) for tray in TRAYS}
         self._heard_at: dict[str, float] = {}
+        self._frequency: float | None = None
+        # the twin's trays move as the linkage (scale 1); a rig's are measured before use
+        self._scales: dict[str, float | None] = dict.fromkeys(
+            TRAYS, None if self._values['motion_source'] == 'rig' else 1.0)
+        self._joint = self._values['crank.joint']
         self._feed_rate = self._values['feed.rate']
         self._source = self._values['motion_source']
         self._timeout = self._values['motion_timeout_s']
         self.add_on_set_parameters_callback(checker(specs))
         self.add_post_set_parameters_callback(self._on_parameters_set)
-        accel_topic = topics.rig_accel if self._source == 'rig' else (
-            lambda tray: topics.TRAY_ACCELERATIONS[tray])
         self._reader = Node(f'_{NAME}_reader', context=self.context,
                             namespace=self.get_namespace(), start_parameter_services=False,
                             enable_rosout=False)
-        self._accel_readers = {tray: self._reader.create_subscription(
-            AccelStamped, accel_topic(tray), lambda message: None, STREAM_SUBSCRIBER, raw=True)
+        self._crank_reader = self._reader.create_subscription(
+            JointState, topics.CRANK, lambda message: None, MATERIAL_CRANK, raw=True)
+        self._accel_readers = {} if self._source != 'rig' else {
+            tray: self._reader.create_subscription(AccelStamped, topics.rig_accel(tray),
+                                                   lambda message: None, MATERIAL_RIG, raw=True)
             for tray in TRAYS}
         self._figure_publishers = {(tray, figure): self.create_publisher(
             Float64, topics.material_figure(tray, figure), STREAM_PUBLISHER)
@@ -124,9 +132,29 @@ class MaterialNode(Node):
                 self._feed_rate = float(parameter.value)
                 self.get_logger().info(f'feed rate now {self._feed_rate * 3600:.1f} kg/h')
 
-    def _take(self, tray: str) -> None:
-        payloads = list(take_queued(self._accel_readers[tray], BATCH_LIMIT))
-        if not payloads:
+    def _take_crank(self) -> None:
+        samples = [crank_sample(payload, self._joint)
+                   for payload in take_queued(self._crank_reader, MATERIAL_CRANK.depth)]
+        usable = [sample for sample in samples if not isinstance(sample, str)]
+        if len(usable) < len(samples):
+            self._dropped += len(samples) - len(usable)
+            self.get_logger().warning(f'dropped {len(samples) - len(usable)} crank samples '
+                                      f'without a usable {self._joint!r} joint',
+                                      throttle_duration_sec=5.0)
+        if not usable:
+            return
+        stamps = np.array([sec * 1_000_000_000 + nanosec for sec, nanosec, _, _ in usable])
+        position = np.array([angle for _, _, angle, _ in usable], dtype=float)
+        velocity = np.array([np.nan if speed is None else speed for *_, speed in usable],
+                            dtype=float)
+        frequency = crank_frequency(stamps, position, velocity)
+        if frequency is not None and math.isfinite(frequency):
+            self._frequency = frequency
+            self._heard_at['crank'] = self._now()
+
+    def _take_accel(self, tray: str) -> None:
+        payloads = list(take_queued(self._accel_readers[tray], MATERIAL_RIG.depth))
+        if not payloads or self._frequency is None:
             return
         try:
             decoded = decode_fixed(ACCEL, payloads, self._decode_one)
@@ -141,8 +169,9 @@ class MaterialNode(Node):
             self._dropped += int(np.count_nonzero(~usable))
             self.get_logger().warning(f'{tray}: dropped non-finite accelerations',
                                       throttle_duration_sec=5.0)
-        if usable.any():
-            self._windows[tray].add(decoded['stamps'][usable], acceleration[usable])
+        if np.count_nonzero(usable) >= 8:
+            self._scales[tray] = amplitude_scale(self._model.motions[tray], self._frequency,
+                                                 acceleration[usable])
             self._heard_at[tray] = self._now()
 
     @staticmethod
@@ -161,12 +190,17 @@ class MaterialNode(Node):
             # the clock went back or jumped ahead (a replay looping, a suspended machine):
             # the flows go on from here without a step of that length
             elapsed = 0.0
+        self._take_crank()
+        for tray in self._accel_readers:
+            self._take_accel(tray)
+        crank_heard = now - self._heard_at.get('crank', -math.inf) <= self._timeout
+        heard = {tray: crank_heard and (self._source != 'rig' or now - self._heard_at.get(
+            tray, -math.inf) <= self._timeout) for tray in TRAYS}
+        estimates: dict[str, MotionEstimate | None] = {}
         for tray in TRAYS:
-            self._take(tray)
-        heard = {tray: now - self._heard_at.get(tray, -math.inf) <= self._timeout
-                 for tray in TRAYS}
-        estimates = {tray: self._windows[tray].estimate() if heard[tray] else None
-                     for tray in TRAYS}
+            scale = self._scales[tray]
+            estimates[tray] = MotionEstimate(self._frequency, scale) if heard[tray] \
+                and self._frequency is not None and scale is not None else None
         if self._table is None:
             self._publish_starting()
             return
@@ -179,8 +213,8 @@ class MaterialNode(Node):
             deck = self._model.decks[tray]
             estimate = estimates[tray]
             if not heard[tray]:
-                level, message = STALE, (f'no motion heard on the {tray} tray for '
-                                         f'{self._timeout:g} s')
+                unheard = 'the crank' if not crank_heard else f"the {tray} tray's accelerometer"
+                level, message = STALE, f'{unheard} not heard for {self._timeout:g} s'
             else:
                 level, message = tray_verdict(
                     tray, snapshot, 0, deck, None,

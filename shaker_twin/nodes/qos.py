@@ -27,6 +27,14 @@ STREAM_PUBLISHER = QoSProfile(depth=STREAM_DEPTH, reliability=ReliabilityPolicy.
 #: crank/joint_state, trays/*/accel and drive/crank_wrench as subscribed by the twin's nodes.
 STREAM_SUBSCRIBER = QoSProfile(depth=STREAM_DEPTH, reliability=ReliabilityPolicy.BEST_EFFORT,
                                history=HistoryPolicy.KEEP_LAST)
+#: The material node's: the crank's latest few samples (its speed), and a short contiguous
+#: stretch of each rig tray's accelerations (their amplitude): all it needs of 1 kHz streams,
+#: so the rest never reaches Python.
+MATERIAL_CRANK = QoSProfile(depth=20, reliability=ReliabilityPolicy.BEST_EFFORT,
+                            history=HistoryPolicy.KEEP_LAST)
+MATERIAL_RIG = QoSProfile(depth=400, reliability=ReliabilityPolicy.BEST_EFFORT,
+                          history=HistoryPolicy.KEEP_LAST)
+
 #: The recorder's subscriptions: ten seconds of a 1 kHz topic, so that a recorder held up by a
 #: busy machine catches up instead of losing what the publishers' histories no longer hold.
 RECORDER_DEPTH = 10000
@@ -40,8 +48,8 @@ STREAM_ENDPOINTS = {
                 [topics.CRANK, topics.CRANK_WRENCH, *topics.TRAY_ACCELERATIONS.values(),
                  *(topics.rig_imu(tray) for tray in TRAYS)], STREAM_DEPTH),
     'rig': ([topics.CRANK, *(topics.rig_imu(tray) for tray in TRAYS)], [], STREAM_DEPTH),
-    'material': ([], [*topics.TRAY_ACCELERATIONS.values(),
-                      *(topics.rig_accel(tray) for tray in TRAYS)], STREAM_DEPTH),
+    'material': ([], [topics.CRANK, *(topics.rig_accel(tray) for tray in TRAYS)],
+                 STREAM_DEPTH),
     'record': ([], [topics.CRANK, *topics.OUTPUTS, *(topics.rig_imu(tray) for tray in TRAYS)],
                RECORDER_DEPTH),
 }

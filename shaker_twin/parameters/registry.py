@@ -33,9 +33,9 @@ KINEMATICS_PARAMETERS: tuple[ParameterSpec, ...] = (
 
 #: The material node's own parameters (besides the material, the decks and the machine).
 MATERIAL_NODE_PARAMETERS: tuple[ParameterSpec, ...] = (
-    ParameterSpec('motion_source', 'twin', '', "the trays' motion the material follows: twin "
-                  "(the kinematics' trays/<tray>/accel) or rig (the monitor's "
-                  'rig/<tray>/accel, the measured motion)', choices=('twin', 'rig')),
+    ParameterSpec('motion_source', 'twin', '', "the trays' motion the material follows, at the "
+                  "crank's speed: twin (the linkage's) or rig (scaled to the monitor's measured "
+                  'rig/<tray>/accel)', choices=('twin', 'rig')),
     ParameterSpec('update_rate_hz', 2.0, 'Hz', 'rate of the material figures and statuses',
                   minimum=0.1, maximum=20.0),
     ParameterSpec('motion_timeout_s', 1.0, 's', "a tray's motion unheard this long: STALE",
@@ -63,7 +63,7 @@ NODE_PARAMETERS: dict[str, tuple[ParameterSpec, ...]] = {
             *(spec for spec in _RIG_WATCH if '.mounting.' in spec.name)),
     # the material on the decks: it follows the trays' motion (the geometry gives its shape)
     'material': (*MATERIAL_PARAMETERS, *DECK_PARAMETERS, *GEOMETRY_PARAMETERS, *TRAY_PARAMETERS,
-                 *MATERIAL_NODE_PARAMETERS),
+                 *MATERIAL_NODE_PARAMETERS, _CRANK_JOINT),
 }
 
 #: Parameters of the machine that the commands read too (the material: ``screening``,

@@ -8,12 +8,13 @@ tray's conveying now. The point mass costs a third of a second, far too much per
 
 - :class:`ConveyingTable` runs it once, at start-up, over a grid of crank frequencies and of
   amplitude scales (a rig's tray moving more or less than the twin's), and interpolates;
-- :class:`MotionWindow` keeps a tray's last accelerations and estimates its frequency (from
-  the upward zero crossings of the acceleration along the deck) and its amplitude scale (the
-  RMS acceleration over the RMS of the twin's motion at that frequency).
+- the frequency is the crank's (:func:`crank_frequency`, from a few of its latest samples:
+  the twin's trays move as the linkage at that speed), and on a rig each tray's amplitude
+  scale is its measured RMS acceleration over the twin's at that frequency
+  (:func:`amplitude_scale`, from a short contiguous stretch of the measured accelerations).
+  Both need only a few messages an update, not every sample of three 1 kHz streams.
 """
 
-from collections import deque
 from dataclasses import dataclass
 import math
 
@@ -26,12 +27,8 @@ from shaker_twin.model.mechanism.geometry import TRAYS
 #: The table's grid: crank frequencies [Hz] and amplitude scales.
 TABLE_FREQUENCIES = np.arange(0.5, 20.01, 0.5)
 TABLE_SCALES = np.array([0.7, 0.85, 1.0, 1.15, 1.3])
-#: The window a tray's motion is judged over [s], and the least RMS acceleration [m/s^2]
-#: that counts as motion (below it the tray is at rest: 5 mg).
-WINDOW_S = 2.0
+#: The least RMS acceleration [m/s^2] that counts as motion (below it the tray is at rest: 5 mg).
 AT_REST_MPS2 = 0.05
-#: Whole cycles the frequency estimate needs.
-MIN_CYCLES = 2
 
 
 @dataclass(frozen=True)
@@ -86,60 +83,40 @@ class ConveyingTable:
         return result
 
 
-class MotionWindow:
-    """A tray's accelerations over the last :data:`WINDOW_S`, and what they say (module doc)."""
+def crank_frequency(stamps_ns: np.ndarray, position: np.ndarray,
+                    velocity: np.ndarray) -> float | None:
+    """Return the crank's frequency [Hz] from a few of its latest JointState samples.
 
-    def __init__(self, motion: DeckMotion):
-        self._along = np.array([math.cos(motion.deck_angle), math.sin(motion.deck_angle)])
-        centred = motion.unit_acceleration - motion.unit_acceleration.mean(axis=0)
-        #: the twin's RMS acceleration at a crank speed of 1 rad/s
-        self._unit_rms = float(np.sqrt(np.mean(np.sum(centred ** 2, axis=1))))
-        self._chunks: deque = deque()
-        self.newest_ns: int | None = None
+    The reported speeds where there are any; else the slope of the unwrapped positions over
+    their stamps (a position-only encoder). None from fewer than two usable samples.
+    """
+    speeds = velocity[np.isfinite(velocity)]
+    if len(speeds):
+        return float(abs(np.mean(speeds)) / (2.0 * math.pi))
+    usable = np.isfinite(position)
+    if np.count_nonzero(usable) < 2:
+        return None
+    seconds = (stamps_ns[usable] - stamps_ns[usable][0]) * 1e-9
+    if seconds[-1] <= 0.0:
+        return None
+    slope = np.polyfit(seconds, np.unwrap(position[usable]), 1)[0]
+    return float(abs(slope) / (2.0 * math.pi))
 
-    def add(self, stamps_ns: np.ndarray, acceleration: np.ndarray) -> None:
-        """Add samples: stamps [ns] (N,) and accelerations (N, 2): x, z [m/s^2].
 
-        Samples not newer than the newest held are dropped (a repeat or a restarted clock:
-        a clock that jumps back starts the window afresh).
-        """
-        if not len(stamps_ns):
-            return
-        if self.newest_ns is not None and int(stamps_ns[0]) < self.newest_ns - int(1e9):
-            self._chunks.clear()      # the clock went back: what was held is another time's
-            self.newest_ns = None
-        keep = np.ones(len(stamps_ns), dtype=bool) if self.newest_ns is None \
-            else stamps_ns > self.newest_ns
-        if not keep.any():
-            return
-        self._chunks.append((stamps_ns[keep], acceleration[keep]))
-        self.newest_ns = int(stamps_ns[keep][-1])
-        oldest = self.newest_ns - int(WINDOW_S * 1e9)
-        while self._chunks and int(self._chunks[0][0][-1]) < oldest:
-            self._chunks.popleft()
+def amplitude_scale(motion: DeckMotion, frequency_hz: float,
+                    acceleration: np.ndarray) -> float | None:
+    """Return how much a tray moves against the twin at this frequency: RMS over the twin's.
 
-    def estimate(self) -> MotionEstimate | None:
-        """Return the tray's frequency and amplitude scale, or None when it is at rest."""
-        if not self._chunks:
-            return None
-        stamps = np.concatenate([chunk[0] for chunk in self._chunks])
-        acceleration = np.concatenate([chunk[1] for chunk in self._chunks])
-        keep = stamps >= stamps[-1] - int(WINDOW_S * 1e9)
-        stamps, acceleration = stamps[keep], acceleration[keep]
-        centred = acceleration - acceleration.mean(axis=0)
-        rms = float(np.sqrt(np.mean(np.sum(centred ** 2, axis=1))))
-        if len(stamps) < 8 or rms < AT_REST_MPS2:
-            return None
-        along = centred @ self._along
-        seconds = (stamps - stamps[0]) * 1e-9
-        rising = np.nonzero((along[:-1] < 0.0) & (along[1:] >= 0.0))[0]
-        if len(rising) < MIN_CYCLES + 1:
-            return None
-        weight = -along[rising] / (along[rising + 1] - along[rising])
-        crossings = seconds[rising] + weight * (seconds[rising + 1] - seconds[rising])
-        frequency = (len(crossings) - 1) / (crossings[-1] - crossings[0])
-        # the RMS over the whole cycles between the first and last crossing
-        cycle = (seconds >= crossings[0]) & (seconds <= crossings[-1])
-        cycle_rms = float(np.sqrt(np.mean(np.sum(centred[cycle] ** 2, axis=1))))
-        omega = 2.0 * math.pi * frequency
-        return MotionEstimate(float(frequency), cycle_rms / (omega * omega * self._unit_rms))
+    ``acceleration`` (N, 2): a contiguous stretch of the tray's measured x and z [m/s^2],
+    gravity removed; None from fewer than a cycle's worth of samples or at rest.
+    """
+    if frequency_hz <= 0.0 or len(acceleration) < 8:
+        return None
+    centred = motion.unit_acceleration - motion.unit_acceleration.mean(axis=0)
+    unit_rms = float(np.sqrt(np.mean(np.sum(centred ** 2, axis=1))))
+    measured = acceleration - acceleration.mean(axis=0)
+    rms = float(np.sqrt(np.mean(np.sum(measured ** 2, axis=1))))
+    if rms < AT_REST_MPS2:
+        return None
+    omega = 2.0 * math.pi * frequency_hz
+    return rms / (omega * omega * unit_rms)
