@@ -67,3 +67,19 @@ def test_unknown_values_show_as_dashes_in_the_table_and_the_report():
     assert 'nan' not in '\n'.join(lines).lower(), '\n'.join(lines)
     assert next(line for line in lines if line.startswith('upper')).split()[1] == '-'
     assert any(line.startswith('drive') and 'peak torque - N m' in line for line in lines)
+
+
+def test_the_table_shows_the_material_nodes_statuses():
+    table = TrayTable()
+    status = diagnostic_status('material: upper tray', 'shaker_twin/upper_material', 1,
+                               'overloaded: bed 9.0 mm deep',
+                               {'speed_m_s': 0.2031, 'bed_depth_m': 0.009,
+                                'rate_over_end_kg_s': 0.0058, 'rate_through_kg_s': 0.0142})
+    message = diagnostic_array(seconds_to_stamp(1.0), [status])
+    table.update(message)
+    assert table.news
+    lines = table.material_lines()
+    upper = next(line for line in lines if line.startswith('upper'))
+    assert '0.203' in upper and '9.00' in upper and '20.9' in upper and '51.1' in upper
+    assert 'WARN (overloaded: bed 9.0 mm deep)' in upper
+    assert any(line.startswith('lower') and 'waiting' in line for line in lines)

@@ -24,6 +24,14 @@ def _shown(value: float, width: int, decimals: int) -> str:
     return f'{value:{width}.{decimals}f}' if math.isfinite(value) else f'{"-":>{width}s}'
 
 
+def _number(status: dict, key: str, scale: float = 1.0) -> float:
+    """Return a status's value ``key`` as a float, times ``scale`` (NaN when absent)."""
+    try:
+        return float(status['values'][key]) * scale
+    except (KeyError, ValueError):
+        return math.nan
+
+
 class TrayTable:
     """The monitor's latest status per tray and of the drive, for the live table and report."""
 
@@ -79,17 +87,11 @@ class TrayTable:
 
     def value(self, tray: str, key: str) -> float:
         """Return a reported value as a float (NaN when absent)."""
-        try:
-            return float(self.statuses[tray]['values'][key])
-        except (KeyError, ValueError):
-            return math.nan
+        return _number(self.statuses.get(tray, {}), key)
 
     def rig_value(self, tray: str, key: str) -> float:
         """Return a value of the tray's rig status as a float (NaN when absent)."""
-        try:
-            return float(self.rig[tray]['values'][key])
-        except (KeyError, ValueError):
-            return math.nan
+        return _number(self.rig.get(tray, {}), key)
 
     def rig_lines(self) -> list[str]:
         """Return the rig's rows beside the twin's: measured peaks, ratios, lag, level."""
@@ -124,18 +126,12 @@ class TrayTable:
                 lines.append(f'{tray:14s}{"-":>12s}{"-":>10s}{"-":>10s}{"-":>9s}         waiting')
                 continue
             status = self.material[tray]
-
-            def value(key: str, scale: float = 1.0) -> float:
-                try:
-                    return float(status['values'][key]) * scale
-                except (KeyError, ValueError):
-                    return math.nan
             level = LEVEL_NAMES.get(status['level'], str(status['level']))
             note = '' if status['level'] == 0 else f' ({status["message"]})'
-            lines.append(f'{tray:14s}{_shown(value("speed_m_s"), 12, 3)}'
-                         f'{_shown(value("bed_depth_m", 1000.0), 10, 2)}'
-                         f'{_shown(value("rate_over_end_kg_s", 3600.0), 10, 1)}'
-                         f'{_shown(value("rate_through_kg_s", 3600.0), 9, 1)}         '
+            lines.append(f'{tray:14s}{_shown(_number(status, "speed_m_s"), 12, 3)}'
+                         f'{_shown(_number(status, "bed_depth_m", 1000.0), 10, 2)}'
+                         f'{_shown(_number(status, "rate_over_end_kg_s", 3600.0), 10, 1)}'
+                         f'{_shown(_number(status, "rate_through_kg_s", 3600.0), 9, 1)}         '
                          f'{level}{note}')
         return lines
 
