@@ -239,6 +239,7 @@ class MaterialNode(Node):
                     'frequency_hz': None if estimate is None else estimate.frequency_hz,
                     'amplitude_scale': None if estimate is None else estimate.scale,
                     'feed_rate_kg_s': self._feed_rate if tray == 'upper' else None,
+                    'dropped': self._dropped,
                     'motion_source': self._source}))
         self._status_publisher.publish(diagnostic_array(self.get_clock().now().to_msg(), statuses))
 

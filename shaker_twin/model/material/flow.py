@@ -32,7 +32,7 @@ time-stepped state's (:class:`FlowState`) fixed point, so the live node settles 
 what ``screening`` prints.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 import math
 
 import numpy as np
@@ -150,7 +150,6 @@ class Flow:
 
     trays: dict[str, TrayFlow]
     feed_rate: np.ndarray
-    sizes: np.ndarray = field(repr=False)
 
     def product(self, tray: str) -> np.ndarray:
         """Return the product a tray delivers over its end, per class (P, classes) [kg/s]."""
@@ -168,12 +167,22 @@ class MaterialFlow:
                                 for tray in TRAYS}
         self._per_metre_slid = {tray: sliding_capture(decks[tray].screen, material.sizes)
                                 for tray in TRAYS}
-        # where on the deck below each cell's passage lands
+        # where on the deck below each cell's passage lands: a matrix (cells below, cells
+        # above) of ones, so that landing is one product for the steady and the stepped model
         self._landing = {}
         for above, below in zip(CASCADE, CASCADE[1:]):
             centres = (np.arange(cells) + 0.5) * decks[above].length / cells
-            self._landing[below] = np.minimum(
-                (centres / (decks[below].length / cells)).astype(int), cells - 1)
+            target = np.minimum((centres / (decks[below].length / cells)).astype(int), cells - 1)
+            matrix = np.zeros((cells, cells))
+            matrix[target, np.arange(cells)] = 1.0
+            self._landing[below] = matrix
+
+    def landed(self, below: str, passed: np.ndarray) -> np.ndarray:
+        """Return what lands on each cell of tray ``below`` from what passed each cell above.
+
+        ``passed`` (..., cells, classes) [kg/s]; the same shape back.
+        """
+        return self._landing[below] @ passed
 
     def rate_constants(self, tray: str, conveying: DeckConveying) -> np.ndarray:
         """Return each class's passage rate at the screen, k_i [1/s], per point (P, classes).
@@ -250,11 +259,8 @@ class MaterialFlow:
                 np.where(conveyed[:, None], flowing, 0.0))
             below = CASCADE.index(tray) + 1
             if below < len(CASCADE):
-                source = np.zeros_like(source)
-                # each cell's passage onto the cell below it (several may land on one)
-                for cell, landing in enumerate(self._landing[CASCADE[below]]):
-                    source[:, landing, :] += passed[:, cell, :]
-        return Flow(trays, feed_rate, self.material.sizes)
+                source = self.landed(CASCADE[below], passed)
+        return Flow(trays, feed_rate)
 
 
 class FlowState:
@@ -307,8 +313,7 @@ class FlowState:
                 totals[tray]['over_end'] += dt * moving[-1]
                 below = CASCADE.index(tray) + 1
                 if below < len(CASCADE):
-                    source = np.zeros((flow.cells, classes))
-                    np.add.at(source, flow._landing[CASCADE[below]], passing)
+                    source = flow.landed(CASCADE[below], passing)
         for tray in TRAYS:
             for key in totals[tray]:
                 self.rates[tray][key] = totals[tray][key] / duration
