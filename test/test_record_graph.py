@@ -5,6 +5,7 @@
 
 import signal
 import sys
+import time
 
 import pytest
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -130,17 +131,39 @@ def test_two_twins_in_two_namespaces_run_side_by_side_and_record_their_own(
     from diagnostic_msgs.msg import DiagnosticArray
     diagnostics = probe.record('/diagnostics', DiagnosticArray)
     bags = {line: tmp_path / f'{line}_bag' for line in ('line1', 'line2')}
+    expected = {f'{line}/{status}' for line in bags
+                for status in ('monitor: upper tray', 'monitor: drive', 'kinematics: crank input')}
+    started = time.monotonic()
     for line, bag in bags.items():
-        processes.command(line, sys.executable, '-m', 'shaker_twin.cli.bringup', '--duration', '6',
+        processes.command(line, sys.executable, '-m', 'shaker_twin.cli.bringup',
+                          '--duration', '60',
                           '--record', str(bag), '--ros-args', '-r', f'__ns:=/{line}')
-    assert probe.spin_until(lambda: all(processes.started[line].poll() is not None
-                                        for line in bags), 90.0)
-    names = {status.name for message in diagnostics.messages() for status in message.status}
+
+    names: set[str] = set()
+    decoded = [0]
+
+    def seen() -> set[str]:
+        # decoded as they come: the condition is checked every 20 ms
+        from rclpy.serialization import deserialize_message
+        for data in diagnostics.raw[decoded[0]:]:
+            names.update(status.name for status in
+                         deserialize_message(data, DiagnosticArray).status)
+        decoded[0] = len(diagnostics.raw)
+        return names
+
+    # two twins on two cores are a heavy load: wait (bounded) until the probe has heard every
+    # status it checks, and a few seconds of recording, then stop both as a user would
+    probe.spin_until(lambda: expected <= seen() and time.monotonic() - started > 8.0
+                     or any(processes.started[line].poll() is not None for line in bags), 90.0)
+    for line in bags:   # both at once: a twin left running would slow the other's stop
+        processes.started[line].send_signal(signal.SIGINT)
+    codes = {line: processes.stop(line, signal.SIGINT, timeout=30.0) for line in bags}
+    probe.spin_for(0.5)
+    names = seen()
     for line, bag in bags.items():
         output = processes.output(line)
         # a complete bag, or (two twins on two cores is a heavy load) a loud one
-        assert processes.started[line].returncode == 0 or (
-            processes.started[line].returncode == 1 and 'the bag is incomplete' in output), output
+        assert codes[line] == 0 or (codes[line] == 1 and 'the bag is incomplete' in output), output
         # each table follows its own monitor's statuses
         assert any(row.startswith('upper') and row.split()[1] != '-'
                    for row in output.splitlines()), output
