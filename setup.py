@@ -23,6 +23,7 @@ CONSOLE_SCRIPTS = [
     'figures = shaker_twin.cli.figures:main',
     'sweep = shaker_twin.cli.sweep:main',
     'screening = shaker_twin.cli.screening:main',
+    'design = shaker_twin.cli.design:main',
     'material = shaker_twin.nodes.material:main',
     'calibrate = shaker_twin.cli.calibrate:main',
     'rig = shaker_twin.nodes.rig:main',
@@ -30,7 +31,7 @@ CONSOLE_SCRIPTS = [
 
 setup(
     name=PACKAGE,
-    version='0.7.0',
+    version='0.8.0',
     packages=find_packages(exclude=['test', 'test.*', 'benchmarks']),
     # typed (PEP 561): type checkers read the package's own annotations
     package_data={PACKAGE: ['py.typed']},

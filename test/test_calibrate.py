@@ -94,6 +94,11 @@ def test_the_issues_rig_is_recovered_and_validate_then_passes(tmp_path):
     # the file is a parameters file every node takes, and the fitted twin is the rig
     for node in ('kinematics', 'monitor', 'crank_driver'):
         check_parameters_file(fitted, node)
+    # one machine: every node that reads the fitted geometry reads the fitted value
+    for node in ('kinematics', 'rig', 'material'):
+        values = check_parameters_file(fitted, node)
+        for name in (name for name in truth if name.startswith('geometry.')):
+            assert values[name] == report['parameters'][name]['fitted'], (node, name)
     assert validate([str(bag), '--params-file', str(fitted)]) == 0
 
 

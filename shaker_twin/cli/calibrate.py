@@ -20,10 +20,9 @@ import datetime
 import json
 import math
 import sys
-from typing import Any, Sequence
+from typing import Sequence
 
 import numpy as np
-import yaml
 
 from shaker_twin import topics
 from shaker_twin.bags.errors import BagError
@@ -38,10 +37,9 @@ from shaker_twin.model.mechanism.figures import STANDARD_GRAVITY
 from shaker_twin.model.mechanism.geometry import TRAYS
 from shaker_twin.model.rig.calibration import (Calibration, CalibrationFeed, CalibrationResult,
                                                MIN_CYCLES)
-from shaker_twin.model.schema import values_from
-from shaker_twin.parameters.files import check_parameters_file
 from shaker_twin.parameters.machine import (crank_settings_from_params_file,
-                                            linkage_from_params_file, resolve_params_file)
+                                            linkage_from_params_file, parameters_file_text,
+                                            resolve_params_file)
 from shaker_twin.parameters.registry import NODE_PARAMETERS
 from shaker_twin.process import CommandError, EXIT_CHECK_FAILED, EXIT_OK
 
@@ -125,21 +123,16 @@ def _check_usable(args, feed: CalibrationFeed, fitted: list[str], mountings: dic
 def _parameters_file(args, result: CalibrationResult) -> str:
     """Return the fitted parameters file: every node's nominal values, the fitted replaced."""
     nominal = resolve_params_file(args.params_file)
-    sections: dict[str, dict[str, Any]] = {}
-    for node, specs in NODE_PARAMETERS.items():
-        values = values_from(specs, check_parameters_file(nominal, node))
-        if node == 'kinematics':
-            for parameter, value in zip(result.parameters, result.fitted):
-                if parameter.name in values:
-                    values[parameter.name] = float(value)
-        sections[node] = {'ros__parameters': values}
+    kinematics = {spec.name for spec in NODE_PARAMETERS['kinematics']}
+    changes = {parameter.name: float(value) for parameter, value in
+               zip(result.parameters, result.fitted) if parameter.name in kinematics}
     fitted = ', '.join(f'{p.name} {v:.9g} +- {s:.2g}' for p, v, s in
                        zip(result.parameters, result.fitted, result.std_error)
-                       if p.name in sections['kinematics']['ros__parameters'])
+                       if p.name in changes)
     header = (f'# calibrate: {args.bag}, {datetime.date.today().isoformat()}; nominal '
               f'{nominal}\n# fitted: {fitted}\n# rms residual {result.rms_before:.4g} -> '
               f'{result.rms_after:.4g} m/s^2; the report has the correlations\n')
-    return header + yaml.safe_dump(sections, sort_keys=False)
+    return parameters_file_text(nominal, changes, header)
 
 
 def _report(args, result: CalibrationResult, feed: CalibrationFeed) -> dict:

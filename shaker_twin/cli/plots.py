@@ -270,3 +270,35 @@ def write_screening_plots(folder: str | Path, sizes, points: list[dict]) -> list
     figure.savefig(written[-1], dpi=110)
     pyplot.close(figure)
     return written
+
+
+def write_pareto_plot(folder: str | Path, front, free_names: list[str]) -> Path:
+    """Write ``design --pareto``'s trade-off into ``folder`` (made if needed); return its path.
+
+    ``pareto.png``: every feasible sampled design (grey) and the non-dominated ones (the
+    front, joined in order), each front point labelled with its free parameters' values.
+    """
+    pyplot = _pyplot('--plot')
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    figure, axis = pyplot.subplots(figsize=(8, 6))
+    if len(front.sampled):
+        axis.scatter(front.sampled[:, 0], front.sampled[:, 1], s=8, color='lightgrey',
+                     label=f'{len(front.sampled)} feasible designs sampled')
+    axis.plot(front.values[:, 0], front.values[:, 1], marker='o', color='tab:blue',
+              label='non-dominated (the trade-off)')
+    for values, free in zip(front.values, front.free_values):
+        axis.annotate(', '.join(f'{value:.4g}' for value in free), values, fontsize=6,
+                      textcoords='offset points', xytext=(4, 4))
+    a, b = front.figures
+    larger = ['larger is better' if high else 'smaller is better' for high in front.maximize]
+    axis.set_xlabel(f'{a} ({larger[0]})')
+    axis.set_ylabel(f'{b} ({larger[1]})')
+    axis.set_title('design --pareto; labels: ' + ', '.join(free_names))
+    axis.grid(True, alpha=0.3)
+    axis.legend(fontsize='small')
+    figure.tight_layout()
+    path = folder / 'pareto.png'
+    figure.savefig(path, dpi=110)
+    pyplot.close(figure)
+    return path

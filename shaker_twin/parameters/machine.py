@@ -11,6 +11,8 @@ names the file and the parameter at fault.
 import os
 from pathlib import Path
 
+import yaml
+
 from shaker_twin.model.drive.loads import DriveModel, DynamicsError, MassModel
 from shaker_twin.model.errors import GeometryError
 from shaker_twin.model.material.prediction import MaterialModel
@@ -26,7 +28,7 @@ from shaker_twin.model.schema import values_from
 from shaker_twin.model.sweep import SweepModel
 from shaker_twin.parameters.files import (check_parameters_file, default_params_file,
                                           ParamsFileError)
-from shaker_twin.parameters.registry import NODE_PARAMETERS
+from shaker_twin.parameters.registry import NODE_PARAMETERS, SHARED_PARAMETERS
 
 
 def resolve_params_file(path: str | os.PathLike | None) -> Path:
@@ -156,3 +158,57 @@ def material_model(params_file, namespace: str = '',
         raise ParamsFileError(f'{path}: {error}') from None
     except MaterialError as error:
         raise MaterialError(f'{path}: {error}', error.parameter) from None
+
+
+#: Which node's section of a parameters file a parameter of the machine is read from, first
+#: owner first: the crank's frequency from crank_driver, the geometry, deck angles and masses
+#: from kinematics, the material and decks from material (each node reads its own).
+MACHINE_OWNERS = ('crank_driver', 'kinematics', 'material')
+
+
+def machine_parameters(params_file, namespace: str = '') -> dict:
+    """Return every parameter of the machine the file describes, by name (defaults filled).
+
+    What ``design`` starts from: the frequency, geometry, deck angles, masses, material and
+    decks, each as the node that uses it reads the file (in ``namespace``). Raises an error
+    naming the file and the parameter when a value cannot be used.
+    """
+    path = resolve_params_file(params_file)
+    machine: dict = {}
+    for node in reversed(MACHINE_OWNERS):
+        try:
+            machine.update(values_from(NODE_PARAMETERS[node], check_parameters_file(
+                path, node, f'{namespace}/{node}')))
+        except ValueError as error:
+            raise ParamsFileError(f'{path}: {error}') from None
+    return machine
+
+
+def parameters_file_text(params_file, changes: dict, header: str) -> str:
+    """Return a parameters file: every node's values, with ``changes`` applied.
+
+    The values are those ``params_file`` gives each node; ``changes`` (name -> value) replace
+    them wherever a node reads that parameter.
+    The machine's shared parameters (material, decks, feed) go to a ``/**`` section, as the
+    package's own file has them, so that every node and command reads the same; each node's
+    own go to its section. It runs as it is with ``bringup --params-file`` and with every
+    command's ``--params-file``. ``header`` (comment lines) comes first.
+    """
+    nominal = resolve_params_file(params_file)
+    shared_names = {spec.name for spec in SHARED_PARAMETERS}
+
+    def plain(value):
+        return list(value) if isinstance(value, tuple) else value
+
+    sections: dict[str, dict] = {'/**': {'ros__parameters': {}}}
+    for node, specs in NODE_PARAMETERS.items():
+        try:
+            values = values_from(specs, check_parameters_file(nominal, node))
+        except ValueError as error:
+            raise ParamsFileError(f'{nominal}: {error}') from None
+        values.update({name: value for name, value in changes.items() if name in values})
+        for name in [name for name in values if name in shared_names]:
+            sections['/**']['ros__parameters'][name] = plain(values.pop(name))
+        sections[node] = {'ros__parameters': {name: plain(value)
+                                              for name, value in values.items()}}
+    return header + yaml.safe_dump(sections, sort_keys=False, default_flow_style=None)

@@ -34,6 +34,7 @@ what ``screening`` prints.
 
 from dataclasses import dataclass
 import math
+from typing import Sequence
 
 import numpy as np
 
@@ -70,6 +71,11 @@ class DeckConveying:
     sliding: np.ndarray
     peak_tangential_g: np.ndarray
 
+    def take(self, points) -> 'DeckConveying':
+        """Return these figures at ``points`` only (indices)."""
+        return DeckConveying(*(np.asarray(getattr(self, name))[points] for name in
+                               ('speed', 'landings', 'sliding', 'peak_tangential_g')))
+
     def trial_rate(self, deck: Deck) -> np.ndarray:
         """Return the trials per second a particle at the screen gets (module doc)."""
         if deck.screen.is_plain:
@@ -77,30 +83,37 @@ class DeckConveying:
         return self.landings + self.sliding / deck.screen.pitch
 
 
-def deck_conveying(motions: dict[str, DeckMotion], frequencies, friction: float,
-                   scales=None) -> dict[str, DeckConveying]:
+def deck_conveying(motions: dict[str, DeckMotion] | Sequence[dict[str, DeckMotion]],
+                   frequencies, friction, scales=None) -> dict[str, DeckConveying]:
     """Return each tray's :class:`DeckConveying` at constant crank ``frequencies`` [Hz].
 
-    ``motions`` are the trays' motions over one turn (unit crank speed); ``scales`` (optional,
-    one per frequency) multiplies every acceleration, for a rig whose trays move more or less
-    than the twin's. One point-mass run covers every tray and frequency.
+    ``motions`` are the trays' motions over one turn (unit crank speed): one dict for every
+    point, or a sequence of dicts, one per point (machines of different geometry or deck
+    angles, as ``design`` compares them); ``friction`` is one value or one per point;
+    ``scales`` (optional, one per frequency) multiplies every acceleration, for a rig whose
+    trays move more or less than the twin's. One point-mass run covers every tray and point.
     """
     frequencies = np.atleast_1d(np.asarray(frequencies, dtype=np.float64))
+    count = len(frequencies)
+    per_point = list(motions) if not isinstance(motions, dict) else [motions]
+    if len(per_point) not in (1, count):
+        raise ValueError(f'{len(per_point)} sets of motions for {count} points')
     scale = np.ones_like(frequencies) if scales is None else np.broadcast_to(
         np.asarray(scales, dtype=np.float64), frequencies.shape)
     factor = (2.0 * math.pi * frequencies) ** 2 * scale
     tangential, normal, angles = [], [], []
     for tray in TRAYS:
-        motion = motions[tray]
-        along = np.array([math.cos(motion.deck_angle), math.sin(motion.deck_angle)])
-        across = np.array([-math.sin(motion.deck_angle), math.cos(motion.deck_angle)])
-        tangential.append(factor[:, None] * (motion.unit_acceleration @ along)[None, :])
-        normal.append(factor[:, None] * (motion.unit_acceleration @ across)[None, :])
-        angles.append(np.full(frequencies.shape, motion.deck_angle))
+        deck_angle = np.array([point[tray].deck_angle for point in per_point])
+        along = np.stack([np.cos(deck_angle), np.sin(deck_angle)], axis=1)
+        across = np.stack([-np.sin(deck_angle), np.cos(deck_angle)], axis=1)
+        unit = np.stack([point[tray].unit_acceleration for point in per_point])
+        tangential.append(factor[:, None] * np.einsum('pmk,pk->pm', unit, along))
+        normal.append(factor[:, None] * np.einsum('pmk,pk->pm', unit, across))
+        angles.append(np.broadcast_to(deck_angle, frequencies.shape))
+    friction = np.broadcast_to(np.asarray(friction, dtype=np.float64), frequencies.shape)
     speed, airborne, sliding = simulate_particle(
         np.concatenate(tangential), np.concatenate(normal), np.tile(frequencies, len(TRAYS)),
-        np.concatenate(angles), friction)
-    count = len(frequencies)
+        np.concatenate(angles), np.tile(friction, len(TRAYS)))
     result = {}
     for index, tray in enumerate(TRAYS):
         part = slice(index * count, (index + 1) * count)

@@ -158,9 +158,7 @@ class MaterialModel:
         """
         points = len(conveying[TRAYS[0]].speed)
         feeds = len(CAPACITY_FEEDS)
-        repeated = {tray: DeckConveying(*(np.repeat(getattr(conveying[tray], name), feeds)
-                                          for name in ('speed', 'landings', 'sliding',
-                                                       'peak_tangential_g')))
+        repeated = {tray: conveying[tray].take(np.repeat(np.arange(points), feeds))
                     for tray in TRAYS}
         flow = self.flow.steady(np.tile(CAPACITY_FEEDS, points), repeated)
         result: dict[str, list[float | None]] = {}
