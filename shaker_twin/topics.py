@@ -10,6 +10,9 @@ diagnostics tool expects. The nodes, the commands and the tests take their names
 from shaker_twin.model.mechanism.geometry import TRAYS
 
 CRANK = 'crank/joint_state'
+#: The speed the drive is commanded to [rad/s] (std_msgs/Float64, latched): where a ramp or
+#: sweep ends; the monitor tells a run-up from a fault by it.
+CRANK_TARGET = 'crank/target_speed'
 #: What kinematics publishes per tray, in this order.
 TRAY_KINDS = ('pose', 'twist', 'accel')
 CRANK_WRENCH = 'drive/crank_wrench'

@@ -149,9 +149,10 @@ def _miscount(info):
 
 @pytest.mark.parametrize('edit, says', [
     (lambda path: path.unlink(), 'no metadata.yaml'),
-    (lambda path: path.write_text(path.read_text()[:200]), 'not a readable rosbag2 bag'),
+    (lambda path: path.write_text(path.read_text()[:200]), 'metadata.yaml: not readable YAML at '
+     'line 10'),
     (lambda path: path.write_text('rosbag2_bagfile_information: [1, 2]\n'),
-     'not a readable rosbag2 bag'),
+     'metadata.yaml: rosbag2_bagfile_information must be a mapping, got [1, 2]'),
     (_yaml_edit(lambda info: info.update(relative_file_paths=['elsewhere.mcap'])),
      'elsewhere.mcap'),
     (_yaml_edit(_retype_crank), 'foo_msgs/msg/Bar'),

@@ -13,7 +13,7 @@ from shaker_twin.model.mechanism.geometry import Geometry, TRAYS
 from shaker_twin.model.mechanism.kinematics import Linkage
 from shaker_twin.model.monitoring.limits import (Band, bands_from_parameters, CYCLE_MARGIN,
                                                  cycle_window, DriveRule, ERROR, LIMIT_PARAMETERS,
-                                                 OK, STALE, TrayRule, WARN)
+                                                 OK, RunUp, STALE, TrayRule, WARN)
 from shaker_twin.model.schema import values_from
 
 BANDS = bands_from_parameters(values_from(LIMIT_PARAMETERS, {}))
@@ -130,3 +130,87 @@ def test_accelerations_near_the_float_limit_give_no_angle_and_no_error():
         assert rule.add(step * 1e-3, value, value)
     assert rule.vibration_angle(1.0) is None
     assert not rule.add(1.0, 1.7e308, 1.7e308 * 0 + math.inf)
+
+
+def test_a_level_held_by_the_hysteresis_says_so_and_not_a_negative_excess():
+    # the upper tray's throw number: WARN below 1 (a minimum), left above 1 + 0.05
+    rule = TrayRule('upper', BANDS['upper'], hysteresis=0.05)
+    rule.add(0.0, 0.0, -0.9 * 9.80665)
+    assert rule.verdict(0.0, 0.5, 1.0).level == WARN
+    rule.add(1.0, 0.0, -1.03 * 9.80665)       # back inside, but by less than the hysteresis
+    verdict = rule.verdict(1.0, 0.5, 1.0)
+    assert verdict.level == WARN
+    assert verdict.message == ('throw number 1.03 not yet 0.05 above the warn limit 1.00 '
+                               '(hysteresis)')
+    rule.add(2.0, 0.0, -1.06 * 9.80665)
+    assert rule.verdict(2.0, 0.5, 1.0).level == OK
+
+
+def _hz(frequency: float) -> float:
+    return 2.0 * math.pi * frequency
+
+
+def test_a_commanded_run_up_is_a_state_until_the_crank_is_there_for_a_window():
+    run_up = RunUp()
+    run_up.command(_hz(10.0))
+    assert run_up.state(0.125) == 'the drive is commanded to 10 Hz; its speed not heard yet'
+    run_up = RunUp()
+    run_up.speed(0.0, 0.0)
+    run_up.speed(0.2, 0.0)
+    assert run_up.state(0.125) is None                # no command known: judged as ever
+    run_up.command(_hz(10.0))
+    run_up.speed(0.5, _hz(4.2))
+    assert run_up.state(0.125) == 'running up, 4.2 of 10 Hz'
+    run_up.speed(0.9, _hz(9.7))
+    run_up.speed(0.95, _hz(9.9))                       # within 2 %: there, but the window
+    assert run_up.state(0.125) == 'at the commanded 10 Hz, settling'   # still holds the ramp
+    run_up.speed(1.0, _hz(10.0))
+    assert run_up.state(0.125) == 'at the commanded 10 Hz, settling'
+    run_up.speed(1.03, _hz(10.0))
+    assert run_up.state(0.125) is None                 # a whole window at speed: judged
+    run_up.command(_hz(5.0))
+    run_up.speed(1.2, _hz(9.0))
+    assert run_up.state(0.125) == 'running down, 9.0 of 5 Hz'
+    run_up.command(0.0)
+    run_up.speed(1.3, _hz(3.2))
+    assert run_up.state(0.125) == 'stopping, 3.2 Hz'
+    run_up.speed(1.4, 0.0)
+    assert run_up.state(0.125) == 'at rest, as commanded'
+    run_up.speed(0.2, _hz(1.0))                        # time went back: starts over
+    assert run_up.state(0.125) == 'stopping, 1.0 Hz'
+
+
+def test_a_run_up_ignores_non_finite_speeds_and_commands():
+    run_up = RunUp()
+    run_up.command(_hz(10.0))
+    run_up.command(math.nan)
+    assert run_up.target == _hz(10.0)
+    run_up.speed(0.0, _hz(10.0))
+    run_up.speed(0.01, math.inf)
+    run_up.speed(1.0, _hz(10.0))
+    assert run_up.state(0.125) is None
+
+
+def test_without_a_command_a_changing_speed_is_a_run_up_and_a_steady_one_is_judged():
+    run_up = RunUp()
+    run_up.speed(0.0, _hz(0.1))
+    assert run_up.state(0.125) == 'the crank heard for 0.00 s, at 0.1 Hz'
+    run_up = RunUp()
+    for step in range(101):                 # 0 to 10 Hz in 1 s, 10 ms apart
+        run_up.speed(step * 0.01, _hz(step * 0.1))
+    assert run_up.state(0.125) == 'running up, 10.0 Hz'
+    for step in range(1, 20):
+        run_up.speed(1.0 + step * 0.01, _hz(10.0))
+    assert run_up.state(0.125) is None
+    run_up.speed(1.3, _hz(9.0))
+    assert run_up.state(0.125) == 'running down, 9.0 Hz'
+    run_up.command(_hz(10.0))                # the command heard late: it becomes the reference
+    assert run_up.state(0.125) == 'running up, 9.0 of 10 Hz'
+
+
+def test_trays_moving_before_the_crank_is_heard_wait_a_grace_then_are_judged():
+    run_up = RunUp()
+    assert run_up.state(0.125, now=10.0) is None        # nothing moves: nothing to say
+    run_up.heard_motion(10.0)
+    assert run_up.state(0.125, now=12.0) == "the crank's speed not heard yet"
+    assert run_up.state(0.125, now=15.5) is None        # beyond the grace: judged as ever

@@ -201,7 +201,7 @@ def test_fuzzed_accel_input_never_breaks_the_monitor(processes, probe, data):
     for message in probe.diagnostics.messages():
         for status in message.status:
             for item in status.values:
-                if item.key in ('regime',):
+                if item.key in ('regime', 'run_up'):   # text
                     continue
                 assert item.value == '' or math.isfinite(float(item.value)), (status.name, item)
 

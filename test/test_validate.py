@@ -199,7 +199,7 @@ def test_every_message_decodes_strictly_with_rosbags_rclpy_and_mcap(rig_bag):
     (lambda p: None, 'no such bag'),
     (lambda p: p.mkdir(), 'not a rosbag2 bag (no metadata.yaml)'),
     (lambda p: (p.mkdir(), (p / 'metadata.yaml').write_text('rosbag2_bagfile_information: 7')),
-     'not a readable rosbag2 bag'),
+     'metadata.yaml: rosbag2_bagfile_information must be a mapping, got 7'),
 ])
 def test_unusable_bags_exit_2_with_one_line(tmp_path, capsys, make, says):
     path = tmp_path / 'bag'

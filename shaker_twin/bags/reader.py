@@ -28,6 +28,7 @@ from rosbags.typesys import get_typestore, Stores
 
 from shaker_twin.bags.cdr import CRANK_JOINT, decode_fixed, decode_joint_states, LAYOUTS
 from shaker_twin.bags.errors import BagError
+from shaker_twin.bags.metadata import check_metadata
 from shaker_twin.bags.repair import storage_records
 
 JOINT_STATE = 'sensor_msgs/msg/JointState'
@@ -89,6 +90,8 @@ class Bag:
                                f'bag (killed?); "repair {self.path} -o NEW" recovers its '
                                'messages')
             raise BagError(f'{self.path}: not a rosbag2 bag (no metadata.yaml)')
+        if self.path.is_dir():
+            check_metadata(self.path)   # a wrong field named, before rosbags trips on it
         try:
             # a bag without type definitions (older sqlite3 bags) is read with Jazzy's types
             self._reader = AnyReader([self.path], default_typestore=_TYPESTORE)

@@ -19,6 +19,13 @@ from shaker_twin.nodes.messages import level_number
 MONITOR, MATERIAL = 'monitor', 'material'
 
 
+def _note(status: dict) -> str:
+    """Return what a row says beside its level: why it is not OK, or the drive's run-up."""
+    if status['level'] != 0 or status['values'].get('run_up'):
+        return f' ({status["message"]})'
+    return ''
+
+
 def _shown(value: float, width: int, decimals: int) -> str:
     """Return ``value`` in ``width`` columns, or a dash where it is unknown (never ``nan``)."""
     return f'{value:{width}.{decimals}f}' if math.isfinite(value) else f'{"-":>{width}s}'
@@ -106,7 +113,7 @@ class TrayTable:
                 continue
             status = self.rig[tray]
             level = LEVEL_NAMES.get(status['level'], str(status['level']))
-            note = '' if status['level'] == 0 else f' ({status["message"]})'
+            note = _note(status)
             peak_x = _shown(self.rig_value(tray, 'measured_peak_horizontal_g'), 11, 3)
             lines.append(f'{tray:14s}{peak_x}'
                          f'{_shown(self.rig_value(tray, "measured_peak_vertical_g"), 11, 3)}'
@@ -127,7 +134,7 @@ class TrayTable:
                 continue
             status = self.material[tray]
             level = LEVEL_NAMES.get(status['level'], str(status['level']))
-            note = '' if status['level'] == 0 else f' ({status["message"]})'
+            note = _note(status)
             lines.append(f'{tray:14s}{_shown(_number(status, "speed_m_s"), 12, 3)}'
                          f'{_shown(_number(status, "bed_depth_m", 1000.0), 10, 2)}'
                          f'{_shown(_number(status, "rate_over_end_kg_s", 3600.0), 10, 1)}'
@@ -151,7 +158,7 @@ class TrayTable:
                 continue
             status = self.statuses[tray]
             level = LEVEL_NAMES.get(status['level'], str(status['level']))
-            note = '' if status['level'] == 0 else f' ({status["message"]})'
+            note = _note(status)
             lines.append(f'{tray:14s}{_shown(self.value(tray, "peak_horizontal_g"), 11, 3)}'
                          f'{_shown(self.value(tray, "peak_vertical_g"), 11, 3)}'
                          f'{_shown(self.value(tray, "throw_number"), 8, 3)}  {level}{note}')

@@ -22,16 +22,18 @@ held and releases it once the recorder hears every topic, so the bag begins with
 crank sample.
 """
 
+import math
 import sys
 
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
 
 from shaker_twin import topics
 from shaker_twin.model.mechanism.speed_law import DriveProfile
 from shaker_twin.nodes.declare import checker, declare
 from shaker_twin.nodes.messages import crank_state_bytes
-from shaker_twin.nodes.qos import STREAM_PUBLISHER
+from shaker_twin.nodes.qos import LATCHED, STREAM_PUBLISHER
 from shaker_twin.nodes.spin import spin_node
 from shaker_twin.parameters.registry import NODE_PARAMETERS
 
@@ -51,6 +53,7 @@ class CrankDriver(Node):
         self._values = declare(self, NODE_PARAMETERS[NAME])
         self._publisher = self.create_publisher(JointState, topics.CRANK,
                                                 STREAM_PUBLISHER)
+        self._target = self.create_publisher(Float64, topics.CRANK_TARGET, LATCHED)
         self._period_ns = max(1, round(1e9 / self._values['publish_rate_hz']))
         # both set when a profile starts (the profile None: not started)
         self._next_sample_ns = 0
@@ -74,6 +77,11 @@ class CrankDriver(Node):
             self._profile.ramp_to(0.0, values['frequency_hz'], values['ramp_time_s'])
         self.get_logger().info(f'ramping to {self._profile.segment.stop_hz:g} Hz over '
                                f'{values["ramp_time_s"]:g} s')
+        self._command(values['sweep.stop_hz'] if self._sweep_pending else values['frequency_hz'])
+
+    def _command(self, frequency_hz: float) -> None:
+        """Say where the drive is going: the monitor judges the trays once it is there."""
+        self._target.publish(Float64(data=2.0 * math.pi * frequency_hz))
 
     def _seconds(self, now_ns: int) -> float:
         return (now_ns - self._origin_ns) * 1e-9
@@ -131,6 +139,7 @@ class CrankDriver(Node):
         self.get_logger().info(f'ramping from {self._profile.segment.start_hz:.3g} to '
                                f'{self._values["frequency_hz"]:g} Hz over '
                                f'{self._values["ramp_time_s"]:g} s')
+        self._command(self._values['frequency_hz'])
 
 
 def main(args=None) -> int:

@@ -35,6 +35,7 @@ from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Float64
 
 from shaker_twin import topics
 from shaker_twin.bags.cdr import decode_fixed, fixed_sample, FrameEncoder, is_plain_cdr_le
@@ -45,12 +46,12 @@ from shaker_twin.model.mechanism.crank_stream import CrankStream
 from shaker_twin.model.mechanism.geometry import TRAYS
 from shaker_twin.model.monitoring.limits import (bands_from_parameters, cycle_window,
                                                  drive_bands_from_parameters, DriveRule, OK,
-                                                 PeakRule, TrayRule)
+                                                 PeakRule, RunUp, STALE, TrayRule, Verdict)
 from shaker_twin.model.monitoring.rig_watch import RigWatch
 from shaker_twin.model.rig.accelerometer import rpy_quaternion
 from shaker_twin.nodes.declare import declare
 from shaker_twin.nodes.messages import crank_sample, diagnostic_array, diagnostic_status
-from shaker_twin.nodes.qos import STATUS, STREAM_PUBLISHER, STREAM_SUBSCRIBER
+from shaker_twin.nodes.qos import LATCHED, STATUS, STREAM_PUBLISHER, STREAM_SUBSCRIBER
 from shaker_twin.nodes.queued import take_queued
 from shaker_twin.nodes.spin import spin_node
 from shaker_twin.parameters.registry import NODE_PARAMETERS
@@ -104,6 +105,10 @@ class MonitorNode(Node):
         #: samples refused per subject (tray or drive): non-finite, or overflowing
         self._dropped: Counter[str] = Counter()
         self._crank_speed: float | None = None
+        #: where the drive is commanded to (crank/target_speed): a run-up is no fault
+        self._run_up = RunUp()
+        #: crank torques heard before the first crank speed (nothing to judge power by yet)
+        self._early_torques = 0
         self._last_published = -math.inf
         #: The node clock at the last check: what a sample counts as received at, for
         #: staleness (to CHECK_PERIOD; reading the clock per callback cost more than the rule).
@@ -121,6 +126,7 @@ class MonitorNode(Node):
                 raw=True)
         self._crank_subscription = self.create_subscription(
             JointState, topics.CRANK, self._on_crank, STREAM_SUBSCRIBER, raw=True)
+        self.create_subscription(Float64, topics.CRANK_TARGET, self._on_target, LATCHED)
         # the accelerometers are taken in batches at each check (CHECK_PERIOD), not message by
         # message: their subscriptions are on a reader node that no executor spins, so a
         # message costs its decoding and not an executor wake-up (which at 3 kHz cost more than
@@ -155,6 +161,7 @@ class MonitorNode(Node):
             return
         if state[3] is not None:
             self._crank_speed = state[3]
+            self._run_up.speed(state[0] + state[1] * 1e-9, state[3])
             return
         # positions only: every sample through the estimator, in order (each decoded once)
         for state in [*(crank_sample(p, self._joint) for p in payloads[:newest]), state]:
@@ -164,6 +171,16 @@ class MonitorNode(Node):
                                                state[3])
             if not isinstance(sample, str):
                 self._crank_speed = sample.speed
+                self._run_up.speed(state[0] + state[1] * 1e-9, sample.speed)
+
+    def _on_target(self, message: Float64) -> None:
+        speed = message.data
+        if not math.isfinite(speed):
+            self.get_logger().warning(f'{topics.CRANK_TARGET}: ignored a non-finite command')
+            return
+        self._run_up.command(speed)
+        self.get_logger().info(f'the drive is commanded to {abs(speed) / (2 * math.pi):.3g} '
+                               'Hz: the trays are judged once the crank is there')
 
     @staticmethod
     def _sample(msgtype: str, message_class, payload: bytes) -> tuple[int, tuple] | None:
@@ -277,13 +294,17 @@ class MonitorNode(Node):
         now = self._checked_at
         for queued in (payload, *take_queued(self._wrench_subscription, DRAIN_LIMIT)):
             sample = self._sample(WRENCH, WrenchStamped, queued)
+            if sample is not None and self._crank_speed is None:
+                # the kinematics' first torques can come before the crank's first speed here:
+                # the start, not a fault; counted in the drive status
+                self._early_torques += 1
+                continue
             # the torque driving the crank is a planar moment from x towards z: -y
-            if sample is None or self._crank_speed is None or not self._drive_rule.add(
+            if sample is None or not self._drive_rule.add(
                     sample[0] * 1e-9, -sample[1][TORQUE_Y], self._crank_speed, received=now):
                 self._dropped['drive'] += 1
-                self.get_logger().warning('drive: dropped a crank torque (unreadable, '
-                                          'non-finite, or no crank speed yet)',
-                                          throttle_duration_sec=1.0)
+                self.get_logger().warning('drive: dropped a crank torque (unreadable or '
+                                          'non-finite)', throttle_duration_sec=1.0)
 
     def _subjects(self) -> dict[str, tuple[PeakRule | RigWatch, str]]:
         # what is judged: every tray, the drive once it has been heard, each rig sensor heard
@@ -298,9 +319,21 @@ class MonitorNode(Node):
 
     def _evaluate(self, subject: str, rule: PeakRule | RigWatch, label: str) -> bool:
         """Update the subject's verdict; publish at once if its level changed."""
-        verdict = rule.verdict(
-            self._now(), cycle_window(self._crank_speed, self._values['window_s']),
-            self._values['stale_timeout_s'])
+        window = cycle_window(self._crank_speed, self._values['window_s'])
+        running_up = None
+        if isinstance(rule, TrayRule):
+            if rule.samples:
+                self._run_up.heard_motion(self._now())
+            running_up = self._run_up.state(window, self._now())
+        # on the way up or down, below a band is where the drive is; above one is a fault
+        if isinstance(rule, PeakRule):
+            verdict = rule.verdict(self._now(), window, self._values['stale_timeout_s'],
+                                   minima=running_up is None)
+        else:
+            verdict = rule.verdict(self._now(), window, self._values['stale_timeout_s'])
+        if running_up is not None and verdict.level != STALE:
+            verdict = Verdict(verdict.level, running_up if verdict.level == OK else
+                              f'{verdict.message} ({running_up})', verdict.values)
         previous = self._verdicts.get(subject)
         self._verdicts[subject] = verdict
         if previous is not None and previous.level == verdict.level:
@@ -346,7 +379,8 @@ class MonitorNode(Node):
                 continue
             if subject == 'drive':
                 values = {'peak_crank_torque_nm': verdict.values.get('crank_torque'),
-                          'peak_drive_power_w': verdict.values.get('drive_power')}
+                          'peak_drive_power_w': verdict.values.get('drive_power'),
+                          'torques before the first crank speed': self._early_torques}
             else:
                 values = {'peak_horizontal_g': verdict.values.get('horizontal_g'),
                           'peak_vertical_g': verdict.values.get('vertical_g'),
@@ -354,6 +388,9 @@ class MonitorNode(Node):
                           **(self._conveying(rule, verdict.values.get('throw_number'),
                                              None if frequency is None else abs(frequency),
                                              window) if isinstance(rule, TrayRule) else {})}
+            if isinstance(rule, TrayRule):
+                # on its way to the commanded speed (the message says where), else ''
+                values['run_up'] = self._run_up.state(window, self._now()) or ''
             values.update({'window_s': window, 'samples': rule.samples,
                            'dropped': self._dropped[subject], 'crank_frequency_hz': frequency})
             hardware = 'drive' if subject == 'drive' else f'{subject}_tray'

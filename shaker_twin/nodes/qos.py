@@ -106,6 +106,8 @@ def fast_dds_profiles(roles: list[str], preallocate: bool = True) -> str:
 STATUS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                     history=HistoryPolicy.KEEP_LAST)
 
-#: /tf_static, as tf2_ros's StaticTransformBroadcaster offers it: latched for late viewers.
-TF_STATIC = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: The latest value only, kept for late subscribers: /tf_static, as tf2_ros's
+#: StaticTransformBroadcaster offers it, and the drive's commanded speed.
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+TF_STATIC = LATCHED

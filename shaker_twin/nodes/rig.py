@@ -22,11 +22,13 @@ one rig, live or in a bag. The encoder and accelerometer samples share their sta
 sampling them on one clock does.
 """
 
+import math
 import sys
 
 import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Float64
 
 from shaker_twin import topics
 from shaker_twin.bags.cdr import imu_bytes, joint_state_bytes
@@ -38,7 +40,7 @@ from shaker_twin.model.rig.accelerometer import rpy_quaternion
 from shaker_twin.model.rig.simulation import accelerometer_readings, encoder_positions
 from shaker_twin.nodes.declare import checker, declare
 from shaker_twin.nodes.messages import tf_message
-from shaker_twin.nodes.qos import STREAM_PUBLISHER, TF_STATIC
+from shaker_twin.nodes.qos import LATCHED, STREAM_PUBLISHER, TF_STATIC
 from shaker_twin.nodes.spin import spin_node
 from shaker_twin.parameters.registry import NODE_PARAMETERS
 
@@ -63,6 +65,7 @@ class RigNode(Node):
                                                   for angle in ANGLES)) for tray in TRAYS}
         self._rng = np.random.default_rng()
         self._crank = self.create_publisher(JointState, topics.CRANK, STREAM_PUBLISHER)
+        self._target = self.create_publisher(Float64, topics.CRANK_TARGET, LATCHED)
         self._imus = {tray: self.create_publisher(Imu, topics.rig_imu(tray), STREAM_PUBLISHER)
                       for tray in TRAYS}
         self._period_ns = max(1, round(1e9 / values['publish_rate_hz']))
@@ -94,6 +97,7 @@ class RigNode(Node):
             self._origin_ns, self._next_sample_ns = now_ns, now_ns
             self._profile = DriveProfile()
             self._profile.ramp_to(0.0, self._values['frequency_hz'], self._values['ramp_time_s'])
+            self._command()
         if now_ns - self._next_sample_ns > MAX_CATCH_UP_S * 1e9:
             self._next_sample_ns += (now_ns - self._next_sample_ns) // self._period_ns * \
                 self._period_ns
@@ -148,6 +152,11 @@ class RigNode(Node):
             time = (self._next_sample_ns - self._origin_ns) * 1e-9
             self._profile.ramp_to(time, float(self._values['frequency_hz']),
                                   float(self._values['ramp_time_s']))
+            self._command()
+
+    def _command(self) -> None:
+        """Say where the rig's drive is going (as crank_driver does)."""
+        self._target.publish(Float64(data=2.0 * math.pi * float(self._values['frequency_hz'])))
 
 
 def main(args=None) -> int:

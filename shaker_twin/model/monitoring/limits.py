@@ -91,13 +91,24 @@ class Band:
     error_min: float = 0.0
     error_max: float = math.inf
 
-    def level(self, value: float, margin: float = 0.0) -> tuple[int, str]:
-        """Return the level of ``value`` with every limit tightened by ``margin``, and why."""
+    def level(self, value: float, margin: float = 0.0,
+              minima: bool = True) -> tuple[int, str]:
+        """Return the level of ``value`` with every limit tightened by ``margin``, and why.
+
+        ``minima`` False judges the maxima only (a run-up: below a minimum is no fault yet).
+        """
         for level, low, high, name in ((ERROR, self.error_min, self.error_max, 'error'),
                                        (WARN, self.warn_min, self.warn_max, 'warn')):
+            low = low if minima else 0.0
             if value > high - margin:
+                if value <= high:   # held by the hysteresis: inside, but not by enough yet
+                    return level, (f'not yet {margin:.2f} below the {name} limit {high:.2f} '
+                                   '(hysteresis)')
                 return level, f'above the {name} limit {high:.2f} by {value - high:.2f}'
             if low > 0.0 and value < low + margin:
+                if value >= low:
+                    return level, (f'not yet {margin:.2f} above the {name} limit {low:.2f} '
+                                   '(hysteresis)')
                 return level, f'below the {name} limit {low:.2f} by {low - value:.2f}'
         return OK, ''
 
@@ -179,19 +190,29 @@ class PeakRule:
         for peak in self._peaks.values():
             peak.clear()
 
+    def reset_levels(self) -> None:
+        """Judge the next verdict afresh: no level is held by the hysteresis."""
+        self._levels = {quantity: OK for quantity in self.quantities}
+
     def peak(self, quantity: str, window: float) -> float | None:
         """Return the peak of ``quantity`` over the trailing ``window`` [s], or None."""
         if self.last_stamp is None:
             return None
         return self._peaks[quantity].peak(self.last_stamp - window)
 
-    def verdict(self, now: float, window: float, stale_timeout: float) -> Verdict:
-        """Return the verdict at clock time ``now`` over the trailing ``window`` [s]."""
+    def verdict(self, now: float, window: float, stale_timeout: float,
+                minima: bool = True) -> Verdict:
+        """Return the verdict at clock time ``now`` over the trailing ``window`` [s].
+
+        ``minima`` False: the maxima only (:class:`RunUp`: on the way up or down, a value below
+        its band is where the drive is, not a fault; one above it is a fault whatever the
+        reason).
+        """
         if self.last_received is None or now - self.last_received > stale_timeout:
             age = 'no data yet' if self.last_received is None else \
                 f'no data for {now - self.last_received:.1f} s'
             # fresh data is judged afresh, not held at the level it had before the gap
-            self._levels = {quantity: OK for quantity in self.quantities}
+            self.reset_levels()
             return Verdict(STALE, age, {})
         values = {quantity: self.peak(quantity, window) for quantity in self.quantities}
         worst, reasons = OK, []
@@ -200,10 +221,10 @@ class PeakRule:
                 continue
             band = self.bands.get(quantity, Band())
             current = self._levels[quantity]
-            level, why = band.level(value)
+            level, why = band.level(value, minima=minima)
             if level < current:
                 # leaving a level needs the value back inside by the hysteresis
-                held, held_why = band.level(value, self.hysteresis.get(quantity, 0.0))
+                held, held_why = band.level(value, self.hysteresis.get(quantity, 0.0), minima)
                 if held > level:
                     level, why = min(held, current), held_why
             self._levels[quantity] = level
@@ -344,3 +365,118 @@ def cycle_window(crank_speed: float | None, fallback_window: float) -> float:
     if crank_speed is None or not math.isfinite(crank_speed) or crank_speed == 0.0:
         return fallback_window
     return min(CYCLE_MARGIN * 2.0 * math.pi / abs(crank_speed), fallback_window)
+
+
+#: The crank is at its commanded speed within this share of it (the drive's ramp ends on it).
+AT_SPEED_SHARE = 0.02
+#: Below this speed [rad/s] a crank commanded to rest is at rest.
+AT_REST_SPEED = 0.05
+#: How long trays moving with no crank speed heard is taken for the start (a subscription
+#: that matched later than the trays') rather than judged without knowing the drive [s].
+CRANK_GRACE_S = 5.0
+
+
+class RunUp:
+    """Whether the crank runs steadily at its commanded speed, or is on its way somewhere.
+
+    A run-up or run-down (a ramp, a sweep, a stop) is a state of its own, not a fault of the
+    g-levels: on the way, a value below its band (a throw number still short of its minimum)
+    is where the drive is, and the status says so (``running up, 4.2 of 10 Hz``); a value
+    above its band is a fault whatever the reason, and is flagged as ever. Feed the drive's
+    commanded speed with :meth:`command`, where it is known (crank_driver's
+    ``crank/target_speed``), and the crank's measured speed with :meth:`speed`. :meth:`state`
+    says the state until the crank's speed has stayed within :data:`AT_SPEED_SHARE` of the
+    command for a whole peak window (the ramp has left the peaks); from then on the trays are
+    judged in full at once. Without a command (a rig's own drive,
+    or before the command is heard) the crank's speed over the window is its own reference:
+    a speed that changes by more than that share within a window is on its way.
+    """
+
+    def __init__(self):
+        self.target: float | None = None
+        self._motion_since: float | None = None
+        self._fastest = _WindowPeak()
+        self._slowest = _WindowPeak()     # of the negated speeds
+        self._speed: float | None = None
+        self._last: float | None = None
+        self._first: float | None = None
+
+    def command(self, target_speed: float | None) -> None:
+        """Set the commanded crank speed [rad/s] (None: unknown)."""
+        if target_speed is not None and not math.isfinite(target_speed):
+            return
+        self.target = None if target_speed is None else abs(target_speed)
+
+    def heard_motion(self, now: float) -> None:
+        """Note that the trays move (clock time ``now`` [s]); the first call counts."""
+        if self._motion_since is None or now < self._motion_since:
+            self._motion_since = now
+
+    def restart(self) -> None:
+        """Forget the speeds seen (time went back)."""
+        self._fastest.clear()
+        self._slowest.clear()
+        self._speed = self._last = self._first = None
+
+    def speed(self, stamp: float, crank_speed: float) -> None:
+        """Feed the crank's speed [rad/s] at ``stamp`` [s]."""
+        if not math.isfinite(crank_speed):
+            return
+        if self._last is not None and stamp < self._last:
+            self.restart()
+        speed = abs(crank_speed)
+        self._fastest.add(stamp, speed)
+        self._slowest.add(stamp, -speed)
+        self._speed, self._last = speed, stamp
+        self._first = stamp if self._first is None else self._first
+
+    @staticmethod
+    def _near(speed: float, reference: float) -> bool:
+        if reference < AT_REST_SPEED:
+            return speed < AT_REST_SPEED
+        return abs(speed - reference) <= AT_SPEED_SHARE * reference
+
+    def state(self, window: float, now: float | None = None) -> str | None:
+        """Return the run-up's message, or None when the crank runs steadily at its command.
+
+        ``window``: the peak window [s] the trays are judged over; ``now``: the clock time [s]
+        (for :data:`CRANK_GRACE_S`).
+        """
+        if self._speed is None or self._last is None or self._first is None:
+            # the trays' motion can be heard before the crank (its subscription matched
+            # later): where the drive is on its way is not known, so the levels wait; for
+            # ever where a drive has said where it goes, else for a start's grace
+            if self.target is not None:
+                return (f'the drive is commanded to {self.target / (2.0 * math.pi):.3g} Hz; '
+                        'its speed not heard yet')
+            if now is not None and self._motion_since is not None and \
+                    now - self._motion_since < CRANK_GRACE_S:
+                return "the crank's speed not heard yet"
+            return None
+        since = self._last - window
+        fastest = self._fastest.peak(since)
+        slowest = self._slowest.peak(since)
+        assert fastest is not None and slowest is not None
+        slowest = -slowest
+        hertz = self._speed / (2.0 * math.pi)
+        target = self.target
+        if target is not None and target < AT_REST_SPEED and self._near(self._speed, target):
+            return 'at rest, as commanded'
+        reference = self._speed if target is None else target
+        if target is None and self._last - self._first < window:
+            # heard for less than a window, without a command: not yet known to be steady
+            return f'the crank heard for {self._last - self._first:.2f} s, at {hertz:.1f} Hz'
+        steady = self._near(fastest, reference) and self._near(slowest, reference)
+        if steady:
+            return None
+        if target is None:
+            how = 'running up' if self._speed >= fastest else (
+                'running down' if self._speed <= slowest else 'changing speed')
+            return f'{how}, {hertz:.1f} Hz'
+        target_hz = target / (2.0 * math.pi)
+        if target < AT_REST_SPEED:
+            return f'stopping, {hertz:.1f} Hz'
+        if self._near(self._speed, target):
+            return f'at the commanded {target_hz:.3g} Hz, settling'
+        how = 'running up' if self._speed < target else 'running down'
+        return f'{how}, {hertz:.1f} of {target_hz:.3g} Hz'
