@@ -57,6 +57,8 @@ from shaker_twin.nodes.spin import spin_node
 from shaker_twin.parameters.registry import NODE_PARAMETERS
 
 NAME = 'monitor'
+#: A crank stamp this far behind the newest one [s] is time that went back (not reordering).
+TIME_JUMP_S = 0.001
 ACCEL = 'geometry_msgs/msg/AccelStamped'
 WRENCH = 'geometry_msgs/msg/WrenchStamped'
 IMU = 'sensor_msgs/msg/Imu'
@@ -105,6 +107,8 @@ class MonitorNode(Node):
         #: samples refused per subject (tray or drive): non-finite, or overflowing
         self._dropped: Counter[str] = Counter()
         self._crank_speed: float | None = None
+        #: the newest crank stamp heard [s]: a step back is a jump of time, said once
+        self._newest_crank: float | None = None
         #: where the drive is commanded to (crank/target_speed): a run-up is no fault
         self._run_up = RunUp()
         #: crank torques heard before the first crank speed (nothing to judge power by yet)
@@ -159,9 +163,17 @@ class MonitorNode(Node):
                 break
         else:
             return
+        stamp = state[0] + state[1] * 1e-9
+        if self._newest_crank is not None and stamp < self._newest_crank - TIME_JUMP_S:
+            # each window restarts by itself when its stamps go back (limits, rig_watch): said
+            # once here, for the crank's
+            self.get_logger().warning(
+                f'time went back {self._newest_crank - stamp:.3g} s (a looping replay, a '
+                'restarted clock): the peak windows, the run-up and the rig watch start again')
+        self._newest_crank = stamp
         if state[3] is not None:
             self._crank_speed = state[3]
-            self._run_up.speed(state[0] + state[1] * 1e-9, state[3])
+            self._run_up.speed(stamp, state[3])
             return
         # positions only: every sample through the estimator, in order (each decoded once)
         for state in [*(crank_sample(p, self._joint) for p in payloads[:newest]), state]:
@@ -321,16 +333,13 @@ class MonitorNode(Node):
         """Update the subject's verdict; publish at once if its level changed."""
         window = cycle_window(self._crank_speed, self._values['window_s'])
         running_up = None
-        if isinstance(rule, TrayRule):
-            if rule.samples:
+        if isinstance(rule, (TrayRule, RigWatch)):
+            if isinstance(rule, TrayRule) and rule.samples:
                 self._run_up.heard_motion(self._now())
             running_up = self._run_up.state(window, self._now())
         # on the way up or down, below a band is where the drive is; above one is a fault
-        if isinstance(rule, PeakRule):
-            verdict = rule.verdict(self._now(), window, self._values['stale_timeout_s'],
-                                   minima=running_up is None)
-        else:
-            verdict = rule.verdict(self._now(), window, self._values['stale_timeout_s'])
+        verdict = rule.verdict(self._now(), window, self._values['stale_timeout_s'],
+                               minima=running_up is None)
         if running_up is not None and verdict.level != STALE:
             verdict = Verdict(verdict.level, running_up if verdict.level == OK else
                               f'{verdict.message} ({running_up})', verdict.values)

@@ -300,9 +300,13 @@ class RigWatch:
         self._rate_count, self._rate_since = 0, now
         return rate
 
-    def verdict(self, now: float, window: float, stale_timeout: float) -> Verdict:
-        """Return the rig status's verdict at clock time ``now`` (the worst of both judgements)."""
-        measured = self.measured.verdict(now, window, stale_timeout)
+    def verdict(self, now: float, window: float, stale_timeout: float,
+                minima: bool = True) -> Verdict:
+        """Return the rig status's verdict at clock time ``now`` (the worst of both judgements).
+
+        ``minima`` False judges the measured levels' maxima only (a run-up, as the trays').
+        """
+        measured = self.measured.verdict(now, window, stale_timeout, minima)
         values = {'measured_peak_horizontal_g': measured.values.get('horizontal_g'),
                   'measured_peak_vertical_g': measured.values.get('vertical_g'),
                   'measured_throw_number': measured.values.get('throw_number'),

@@ -1,0 +1,53 @@
+# Copyright 2026 shaker_twin maintainers
+# Licensed under the Apache License, Version 2.0 (see package.xml).
+
+"""Time that jumps back: a rig bag looped by ``replay --loop --clock`` into kinematics and a
+monitor on ``use_sim_time``. Each jump restarts the crank estimator, the monitor's windows and
+its rig watch cleanly: no false alarm, no STALE lock, no crash, and one log line a jump."""
+
+import sys
+
+import pytest
+
+from shaker_twin import topics
+from shaker_twin.cli.rig_sim import main as rig_sim
+
+pytestmark = [pytest.mark.ros_graph, pytest.mark.usefixtures('ros_context')]
+
+
+def _statuses(diagnostics, name):
+    return [status for message in diagnostics.messages() for status in message.status
+            if status.name == name]
+
+
+def test_a_looped_replay_restarts_every_window_cleanly(processes, probe, tmp_path):
+    from diagnostic_msgs.msg import DiagnosticArray
+    bag = tmp_path / 'rig'
+    # 4 s of a healthy rig at the paper's 10 Hz: every status OK throughout
+    assert rig_sim(['-o', str(bag), '--duration', '4', '--noise', '0.05', '--seed', '2']) == 0
+    processes.node('kinematics', '-p', 'use_sim_time:=true', '-p', 'marker_rate_hz:=0.0')
+    processes.node('monitor', '-p', 'use_sim_time:=true')
+    diagnostics = probe.record(topics.DIAGNOSTICS, DiagnosticArray)
+    # on sim time the nodes wait for /clock: the replay waits for them to be discovered
+    # (nodes started alone take up to a few seconds)
+    processes.command('replay', sys.executable, '-m', 'shaker_twin.cli.replay', str(bag),
+                      '--clock', '--loop', '--delay', '4.0')
+    # three passes of the bag (each starts its progress bar at 0 %): two jumps back of 4 s
+    assert probe.spin_until(lambda: processes.output('replay').count(' 0%') >= 3
+                            or processes.started['replay'].poll() is not None, 60.0), \
+        processes.output('replay')
+    probe.spin_for(3.0)
+    monitor, kinematics = processes.output('monitor'), processes.output('kinematics')
+    assert processes.started['monitor'].poll() is None, monitor
+    assert processes.started['kinematics'].poll() is None, kinematics
+    for tray in ('lower', 'intermediate', 'upper'):
+        for name in (f'monitor: {tray} tray', f'monitor: {tray} rig'):
+            levels = [ord(s.level) for s in _statuses(diagnostics, name)]
+            heard = levels[next(i for i, level in enumerate(levels) if level != 3):]
+            # after the first data: never a fault, never stuck STALE
+            assert heard and set(heard) <= {0}, (name, [
+                (ord(s.level), s.message) for s in _statuses(diagnostics, name)][:12],
+                monitor[-3000:])
+    jumps = monitor.count('time went back')
+    assert 2 <= jumps <= 3, monitor[-3000:]
+    assert 'Traceback' not in monitor + kinematics
