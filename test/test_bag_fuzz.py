@@ -57,6 +57,14 @@ def _edited(good, tmp_path, change):
     (lambda info: info.update(custom_data=[1]), f'{INFO}.custom_data must be a mapping of text'),
     (lambda info: info.update(relative_file_paths='b.mcap'),
      f"{INFO}.relative_file_paths must be a list, got 'b.mcap'"),
+    # found by the fuzzer: a QoS offer's depth that is not a number ended replay in a TypeError
+    (lambda info: info['topics_with_message_count'][0]['topic_metadata'][
+        'offered_qos_profiles'][0].update(depth='x'),
+     f"{INFO}.topics_with_message_count[0].topic_metadata.offered_qos_profiles[0].depth must "
+     "be a whole number, got 'x'"),
+    (lambda info: info['topics_with_message_count'][0]['topic_metadata'][
+        'offered_qos_profiles'][0].update(deadline=None),
+     'offered_qos_profiles[0].deadline must be a mapping, got None'),
 ])
 def test_a_wrong_metadata_field_is_named_in_one_line(good, tmp_path, change, says):
     bag = _edited(good, tmp_path, change)
@@ -98,3 +106,15 @@ def test_a_seeded_sample_of_damaged_bags_through_every_command(seed):
     assert outcome.runs == 2 * (6 + 3 + 1 + 3) * 4
     assert outcome.clean, '\n\n'.join(outcome.tracebacks + outcome.hangs + outcome.unexplained)
     assert outcome.codes.get(2, 0) >= outcome.runs // 2   # most of them refused, in one line
+
+
+def test_a_message_stamped_outside_the_bags_span_is_damage_not_a_wait(good, tmp_path):
+    # found by the fuzzer: a flipped byte in a stamp put a message years ahead, and replay
+    # waited for it (a hang); here metadata.yaml says the bag lasts 1 us
+    bag = _edited(good, tmp_path, lambda info: info['duration'].update(nanoseconds=1000))
+    for name, main, argv in (('validate', validate, [bag]),
+                             ('replay', replay, [bag, *FAST_REPLAY])):
+        code, errors, failure = run_command(name, main, argv)
+        assert failure is None, failure
+        assert code == 2 and 'the bag is corrupt: a message on /' in errors, errors
+        assert 'outside the 1.001e-06 s that metadata.yaml gives' in errors, errors

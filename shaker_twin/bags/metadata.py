@@ -86,15 +86,53 @@ def _shown(value: Any) -> str:
     return text if len(text) <= 40 else text[:37] + '...'
 
 
+#: The QoS policies of an offer, named (rosbag2 v4-v8 as numbers, v9 as text).
+_POLICIES = ('history', 'reliability', 'durability', 'liveliness')
+_DURATIONS = ('deadline', 'lifespan', 'liveliness_lease_duration')
+
+
+def _check_offers(topic_metadata: _Fields, offers: Any) -> None:
+    """Check a topic's QoS offers: a list (v9), or YAML text of one (v4 to v8)."""
+    key = 'offered_qos_profiles'
+    if offers is None or offers == '':
+        return
+    if isinstance(offers, str):
+        try:
+            offers = yaml.safe_load(offers)
+        except yaml.YAMLError as error:
+            topic_metadata.fail(key, f'is not readable YAML: {getattr(error, "problem", error)}')
+        if offers is None:
+            return
+    if not isinstance(offers, list):
+        topic_metadata.fail(key, f'must be a list of offers, got {_shown(offers)}')
+    for index, entry in enumerate(offers):
+        offer = _Fields(topic_metadata.path, f'{topic_metadata.name(key)}[{index}]', entry)
+        offer.integer('depth')
+        for policy in _POLICIES:
+            value = offer.get(policy, required=False)
+            if value is not None and (isinstance(value, bool) or
+                                      not isinstance(value, (int, str))):
+                offer.fail(policy, f'must be a name or a number, got {_shown(value)}')
+        for duration in _DURATIONS:
+            nested = offer.nested(duration)
+            assert nested is not None
+            nested.integer('sec', minimum=None)
+            nested.integer('nsec', minimum=None)
+        if not isinstance(offer.get('avoid_ros_namespace_conventions'), bool):
+            offer.fail('avoid_ros_namespace_conventions', 'must be true or false, got '
+                       f'{_shown(offer.mapping["avoid_ros_namespace_conventions"])}')
+
+
 def check_metadata(folder: Path) -> None:
     """Raise BagError naming the field of ``folder/metadata.yaml`` that is missing or wrong.
 
     Checked: plain YAML; ``version`` (1 to 9); ``storage_identifier`` (mcap or sqlite3);
     ``relative_file_paths`` (text); ``duration`` and ``starting_time`` (whole nanoseconds);
     ``message_count`` (whole, and the sum of the topics'); each topic's ``name``, ``type``,
-    ``serialization_format`` (text), ``offered_qos_profiles`` (text or a list) and
-    ``message_count``; ``compression_format`` and ``compression_mode`` (text); ``files``
-    (v5 on: each a path, times and a count); ``custom_data`` (a mapping of text) and
+    ``serialization_format`` (text), ``offered_qos_profiles`` (a list, or YAML text of one:
+    each offer's depth, policies, durations and namespace flag) and ``message_count``;
+    ``compression_format`` and ``compression_mode`` (text); ``files`` (v5 on: each a path,
+    times and a count); ``custom_data`` (a mapping of text) and
     ``ros_distro`` (text) where present.
     """
     path = folder / 'metadata.yaml'
@@ -141,10 +179,8 @@ def check_metadata(folder: Path) -> None:
         for key in ('name', 'type', 'serialization_format'):
             topic_metadata.text(key)
         topic_metadata.text('type_description_hash', required=False)
-        offers = topic_metadata.get('offered_qos_profiles', required=False)
-        if offers is not None and not isinstance(offers, (str, list)):
-            topic_metadata.fail('offered_qos_profiles', f'must be text or a list, got '
-                                f'{_shown(offers)}')
+        _check_offers(topic_metadata, topic_metadata.get('offered_qos_profiles',
+                                                         required=False))
     if total != counted:
         info.fail('message_count', f'is {total}, but its topics_with_message_count sum to '
                   f'{counted}: the metadata is inconsistent')

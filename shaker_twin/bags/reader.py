@@ -32,6 +32,8 @@ from shaker_twin.bags.metadata import check_metadata
 from shaker_twin.bags.repair import storage_records
 
 JOINT_STATE = 'sensor_msgs/msg/JointState'
+#: How far outside the span metadata.yaml gives a message may be stamped [ns] (rounding).
+SPAN_SLACK_NS = 1_000_000
 DECODABLE = (*LAYOUTS, JOINT_STATE)
 #: The fields of each fixed-layout type in the order of its doubles (shaker_twin.bags.cdr).
 _FIELD_PATHS = {
@@ -153,10 +155,20 @@ class Bag:
         so does, at the end, a topic with fewer or more messages than metadata.yaml says.
         """
         seen = {id(connection): 0 for connection in connections}
+        # a damaged time (a flipped byte) far outside the bag would, replayed, wait for ever
+        earliest, latest = self.start_time - SPAN_SLACK_NS, self.end_time + SPAN_SLACK_NS
         try:
             for connection, timestamp, data in self._messages(connections):
+                if not earliest <= timestamp <= latest:
+                    raise BagError(
+                        f'{self.path}: the bag is corrupt: a message on {connection.topic} is '
+                        f'stamped {(timestamp - self.start_time) * 1e-9:.6g} s from its start, '
+                        f'outside the {(self.end_time - self.start_time) * 1e-9:.6g} s that '
+                        'metadata.yaml gives')
                 seen[id(connection)] = seen.get(id(connection), 0) + 1
                 yield connection, timestamp, data
+        except BagError:
+            raise
         except Exception as error:  # noqa: B902 - a corrupt chunk surfaces as many types
             raise BagError(f'{self.path}: the bag is corrupt or truncated: {error}') from None
         for connection in connections:
