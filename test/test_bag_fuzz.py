@@ -60,7 +60,7 @@ def _edited(good, tmp_path, change):
     # found by the fuzzer: a QoS offer's depth that is not a number ended replay in a TypeError
     (lambda info: info['topics_with_message_count'][0]['topic_metadata'][
         'offered_qos_profiles'][0].update(depth='x'),
-     f"{INFO}.topics_with_message_count[0].topic_metadata.offered_qos_profiles[0].depth must "
+     f'{INFO}.topics_with_message_count[0].topic_metadata.offered_qos_profiles[0].depth must '
      "be a whole number, got 'x'"),
     (lambda info: info['topics_with_message_count'][0]['topic_metadata'][
         'offered_qos_profiles'][0].update(deadline=None),

@@ -4,6 +4,7 @@
 """record as rosbag2 records: per-message receive stamps, latched topics, unknown types."""
 
 import signal
+import subprocess
 import sys
 import time
 
@@ -157,7 +158,12 @@ def test_two_twins_in_two_namespaces_run_side_by_side_and_record_their_own(
                      or any(processes.started[line].poll() is not None for line in bags), 90.0)
     for line in bags:   # both at once: a twin left running would slow the other's stop
         processes.started[line].send_signal(signal.SIGINT)
-    codes = {line: processes.stop(line, signal.SIGINT, timeout=30.0) for line in bags}
+    codes = {}
+    for line in bags:   # one Ctrl-C each, as a user would; killed only if it never ends
+        try:
+            codes[line] = processes.started[line].wait(timeout=30.0)
+        except subprocess.TimeoutExpired:
+            codes[line] = processes.stop(line, signal.SIGKILL)
     probe.spin_for(0.5)
     names = seen()
     for line, bag in bags.items():
