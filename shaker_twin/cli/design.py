@@ -101,9 +101,6 @@ def _problem(args, base: dict) -> DesignProblem:
     objective = args.maximize or args.minimize
     if args.pareto:
         objective = _pareto_figures(args.pareto)[0][0]
-    for name in [objective] if objective else []:
-        if name not in FIGURES:
-            raise DesignError(f'unknown figure {name!r}; known: ' + ', '.join(FIGURES))
     if not targets and not objective:
         raise DesignError('say what to design for: --target FIGURE=VALUE, --maximize FIGURE, '
                           '--minimize FIGURE or --pareto A,B')

@@ -37,7 +37,7 @@ from shaker_twin.model.material.prediction import MaterialModel, Prediction
 from shaker_twin.model.material.properties import (DECK_PARAMETERS, decks_from_parameters,
                                                    material_from_parameters,
                                                    MATERIAL_PARAMETERS, MaterialError)
-from shaker_twin.model.mechanism.figures import tray_figures
+from shaker_twin.model.mechanism.figures import cycle_figures
 from shaker_twin.model.mechanism.geometry import (Geometry, GEOMETRY_PARAMETERS,
                                                   TRAY_PARAMETERS, TRAYS)
 from shaker_twin.model.mechanism.kinematics import Linkage
@@ -193,12 +193,11 @@ def _built(found, error_type):
     return found
 
 
-def _motion_figures(linkage: Linkage, frequency_hz: float, deck_angles: dict[str, float],
-                    crank_angle: np.ndarray) -> dict[str, float]:
-    motion = linkage.solve(crank_angle, 2.0 * math.pi * frequency_hz)
+def _motion_figures(linkage: Linkage, frequency_hz: float,
+                    deck_angles: dict[str, float]) -> dict[str, float]:
     values = {}
-    for tray in TRAYS:
-        figures = tray_figures(crank_angle, motion.tray(tray), deck_angles[tray])
+    for tray, figures in cycle_figures(linkage, frequency_hz, SAMPLES_PER_CYCLE,
+                                       deck_angles).items():
         values[f'{tray}.peak_g_x'], values[f'{tray}.peak_g_z'] = figures.peak_acceleration_g
         values[f'{tray}.throw_number'] = figures.throw_number
     return values
@@ -251,8 +250,7 @@ def evaluate(candidates: Sequence[Mapping[str, Any]], wanted: Sequence[str],
             if 'motion' in needs:
                 values.update(_motion_figures(
                     linkage, parameters[FREQUENCY],
-                    {tray: parameters[f'trays.{tray}.deck_angle'] for tray in TRAYS},
-                    crank_angle))
+                    {tray: parameters[f'trays.{tray}.deck_angle'] for tray in TRAYS}))
             if 'drive' in needs:
                 values.update(_drive_figures(linkage, parameters, parameters[FREQUENCY],
                                              crank_angle))
