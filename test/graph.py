@@ -53,6 +53,11 @@ class Processes:
         self.started[name] = process
         return process
 
+    def busy_cores(self, count: int = 2) -> None:
+        """Keep ``count`` cores busy with plain spinning processes, stopped (by pid) at the end."""
+        for index in range(count):
+            self.command(f'busy{index}', sys.executable, '-c', 'while True: pass')
+
     def output(self, name: str) -> str:
         """Return what ``name`` has printed so far."""
         return (self.folder / f'{name}.log').read_text(errors='replace')

@@ -73,6 +73,23 @@ def test_stale_without_data_and_judged_afresh_after():
     assert verdict.level == OK
 
 
+def test_a_clock_that_leaps_ahead_of_arriving_data_is_no_silence():
+    # a live node checks every 50 ms; between two checks its clock (a replay catching up, a
+    # wall clock stepped forward) went 0.6 s ahead while samples kept coming in real time
+    rule, _ = _run(10.0, 'upper', rate=100.0)
+    rule.heard(100.0)
+    rule.add(rule.last_stamp + 0.01, 1.0, 9.0, received=rule.last_received)
+    rule.heard(100.05)
+    now = rule.last_received + 0.6
+    assert rule.verdict(now, 0.1, 0.5, steady_now=100.05).level != STALE
+    # silence on both clocks is stale; without the steady clock (offline) the stamps decide
+    rule.heard(100.6)
+    assert rule.verdict(now, 0.1, 0.5, steady_now=100.6).message == 'no data for 0.6 s'
+    assert rule.verdict(now, 0.1, 0.5).level == STALE
+    # a paused clock (a paused replay) is no silence either, however long the steady one runs
+    assert rule.verdict(rule.last_received + 0.1, 0.1, 0.5, steady_now=200.0).level != STALE
+
+
 def test_no_data_yet_is_stale():
     verdict = TrayRule('upper', BANDS['upper']).verdict(0.0, 0.1, 0.5)
     assert (verdict.level, verdict.message) == (STALE, 'no data yet')

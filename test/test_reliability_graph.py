@@ -337,8 +337,7 @@ def test_bringup_records_a_complete_bag_with_both_cores_busy(processes, tmp_path
     # hold all eleven outputs for every crank sample; or, where the machine cannot keep up,
     # bringup must exit 1 naming exactly what the bag lacks
     import sys
-    for index in range(2):
-        processes.command(f'busy{index}', sys.executable, '-c', 'while True: pass')
+    processes.busy_cores(2)
     bag = tmp_path / 'loaded'
     process = processes.command('bringup', sys.executable, '-m', 'shaker_twin.cli.bringup',
                                 '--duration', '10', '--record', str(bag))

@@ -51,7 +51,11 @@ def _set(probe, name, value):
     return probe.node.get_clock().now().nanoseconds
 
 
-def test_a_loosened_bolt_and_a_lagging_sensor_show_on_their_tray_only(processes, probe):
+@pytest.mark.parametrize('load', ['quiet', 'both cores busy'])
+def test_a_loosened_bolt_and_a_lagging_sensor_show_on_their_tray_only(processes, probe, load):
+    if load != 'quiet':
+        # the load: two plain busy loops beside the rig, the twin and the monitor
+        processes.busy_cores(2)
     processes.node('rig', '-p', 'ramp_time_s:=0.5')
     processes.node('kinematics', '-p', 'marker_rate_hz:=0.0')
     processes.node('monitor')
@@ -82,6 +86,8 @@ def test_a_loosened_bolt_and_a_lagging_sensor_show_on_their_tray_only(processes,
                                                                                tray))
         first = min(stamp for stamp, level in _rig_levels(diagnostics, tray)
                     if stamp >= set_at and level >= 1)
+        # printed for RELIABILITY.md's table (pytest -s)
+        print(f'{load}: {tray} {fault} flagged after {(first - set_at) * 1e-9:.2f} s')
         assert (first - set_at) * 1e-9 <= DETECTION_S, (tray, (first - set_at) * 1e-9)
         # the window full of the fault: its figures are the fault's
         key, expected, tolerance = ('amplitude_ratio_x', 1.08, 0.01) if \

@@ -45,8 +45,10 @@ def test_a_looped_replay_restarts_every_window_cleanly(processes, probe, tmp_pat
             levels = [ord(s.level) for s in _statuses(diagnostics, name)]
             heard = levels[next(i for i, level in enumerate(levels) if level != 3):]
             # after the first data: never a fault, never stuck STALE
+            # the message names every status after the first data that was not OK
             assert heard and set(heard) <= {0}, (name, [
-                (ord(s.level), s.message) for s in _statuses(diagnostics, name)][:12],
+                (index, ord(s.level), s.message) for index, s in
+                enumerate(_statuses(diagnostics, name)) if ord(s.level) != 0],
                 monitor[-3000:])
     jumps = monitor.count('time went back')
     assert 2 <= jumps <= 3, monitor[-3000:]

@@ -24,9 +24,12 @@ encapsulation) goes through rclpy's own decoder.
 """
 
 from collections import Counter
+from itertools import chain
 import math
 import struct
 import sys
+import time
+from typing import Iterable
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import AccelStamped, WrenchStamped
@@ -117,6 +120,8 @@ class MonitorNode(Node):
         #: The node clock at the last check: what a sample counts as received at, for
         #: staleness (to CHECK_PERIOD; reading the clock per callback cost more than the rule).
         self._checked_at = self._now()
+        #: the steady clock at the last check: staleness must hold on it too (PeakRule.stale)
+        self._checked_steady = time.monotonic()
         # a subscriber that has just matched (bringup's table, rqt) gets the statuses at once,
         # not at the next second: /diagnostics is volatile, so it missed the earlier ones
         self._publisher = self.create_publisher(
@@ -126,10 +131,13 @@ class MonitorNode(Node):
         for tray in TRAYS:
             self._accel_subscriptions[tray] = self.create_subscription(
                 AccelStamped, topics.TRAY_ACCELERATIONS[tray],
-                lambda message, tray=tray: self._on_accel(tray, message), STREAM_SUBSCRIBER,
-                raw=True)
+                lambda message, tray=tray: self._on_accels(tray, chain(
+                    (message,), take_queued(self._accel_subscriptions[tray], DRAIN_LIMIT))),
+                STREAM_SUBSCRIBER, raw=True)
         self._crank_subscription = self.create_subscription(
-            JointState, topics.CRANK, self._on_crank, STREAM_SUBSCRIBER, raw=True)
+            JointState, topics.CRANK, lambda message: self._on_cranks(
+                (message, *take_queued(self._crank_subscription, DRAIN_LIMIT))),
+            STREAM_SUBSCRIBER, raw=True)
         self.create_subscription(Float64, topics.CRANK_TARGET, self._on_target, LATCHED)
         # the accelerometers are taken in batches at each check (CHECK_PERIOD), not message by
         # message: their subscriptions are on a reader node that no executor spins, so a
@@ -144,7 +152,9 @@ class MonitorNode(Node):
         self._rig_accels = {tray: self.create_publisher(AccelStamped, topics.rig_accel(tray),
                                                         STREAM_PUBLISHER) for tray in TRAYS}
         self._wrench_subscription = self.create_subscription(
-            WrenchStamped, topics.CRANK_WRENCH, self._on_wrench, STREAM_SUBSCRIBER, raw=True)
+            WrenchStamped, topics.CRANK_WRENCH, lambda message: self._on_wrenches(chain(
+                (message,), take_queued(self._wrench_subscription, DRAIN_LIMIT))),
+            STREAM_SUBSCRIBER, raw=True)
         self.create_timer(CHECK_PERIOD, self._check)
 
     def _on_matched(self, status) -> None:
@@ -154,8 +164,8 @@ class MonitorNode(Node):
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def _on_crank(self, payload: bytes) -> None:
-        payloads = (payload, *take_queued(self._crank_subscription, DRAIN_LIMIT))
+    def _on_cranks(self, payloads: tuple[bytes, ...]) -> None:
+        """Take crank samples, oldest first: the crank's speed and the run-up's."""
         # with velocities only the newest speed matters: the last usable one, decoded first
         for newest in range(len(payloads) - 1, -1, -1):
             state = crank_sample(payloads[newest], self._joint)
@@ -215,9 +225,10 @@ class MonitorNode(Node):
             doubles = (first.x, first.y, first.z, second.x, second.y, second.z)
         return stamp_ns, doubles
 
-    def _on_accel(self, tray: str, payload: bytes) -> None:
+    def _on_accels(self, tray: str, payloads: Iterable[bytes]) -> None:
+        """Take a tray's accelerations from the twin, oldest first."""
         rule, now = self._rules[tray], self._checked_at
-        for queued in (payload, *take_queued(self._accel_subscriptions[tray], DRAIN_LIMIT)):
+        for queued in payloads:
             sample = self._sample(ACCEL, AccelStamped, queued)
             if sample is not None and tray in self._rig_heard:
                 self._rig[tray].add_twin(sample[0], sample[1][LINEAR_X], sample[1][LINEAR_Z])
@@ -302,9 +313,10 @@ class MonitorNode(Node):
         return (stamps[readable], named[readable], orientation[readable], unknown[readable],
                 force[readable], count - int(np.count_nonzero(readable)))
 
-    def _on_wrench(self, payload: bytes) -> None:
+    def _on_wrenches(self, payloads: Iterable[bytes]) -> None:
+        """Take crank wrenches from the twin, oldest first."""
         now = self._checked_at
-        for queued in (payload, *take_queued(self._wrench_subscription, DRAIN_LIMIT)):
+        for queued in payloads:
             sample = self._sample(WRENCH, WrenchStamped, queued)
             if sample is not None and self._crank_speed is None:
                 # the kinematics' first torques can come before the crank's first speed here:
@@ -339,7 +351,7 @@ class MonitorNode(Node):
             running_up = self._run_up.state(window, self._now())
         # on the way up or down, below a band is where the drive is; above one is a fault
         verdict = rule.verdict(self._now(), window, self._values['stale_timeout_s'],
-                               minima=running_up is None)
+                               minima=running_up is None, steady_now=self._checked_steady)
         if running_up is not None and verdict.level != STALE:
             verdict = Verdict(verdict.level, running_up if verdict.level == OK else
                               f'{verdict.message} ({running_up})', verdict.values)
@@ -358,10 +370,20 @@ class MonitorNode(Node):
         return True
 
     def _check(self) -> None:
-        self._checked_at = self._now()
+        self._checked_at, self._checked_steady = self._now(), time.monotonic()
+        # what has arrived by now is judged now: taken here, not left to the executor, which
+        # on a busy machine can run this timer ahead of callbacks long waiting (their samples
+        # would be judged missing)
+        payloads = tuple(take_queued(self._crank_subscription, DRAIN_LIMIT))
+        if payloads:
+            self._on_cranks(payloads)
+        for tray, subscription in self._accel_subscriptions.items():
+            self._on_accels(tray, take_queued(subscription, DRAIN_LIMIT))
+        self._on_wrenches(take_queued(self._wrench_subscription, DRAIN_LIMIT))
         self._take_imus()
         changed = False
         for subject, (rule, label) in self._subjects().items():
+            rule.heard(self._checked_steady)
             changed |= self._evaluate(subject, rule, label)
         if not changed and self._now() - self._last_published >= PUBLISH_PERIOD:
             self._publish()

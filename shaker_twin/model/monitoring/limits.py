@@ -169,6 +169,10 @@ class PeakRule:
         self.last_stamp: float | None = None
         self.last_received: float | None = None
         self.samples = 0
+        #: the steady (monotonic) time at which :meth:`heard` last found new samples [s];
+        #: None: not tracked (offline, where the stamps are the only clock)
+        self.last_heard: float | None = None
+        self._heard_samples = 0
 
     def add_values(self, stamp: float, values: tuple[float, ...],
                    received: float | None = None) -> None:
@@ -185,6 +189,18 @@ class PeakRule:
         self.last_received = stamp if received is None else received
         self.samples += 1
 
+    def heard(self, steady: float) -> None:
+        """Note at steady time ``steady`` [s] whether samples came since the last call.
+
+        A live node calls it at each check. :meth:`verdict` then tells silence from a clock that
+        leapt ahead of the data: a replay catching up after a stall runs ``/clock`` through
+        seconds of bag time in a fraction of a second, and a wall clock can be stepped forward;
+        in either, the data kept coming in real time and are not stale.
+        """
+        if self.samples != self._heard_samples:
+            self._heard_samples = self.samples
+            self.last_heard = steady
+
     def restart(self) -> None:
         """Forget the samples so far (time went back)."""
         for peak in self._peaks.values():
@@ -200,15 +216,29 @@ class PeakRule:
             return None
         return self._peaks[quantity].peak(self.last_stamp - window)
 
+    def stale(self, now: float, stale_timeout: float, steady_now: float | None = None) -> bool:
+        """Return whether no sample came for ``stale_timeout`` [s] before clock time ``now``.
+
+        With ``steady_now`` (the steady time of :meth:`heard`'s calls), silence must also hold
+        on the steady clock: a clock that leapt ahead of data still arriving is no silence,
+        and a paused one (a paused replay) none either.
+        """
+        if self.last_received is None:
+            return True
+        if now - self.last_received <= stale_timeout:
+            return False
+        return steady_now is None or self.last_heard is None or \
+            steady_now - self.last_heard > stale_timeout
+
     def verdict(self, now: float, window: float, stale_timeout: float,
-                minima: bool = True) -> Verdict:
+                minima: bool = True, steady_now: float | None = None) -> Verdict:
         """Return the verdict at clock time ``now`` over the trailing ``window`` [s].
 
         ``minima`` False: the maxima only (:class:`RunUp`: on the way up or down, a value below
         its band is where the drive is, not a fault; one above it is a fault whatever the
-        reason).
+        reason). ``steady_now``: see :meth:`stale`.
         """
-        if self.last_received is None or now - self.last_received > stale_timeout:
+        if self.stale(now, stale_timeout, steady_now):
             age = 'no data yet' if self.last_received is None else \
                 f'no data for {now - self.last_received:.1f} s'
             # fresh data is judged afresh, not held at the level it had before the gap
@@ -282,6 +312,18 @@ class TrayRule(PeakRule):
         while recent[0][0] < stamp - VIBRATION_HORIZON_S:
             recent.popleft()
         return True
+
+    def heard(self, steady: float) -> None:
+        """Note at steady time ``steady`` [s] whether samples came since the last call.
+
+        A live node calls it at each check. :meth:`verdict` then tells silence from a clock that
+        leapt ahead of the data: a replay catching up after a stall runs ``/clock`` through
+        seconds of bag time in a fraction of a second, and a wall clock can be stepped forward;
+        in either, the data kept coming in real time and are not stale.
+        """
+        if self.samples != self._heard_samples:
+            self._heard_samples = self.samples
+            self.last_heard = steady
 
     def restart(self) -> None:
         """Forget the samples so far (time went back)."""

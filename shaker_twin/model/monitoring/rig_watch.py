@@ -300,13 +300,18 @@ class RigWatch:
         self._rate_count, self._rate_since = 0, now
         return rate
 
+    def heard(self, steady: float) -> None:
+        """Note whether accelerometer samples came since the last call (PeakRule.heard)."""
+        self.measured.heard(steady)
+
     def verdict(self, now: float, window: float, stale_timeout: float,
-                minima: bool = True) -> Verdict:
+                minima: bool = True, steady_now: float | None = None) -> Verdict:
         """Return the rig status's verdict at clock time ``now`` (the worst of both judgements).
 
-        ``minima`` False judges the measured levels' maxima only (a run-up, as the trays').
+        ``minima`` False judges the measured levels' maxima only (a run-up, as the trays');
+        ``steady_now`` as for PeakRule.verdict.
         """
-        measured = self.measured.verdict(now, window, stale_timeout, minima)
+        measured = self.measured.verdict(now, window, stale_timeout, minima, steady_now)
         values = {'measured_peak_horizontal_g': measured.values.get('horizontal_g'),
                   'measured_peak_vertical_g': measured.values.get('vertical_g'),
                   'measured_throw_number': measured.values.get('throw_number'),
