@@ -9,7 +9,7 @@ from setuptools import find_packages, setup
 
 PACKAGE = 'shaker_twin'
 
-# The commands of ../shared/design/interface.md that exist so far, plus shaker_twin's own.
+# Every command the package installs (README, "Commands"; docs/nodes.md and docs/bags.md).
 CONSOLE_SCRIPTS = [
     'crank_driver = shaker_twin.nodes.crank_driver:main',
     'kinematics = shaker_twin.nodes.kinematics:main',
@@ -27,6 +27,7 @@ CONSOLE_SCRIPTS = [
     'material = shaker_twin.nodes.material:main',
     'calibrate = shaker_twin.cli.calibrate:main',
     'rig = shaker_twin.nodes.rig:main',
+    'bag_info = shaker_twin.cli.bag_info:main',
 ]
 
 setup(

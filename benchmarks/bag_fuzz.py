@@ -13,7 +13,7 @@ Cases, from one good mcap bag and one good sqlite3 bag:
 - the storage file's bytes flipped in its head (first tenth), body and summary (last tenth),
   and the file cut at random offsets.
 
-Each case runs through ``validate``, ``replay`` (as fast as it goes), ``repair`` and
+Each case runs through ``bag_info``, ``validate``, ``replay`` (as fast as it goes), ``repair`` and
 ``calibrate``, in this process, each under an alarm (a hang). A case passes when the command
 ends with exit 0, 1 or 2, without a traceback, and, with 2, says why on one line. The test
 suite runs a small seeded sample (test/test_bag_fuzz.py); the large run is
@@ -175,11 +175,13 @@ def _storage(folder: Path) -> Path:
 
 def commands() -> list[tuple[str, Callable[[list[str]], int], Callable[[Path, Path], list]]]:
     """Return (name, main, argv of a bag and a scratch folder) of every bag command."""
+    from shaker_twin.cli.bag_info import main as bag_info
     from shaker_twin.cli.calibrate import main as calibrate
     from shaker_twin.cli.repair import main as repair
     from shaker_twin.cli.replay import main as replay
     from shaker_twin.cli.validate import main as validate
     return [
+        ('bag_info', bag_info, lambda bag, scratch: [bag]),
         ('validate', validate, lambda bag, scratch: [bag]),
         ('replay', replay, lambda bag, scratch: [bag, *FAST_REPLAY]),
         ('repair', repair, lambda bag, scratch: [bag, '-o', scratch / 'repaired']),
@@ -297,7 +299,7 @@ def main() -> int:
              f'of metadata.yaml removed or retyped ({len(RETYPES)} ways), '
              f'{args.garbles} garbled metadata files, one with a Python tag, and '
              f'{args.storage_cases} damaged storage '
-             f'files per bag; validate, replay, repair and calibrate each): '
+             f'files per bag; bag_info, validate, replay, repair and calibrate each): '
              f'{len(outcome.tracebacks)} tracebacks, {len(outcome.hangs)} hangs, '
              f'{len(outcome.unexplained)} exits without a one-line reason; exit codes '
              + ', '.join(f'{code}: {count}' for code, count in sorted(outcome.codes.items()))

@@ -93,3 +93,16 @@ def test_the_readme_is_short_and_links_every_page_of_the_docs():
     assert len(README.encode('utf-8')) < 9000
     for page in sorted((ROOT / 'docs').glob('*.md')):
         assert f'(docs/{page.name})' in README, page.name
+
+
+def test_the_docs_link_only_to_files_in_the_repository():
+    # users never see the project's design folder: what they need is in docs/
+    pages = [ROOT / 'README.md', ROOT / 'RELIABILITY.md', ROOT / 'BENCHMARKS.md',
+             *sorted((ROOT / 'docs').glob('*.md'))]
+    for page in pages:
+        text = page.read_text(encoding='utf-8')
+        assert '../shared' not in text, page.name
+        for target in re.findall(r'\]\(([^)#]+)(?:#[^)]*)?\)', text):
+            if target.startswith(('http://', 'https://', 'mailto:')):
+                continue
+            assert (page.parent / target).exists(), (page.name, target)

@@ -76,10 +76,35 @@ def rosbags_fallback(msgtype: str, payload: bytes,
     return stamp, tuple(values)
 
 
+#: What every mcap file begins and ends with.
+MCAP_MAGIC = b'\x89MCAP0\r\n'
+
+
+def _cut_off_mcap(path: Path) -> Path | None:
+    """Return the mcap file of bag ``path`` that begins as one but lacks its end, or None."""
+    files = sorted(path.glob('*.mcap')) if path.is_dir() else [path]
+    for file in files:
+        try:
+            with open(file, 'rb') as stream:
+                head = stream.read(len(MCAP_MAGIC))
+                stream.seek(max(0, file.stat().st_size - len(MCAP_MAGIC)))
+                tail = stream.read()
+        except OSError:
+            continue
+        if head == MCAP_MAGIC and tail != MCAP_MAGIC:
+            return file
+    return None
+
+
 class Bag:
     """An open bag: what topics it has, and their messages as arrays."""
 
-    def __init__(self, path: str | Path, namespace: str = '/', crank_joint: str = CRANK_JOINT):
+    def __init__(self, path: str | Path, namespace: str = '/', crank_joint: str = CRANK_JOINT,
+                 allow_empty: bool = False):
+        """Open the bag at ``path`` (a rosbag2 folder, or one .mcap or .db3 file).
+
+        A bag without messages is refused unless ``allow_empty`` (``bag_info`` shows it).
+        """
         self.path = Path(path)
         self.namespace = '/' + namespace.strip('/') if namespace.strip('/') else ''
         #: the JointState entry read as the crank (the kinematics node's crank.joint)
@@ -99,6 +124,11 @@ class Bag:
             self._reader = AnyReader([self.path], default_typestore=_TYPESTORE)
             self._reader.open()
         except Exception as error:  # noqa: B902 - rosbags raises many types for a bad bag
+            cut = _cut_off_mcap(self.path)
+            if cut is not None:
+                raise BagError(f'{cut}: cut off (no mcap end: the recorder did not close it, '
+                               f'killed?); "repair {self.path} -o NEW" recovers its complete '
+                               'messages') from None
             raise BagError(f'{self.path}: not a readable rosbag2 bag: {error}') from None
         self.topics = {connection.topic: connection.msgtype
                        for connection in self._reader.connections}
@@ -106,7 +136,7 @@ class Bag:
         for connection in self._reader.connections:
             counts[connection.topic] = counts.get(connection.topic, 0) + connection.msgcount
         self.counts = counts
-        if not sum(counts.values()):
+        if not sum(counts.values()) and not allow_empty:
             self._reader.close()
             raise BagError(f'{self.path}: the bag holds no messages')
         #: The storage files, read directly where rosbags yields nothing (see the module).
