@@ -10,7 +10,7 @@ import shutil
 import pytest
 import yaml
 
-from benchmarks.bag_fuzz import fuzz, metadata_cases, run_command
+from benchmarks.bag_fuzz import commands, fuzz, metadata_cases, run_command
 from shaker_twin.cli.replay import main as replay
 from shaker_twin.cli.rig_sim import main as rig_sim
 from shaker_twin.cli.validate import main as validate
@@ -102,8 +102,10 @@ def test_yaml_that_does_not_parse_says_where(good, tmp_path):
 @pytest.mark.parametrize('seed', [3])
 def test_a_seeded_sample_of_damaged_bags_through_every_command(seed):
     outcome = fuzz(seed, garbles=3, storage_count=3, field_cases=6)
-    # 2 bags x (6 fields + 3 garbled + 1 tagged metadata + 3 storage cases) x 4 commands
-    assert outcome.runs == 2 * (6 + 3 + 1 + 3) * 4
+    # 2 bags x (6 fields + 3 garbled + 1 tagged metadata + 3 storage cases) x every command
+    # (bag_info, validate, replay, repair, calibrate)
+    assert len(commands()) == 5
+    assert outcome.runs == 2 * (6 + 3 + 1 + 3) * len(commands())
     assert outcome.clean, '\n\n'.join(outcome.tracebacks + outcome.hangs + outcome.unexplained)
     assert outcome.codes.get(2, 0) >= outcome.runs // 2   # most of them refused, in one line
 
