@@ -4,6 +4,7 @@
 """bringup's pieces without a graph: the live table, and the Fast DDS profiles it hands out."""
 
 from pathlib import Path
+import time
 
 from shaker_twin.cli.tray_table import TrayTable
 from shaker_twin.nodes.messages import diagnostic_array, diagnostic_status, seconds_to_stamp
@@ -83,3 +84,20 @@ def test_the_table_shows_the_material_nodes_statuses():
     assert '0.203' in upper and '9.00' in upper and '20.9' in upper and '51.1' in upper
     assert 'WARN (overloaded: bed 9.0 mm deep)' in upper
     assert any(line.startswith('lower') and 'waiting' in line for line in lines)
+
+
+def test_a_child_stopped_while_its_interpreter_starts_ends_as_stopped():
+    # SIGINT at once, during the interpreter's own start (its site import, before any code of
+    # ours runs): stopped as asked, never "Fatal Python error: init_import_site", exit 1
+    import signal
+    from shaker_twin.startup.processes import Child
+    for attempt in range(8):
+        lines: list[str] = []
+        child = Child('kinematics', [], lines.append, FastDdsProfiles(False))
+        child.stopping = True
+        time.sleep(0.002 * attempt)    # from at once to well into the start
+        child.signal(signal.SIGINT)
+        child.process.wait(timeout=30.0)
+        child.finish()
+        assert child.stopped_cleanly(), (attempt, child.describe_exit(), lines)
+        assert not any('Traceback' in line or 'Fatal' in line for line in lines), lines

@@ -57,7 +57,12 @@ PARENT_VARIABLE = 'SHAKER_TWIN_PARENT_PID'
 #: still importing (just respawned, say) would otherwise end in a traceback and an exit code that
 #: is not the stop it was asked for: a KeyboardInterrupt raised inside a C extension's import is
 #: turned into an ImportError (numpy's "could not import module datetime" was seen), so
-#: whatever the interrupted start raises ends in the quiet exit of a stopped node.
+#: whatever the interrupted start raises ends in the quiet exit of a stopped node. Before even
+#: this runs, the interpreter imports ``site`` (a venv's .pth files, an editable install's
+#: finder): a SIGINT then was a "Fatal Python error: init_import_site" and exit code 1, seen in
+#: CI. So a child starts with SIGINT blocked (:func:`_start_with_sigint_blocked`), and the
+#: launcher unblocks it once its handler is in place: a stop sent during the start waits,
+#: pending, and then ends the child as above.
 _CHILD_LAUNCHER = ('import signal, sys\n'
                    'interrupted = []\n'
                    'def on_interrupt(number, frame):\n'
@@ -65,6 +70,8 @@ _CHILD_LAUNCHER = ('import signal, sys\n'
                    '    raise KeyboardInterrupt\n'
                    'signal.signal(signal.SIGINT, on_interrupt)\n'
                    'try:\n'
+                   '    if hasattr(signal, "pthread_sigmask"):\n'
+                   '        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})\n'
                    '    import ctypes, os, runpy\n'
                    '    try:\n'
                    '        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)\n'
@@ -116,6 +123,21 @@ class FastDdsProfiles:
             shutil.rmtree(self.folder, ignore_errors=True)
 
 
+def _start_with_sigint_blocked(argv: list[str], **options) -> subprocess.Popen:
+    """Start ``argv`` as Popen does, with SIGINT blocked in it (see :data:`_CHILD_LAUNCHER`).
+
+    A new process inherits the signal mask of the thread that starts it, through exec; the
+    mask is blocked in this thread only for the start.
+    """
+    if not hasattr(signal, 'pthread_sigmask'):
+        return subprocess.Popen(argv, **options)
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        return subprocess.Popen(argv, **options)
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
 class Child:
     """One process (a node, or the recorder), its output relayed line by line with a prefix."""
 
@@ -133,7 +155,7 @@ class Child:
         self.last_lines: collections.deque[str] = collections.deque(maxlen=LAST_LINES)
         env = dict(os.environ, PYTHONUNBUFFERED='1', **profiles.environment([name]),
                    **{PARENT_VARIABLE: str(os.getpid())})
-        self.process = subprocess.Popen(
+        self.process = _start_with_sigint_blocked(
             [sys.executable, '-c', _CHILD_LAUNCHER, module or f'shaker_twin.nodes.{name}',
              *arguments],
             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
@@ -167,9 +189,9 @@ class Child:
         """Tell whether the process ended well: code 0, or stopped by the SIGINT it was sent.
 
         A node takes SIGINT itself, and exits 0, once it spins. Before that (a node just
-        respawned, still starting) the same SIGINT ends it, with code 130 from the launcher or,
-        earlier still in the interpreter's start, as a death by SIGINT: either way stopped as
-        asked, not a fault.
+        respawned, still starting) the same SIGINT ends it with code 130 from the launcher (it
+        waits, blocked, through the interpreter's own start): stopped as asked, not a fault. A
+        death by SIGINT is taken as one too (a child started another way).
         """
         code = self.process.returncode
         return code == 0 or (self.stopping and code in (EXIT_INTERRUPTED, -signal.SIGINT))
