@@ -4,18 +4,25 @@
 """Soak: the twin through ``bringup --record`` for minutes at 1000 Hz; losses, memory, CPU.
 
 Starts ``bringup --record`` (crank_driver at its default 1 kHz, kinematics, monitor, and the
-recorder, each its own process), samples every process's resident memory and CPU time every
-few seconds, stops it with SIGINT, and reads the bag:
+recorder, each its own process; with ``--rig-sim`` the simulated rig node drives the crank and
+its three accelerometers are watched, with ``--material`` the material node runs too), samples
+every process's resident memory and CPU time every few seconds, stops it with SIGINT, and
+reads the bag:
 
 - loss: every crank sample on the driver's exact 1 ms grid (no gaps), and for every crank sample
   after the recorder had found all topics, each of the 11 outputs (9 tray messages, 2 drive
   wrenches) with its stamp;
 - memory: each process's RSS growth from the end of the warm-up to the end (goal under 5 %);
-- CPU: each process's CPU time over the run, as a share of one core.
+- CPU: each process's CPU time over the run, as a share of one core;
+- false alarms: every status on ``/diagnostics`` (the bag's) that was not OK after the warm-up,
+  counted by name, with its messages (the run has no fault, so each is a false alarm);
+- the rig watch's own counts, from its last statuses: accelerometer messages received and
+  dropped (with ``--rig-sim``).
 
 Not part of the test suite (it runs for minutes). From the repository's top:
 
-    python -m benchmarks.soak [--minutes 10] [--no-preallocate] [--update BENCHMARKS.md]
+    python -m benchmarks.soak [--minutes 10] [--no-preallocate] [--rig-sim] [--material]
+        [--update BENCHMARKS.md]
 """
 
 from pathlib import Path
@@ -35,6 +42,8 @@ from shaker_twin.bags.reader import Bag
 SECTION = 'soak'
 #: the run with bringup --no-preallocate
 BASELINE_SECTION = 'soak-no-preallocate'
+#: the run with the rig simulated and watched, and the material node
+RIG_SECTION = 'soak-rig-material'
 SAMPLE_PERIOD_S = 5.0
 WARM_UP_S = 60.0
 GOAL_GROWTH = 0.05
@@ -42,7 +51,7 @@ GOAL_GROWTH = 0.05
 
 def _role(process: psutil.Process) -> str | None:
     line = ' '.join(process.cmdline())
-    for role in ('crank_driver', 'kinematics', 'monitor'):
+    for role in ('crank_driver', 'kinematics', 'monitor', 'rig', 'material'):
         if f'shaker_twin.nodes.{role}' in line:
             return role
     return 'record' if 'shaker_twin.cli.record' in line else None
@@ -68,13 +77,33 @@ def _sample(bringup: psutil.Process) -> dict[str, tuple[int, float]]:
     return sample
 
 
-def run(minutes: float, preallocate: bool) -> list[str]:
+def _alarms(bag: Path, since_ns: int) -> tuple[dict[str, list[str]], dict[str, dict]]:
+    """Return the statuses not OK after ``since_ns`` (name: messages) and each last values."""
+    from rosbags.highlevel import AnyReader
+    alarms: dict[str, list[str]] = {}
+    last: dict[str, dict] = {}
+    with AnyReader([bag]) as reader:
+        wanted = [c for c in reader.connections if c.topic == topics.DIAGNOSTICS]
+        for connection, timestamp, data in reader.messages(connections=wanted):
+            message = reader.deserialize(data, connection.msgtype)
+            for status in message.status:
+                last[status.name] = {value.key: value.value for value in status.values}
+                if timestamp >= since_ns and status.level != 0:
+                    alarms.setdefault(status.name, []).append(
+                        f'{status.level}: {status.message}')
+    return alarms, last
+
+
+def run(minutes: float, preallocate: bool, rig_sim: bool = False,
+        material: bool = False) -> list[str]:
     """Run the soak and return its section of BENCHMARKS.md, as lines."""
     duration = minutes * 60.0
     with tempfile.TemporaryDirectory() as folder:
         bag = Path(folder) / 'soak'
         process = subprocess.Popen([sys.executable, '-m', 'shaker_twin.cli.bringup', '--record',
-                                    str(bag), *([] if preallocate else ['--no-preallocate'])],
+                                    str(bag), *([] if preallocate else ['--no-preallocate']),
+                                    *(['--rig-sim'] if rig_sim else []),
+                                    *(['--material'] if material else [])],
                                    stdout=subprocess.DEVNULL,
                                    stderr=subprocess.STDOUT, start_new_session=True)
         bringup = psutil.Process(process.pid)
@@ -94,6 +123,8 @@ def run(minutes: float, preallocate: bool) -> list[str]:
         with Bag(bag) as recorded:
             arrays = recorded.read([topics.CRANK, *topics.OUTPUTS])
             size = sum(f.stat().st_size for f in bag.iterdir())
+            bag_start = recorded.start_time
+        alarms, last_values = _alarms(bag, bag_start + int(WARM_UP_S * 1e9))
     crank = np.sort(arrays[topics.CRANK]['stamps'])
     gaps = int(np.sum(np.diff(crank) != 1_000_000))
     first_complete = max(arrays[topic]['stamps'].min() for topic in topics.OUTPUTS)
@@ -110,15 +141,25 @@ def run(minutes: float, preallocate: bool) -> list[str]:
              f'- crank samples with all 11 outputs expected (after the recorder found every '
              f'topic): {len(covered):,}; outputs missing: {lost} '
              f'({"none lost" if lost == 0 and gaps == 0 else "LOSS"})'
-             + ''.join(f'; {topic} {count}' for topic, count in missing.items() if count), '',
-             '| process | RSS after warm-up [MiB] | at half time | at end | growth | '
-             'growth in the second half | peak | CPU [% of a core] |',
-             '| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |']
+             + ''.join(f'; {topic} {count}' for topic, count in missing.items() if count),
+             f'- statuses not OK after the {WARM_UP_S:.0f} s warm-up (false alarms: the run '
+             f'has no fault): {sum(len(v) for v in alarms.values())}'
+             + ''.join(f'; {name}: {len(messages)} (first: "{messages[0]}")'
+                       for name, messages in sorted(alarms.items()))]
+    for name, values in sorted(last_values.items()):
+        if name.endswith(' rig'):
+            lines.append(f'- {name}: {values.get("received")} accelerometer messages '
+                         f'received, {values.get("dropped")} dropped')
+    lines += ['',
+              '| process | RSS after warm-up [MiB] | at half time | at end | growth | '
+              'growth in the second half | peak | CPU [% of a core] |',
+              '| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |']
     warm = next((s for t, s in samples if t >= WARM_UP_S), samples[0][1])
     half = next((s for t, s in samples if t >= elapsed / 2), samples[-1][1])
     end_time, end = samples[-1]
     worst = 0.0
-    for role in ('crank_driver', 'kinematics', 'monitor', 'record', 'bringup'):
+    for role in ('crank_driver', 'rig', 'kinematics', 'monitor', 'material', 'record',
+                 'bringup'):
         if role not in warm or role not in end or role not in half:
             continue
         growth = end[role][0] / warm[role][0] - 1.0
@@ -128,9 +169,10 @@ def run(minutes: float, preallocate: bool) -> list[str]:
                      f'| {end[role][0] / 2 ** 20:.1f} | {growth:+.1%} | '
                      f'{end[role][0] / half[role][0] - 1.0:+.1%} | {peak / 2 ** 20:.1f} | '
                      f'{100 * end[role][1] / end_time:.0f} |')
-    met = lost == 0 and gaps == 0 and worst < GOAL_GROWTH
-    lines += ['', f'Goals: zero loss end to end and RSS growth under {GOAL_GROWTH:.0%} after '
-              f'{WARM_UP_S:.0f} s of warm-up: {"met" if met else "NOT met"} in this run '
+    met = lost == 0 and gaps == 0 and worst < GOAL_GROWTH and not alarms
+    lines += ['', f'Goals: zero loss end to end, no false alarm, and RSS growth under '
+              f'{GOAL_GROWTH:.0%} after {WARM_UP_S:.0f} s of warm-up: '
+              f'{"met" if met else "NOT met"} in this run '
               f'(largest growth {worst:+.1%}).']
     return lines
 
@@ -142,13 +184,19 @@ def main() -> None:
     parser.add_argument('--no-preallocate', action='store_true',
                         help="run bringup --no-preallocate (the baseline: Fast DDS's own "
                         'growth of the histories); its own section')
+    parser.add_argument('--rig-sim', action='store_true',
+                        help='the simulated rig drives the crank, watched by the monitor')
+    parser.add_argument('--material', action='store_true', help='run the material node too')
     args = parser.parse_args()
-    flag = ' --no-preallocate' if args.no_preallocate else ''
-    publish(BASELINE_SECTION if args.no_preallocate else SECTION,
-            f'The twin through `bringup --record{flag}` for {args.minutes:g} minutes at the '
-            "crank driver's default 1000 Hz: every process sampled every "
+    flag = (' --no-preallocate' if args.no_preallocate else '') + \
+        (' --rig-sim' if args.rig_sim else '') + (' --material' if args.material else '')
+    section = BASELINE_SECTION if args.no_preallocate else \
+        RIG_SECTION if args.rig_sim or args.material else SECTION
+    publish(section,
+            f'The twin through `bringup --record{flag}` for {args.minutes:g} minutes at '
+            '1000 Hz: every process sampled every '
             f'{SAMPLE_PERIOD_S:g} s; the bag read afterwards.',
-            run(args.minutes, not args.no_preallocate),
+            run(args.minutes, not args.no_preallocate, args.rig_sim, args.material),
             f'python -m benchmarks.soak --minutes {args.minutes:g}{flag} --update BENCHMARKS.md',
             args.update)
 
