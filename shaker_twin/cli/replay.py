@@ -10,14 +10,26 @@ publishers offered when it was recorded (reliable if every offer was, durability
 millisecond of bag time), so nodes run with ``use_sim_time`` follow the bag; with ``--loop``
 the bag starts again, and bag time with it. A progress bar (bag time played / total) shows on a
 terminal. Ctrl-C or SIGTERM stops at once, exit code 0.
+
+As ``ros2 bag play``: ``--start-offset`` and ``--playback-duration`` / ``--playback-until``
+play a window of the bag; ``--exclude REGEX`` leaves topics out; ``--start-paused`` waits for
+a resume. While it plays, the replay node offers rosbag2's control services (``~/pause``,
+``~/resume``, ``~/toggle_paused``, ``~/is_paused``, ``~/play_next``, and, with
+rosbag2_interfaces installed, ``~/set_rate`` and ``~/seek``: rosbag2_interfaces' types where
+they are installed, ``std_srvs/srv/Trigger`` otherwise) and two parameters, ``rate`` and
+``seek_s`` (bag-relative seconds), that set the same from ``ros2 param set``. On a terminal the
+keys control it too: space pauses and resumes, the right arrow plays the next message, up and
+down change the rate by 10 %. The clock is :mod:`shaker_twin.bags.playback`'s.
 """
 
 import argparse
+import re
 import sys
-import time
+import threading
 from typing import Sequence
 
 import rclpy
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
@@ -25,9 +37,11 @@ from rosbags.interfaces import QosDurability, QosReliability
 from rosgraph_msgs.msg import Clock
 
 from shaker_twin.bags.errors import BagError
+from shaker_twin.bags.playback import Playback, SEEK, STOP
 from shaker_twin.bags.reader import Bag
 from shaker_twin.cli.common import run_command
 from shaker_twin.cli.options import CommandParser, non_negative, positive, split_ros_args, warn
+from shaker_twin.cli.replay_controls import Keyboard, offer_controls
 from shaker_twin.cli.terminal import LiveBlock, progress_bar
 from shaker_twin.nodes.messages import message_class
 from shaker_twin.process import EXIT_OK, StopRequest
@@ -49,11 +63,30 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--clock', action='store_true', help='publish /clock with bag time')
     parser.add_argument('--loop', action='store_true', help='start again at the end')
     parser.add_argument('--topics', nargs='+', metavar='TOPIC', help='only these topics')
+    parser.add_argument('--exclude', type=_regex, metavar='REGEX',
+                        help='leave out the topics this regular expression matches (search)')
+    parser.add_argument('--start-offset', type=non_negative(), default=0.0, metavar='SECONDS',
+                        help='start this far into the bag')
+    window = parser.add_mutually_exclusive_group()
+    window.add_argument('--playback-duration', type=positive(), metavar='SECONDS',
+                        help='play this much bag time from the start offset')
+    window.add_argument('--playback-until', type=non_negative(), metavar='STAMP',
+                        help='play up to this bag time, in seconds since the epoch (as '
+                        'ros2 bag play --playback-until-sec)')
+    parser.add_argument('--start-paused', action='store_true',
+                        help='wait, paused, for a resume (the space key, or ~/resume)')
     parser.add_argument('--delay', type=non_negative(3600.0), default=DISCOVERY_DELAY_S,
                         metavar='SECONDS',
                         help='wait this long before playing, for subscribers to discover the '
                         f'publishers (default {DISCOVERY_DELAY_S:g}; more on a busy machine)')
     return parser
+
+
+def _regex(text: str) -> re.Pattern:
+    try:
+        return re.compile(text)
+    except re.error as error:
+        raise argparse.ArgumentTypeError(f'not a regular expression: {error}') from None
 
 
 def _qos(connection) -> QoSProfile:
@@ -72,11 +105,24 @@ def _main(argv: Sequence[str] | None) -> int:
     own, ros_args = split_ros_args(argv)
     args = _parser().parse_args(own)
     reader = Bag(args.bag)
-    connections = [c for c in reader.connections if not args.topics or c.topic in args.topics]
+    connections = [c for c in reader.connections if (not args.topics or c.topic in args.topics)
+                   and not (args.exclude and args.exclude.search(c.topic))]
     if not connections:
         reader.close()
         known = ', '.join(sorted({c.topic for c in reader.connections}))
         raise BagError(f'{args.bag}: none of the topics asked for is in the bag; it has {known}')
+    begin_ns = reader.start_time + round(args.start_offset * 1e9)
+    end_ns = reader.end_time - 1
+    if args.playback_duration is not None:
+        end_ns = min(end_ns, begin_ns + round(args.playback_duration * 1e9))
+    if args.playback_until is not None:
+        end_ns = min(end_ns, round(args.playback_until * 1e9))
+    if begin_ns > reader.end_time - 1 or end_ns < begin_ns:
+        start, span = reader.start_time, (reader.end_time - 1 - reader.start_time) * 1e-9
+        reader.close()
+        raise BagError(f'{args.bag}: the window asked for (--start-offset, --playback-duration, '
+                       f'--playback-until) holds no bag time: the bag spans {span:.9g} s from '
+                       f'{start * 1e-9:.9f} s since the epoch')
     classes = {}
     for connection in connections:
         try:
@@ -99,24 +145,46 @@ def _main(argv: Sequence[str] | None) -> int:
     rclpy.init(args=[PROG, *ros_args], signal_handler_options=SignalHandlerOptions.NO)
     screen = LiveBlock()
     played = 0
+    playback = Playback(reader.start_time, reader.end_time - 1, args.rate, args.start_paused,
+                        MAX_RATE)
+    keyboard = Keyboard(playback, screen.log)
+    executor, spinner, spun_out = None, None, threading.Event()
     try:
         node = Node('replay')
         publishers = {c.topic: node.create_publisher(classes[c.topic], c.topic, _qos(c))
                       for c in connections}
         clock = node.create_publisher(Clock, '/clock', 10) if args.clock else None
-        start_ns, total = reader.start_time, (reader.end_time - reader.start_time) * 1e-9
+        offer_controls(node, playback, screen.log)
+        # the services are answered on a thread of their own: the loop below waits for the
+        # messages' times, not for requests
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        spinner = threading.Thread(target=_spin, args=(executor, spun_out), daemon=True)
+        spinner.start()
+        total = (end_ns - reader.start_time) * 1e-9
         # a volatile topic's messages published before a subscriber has matched are not its
         stop.wait(args.delay)
+        keyboard.start()
+        if args.start_paused:
+            screen.log(f'{PROG}: paused at {args.start_offset:g} s: space or '
+                       f'{node.get_fully_qualified_name()}/resume goes on')
+        begin = begin_ns
         while not stop.is_set():
-            wall_start = time.monotonic()
+            playback.begin(begin)
             last_clock = -CLOCK_PERIOD_NS
-            next_bar = wall_start
+            next_bar = 0.0
+            sought = None
             for connection, timestamp, data in reader.raw_messages(connections):
-                due = wall_start + (timestamp - start_ns) * 1e-9 / args.rate
-                # a stop wakes the wait at once, however far off the next message is; a message
-                # already due costs only the flag's check
-                wait = due - time.monotonic()
-                if (wait > 0 and stop.wait(wait)) or stop.is_set():
+                if timestamp < begin:
+                    continue           # before the window, or before where a seek went
+                if timestamp > end_ns:
+                    break
+                # a stop or a control wakes the wait at once, however far off the message is
+                action = playback.wait_until_due(timestamp, stop.is_set)
+                if action == STOP:
+                    break
+                if action == SEEK:
+                    sought = playback.take_seek()
                     break
                 if clock is not None and timestamp - last_clock >= CLOCK_PERIOD_NS:
                     sec, nanosec = divmod(timestamp, 1_000_000_000)
@@ -125,23 +193,46 @@ def _main(argv: Sequence[str] | None) -> int:
                     clock.publish(message)
                     last_clock = timestamp
                 publishers[connection.topic].publish(bytes(data))
+                playback.played(timestamp)
                 played += 1
-                now = time.monotonic()
+                now = playback.clock()
                 if now >= next_bar:
-                    screen.show([progress_bar(PROG, (timestamp - start_ns) * 1e-9, total)])
+                    screen.show([progress_bar(PROG, (timestamp - reader.start_time) * 1e-9,
+                                              total) + (' (paused)' if playback.paused else '')])
                     next_bar = now + 0.5
-            if not args.loop:
+            if sought is not None:
+                begin = sought        # the bag again from there, paused if it was
+                continue
+            if not args.loop or stop.is_set():
                 break
+            begin = begin_ns
         if not stop.is_set():
             screen.show([progress_bar(PROG, total, total)])
-        node.destroy_node()
     finally:
+        keyboard.stop()
+        # the services' thread ends before the node and the context go (destroying them under
+        # a waiting executor aborts the process)
+        spun_out.set()
+        if spinner is not None:
+            spinner.join(timeout=2.0)
+        if executor is not None:
+            executor.remove_node(node)
+            node.destroy_node()
         reader.close()
         rclpy.try_shutdown()
         screen.close()
     why = f'{stop.signal_name} received; ' if stop.signal_name else ''
     print(f'{PROG}: {why}played {played} messages on {len(connections)} topics')
     return EXIT_OK
+
+
+def _spin(executor, done: threading.Event) -> None:
+    """Answer the control services until ``done``."""
+    while not done.is_set():
+        try:
+            executor.spin_once(timeout_sec=0.1)
+        except Exception:  # noqa: B902 - shut down meanwhile: the replay is ending
+            return
 
 
 def main(argv: Sequence[str] | None = None) -> int:
