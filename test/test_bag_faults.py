@@ -21,21 +21,12 @@ from shaker_twin import topics
 from shaker_twin.bags.writer import BagWriter
 from shaker_twin.cli.repair import main as repair
 from shaker_twin.cli.replay import main as replay
-from shaker_twin.cli.rig_sim import main as rig_sim
 from shaker_twin.cli.validate import main as validate
 
 #: replay as fast as it goes: no wait for discovery (nothing listens), bag time at 1000x
 FAST_REPLAY = ('--rate', '1000', '--delay', '0')
 DAMAGE = settings(max_examples=30, deadline=None,
                   suppress_health_check=[HealthCheck.function_scoped_fixture])
-
-
-@pytest.fixture(scope='module', params=['mcap', 'sqlite3'])
-def source(tmp_path_factory, request):
-    path = tmp_path_factory.mktemp(request.param) / 'bag'
-    assert rig_sim(['-o', str(path), '--duration', '1.5', '--with-twin',
-                    '--storage', request.param]) == 0
-    return path
 
 
 def _messages(path):

@@ -6,21 +6,11 @@
 import json
 import shutil
 
-import pytest
 from rosbags.highlevel import AnyReader
 import yaml
 
 from shaker_twin.bags.writer import BagWriter
 from shaker_twin.cli.bag_info import main as bag_info
-from shaker_twin.cli.rig_sim import main as rig_sim
-
-
-@pytest.fixture(scope='module', params=['mcap', 'sqlite3'])
-def bag(tmp_path_factory, request):
-    path = tmp_path_factory.mktemp(request.param) / 'bag'
-    assert rig_sim(['-o', str(path), '--duration', '0.5', '--with-twin',
-                    '--storage', request.param]) == 0
-    return path
 
 
 def _info(arguments, capsys):
@@ -38,33 +28,34 @@ def _rosbags_counts(path):
                 reader.start_time, reader.end_time)
 
 
-def test_the_summary_counts_every_topic_as_rosbags_reads_it(bag, capsys):
-    code, out, _ = _info([bag, '--json'], capsys)
+def test_the_summary_counts_every_topic_as_rosbags_reads_it(source, capsys):
+    code, out, _ = _info([source, '--json'], capsys)
     assert code == 0
     summary = json.loads(out)
-    listed, counted, start, end = _rosbags_counts(bag)
+    listed, counted, start, end = _rosbags_counts(source)
     assert {t['name']: (t['type'], t['count']) for t in summary['topics']} == listed
     assert {t['name']: t['count'] for t in summary['topics']} == counted
     assert summary['message_count'] == sum(counted.values())
-    metadata = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    metadata = yaml.safe_load((source / 'metadata.yaml').read_text())[
+        'rosbag2_bagfile_information']
     assert summary['storage_identifier'] == metadata['storage_identifier']
     assert summary['duration_ns'] == metadata['duration']['nanoseconds']
     assert (summary['start_ns'], summary['end_ns'] + 1) == (start, end)
-    files = [bag / name for name in metadata['relative_file_paths']]
+    files = [source / name for name in metadata['relative_file_paths']]
     assert summary['files'] == [{'path': f.name, 'size_bytes': f.stat().st_size} for f in files]
     assert summary['size_bytes'] == sum(f.stat().st_size for f in files)
     assert {t['serialization_format'] for t in summary['topics']} == {'cdr'}
 
 
-def test_the_text_is_laid_out_as_ros2_bag_info_prints_it(bag, capsys):
-    code, out, _ = _info([bag], capsys)
+def test_the_text_is_laid_out_as_ros2_bag_info_prints_it(source, capsys):
+    code, out, _ = _info([source], capsys)
     lines = out.splitlines()
     assert code == 0
     assert [line.split(':', 1)[0] for line in lines[:8]] == [
         'Files', 'Bag size', 'Storage id', 'ROS Distro', 'Duration', 'Start', 'End', 'Messages']
     # one line a topic, the first after the label, the rest under it (column 20)
     topic_lines = lines[8:]
-    listed, _, _, _ = _rosbags_counts(bag)
+    listed, _, _, _ = _rosbags_counts(source)
     assert topic_lines[0].startswith('Topic information: Topic: ')
     assert all(line.startswith(' ' * 19 + 'Topic: ') for line in topic_lines[1:])
     assert len(topic_lines) == len(listed)
@@ -73,20 +64,20 @@ def test_the_text_is_laid_out_as_ros2_bag_info_prints_it(bag, capsys):
             'cdr' in out
 
 
-def test_one_storage_file_is_a_bag_too(bag, capsys):
-    storage = next(p for p in bag.iterdir() if p.suffix in ('.mcap', '.db3'))
+def test_one_storage_file_is_a_bag_too(source, capsys):
+    storage = next(p for p in source.iterdir() if p.suffix in ('.mcap', '.db3'))
     code, out, _ = _info([storage, '--json'], capsys)
     assert code == 0
-    assert json.loads(out)['message_count'] == sum(_rosbags_counts(bag)[1].values())
+    assert json.loads(out)['message_count'] == sum(_rosbags_counts(source)[1].values())
 
 
-def test_a_bag_of_an_older_recorder_is_summarised(bag, tmp_path, capsys):
+def test_a_bag_of_an_older_recorder_is_summarised(source, tmp_path, capsys):
     # rosbag2's own test bags: metadata version 4 with QoS as YAML text (test_bag_faults)
     from test_bag_faults import _as_an_older_recorder_wrote_it
-    older = _as_an_older_recorder_wrote_it(bag, tmp_path)
+    older = _as_an_older_recorder_wrote_it(source, tmp_path)
     code, out, _ = _info([older, '--json'], capsys)
     assert code == 0
-    assert json.loads(out)['message_count'] == sum(_rosbags_counts(bag)[1].values())
+    assert json.loads(out)['message_count'] == sum(_rosbags_counts(source)[1].values())
 
 
 def test_an_empty_bag_says_no_message(tmp_path, capsys):
@@ -98,17 +89,17 @@ def test_an_empty_bag_says_no_message(tmp_path, capsys):
     assert 'Messages:          0' in out and 'Count: 0' in out and 'Duration:          0.0' in out
 
 
-def test_a_cut_off_bag_says_so_and_names_repair(bag, tmp_path, capsys):
+def test_a_cut_off_bag_says_so_and_names_repair(source, tmp_path, capsys):
     killed = tmp_path / 'killed'
-    shutil.copytree(bag, killed)
+    shutil.copytree(source, killed)
     (killed / 'metadata.yaml').unlink()
     code, _, err = _info([killed], capsys)
     assert code == 2 and err.count('\n') == 1 and f'repair {killed} -o NEW' in err, err
-    if not list(bag.glob('*.mcap')):
+    if not list(source.glob('*.mcap')):
         return
     # an mcap file without its end (the recorder killed before it closed the file)
     cut = tmp_path / 'cut'
-    shutil.copytree(bag, cut)
+    shutil.copytree(source, cut)
     storage = next(cut.glob('*.mcap'))
     storage.write_bytes(storage.read_bytes()[:storage.stat().st_size // 2])
     code, _, err = _info([cut], capsys)
@@ -116,9 +107,9 @@ def test_a_cut_off_bag_says_so_and_names_repair(bag, tmp_path, capsys):
     assert f'{storage}: cut off' in err and f'repair {cut} -o NEW' in err, err
 
 
-def test_a_damaged_metadata_field_is_named(bag, tmp_path, capsys):
+def test_a_damaged_metadata_field_is_named(source, tmp_path, capsys):
     damaged = tmp_path / 'damaged'
-    shutil.copytree(bag, damaged)
+    shutil.copytree(source, damaged)
     path = damaged / 'metadata.yaml'
     path.write_text(path.read_text().replace('  message_count: ', '  message_count: lots #', 1))
     code, _, err = _info([damaged], capsys)

@@ -83,6 +83,11 @@ def sqlite_records(path: Path):
         last = connection.execute('SELECT max(id) FROM messages').fetchone()[0] or 0
     except sqlite3.DatabaseError as error:
         raise BagError(f'{path}: the database cannot be read: {error}') from None
+    except UnicodeDecodeError as error:
+        # a flipped byte in a topic's name, type or offers (found by test_bag_faults)
+        raise BagError(f'{path}: the topics table is damaged: byte {error.start} of a text '
+                       'field is not UTF-8; without it no message can be put on its topic') \
+            from None
     for low in range(0, last + 1, _ROWS_PER_QUERY):
         for topic_id, timestamp, data in _sqlite_rows(connection, low, low + _ROWS_PER_QUERY):
             if topic_id not in topics or not isinstance(data, bytes) \

@@ -313,18 +313,6 @@ class TrayRule(PeakRule):
             recent.popleft()
         return True
 
-    def heard(self, steady: float) -> None:
-        """Note at steady time ``steady`` [s] whether samples came since the last call.
-
-        A live node calls it at each check. :meth:`verdict` then tells silence from a clock that
-        leapt ahead of the data: a replay catching up after a stall runs ``/clock`` through
-        seconds of bag time in a fraction of a second, and a wall clock can be stepped forward;
-        in either, the data kept coming in real time and are not stale.
-        """
-        if self.samples != self._heard_samples:
-            self._heard_samples = self.samples
-            self.last_heard = steady
-
     def restart(self) -> None:
         """Forget the samples so far (time went back)."""
         super().restart()
