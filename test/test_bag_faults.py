@@ -25,7 +25,9 @@ from shaker_twin.cli.validate import main as validate
 
 #: replay as fast as it goes: no wait for discovery (nothing listens), bag time at 1000x
 FAST_REPLAY = ('--rate', '1000', '--delay', '0')
-DAMAGE = settings(max_examples=30, deadline=None,
+#: The same 30 damaged bags every run: CI must not turn red on a new random draw; the seeded
+#: bag fuzzer (benchmarks/bag_fuzz.py) is where new damage is looked for, thousands at a time
+DAMAGE = settings(max_examples=30, deadline=None, derandomize=True,
                   suppress_health_check=[HealthCheck.function_scoped_fixture])
 
 
