@@ -53,6 +53,33 @@ def test_a_burst_is_recorded_with_strictly_increasing_per_message_stamps(
     assert len(set(stamps)) == 1000 and stamps[199] - stamps[0] > 0
 
 
+def test_regex_records_what_it_matches_as_it_appears_and_exclude_leaves_out(
+        processes, probe, tmp_path):
+    reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+    early = probe.node.create_publisher(String, '/rig/early', reliable)
+    other = probe.node.create_publisher(String, '/elsewhere', reliable)
+    bag = tmp_path / 'matched'
+    _record(processes, bag, '--regex', '^/rig/', '--exclude', 'skip')
+    assert probe.spin_until(lambda: early.get_subscription_count() > 0, 20.0), \
+        processes.output('record')
+    # topics that appear later are picked up too, unless excluded
+    late = probe.node.create_publisher(String, '/rig/late', reliable)
+    skipped = probe.node.create_publisher(String, '/rig/skip_me', reliable)
+    assert probe.spin_until(lambda: late.get_subscription_count() > 0, 20.0), \
+        processes.output('record')
+    for index in range(10):
+        for publisher in (early, other, late, skipped):
+            publisher.publish(String(data=str(index)))
+    assert probe.spin_until(lambda: early.wait_for_all_acked() and late.wait_for_all_acked(),
+                            10.0)
+    probe.spin_for(0.5)
+    assert other.get_subscription_count() == 0 and skipped.get_subscription_count() == 0
+    assert processes.stop('record', signal.SIGINT, timeout=15.0) == 0, processes.output('record')
+    with AnyReader([bag]) as reader:
+        assert {c.topic: c.msgcount for c in reader.connections} == {'/rig/early': 10,
+                                                                      '/rig/late': 10}
+
+
 def test_a_latched_message_published_before_the_recorder_started_is_recorded(
         processes, probe, tmp_path):
     latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,

@@ -12,6 +12,7 @@ import argparse
 import math
 import os
 from pathlib import Path
+import re
 import sys
 from typing import Callable, NoReturn, Sequence
 
@@ -183,6 +184,14 @@ def per_tray(count: int, option: str, limit: float) -> Callable[[str], tuple[str
     parse.__name__ = f'TRAY={",".join(["X"] * count)}'
     setattr(parse, 'checked_number', True)   # test_options finds the checked types
     return parse
+
+
+def regex(text: str) -> re.Pattern[str]:
+    """Return an argparse type's value: ``text`` compiled as a regular expression."""
+    try:
+        return re.compile(text)
+    except re.error as error:
+        raise argparse.ArgumentTypeError(f'not a regular expression: {error}') from None
 
 
 def split_ros_args(argv: Sequence[str] | None) -> tuple[list[str], list[str]]:

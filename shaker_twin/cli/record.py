@@ -31,6 +31,7 @@ import argparse
 import functools
 import os
 from pathlib import Path
+import re
 import struct
 import sys
 import time
@@ -55,7 +56,7 @@ from shaker_twin.bags.sequence import SequenceGaps, StampMatcher
 from shaker_twin.bags.writer import BagWriter, TYPESTORE
 from shaker_twin.cli.common import run_command
 from shaker_twin.cli.options import (CommandParser, duration, existing_folder, new_path,
-                                     split_ros_args)
+                                     regex, split_ros_args)
 from shaker_twin.cli.terminal import LiveBlock
 from shaker_twin.model.errors import GeometryError
 from shaker_twin.model.mechanism.geometry import GEOMETRY_PARAMETERS, TRAYS
@@ -86,6 +87,11 @@ def _parser() -> argparse.ArgumentParser:
     parser = CommandParser(prog=PROG, description='Record topics to a rosbag2 bag; '
                            "with no topics named, the twin's own.")
     parser.add_argument('topics', nargs='*', metavar='TOPIC')
+    parser.add_argument('-e', '--regex', type=regex, metavar='REGEX',
+                        help='also record every topic this regular expression matches (search), '
+                        'as it appears; with no TOPIC, only those')
+    parser.add_argument('-x', '--exclude', type=regex, metavar='REGEX',
+                        help='leave out every topic this regular expression matches (search)')
     parser.add_argument('-o', '--output', required=True, metavar='DIR', type=new_path,
                         help='new bag folder')
     parser.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
@@ -166,12 +172,16 @@ class Recorder:
     """Subscribes to the topics as they appear and writes what arrives."""
 
     def __init__(self, node: Node, writer: BagWriter, names: list[str],
-                 msg_dirs: Sequence[str] = ()):
+                 msg_dirs: Sequence[str] = (), pattern: re.Pattern[str] | None = None,
+                 exclude: re.Pattern[str] | None = None):
+        """Record ``names``, and every topic ``pattern`` matches, but none ``exclude`` does."""
         self.node = node
         self.writer = writer
         self.msg_dirs = list(msg_dirs)
         self._namespace = node.get_namespace().rstrip('/')
-        self.wanted = {self.resolved(topic) for topic in names}
+        self._pattern, self._exclude = pattern, exclude
+        self.wanted = {self.resolved(topic) for topic in names
+                       if not (exclude and exclude.search(self.resolved(topic)))}
         self.counts: dict[str, int] = {}
         self.gaps: dict[str, SequenceGaps] = {}
         self.seen: set[str] = set()
@@ -203,8 +213,13 @@ class Recorder:
         for topic, types in self.node.get_topic_names_and_types():
             if topic in self._subscriptions:
                 self.gaps[topic].publishers_seen(self.node.count_publishers(topic))
-            if topic not in self.wanted or topic in self.seen:
+            if topic in self.seen:
                 continue
+            if topic not in self.wanted:
+                if not (self._pattern and self._pattern.search(topic)) or (
+                        self._exclude and self._exclude.search(topic)):
+                    continue
+                self.wanted.add(topic)     # matched by --regex: recorded from now on
             offers = self.node.get_publishers_info_by_topic(topic)
             if not offers:
                 continue
@@ -407,7 +422,8 @@ def _main(argv: Sequence[str] | None) -> int:
     screen = LiveBlock()
     try:
         node = Node('recorder')
-        recorder = Recorder(node, writer, args.topics or TWIN_TOPICS, args.msg_dir)
+        names = args.topics or ([] if args.regex else TWIN_TOPICS)
+        recorder = Recorder(node, writer, names, args.msg_dir, args.regex, args.exclude)
         frames = TwinFrames(recorder)
         executor = new_executor()
         executor.add_node(node)

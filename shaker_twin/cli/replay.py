@@ -23,7 +23,6 @@ down change the rate by 10 %. The clock is :mod:`shaker_twin.bags.playback`'s.
 """
 
 import argparse
-import re
 import sys
 import threading
 from typing import Sequence
@@ -40,7 +39,8 @@ from shaker_twin.bags.errors import BagError
 from shaker_twin.bags.playback import Playback, SEEK, STOP
 from shaker_twin.bags.reader import Bag
 from shaker_twin.cli.common import run_command
-from shaker_twin.cli.options import CommandParser, non_negative, positive, split_ros_args, warn
+from shaker_twin.cli.options import (CommandParser, non_negative, positive, regex,
+                                     split_ros_args, warn)
 from shaker_twin.cli.replay_controls import Keyboard, offer_controls
 from shaker_twin.cli.terminal import LiveBlock, progress_bar
 from shaker_twin.nodes.messages import message_class
@@ -63,7 +63,7 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--clock', action='store_true', help='publish /clock with bag time')
     parser.add_argument('--loop', action='store_true', help='start again at the end')
     parser.add_argument('--topics', nargs='+', metavar='TOPIC', help='only these topics')
-    parser.add_argument('--exclude', type=_regex, metavar='REGEX',
+    parser.add_argument('--exclude', type=regex, metavar='REGEX',
                         help='leave out the topics this regular expression matches (search)')
     parser.add_argument('--start-offset', type=non_negative(), default=0.0, metavar='SECONDS',
                         help='start this far into the bag')
@@ -80,13 +80,6 @@ def _parser() -> argparse.ArgumentParser:
                         help='wait this long before playing, for subscribers to discover the '
                         f'publishers (default {DISCOVERY_DELAY_S:g}; more on a busy machine)')
     return parser
-
-
-def _regex(text: str) -> re.Pattern:
-    try:
-        return re.compile(text)
-    except re.error as error:
-        raise argparse.ArgumentTypeError(f'not a regular expression: {error}') from None
 
 
 def _qos(connection) -> QoSProfile:
