@@ -76,8 +76,8 @@ def test_regex_records_what_it_matches_as_it_appears_and_exclude_leaves_out(
     assert other.get_subscription_count() == 0 and skipped.get_subscription_count() == 0
     assert processes.stop('record', signal.SIGINT, timeout=15.0) == 0, processes.output('record')
     with AnyReader([bag]) as reader:
-        assert {c.topic: c.msgcount for c in reader.connections} == {'/rig/early': 10,
-                                                                      '/rig/late': 10}
+        counts = {c.topic: c.msgcount for c in reader.connections}
+    assert counts == {'/rig/early': 10, '/rig/late': 10}
 
 
 def test_a_latched_message_published_before_the_recorder_started_is_recorded(
