@@ -4,6 +4,7 @@
 """The monitor's rig watching, without a graph: a batch of accelerometer messages judged."""
 
 import numpy as np
+import pytest
 
 from shaker_twin.model.mechanism.geometry import TRAYS
 from shaker_twin.model.monitoring.limits import bands_from_parameters
@@ -52,3 +53,37 @@ def test_an_unknown_orientation_uses_the_mounting():
         np.array([[0.0, 0.0, -9.80665]]), 1.0)
     assert accepted.tolist() == [0] and watch.orientation_from == 'mounting'
     np.testing.assert_allclose(acceleration, 0.0, atol=1e-12)
+
+
+def _at_rest(watch, count, start_s, now):
+    # an accelerometer at rest: throw number 0, far below the upper tray's minimum
+    stamps = (np.arange(count, dtype=np.int64) + int(start_s * 1000)) * 1_000_000
+    watch.add_imus(stamps, np.ones(count, bool), np.tile([0.0, 0.0, 0.0, 1.0], (count, 1)),
+                   np.zeros(count, bool), np.tile([0.0, 0.0, 9.80665], (count, 1)), now)
+
+
+def test_messages_the_monitor_never_took_are_said_and_not_judged_as_the_rigs():
+    from shaker_twin.model.monitoring.limits import OK, WARN
+    # all taken: a rig at rest on the upper tray is a WARN (throw number below its minimum)
+    watch = _watch()
+    _at_rest(watch, 200, 0.0, 1.0)
+    watch.note_losses(200, 0, 1.0)
+    verdict = watch.verdict(1.0, 0.15, 0.5)
+    assert verdict.level == WARN and 'throw number' in verdict.message
+    assert verdict.values['not_taken'] == 0
+    # 300 sent, 100 never taken (the monitor behind): said; its troughs not judged, as a hole
+    # in the data may be one; the rate counts what the rig sent
+    watch = _watch()
+    _at_rest(watch, 200, 0.0, 1.0)
+    watch.note_losses(200, 100, 1.0)
+    verdict = watch.verdict(1.0, 0.15, 0.5)
+    assert verdict.level == OK, verdict
+    assert '33% of the accelerometer messages of the last 1 s were sent but not taken' in \
+        verdict.message and verdict.values['not_taken'] == 100
+    _at_rest(watch, 300, 0.2, 1.6)
+    watch.note_losses(300, 0, 1.6)
+    assert watch.rate(1.6) == pytest.approx(600 / 0.6)
+    # a second later without more losses: judged in full again
+    _at_rest(watch, 300, 0.5, 2.7)
+    watch.note_losses(300, 0, 2.7)
+    assert watch.verdict(2.7, 0.15, 0.5).level == WARN

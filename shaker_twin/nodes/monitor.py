@@ -43,6 +43,7 @@ from std_msgs.msg import Float64
 from shaker_twin import topics
 from shaker_twin.bags.cdr import decode_fixed, fixed_sample, FrameEncoder, is_plain_cdr_le
 from shaker_twin.bags.errors import BagError
+from shaker_twin.bags.sequence import SequenceGaps
 
 from shaker_twin.model.material.conveying import ideal_speed, ONE_HOP_LIMIT, regime
 from shaker_twin.model.mechanism.crank_stream import CrankStream
@@ -55,7 +56,7 @@ from shaker_twin.model.rig.accelerometer import rpy_quaternion
 from shaker_twin.nodes.declare import declare
 from shaker_twin.nodes.messages import crank_sample, diagnostic_array, diagnostic_status
 from shaker_twin.nodes.qos import LATCHED, STATUS, STREAM_PUBLISHER, STREAM_SUBSCRIBER
-from shaker_twin.nodes.queued import take_queued
+from shaker_twin.nodes.queued import take_queued, take_queued_with_info
 from shaker_twin.nodes.spin import spin_node
 from shaker_twin.parameters.registry import NODE_PARAMETERS
 
@@ -146,6 +147,7 @@ class MonitorNode(Node):
         self._rig_reader = Node(f'_{NAME}_rig_reader', context=self.context,
                                 namespace=self.get_namespace(),
                                 start_parameter_services=False, enable_rosout=False)
+        self._imu_sequences = {tray: SequenceGaps() for tray in TRAYS}
         self._imu_subscriptions = {tray: self._rig_reader.create_subscription(
             Imu, topics.rig_imu(tray), lambda message: None, STREAM_SUBSCRIBER, raw=True)
             for tray in TRAYS}
@@ -242,9 +244,18 @@ class MonitorNode(Node):
     def _take_imus(self) -> None:
         """Take and process what each accelerometer has queued since the last check."""
         for tray, subscription in self._imu_subscriptions.items():
-            payloads = list(take_queued(subscription, IMU_BATCH_LIMIT))
-            if payloads:
-                self._on_imu(tray, payloads)
+            taken = list(take_queued_with_info(subscription, IMU_BATCH_LIMIT))
+            if not taken:
+                continue
+            # what the accelerometer sent that never got here: the gaps in its numbers
+            sequence = self._imu_sequences[tray]
+            sequence.publishers_seen(subscription.get_publisher_count())
+            lost = sequence.lost
+            for _, info in taken:
+                sequence.take(info.get('publication_sequence_number'))
+            self._rig[tray].note_losses(len(taken), sequence.lost - lost if sequence.countable
+                                        else 0, self._checked_at)
+            self._on_imu(tray, [payload for payload, _ in taken])
 
     def _on_imu(self, tray: str, payloads: list[bytes]) -> None:
         """Judge one accelerometer's batch; publish its accelerations where someone listens."""

@@ -45,6 +45,11 @@ INTERPOLATION_GAP_NS = 5_000_000
 PENDING_LIMIT = 5000
 #: A stamp older than the last by more than this is a restarted clock: start again [ns].
 RESET_AFTER_NS = 1_000_000_000
+#: Over how long [s] the share of messages sent but never taken is judged (:meth:`loss_share`).
+LOSS_WINDOW_S = 1.0
+#: Above this share of messages not taken, the measured levels are judged on their maxima
+#: only: a missing sample can hide a peak, never make one.
+LOSS_SHARE_LIMIT = 0.01
 RESIDUAL_QUANTITIES = {'amplitude_error': ('', 'amplitude error |rig/twin - 1|'),
                        'phase_lag_ms': ('ms', 'phase lag |rig behind twin|')}
 
@@ -134,6 +139,10 @@ class RigWatch:
         self._rate_count = 0
         self._rate_since: float | None = None
         self._last_rate: float | None = None
+        #: messages the accelerometer sent that never reached the monitor (None: not known)
+        self.not_taken: int | None = None
+        #: (clock time, messages taken, messages sent but not taken) per batch, recent ones
+        self._losses: deque[tuple[float, int, int]] = deque()
 
     # -- input ----------------------------------------------------------------------------
 
@@ -208,6 +217,28 @@ class RigWatch:
         if self._rate_since is None:
             self._rate_since = received
         return keep, acceleration
+
+    def note_losses(self, taken: int, lost: int, now: float) -> None:
+        """Count a batch: ``taken`` messages, and ``lost`` the publisher sent before them that
+        the monitor never took (gaps in its sequence numbers), at clock time ``now``.
+
+        Those were lost while the monitor was behind (its queue overflowed) or on the link: they
+        count in the rate as sent (the rig sent them), and above :data:`LOSS_SHARE_LIMIT` of
+        the last :data:`LOSS_WINDOW_S` the verdict says so instead of judging the rig's troughs
+        on the rest.
+        """
+        self.not_taken = (self.not_taken or 0) + lost
+        self._rate_count += lost
+        losses = self._losses
+        losses.append((now, taken, lost))
+        while losses and (losses[0][0] < now - LOSS_WINDOW_S or losses[0][0] > now):
+            losses.popleft()          # old, or from before the clock went back
+
+    def loss_share(self) -> float:
+        """Return the share of the recent messages sent that the monitor never took."""
+        taken = sum(entry[1] for entry in self._losses)
+        lost = sum(entry[2] for entry in self._losses)
+        return lost / (taken + lost) if lost else 0.0
 
     def _restart(self) -> None:
         self._last_stamp = None
@@ -311,7 +342,10 @@ class RigWatch:
         ``minima`` False judges the measured levels' maxima only (a run-up, as the trays');
         ``steady_now`` as for PeakRule.verdict.
         """
-        measured = self.measured.verdict(now, window, stale_timeout, minima, steady_now)
+        share = self.loss_share()
+        # with messages missing, a trough may be a hole in the data: the maxima still hold
+        measured = self.measured.verdict(now, window, stale_timeout,
+                                         minima and share <= LOSS_SHARE_LIMIT, steady_now)
         values = {'measured_peak_horizontal_g': measured.values.get('horizontal_g'),
                   'measured_peak_vertical_g': measured.values.get('vertical_g'),
                   'measured_throw_number': measured.values.get('throw_number'),
@@ -337,6 +371,12 @@ class RigWatch:
             level = max(level, residual.level)
             if residual.level > OK:
                 messages.append(residual.message)
+        values['not_taken'] = self.not_taken
+        if share > LOSS_SHARE_LIMIT:
+            # not the rig's fault: said, and the levels judged on what can still be told
+            messages.append(f'{share:.0%} of the accelerometer messages of the last '
+                            f'{LOSS_WINDOW_S:g} s were sent but not taken (the monitor or the '
+                            'link fell behind): maxima judged only')
         return Verdict(level, '; '.join(messages) if messages else
                        ('within limits, matching the twin' if figures else
                         'within limits; comparing with the twin'), values)
