@@ -193,3 +193,20 @@ def test_quantised_jittered_encoder_within_the_readmes_tolerance():
     for seed in range(3):
         worst, rms = tray_error(Linkage(Geometry.paper()), 4096, 1000.0, 20e-6, 2.0, seed)
         assert worst < 0.2 and rms < 0.06, (seed, worst, rms)
+
+
+def test_samples_lost_over_more_than_half_a_turn_unwrap_forwards():
+    # 10 Hz, position only, wrapped; 70 ms lost (0.7 of a turn, inside crank_max_gap_s 0.1):
+    # the shortest way round would be 0.3 of a turn backwards
+    speed = 2 * math.pi * 10.0
+    times = np.concatenate([np.arange(0, 0.05, 1e-3), np.arange(0.12, 0.2, 1e-3)])
+    samples = _positions(CrankStream(), times, np.mod(speed * times, 2 * math.pi))
+    assert ENCODER_BACKWARDS not in samples
+    # the fit window (crank_position_window_s, 50 ms) starts again: two to estimate, then on
+    resumed = [s for s, t in zip(samples, times) if t >= 0.12]
+    assert resumed[:2] == [ESTIMATING, ESTIMATING]
+    expected = [speed] * (len(resumed) - 2)
+    assert [s.speed for s in resumed[2:]] == pytest.approx(expected, rel=1e-9)
+    # (after such a gap a reading is taken at the turns nearest the speed so far: one run
+    # backwards then cannot be told from one run on; without a gap it is refused as ever,
+    # test_running_backwards_is_dropped_but_dither_at_a_standstill_is_not)

@@ -177,6 +177,8 @@ class CrankStream:
         #: position-only: the last position and its unwrapped phi; None with velocities
         self._last_position: float | None = None
         self._unwrapped = 0.0
+        #: position-only: the newest speed estimate, for unwrapping across lost samples
+        self._speed: float | None = None
 
     @classmethod
     def from_settings(cls, settings: CrankStreamSettings) -> 'CrankStream':
@@ -192,6 +194,7 @@ class CrankStream:
         self._angles.clear()
         self.last_stamp = None
         self._last_position = None
+        self._speed = None
 
     def accept(self, stamp: float, position: float,
                velocity: float | None) -> CrankSample | str:
@@ -248,6 +251,12 @@ class CrankStream:
         # the shortest way round: wrapped angles, in either convention, unwrap
         step = math.remainder(position - last_position, 2.0 * math.pi) * self.direction
         elapsed = (stamp - last_stamp) * self._seconds_per_unit
+        if self._speed is not None and abs(self._speed * elapsed) > 0.5 * math.pi:
+            # after samples lost (a busy machine, a lossy link) the crank may have turned more
+            # than half a turn: the shortest way round would run it backwards. The turns are
+            # those nearest to where the speed so far puts it (within max_gap, well defined)
+            predicted = self._speed * elapsed
+            step = predicted + math.remainder(step - predicted, 2.0 * math.pi)
         if abs(step) > self.max_speed * elapsed:
             self._restart_from(stamp, angle)
             return ENCODER_JUMP
@@ -260,9 +269,11 @@ class CrankStream:
         if len(history) < 3:
             return ESTIMATING
         speed, acceleration = self._parabola()
+        self._speed = speed
         return CrankSample(stamp, angle, speed, acceleration)
 
     def _restart_from(self, stamp: float, angle: float) -> None:
+        self._speed = None
         self._angles.clear()
         self._unwrapped = angle
         self._angles.append((stamp, angle))
