@@ -52,6 +52,8 @@ CLOCK_PERIOD_NS = 1_000_000
 DISCOVERY_DELAY_S = 0.5
 #: Fastest playback asked for: a thousand times the recorded speed.
 MAX_RATE = 1000.0
+#: Latest bag time there is [s]: a bag's times are signed 64-bit nanoseconds since the epoch.
+MAX_BAG_S = 9.2e9
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -65,12 +67,13 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--topics', nargs='+', metavar='TOPIC', help='only these topics')
     parser.add_argument('--exclude', type=regex, metavar='REGEX',
                         help='leave out the topics this regular expression matches (search)')
-    parser.add_argument('--start-offset', type=non_negative(), default=0.0, metavar='SECONDS',
+    parser.add_argument('--start-offset', type=non_negative(MAX_BAG_S), default=0.0,
+                        metavar='SECONDS',
                         help='start this far into the bag')
     window = parser.add_mutually_exclusive_group()
-    window.add_argument('--playback-duration', type=positive(), metavar='SECONDS',
+    window.add_argument('--playback-duration', type=positive(MAX_BAG_S), metavar='SECONDS',
                         help='play this much bag time from the start offset')
-    window.add_argument('--playback-until', type=non_negative(), metavar='STAMP',
+    window.add_argument('--playback-until', type=non_negative(MAX_BAG_S), metavar='STAMP',
                         help='play up to this bag time, in seconds since the epoch (as '
                         'ros2 bag play --playback-until-sec)')
     parser.add_argument('--start-paused', action='store_true',
