@@ -47,7 +47,7 @@ def probe(ros_context):
 
 @pytest.fixture(scope='module', params=['mcap', 'sqlite3'])
 def source(tmp_path_factory, request):
-    """A rig_sim bag with the twin's outputs, 1.5 s, in each storage (the bag commands' input)."""
+    """Return a rig_sim bag with the twin's outputs, 1.5 s, in each storage (for bag commands)."""
     from shaker_twin.cli.rig_sim import main as rig_sim
     path = tmp_path_factory.mktemp(request.param) / 'bag'
     assert rig_sim(['-o', str(path), '--duration', '1.5', '--with-twin',

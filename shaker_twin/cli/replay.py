@@ -113,6 +113,7 @@ def _main(argv: Sequence[str] | None) -> int:
         end_ns = min(end_ns, begin_ns + round(args.playback_duration * 1e9))
     if args.playback_until is not None:
         end_ns = min(end_ns, round(args.playback_until * 1e9))
+    windowed = args.playback_duration is not None or args.playback_until is not None
     if begin_ns > reader.end_time - 1 or end_ns < begin_ns:
         start, span = reader.start_time, (reader.end_time - 1 - reader.start_time) * 1e-9
         reader.close()
@@ -173,7 +174,9 @@ def _main(argv: Sequence[str] | None) -> int:
             for connection, timestamp, data in reader.raw_messages(connections):
                 if timestamp < begin:
                     continue           # before the window, or before where a seek went
-                if timestamp > end_ns:
+                if windowed and timestamp > end_ns:
+                    # (without a window the whole bag is read: a message stamped beyond the
+                    # span metadata.yaml gives is damage, which Bag.raw_messages then names)
                     break
                 # a stop or a control wakes the wait at once, however far off the message is
                 action = playback.wait_until_due(timestamp, stop.is_set)

@@ -219,13 +219,13 @@ class RigWatch:
         return keep, acceleration
 
     def note_losses(self, taken: int, lost: int, now: float) -> None:
-        """Count a batch: ``taken`` messages, and ``lost`` the publisher sent before them that
-        the monitor never took (gaps in its sequence numbers), at clock time ``now``.
+        """Count a batch of ``taken`` messages and ``lost`` ones, at clock time ``now``.
 
-        Those were lost while the monitor was behind (its queue overflowed) or on the link: they
-        count in the rate as sent (the rig sent them), and above :data:`LOSS_SHARE_LIMIT` of
-        the last :data:`LOSS_WINDOW_S` the verdict says so instead of judging the rig's troughs
-        on the rest.
+        ``lost``: the messages the publisher sent before them that the monitor never took (gaps
+        in its sequence numbers), lost while the monitor was behind (its queue overflowed) or
+        on the link. They count in the rate as sent (the rig sent them), and above
+        :data:`LOSS_SHARE_LIMIT` of the last :data:`LOSS_WINDOW_S` the verdict says so instead
+        of judging the rig's troughs on the rest.
         """
         self.not_taken = (self.not_taken or 0) + lost
         self._rate_count += lost
