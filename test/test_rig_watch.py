@@ -87,3 +87,19 @@ def test_messages_the_monitor_never_took_are_said_and_not_judged_as_the_rigs():
     _at_rest(watch, 300, 0.5, 2.7)
     watch.note_losses(300, 0, 2.7)
     assert watch.verdict(2.7, 0.15, 0.5).level == WARN
+
+
+def test_the_rate_starts_again_when_the_clock_goes_back():
+    # a looping replay: 1000 messages a second, the clock back 4 s after the first pass
+    watch = _watch()
+    _at_rest(watch, 1000, 0.0, 100.0)
+    assert watch.rate(100.0) is None                 # too soon
+    _at_rest(watch, 500, 1.0, 100.5)
+    assert watch.rate(100.5) == pytest.approx(3000.0)   # (1000 + 500) over 0.5 s, as counted
+    _at_rest(watch, 500, 1.5, 101.0)
+    assert watch.rate(101.0) == pytest.approx(1000.0)
+    # back 4 s: what comes after is counted from the jump, not over it
+    for step in range(1, 10):
+        _at_rest(watch, 500, 0.5 * step, 97.0 + 0.5 * step)
+        rate = watch.rate(97.0 + 0.5 * step)
+        assert rate is None or rate == pytest.approx(1000.0), (step, rate)

@@ -325,6 +325,11 @@ class RigWatch:
 
     def rate(self, now: float) -> float | None:
         """Return the messages' rate since the last call [Hz] (None: too soon to say)."""
+        if self._rate_since is not None and now < self._rate_since:
+            # the clock went back (a looping replay): the count so far spans the jump, and
+            # over the 0.5 s after it would be the messages of seconds (a rate 9 times true)
+            self._rate_count, self._rate_since = 0, now
+            return None
         if self._rate_since is None or now - self._rate_since < 0.5:
             return None
         rate = self._rate_count / (now - self._rate_since)
