@@ -14,9 +14,6 @@ from dataclasses import asdict, dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
-import yaml
-
-from shaker_twin.bags.metadata import ROOT
 from shaker_twin.bags.reader import Bag
 
 #: The storage each file suffix means, for a bag given as one file.
@@ -72,6 +69,7 @@ def bag_info(path: str | Path) -> BagInfo:
     """Return what the bag at ``path`` holds; BagError names what is wrong with it."""
     path = Path(path)
     with Bag(path, allow_empty=True) as bag:
+        details = bag.metadata
         topics = [TopicInfo(connection.topic, connection.msgtype, connection.msgcount,
                             getattr(connection.ext, 'serialization_format', 'cdr'))
                   for connection in bag.connections]
@@ -81,10 +79,7 @@ def bag_info(path: str | Path) -> BagInfo:
     counted = sum(topic.count for topic in topics)
     if not counted:
         start = end = 0     # no message, no span (rosbags gives extremes of its own)
-    details: dict = {}
     if path.is_dir():
-        # checked field by field when the bag was opened (shaker_twin.bags.metadata)
-        details = yaml.safe_load((path / 'metadata.yaml').read_text(encoding='utf-8'))[ROOT]
         files = [path / name for name in details['relative_file_paths']]
         storage = details['storage_identifier']
     else:

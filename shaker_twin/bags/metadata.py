@@ -123,8 +123,10 @@ def _check_offers(topic_metadata: _Fields, offers: Any) -> None:
                        f'{_shown(offer.mapping["avoid_ros_namespace_conventions"])}')
 
 
-def check_metadata(folder: Path) -> None:
-    """Raise BagError naming the field of ``folder/metadata.yaml`` that is missing or wrong.
+def check_metadata(folder: Path) -> dict:
+    """Return ``folder/metadata.yaml``'s ``rosbag2_bagfile_information``, checked field by field.
+
+    Raises BagError naming the field that is missing or wrong.
 
     Checked: plain YAML; ``version`` (1 to 9); ``storage_identifier`` (mcap or sqlite3);
     ``relative_file_paths`` (text); ``duration`` and ``starting_time`` (whole nanoseconds);
@@ -199,3 +201,4 @@ def check_metadata(folder: Path) -> None:
     if custom is not None and not (isinstance(custom, dict) and all(
             isinstance(key, str) and isinstance(value, str) for key, value in custom.items())):
         info.fail('custom_data', f'must be a mapping of text to text, got {_shown(custom)}')
+    return info.mapping

@@ -117,8 +117,11 @@ class Bag:
                                f'bag (killed?); "repair {self.path} -o NEW" recovers its '
                                'messages')
             raise BagError(f'{self.path}: not a rosbag2 bag (no metadata.yaml)')
+        #: metadata.yaml's rosbag2_bagfile_information, checked (a bag given as one file: {})
+        self.metadata: dict = {}
         if self.path.is_dir():
-            check_metadata(self.path)   # a wrong field named, before rosbags trips on it
+            # a wrong field named, before rosbags trips on it
+            self.metadata = check_metadata(self.path)
         try:
             # a bag without type definitions (older sqlite3 bags) is read with Jazzy's types
             self._reader = AnyReader([self.path], default_typestore=_TYPESTORE)
