@@ -1,16 +1,26 @@
 # Copyright 2026 shaker_twin maintainers
 # Licensed under the Apache License, Version 2.0 (see package.xml).
 
-"""The Fast DDS profiles that allocate stream histories up front match what the nodes create."""
+"""The Fast DDS profiles that allocate stream histories up front match what the nodes create;
+every process of the package takes them; QoS overrides files are read as rosbag2 reads them."""
 
+import os
+from pathlib import Path
+import tempfile
 import xml.etree.ElementTree as ElementTree
 
 import pytest
+from rclpy.duration import Duration
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
 
 from shaker_twin import topics
+from shaker_twin.bags.errors import BagError
+from shaker_twin.bags.qos_overrides import load_qos_overrides
 from shaker_twin.cli.record import TWIN_TOPICS
 from shaker_twin.nodes.qos import (ANNOUNCEMENT_PERIOD_S, fast_dds_profiles, INITIAL_ANNOUNCEMENTS,
-                                   RECORDER_DEPTH, STREAM_DEPTH, STREAM_ENDPOINTS)
+                                   LEASE_ANNOUNCEMENT_PERIOD_S, PROFILES_VARIABLE,
+                                   RECORDER_DEPTH, STATUS, STREAM_DEPTH, STREAM_ENDPOINTS,
+                                   use_twin_discovery, with_overrides)
 
 FASTDDS = '{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}'
 
@@ -83,4 +93,94 @@ def test_every_profiles_file_sets_the_default_participants_initial_announcements
     assert int(announcements.find(f'{FASTDDS}count').text) == INITIAL_ANNOUNCEMENTS
     assert int(announcements.find(f'{FASTDDS}period/{FASTDDS}nanosec').text) == round(
         ANNOUNCEMENT_PERIOD_S * 1e9)
+    # and announces itself again every LEASE_ANNOUNCEMENT_PERIOD_S after that
+    lease = participant.find(f'{FASTDDS}rtps/{FASTDDS}builtin/{FASTDDS}discovery_config/'
+                             f'{FASTDDS}leaseAnnouncement')
+    assert int(lease.find(f'{FASTDDS}sec').text) * 10**9 + int(
+        lease.find(f'{FASTDDS}nanosec').text) == round(LEASE_ANNOUNCEMENT_PERIOD_S * 1e9)
     assert bool(_profiles(['kinematics'], preallocate)) == preallocate
+
+
+@pytest.fixture
+def clean_environment(monkeypatch, tmp_path):
+    monkeypatch.delenv(PROFILES_VARIABLE, raising=False)
+    monkeypatch.setattr(tempfile, 'tempdir', str(tmp_path))
+    return tmp_path
+
+
+def test_a_process_without_a_profiles_file_is_given_the_twins(clean_environment):
+    assert use_twin_discovery(['kinematics']) == ''
+    path = Path(os.environ[PROFILES_VARIABLE])
+    assert path.is_relative_to(clean_environment)
+    assert path.read_text() == fast_dds_profiles(['kinematics'])
+    # the same roles again: the same file, not another one
+    os.environ.pop(PROFILES_VARIABLE)
+    assert use_twin_discovery(['kinematics']) == '' and Path(os.environ[PROFILES_VARIABLE]) == path
+    assert len(list(path.parent.iterdir())) == 1
+
+
+def test_a_profiles_file_of_the_users_own_rules_and_is_said(clean_environment, monkeypatch):
+    own = clean_environment / 'mine.xml'
+    monkeypatch.setenv(PROFILES_VARIABLE, str(own))
+    said = use_twin_discovery(['record'])
+    assert str(own) in said and PROFILES_VARIABLE in said
+    assert os.environ[PROFILES_VARIABLE] == str(own)
+
+
+def test_a_profiles_file_bringup_gave_is_taken_silently(clean_environment, monkeypatch):
+    from shaker_twin.startup.processes import FastDdsProfiles
+    profiles = FastDdsProfiles(True)
+    try:
+        monkeypatch.setenv(PROFILES_VARIABLE, profiles.environment(['monitor'])[PROFILES_VARIABLE])
+        assert use_twin_discovery(['monitor']) == ''
+    finally:
+        profiles.close()
+
+
+def test_qos_overrides_in_rosbag2s_format(tmp_path):
+    path = tmp_path / 'overrides.yaml'
+    path.write_text('/trays/upper/accel:\n  reliability: best_effort\n  history: keep_all\n'
+                    '  depth: 7\n  durability: TRANSIENT_LOCAL\n'
+                    '  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n'
+                    '/tf_static:\n  lifespan: {sec: 1, nsec: 500}\n'
+                    '  avoid_ros_namespace_conventions: true\n')
+    overrides = load_qos_overrides(path)
+    assert overrides == {'/trays/upper/accel': {
+        'reliability': 'best_effort', 'history': 'keep_all', 'depth': 7,
+        'durability': 'transient_local', 'deadline': 2147483647 * 10**9 + 4294967295},
+        '/tf_static': {'lifespan': 1_000_000_500, 'avoid_ros_namespace_conventions': True}}
+    profile = with_overrides(STATUS, overrides['/trays/upper/accel'])
+    assert (profile.reliability, profile.history, profile.depth, profile.durability) == (
+        ReliabilityPolicy.BEST_EFFORT, HistoryPolicy.KEEP_ALL, 7, DurabilityPolicy.TRANSIENT_LOCAL)
+    assert profile.deadline == Duration(nanoseconds=2147483647 * 10**9 + 4294967295)
+    # what is not overridden stays, and the profile given is not changed
+    assert with_overrides(STATUS, {}).reliability == STATUS.reliability == \
+        ReliabilityPolicy.RELIABLE
+    assert load_qos_overrides(_written(tmp_path, '')) == {}
+
+
+def _written(tmp_path, text):
+    path = tmp_path / 'overrides.yaml'
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize('text, says', [
+    ('/a:\n  reliabilty: reliable\n', "/a: unknown key 'reliabilty'"),
+    ('/a:\n  reliability: sometimes\n', '/a: reliability: must be one of system_default, '
+     'reliable, best_effort, best_available'),
+    ('/a:\n  depth: -1\n', '/a: depth: must be a whole number'),
+    ('/a:\n  depth: 2.5\n', '/a: depth: must be a whole number'),
+    ('/a:\n  deadline: {sec: 1}\n', '/a: deadline: must give sec and nsec'),
+    ('/a:\n  lifespan: {sec: 1, nsec: -3}\n', '/a: lifespan.nsec: must be a whole number'),
+    ('/a:\n  avoid_ros_namespace_conventions: 1\n', 'must be true or false'),
+    ('/a: reliable\n', '/a: must map QoS policy names to values'),
+    ('- /a\n', 'must map topic names to QoS policies, got list'),
+    ('/a: [\n', 'not readable YAML at line'),
+    ('/a: !!python/object:os.system {}\n', 'not readable YAML'),
+])
+def test_a_qos_overrides_file_that_is_wrong_is_named_with_its_key(tmp_path, text, says):
+    path = _written(tmp_path, text)
+    with pytest.raises(BagError) as refused:
+        load_qos_overrides(path)
+    assert str(refused.value).startswith(f'{path}: ') and says in str(refused.value), refused.value

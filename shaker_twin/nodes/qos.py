@@ -8,9 +8,15 @@ Subscribers of streams are BEST_EFFORT, so they connect to reliable and best-eff
 alike (a real encoder driver is often best-effort); their deep queues ride out a busy moment.
 """
 
+import hashlib
+import os
+from pathlib import Path
+import tempfile
 from xml.sax.saxutils import quoteattr
 
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.duration import Duration
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
+                       ReliabilityPolicy)
 
 from shaker_twin import topics
 from shaker_twin.model.mechanism.geometry import TRAYS
@@ -61,6 +67,18 @@ STREAM_ENDPOINTS = {
 #: announcement, 3 to 4 s later (bringup's table waited that long). Twenty in 2 s cover a busy
 #: start; each is one small datagram.
 INITIAL_ANNOUNCEMENTS, ANNOUNCEMENT_PERIOD_S = 20, 0.1
+#: How often a running participant announces itself after that [s]; Fast DDS's default is every
+#: 3 s. A process started later with Fast DDS's defaults (a user's script, a plotter) finds a
+#: process of the twin only at the twin's next announcement: a plain subscriber started beside
+#: a running crank_driver was measured to get its first sample after 0.75-0.95 s in most tries
+#: with the default, and after 0.04-0.17 s with announcements every 0.1 s. Each is one datagram
+#: of about 0.5 KiB to each peer; BENCHMARKS.md, "discovery", has the cost.
+LEASE_ANNOUNCEMENT_PERIOD_S = 0.2
+#: The environment variable Fast DDS 2 (Jazzy's) reads its XML profiles file from.
+PROFILES_VARIABLE = 'FASTRTPS_DEFAULT_PROFILES_FILE'
+#: What the folders of the twin's own profiles files are called (so a process started by
+#: bringup, which was given one, is not told that the user set a profiles file).
+PROFILES_FOLDER_PREFIX = 'shaker_twin-fastdds-'
 
 
 def fast_dds_profiles(roles: list[str], preallocate: bool = True) -> str:
@@ -80,15 +98,20 @@ def fast_dds_profiles(roles: list[str], preallocate: bool = True) -> str:
     """
     endpoints = []
     for role in roles if preallocate else []:
+        if role not in STREAM_ENDPOINTS:
+            continue               # a viewer (foxglove_server) reads what it keeps on demand
         written, read, read_depth = STREAM_ENDPOINTS[role]
         endpoints += [('data_writer', topic, STREAM_DEPTH) for topic in written]
         endpoints += [('data_reader', topic, read_depth) for topic in read]
     period_ns = round(ANNOUNCEMENT_PERIOD_S * 1e9)
+    lease_seconds, lease_ns = divmod(round(LEASE_ANNOUNCEMENT_PERIOD_S * 1e9), 1_000_000_000)
     participant = (
         '    <participant profile_name="shaker_twin_participant" is_default_profile="true">\n'
         '      <rtps><builtin><discovery_config><initialAnnouncements>'
         f'<count>{INITIAL_ANNOUNCEMENTS}</count><period><nanosec>{period_ns}</nanosec>'
-        '</period></initialAnnouncements></discovery_config></builtin></rtps>\n'
+        '</period></initialAnnouncements><leaseAnnouncement>'
+        f'<sec>{lease_seconds}</sec><nanosec>{lease_ns}</nanosec></leaseAnnouncement>'
+        '</discovery_config></builtin></rtps>\n'
         '    </participant>')
     profiles = '\n'.join([participant] + [
         f'    <{kind} profile_name={quoteattr("/" + topic)}>\n'
@@ -98,6 +121,36 @@ def fast_dds_profiles(roles: list[str], preallocate: bool = True) -> str:
     return ('<?xml version="1.0" encoding="UTF-8"?>\n'
             '<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">\n'
             f'  <profiles>\n{profiles}\n  </profiles>\n</dds>\n')
+
+
+def use_twin_discovery(roles: list[str]) -> str:
+    """Give this process the twin's Fast DDS profiles, unless it has a profiles file already.
+
+    Called before the process's first participant starts (``rclpy.init``): every process of
+    the package discovers, and is discovered, as bringup's do (:func:`fast_dds_profiles` for
+    ``roles``, the stream histories allocated up front). The file is written once per user and
+    content, in a folder of the temporary directory, and kept (a few KiB; a process killed
+    leaves nothing half-done). Returns what to say once: a line when
+    ``FASTRTPS_DEFAULT_PROFILES_FILE`` names a file of the user's own, which is left to rule;
+    '' otherwise (bringup's children are given the twin's and say nothing).
+    """
+    given = os.environ.get(PROFILES_VARIABLE)
+    if given:
+        if Path(given).parent.name.startswith(PROFILES_FOLDER_PREFIX):
+            return ''
+        return (f'{PROFILES_VARIABLE} is set ({given}): its discovery settings and histories '
+                "rule, not the twin's")
+    text = fast_dds_profiles(roles)
+    digest = hashlib.sha256(text.encode()).hexdigest()[:16]
+    folder = Path(tempfile.gettempdir()) / f'{PROFILES_FOLDER_PREFIX}{os.getuid()}'
+    path = folder / f'{"+".join(roles) or "participant"}-{digest}.xml'
+    if not path.is_file():
+        folder.mkdir(mode=0o700, exist_ok=True)
+        partial = path.with_suffix(f'.{os.getpid()}.partial')
+        partial.write_text(text, encoding='utf-8')
+        partial.replace(path)       # whole or not at all, whoever else writes it meanwhile
+    os.environ[PROFILES_VARIABLE] = str(path)
+    return ''
 
 
 #: linkage/markers and /diagnostics (low rate; a late subscriber gets the next one). Deep
@@ -111,3 +164,43 @@ STATUS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 TF_STATIC = LATCHED
+
+
+def adapted_qos(offers: list[QoSProfile], depth: int) -> QoSProfile:
+    """Return the QoS to subscribe with to publishers offering ``offers``, as rosbag2 adapts.
+
+    Reliable when every publisher is, else best effort (which takes both); transient local
+    when every publisher is, so a latched message (``/tf_static``'s) published before the
+    subscription is taken too.
+    """
+    reliable = bool(offers) and all(p.reliability == ReliabilityPolicy.RELIABLE for p in offers)
+    latched = bool(offers) and all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                                   for p in offers)
+    return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE if reliable
+                      else ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
+                      else DurabilityPolicy.VOLATILE)
+
+
+def with_overrides(profile: QoSProfile, override: dict) -> QoSProfile:
+    """Return ``profile`` with the policies of one topic's QoS override applied.
+
+    ``override`` is one entry of :func:`shaker_twin.bags.qos_overrides.load_qos_overrides`:
+    short policy names, durations in nanoseconds.
+    """
+    policies = {'history': HistoryPolicy, 'reliability': ReliabilityPolicy,
+                'durability': DurabilityPolicy, 'liveliness': LivelinessPolicy}
+    changed = QoSProfile(history=profile.history, depth=profile.depth,
+                         reliability=profile.reliability, durability=profile.durability,
+                         deadline=profile.deadline, lifespan=profile.lifespan,
+                         liveliness=profile.liveliness,
+                         liveliness_lease_duration=profile.liveliness_lease_duration,
+                         avoid_ros_namespace_conventions=profile.
+                         avoid_ros_namespace_conventions)
+    for key, value in override.items():
+        if key in policies:
+            value = policies[key][value.upper()]
+        elif key in ('deadline', 'lifespan', 'liveliness_lease_duration'):
+            value = Duration(nanoseconds=value)
+        setattr(changed, key, value)
+    return changed

@@ -33,6 +33,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from shaker_twin.model.errors import GeometryError
 from shaker_twin.nodes.declare import ParameterError
+from shaker_twin.nodes.qos import STREAM_ENDPOINTS, use_twin_discovery
 from shaker_twin.parameters.files import check_parameters_file, load_parameters, ParamsFileError
 from shaker_twin.process import EXIT_USAGE, StopRequest, user_error_line, USER_ERRORS
 
@@ -167,6 +168,8 @@ def spin_node(prog: str, factory: Callable[[], Node], args: Sequence[str] | None
     try:
         for path in files:
             check_parameters_file(path, prog, node_fqn(arguments, prog))
+        # before the participant starts: it reads the profiles then
+        own_profiles = use_twin_discovery([prog] if prog in STREAM_ENDPOINTS else [])
         rclpy.init(args=None if args is None else list(args),
                    signal_handler_options=SignalHandlerOptions.NO)
     except ParamsFileError as error:
@@ -189,6 +192,8 @@ def spin_node(prog: str, factory: Callable[[], Node], args: Sequence[str] | None
     except KeyboardInterrupt:
         rclpy.try_shutdown()
         return 0
+    if own_profiles:
+        node.get_logger().info(own_profiles)
     executor = new_executor()
     executor.add_node(node)
     try:

@@ -26,14 +26,15 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.task import Future
 
-from shaker_twin.nodes.qos import fast_dds_profiles
+from shaker_twin.nodes.qos import fast_dds_profiles, PROFILES_FOLDER_PREFIX, PROFILES_VARIABLE
 from shaker_twin.nodes.spin import finish_node, new_executor
 
 #: The nodes of the twin, in the order the data flows through them.
 NODES = ('crank_driver', 'kinematics', 'monitor')
 #: Every node the package has, in the data's order (a source first): the twin's, the
-#: simulated ``rig``, which stands in for the crank driver, and the ``material`` on the decks.
-ALL_NODES = ('rig', *NODES, 'material')
+#: simulated ``rig``, which stands in for the crank driver, the ``material`` on the decks, and
+#: the viewers' ``foxglove_server``, which only reads.
+ALL_NODES = ('rig', *NODES, 'material', 'foxglove_server')
 #: How many of its last output lines a child keeps (:attr:`Child.last_lines`).
 LAST_LINES = 5
 #: How long the nodes get to stop after SIGINT, and then after SIGTERM [s].
@@ -87,10 +88,6 @@ _CHILD_LAUNCHER = ('import signal, sys\n'
                    '    raise\n')
 
 
-#: The environment variable Fast DDS 2 (Jazzy's) reads its XML profiles file from.
-PROFILES_VARIABLE = 'FASTRTPS_DEFAULT_PROFILES_FILE'
-
-
 class FastDdsProfiles:
     """Fast DDS profiles files for bringup's processes (``qos.fast_dds_profiles``).
 
@@ -111,7 +108,7 @@ class FastDdsProfiles:
         if not self.enabled:
             return {}
         if self.folder is None:
-            self.folder = Path(tempfile.mkdtemp(prefix='shaker_twin-fastdds-'))
+            self.folder = Path(tempfile.mkdtemp(prefix=PROFILES_FOLDER_PREFIX))
         path = self.folder / f'{"+".join(roles) or "bringup"}.xml'
         if not path.exists():
             path.write_text(fast_dds_profiles(roles, self.preallocate))
