@@ -219,3 +219,67 @@ def test_replay_takes_ros_arguments(processes, tmp_path):
                                '--log-level', 'warn')
     assert player.wait(timeout=60) == 0, processes.output('replay')
     assert 'played' in processes.output('replay')
+
+
+def test_qos_overrides_set_what_record_subscribes_with(processes, probe, tmp_path):
+    publisher = probe.node.create_publisher(String, '/overridden', QoSProfile(
+        depth=10, reliability=ReliabilityPolicy.RELIABLE))
+    overrides = tmp_path / 'overrides.yaml'
+    overrides.write_text('/overridden:\n  reliability: best_effort\n  depth: 5\n')
+    bag = tmp_path / 'overridden'
+    _record(processes, bag, '/overridden', '--qos-profile-overrides-path', str(overrides))
+    assert processes.wait_for_output('record', READY_LINE, 20.0), processes.output('record')
+    taken = [info.qos_profile for info in probe.node.get_subscriptions_info_by_topic(
+        '/overridden') if info.node_name == 'recorder']
+    assert [q.reliability for q in taken] == [ReliabilityPolicy.BEST_EFFORT]
+    publisher.publish(String(data='one'))
+    probe.spin_for(0.5)
+    assert processes.stop('record', signal.SIGINT, timeout=15.0) == 0, processes.output('record')
+    assert len(_stamps(bag, '/overridden')) == 1
+
+
+@pytest.mark.parametrize('storage, options', [
+    ('mcap', ['--max-bag-size', '8192', '--chunk-compression', 'lz4']),
+    ('sqlite3', ['--max-bag-duration', '0.5']),
+])
+def test_a_split_bag_holds_every_message_once_across_its_files(processes, probe, tmp_path,
+                                                               storage, options):
+    import yaml
+    publisher = probe.node.create_publisher(String, '/split', QoSProfile(
+        depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+    bag = tmp_path / 'split'
+    _record(processes, bag, '/split', '--storage', storage, *options)
+    assert processes.wait_for_output('record', READY_LINE, 20.0), processes.output('record')
+    sent = [f'message {index} ' + 'x' * 40 for index in range(3000)]
+    for start in range(0, len(sent), 100):     # over about 2 s
+        for text in sent[start:start + 100]:
+            publisher.publish(String(data=text))
+        probe.spin_for(0.06)
+    assert probe.spin_until(lambda: publisher.wait_for_all_acked(), 10.0)
+    assert processes.stop('record', signal.SIGINT, timeout=15.0) == 0, processes.output('record')
+    information = yaml.safe_load((bag / 'metadata.yaml').read_text())[
+        'rosbag2_bagfile_information']
+    files = information['relative_file_paths']
+    suffix = '.mcap' if storage == 'mcap' else '.db3'
+    assert files == [f'split_{index}{suffix}' for index in range(len(files))]
+    assert len(files) >= 3 and sorted(p.name for p in bag.iterdir()) == sorted(
+        files + ['metadata.yaml'])
+    assert [entry['path'] for entry in information['files']] == files
+    assert sum(entry['message_count'] for entry in information['files']) == 3000
+    # every message once, in order, across the file boundaries
+    with AnyReader([bag]) as reader:
+        received = [reader.deserialize(data, connection.msgtype).data
+                    for connection, _, data in reader.messages()]
+    assert received == sent
+    if storage == 'mcap':
+        from mcap.reader import make_reader
+        from mcap_ros2.decoder import DecoderFactory
+        texts, compressions = [], set()
+        for name in files:
+            with open(bag / name, 'rb') as stream:
+                mcap = make_reader(stream, decoder_factories=[DecoderFactory()])
+                compressions |= {chunk.compression for chunk in
+                                 mcap.get_summary().chunk_indexes}
+                texts += [message.data for _, _, _, message in mcap.iter_decoded_messages()]
+        assert texts == sent and compressions == {'lz4'}
+    assert '(%d files)' % len(files) in processes.output('record')

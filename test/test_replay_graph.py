@@ -2,15 +2,21 @@
 # Licensed under the Apache License, Version 2.0 (see package.xml).
 
 """replay's window and controls on a real graph: a paused start resumed by its service, a
-window of the bag, steps, the rate and a seek through the node's parameters, --exclude."""
+window of the bag, steps, the rate and a seek through the node's parameters, --exclude; the
+whole bag to a subscriber already running with the default options; QoS overrides."""
 
+from pathlib import Path
+import shutil
 import sys
+import time
 
 from graph import stamp_ns
 import pytest
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
+from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from shaker_twin import topics
@@ -145,3 +151,68 @@ def test_on_a_terminal_the_keys_control_it(processes, rig_bag, tmp_path):
     text = log.read_text()
     assert 'replay: rate 1.1' in text and 'replay: resumed' in text, text
     assert 'played' in text.splitlines()[-1], text
+
+
+def test_with_the_default_options_a_subscriber_already_running_gets_every_message(
+        processes, probe, rig_bag):
+    crank = probe.record(topics.CRANK, JointState)
+    probe.spin_for(0.2)
+    process = processes.command('replay', sys.executable, '-m', 'shaker_twin.cli.replay',
+                                str(rig_bag), '--playback-duration', '0.2')
+    assert probe.spin_until(lambda: process.poll() is not None, 30.0), processes.output('replay')
+    assert process.returncode == 0, processes.output('replay')
+    probe.spin_for(0.5)
+    # from the bag's first message: the replay waited for the probe to match
+    window = _window(rig_bag, 0.0, 0.2)
+    assert _crank_stamps(crank) == window and len(window) >= 200
+
+
+def test_qos_overrides_set_what_replay_publishes_with(processes, probe, rig_bag, tmp_path):
+    overrides = tmp_path / 'overrides.yaml'
+    overrides.write_text(f'/{topics.rig_imu("upper")}:\n  durability: transient_local\n'
+                         '  reliability: best_effort\n  depth: 3\n')
+    process, _crank = _start_paused(processes, probe, rig_bag, '--qos-profile-overrides-path',
+                                    str(overrides))
+
+    def replays_offers(topic):
+        return [info.qos_profile for info in probe.node.get_publishers_info_by_topic('/' + topic)
+                if info.node_name == 'replay']
+    # the crank's publisher matched; the others may be a discovery round later
+    assert probe.spin_until(lambda: replays_offers(topics.rig_imu('upper')), 10.0)
+    offered = replays_offers(topics.CRANK)
+    imu = replays_offers(topics.rig_imu('upper'))
+    assert [(q.durability, q.reliability) for q in imu] == [
+        (DurabilityPolicy.TRANSIENT_LOCAL, ReliabilityPolicy.BEST_EFFORT)]
+    # a topic the file does not name keeps what the bag's offers give
+    assert [(q.durability, q.reliability) for q in offered] == [
+        (DurabilityPolicy.VOLATILE, ReliabilityPolicy.RELIABLE)]
+    processes.stop('replay')
+
+
+def test_a_wrong_qos_overrides_file_is_one_line_naming_the_key(processes, rig_bag, tmp_path):
+    overrides = tmp_path / 'overrides.yaml'
+    overrides.write_text('/crank/joint_state:\n  relability: reliable\n')
+    started = time.monotonic()
+    process = processes.command('replay', sys.executable, '-m', 'shaker_twin.cli.replay',
+                                str(rig_bag), '--qos-profile-overrides-path', str(overrides))
+    assert process.wait(timeout=60.0) == 2 and time.monotonic() - started < 60.0
+    lines = processes.output('replay').strip().splitlines()
+    assert lines == [f"replay: error: {overrides}: /crank/joint_state: unknown key 'relability'; "
+                     'the keys are history, reliability, durability, liveliness, depth, '
+                     'deadline, lifespan, liveliness_lease_duration, '
+                     'avoid_ros_namespace_conventions'], lines
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_rosbag2s_talker_bag_reaches_a_waiting_subscriber_whole(processes, probe, tmp_path,
+                                                                storage):
+    bag = tmp_path / 'talker'
+    shutil.copytree(Path(__file__).parent / 'data' / 'rosbag2_talker' / storage / 'talker', bag)
+    chatter = probe.record('/topic', String)
+    probe.spin_for(0.2)
+    process = processes.command('replay', sys.executable, '-m', 'shaker_twin.cli.replay',
+                                str(bag), '--rate', '4')
+    assert probe.spin_until(lambda: process.poll() is not None, 30.0), processes.output('replay')
+    assert process.returncode == 0, processes.output('replay')
+    probe.spin_for(0.3)
+    assert [m.data for m in chatter.messages()] == [f'Hello, world! {n}' for n in range(10)]

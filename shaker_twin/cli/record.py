@@ -20,6 +20,12 @@ When the twin's trays are recorded, the bag also gets their static frames on ``/
 reports through its parameter service (:class:`TwinFrames`): viewers such as Foxglove place the
 machine from the bag alone, and this needs no tf2_msgs here.
 
+``--max-bag-size`` and ``--max-bag-duration`` split the bag into files as rosbag2 does (one
+``metadata.yaml`` listing them; :class:`~shaker_twin.bags.writer.BagWriter`), between two
+messages: none is lost at a boundary. ``--chunk-compression`` compresses an mcap bag's chunks
+(zstd or lz4), ``--compress`` each message (zstd). ``--qos-profile-overrides-path`` gives
+named topics a subscription QoS of the user's (rosbag2's YAML format).
+
 Ctrl-C, SIGTERM or the end of ``--duration`` takes what is still queued, then closes the bag, so
 it is complete and valid. What never reached the bag is counted from the publishers' sequence
 numbers (:mod:`shaker_twin.bags.sequence`) and reported per topic at the end, with exit code 1;
@@ -42,7 +48,7 @@ from rclpy.clock import ClockType
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 from rclpy.task import Future
@@ -52,16 +58,18 @@ from rosbags.typesys import get_types_from_msg
 
 from shaker_twin import topics
 from shaker_twin.bags.cdr import is_plain_cdr_le
+from shaker_twin.bags.qos_overrides import load_qos_overrides
 from shaker_twin.bags.sequence import SequenceGaps, StampMatcher
-from shaker_twin.bags.writer import BagWriter, TYPESTORE
+from shaker_twin.bags.writer import BagWriter, CHUNK_COMPRESSIONS, TYPESTORE
 from shaker_twin.cli.common import run_command
-from shaker_twin.cli.options import (CommandParser, duration, existing_folder, new_path,
-                                     regex, split_ros_args)
+from shaker_twin.cli.options import (CommandParser, duration, existing_file, existing_folder,
+                                     new_path, number, regex, split_ros_args)
 from shaker_twin.cli.terminal import LiveBlock
 from shaker_twin.model.errors import GeometryError
 from shaker_twin.model.mechanism.geometry import GEOMETRY_PARAMETERS, TRAYS
 from shaker_twin.nodes.messages import message_class
-from shaker_twin.nodes.qos import RECORDER_DEPTH
+from shaker_twin.nodes.qos import (adapted_qos, RECORDER_DEPTH, use_twin_discovery,
+                                   with_overrides)
 from shaker_twin.nodes.queued import take_queued_with_info
 from shaker_twin.nodes.spin import new_executor
 from shaker_twin.parameters.machine import FRAME_PARAMETERS, static_frames
@@ -81,6 +89,8 @@ READY_LINE = RECORD_READY_LINE
 _STAMP = struct.Struct('<iI')
 #: Longest the stop spends taking what is still queued [s].
 FINAL_DRAIN_S = 8.0
+#: The smallest file --max-bag-size may ask for [bytes]: below it a file holds a few messages.
+MIN_FILE_BYTES = 4096
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -97,7 +107,20 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
     parser.add_argument('--duration', type=duration(), metavar='SECONDS',
                         help='stop after this many seconds (default: until Ctrl-C or SIGTERM)')
-    parser.add_argument('--compress', action='store_true', help='zstd per message')
+    compression = parser.add_mutually_exclusive_group()
+    compression.add_argument('--compress', action='store_true', help='zstd per message')
+    compression.add_argument('--chunk-compression', choices=CHUNK_COMPRESSIONS,
+                             help="compress an mcap bag's chunks (rosbag2's zstd_fast and "
+                             'zstd_small storage presets compress this way)')
+    parser.add_argument('--max-bag-size', type=number(MIN_FILE_BYTES, integer=True),
+                        metavar='BYTES',
+                        help='start a new file of the bag before one would hold more than this '
+                        'many bytes of messages (before compression), as ros2 bag record does')
+    parser.add_argument('--max-bag-duration', type=duration(), metavar='SECONDS',
+                        help='start a new file of the bag when one spans this many seconds')
+    parser.add_argument('--qos-profile-overrides-path', type=existing_file, metavar='FILE',
+                        help="QoS to subscribe named topics with, in rosbag2's YAML format "
+                        '(docs/bags.md)')
     parser.add_argument('--msg-dir', action='append', default=[], metavar='DIR',
                         type=existing_folder,
                         help='a folder of .msg definitions (PKG/msg/NAME.msg or NAME.msg) for '
@@ -173,13 +196,20 @@ class Recorder:
 
     def __init__(self, node: Node, writer: BagWriter, names: list[str],
                  msg_dirs: Sequence[str] = (), pattern: re.Pattern[str] | None = None,
-                 exclude: re.Pattern[str] | None = None):
-        """Record ``names``, and every topic ``pattern`` matches, but none ``exclude`` does."""
+                 exclude: re.Pattern[str] | None = None,
+                 qos_overrides: dict[str, dict] | None = None):
+        """Record ``names``, and every topic ``pattern`` matches, but none ``exclude`` does.
+
+        ``qos_overrides``: the QoS to subscribe some topics with, as
+        :func:`~shaker_twin.bags.qos_overrides.load_qos_overrides` reads them.
+        """
         self.node = node
         self.writer = writer
         self.msg_dirs = list(msg_dirs)
         self._namespace = node.get_namespace().rstrip('/')
         self._pattern, self._exclude = pattern, exclude
+        self._qos_overrides = {self.resolved(topic): override
+                               for topic, override in (qos_overrides or {}).items()}
         self.wanted = {self.resolved(topic) for topic in names
                        if not (exclude and exclude.search(self.resolved(topic)))}
         self.counts: dict[str, int] = {}
@@ -232,12 +262,9 @@ class Recorder:
                 self._refuse(topic, error.args[0])
                 continue
             profiles = [info.qos_profile for info in offers]
-            reliable = all(p.reliability == ReliabilityPolicy.RELIABLE for p in profiles)
-            latched = all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in profiles)
-            qos = QoSProfile(depth=RECORDER_DEPTH, reliability=ReliabilityPolicy.RELIABLE
-                             if reliable else ReliabilityPolicy.BEST_EFFORT,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
-                             else DurabilityPolicy.VOLATILE)
+            qos = adapted_qos(profiles, RECORDER_DEPTH)
+            if topic in self._qos_overrides:
+                qos = with_overrides(qos, self._qos_overrides[topic])
             try:
                 self.writer.add_topic(topic, msgtype, [_offer(p) for p in profiles])
             except Exception as error:  # noqa: B902 - rosbags refuses a definition many ways
@@ -409,21 +436,32 @@ def _size(path) -> int:
 
 def _main(argv: Sequence[str] | None) -> int:
     own, ros_args = split_ros_args(argv)
-    args = _parser().parse_args(own)
+    parser = _parser()
+    args = parser.parse_args(own)
+    if args.chunk_compression and args.storage != 'mcap':
+        parser.error(f'argument --chunk-compression: is for mcap bags, not {args.storage}')
+    qos_overrides = load_qos_overrides(args.qos_profile_overrides_path) \
+        if args.qos_profile_overrides_path else {}
     stop = StopRequest()
     # --ros-args: a namespace moves the twin's topics it records; use_sim_time, remaps, logs.
     # rclpy first: --ros-args it refuses leave no empty bag behind
+    own_profiles = use_twin_discovery(['record'])
     rclpy.init(args=[PROG, *ros_args], signal_handler_options=SignalHandlerOptions.NO)
     try:
-        writer = BagWriter(args.output, args.storage, args.compress)
+        writer = BagWriter(args.output, args.storage, args.compress, args.chunk_compression,
+                           args.max_bag_size, None if args.max_bag_duration is None
+                           else round(args.max_bag_duration * 1e9))
     except BaseException:
         rclpy.try_shutdown()
         raise
     screen = LiveBlock()
     try:
         node = Node('recorder')
+        if own_profiles:
+            node.get_logger().info(own_profiles)
         names = args.topics or ([] if args.regex else TWIN_TOPICS)
-        recorder = Recorder(node, writer, names, args.msg_dir, args.regex, args.exclude)
+        recorder = Recorder(node, writer, names, args.msg_dir, args.regex, args.exclude,
+                            qos_overrides)
         frames = TwinFrames(recorder)
         executor = new_executor()
         executor.add_node(node)
@@ -459,7 +497,8 @@ def _main(argv: Sequence[str] | None) -> int:
         rclpy.try_shutdown()
         screen.close()
     why = f'{stop.signal_name} received; ' if stop.signal_name else ''
-    print(f'{PROG}: {why}wrote {args.output}: ' + ', '.join(
+    files = f' ({len(writer.files)} files)' if writer.split else ''
+    print(f'{PROG}: {why}wrote {args.output}{files}: ' + ', '.join(
         f'{topic} {count}' for topic, count in sorted(recorder.counts.items())))
     if frames.wanted and not frames.written:
         print(f'{PROG}: no {topics.TF_STATIC} in the bag: '

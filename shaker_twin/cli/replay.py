@@ -11,6 +11,11 @@ millisecond of bag time), so nodes run with ``use_sim_time`` follow the bag; wit
 the bag starts again, and bag time with it. A progress bar (bag time played / total) shows on a
 terminal. Ctrl-C or SIGTERM stops at once, exit code 0.
 
+Before the first message it waits for the subscribers already running to match its publishers
+(:func:`wait_for_subscribers`, at most a few seconds), so they get the bag from its first
+message; ``--delay SECONDS`` waits that long instead. ``--qos-profile-overrides-path`` gives
+topics a QoS of the user's (rosbag2's YAML format, :mod:`shaker_twin.bags.qos_overrides`).
+
 As ``ros2 bag play``: ``--start-offset`` and ``--playback-duration`` / ``--playback-until``
 play a window of the bag; ``--exclude REGEX`` leaves topics out; ``--start-paused`` waits for
 a resume. While it plays, the replay node offers rosbag2's control services (``~/pause``,
@@ -25,6 +30,7 @@ down change the rate by 10 %. The clock is :mod:`shaker_twin.bags.playback`'s.
 import argparse
 import sys
 import threading
+import time
 from typing import Sequence
 
 import rclpy
@@ -37,19 +43,30 @@ from rosgraph_msgs.msg import Clock
 
 from shaker_twin.bags.errors import BagError
 from shaker_twin.bags.playback import Playback, SEEK, STOP
+from shaker_twin.bags.qos_overrides import load_qos_overrides
 from shaker_twin.bags.reader import Bag
 from shaker_twin.cli.common import run_command
-from shaker_twin.cli.options import (CommandParser, non_negative, positive, regex,
-                                     split_ros_args, warn)
+from shaker_twin.cli.options import (CommandParser, existing_file, non_negative, positive,
+                                     regex, split_ros_args, warn)
 from shaker_twin.cli.replay_controls import Keyboard, offer_controls
 from shaker_twin.cli.terminal import LiveBlock, progress_bar
 from shaker_twin.nodes.messages import message_class
+from shaker_twin.nodes.qos import use_twin_discovery, with_overrides
 from shaker_twin.process import EXIT_OK, StopRequest
 
 PROG = 'replay'
 CLOCK_PERIOD_NS = 1_000_000
-#: How long replay waits, by default, before the first message, for discovery [s].
-DISCOVERY_DELAY_S = 0.5
+#: How long replay waits, at most, for the subscribers already running to match its
+#: publishers [s]. A process with Fast DDS's default discovery settings is found by a process
+#: started after it either at once or only at its next announcement, which comes every 3 s:
+#: measured, a publisher beside a waiting plain subscriber matched it after 0.05-0.08 s in
+#: about half the tries and after 2.0-2.9 s in the others (BENCHMARKS.md, "discovery").
+MATCH_WAIT_S = 3.3
+#: How long the subscribers seen must stay as they are, every one matched, before the first
+#: message [s]: the wait ends that early when every topic played has a subscriber matched.
+SETTLED_S = 0.3
+#: Longest the wait goes on for subscribers seen but not matched (a QoS they cannot take) [s].
+UNMATCHED_WAIT_S = 6.0
 #: Fastest playback asked for: a thousand times the recorded speed.
 MAX_RATE = 1000.0
 #: Latest bag time there is [s]: a bag's times are signed 64-bit nanoseconds since the epoch.
@@ -78,10 +95,13 @@ def _parser() -> argparse.ArgumentParser:
                         'ros2 bag play --playback-until-sec)')
     parser.add_argument('--start-paused', action='store_true',
                         help='wait, paused, for a resume (the space key, or ~/resume)')
-    parser.add_argument('--delay', type=non_negative(3600.0), default=DISCOVERY_DELAY_S,
-                        metavar='SECONDS',
-                        help='wait this long before playing, for subscribers to discover the '
-                        f'publishers (default {DISCOVERY_DELAY_S:g}; more on a busy machine)')
+    parser.add_argument('--qos-profile-overrides-path', type=existing_file, metavar='FILE',
+                        help="QoS to publish named topics with, in rosbag2's YAML format "
+                        '(docs/bags.md)')
+    parser.add_argument('--delay', type=non_negative(3600.0), metavar='SECONDS',
+                        help='wait this long before playing, instead of waiting for the '
+                        'subscribers already running to match (at most '
+                        f'{MATCH_WAIT_S:g} s; at once when every topic played has one)')
     return parser
 
 
@@ -100,6 +120,8 @@ def _qos(connection) -> QoSProfile:
 def _main(argv: Sequence[str] | None) -> int:
     own, ros_args = split_ros_args(argv)
     args = _parser().parse_args(own)
+    qos_overrides = load_qos_overrides(args.qos_profile_overrides_path) \
+        if args.qos_profile_overrides_path else {}
     reader = Bag(args.bag)
     connections = [c for c in reader.connections if (not args.topics or c.topic in args.topics)
                    and not (args.exclude and args.exclude.search(c.topic))]
@@ -139,6 +161,7 @@ def _main(argv: Sequence[str] | None) -> int:
         raise BagError(f'{args.bag}: no topic of the bag has its message type installed here')
     stop = StopRequest()
     # --ros-args: remaps of the bag's topics, a namespace for its node, log levels
+    own_profiles = use_twin_discovery([])
     rclpy.init(args=[PROG, *ros_args], signal_handler_options=SignalHandlerOptions.NO)
     screen = LiveBlock()
     played = 0
@@ -148,8 +171,11 @@ def _main(argv: Sequence[str] | None) -> int:
     executor, spinner, spun_out = None, None, threading.Event()
     try:
         node = Node('replay')
-        publishers = {c.topic: node.create_publisher(classes[c.topic], c.topic, _qos(c))
-                      for c in connections}
+        if own_profiles:
+            node.get_logger().info(own_profiles)
+        publishers = {c.topic: node.create_publisher(
+            classes[c.topic], c.topic, with_overrides(_qos(c), qos_overrides.get(c.topic, {})))
+            for c in connections}
         clock = node.create_publisher(Clock, '/clock', 10) if args.clock else None
         offer_controls(node, playback, screen.log)
         # the services are answered on a thread of their own: the loop below waits for the
@@ -160,7 +186,11 @@ def _main(argv: Sequence[str] | None) -> int:
         spinner.start()
         total = (end_ns - reader.start_time) * 1e-9
         # a volatile topic's messages published before a subscriber has matched are not its
-        stop.wait(args.delay)
+        if args.delay is not None:
+            stop.wait(args.delay)
+        else:
+            for line in wait_for_subscribers(node, list(publishers.values()), stop):
+                warn(PROG, line)
         keyboard.start()
         if args.start_paused:
             screen.log(f'{PROG}: paused at {args.start_offset:g} s: space or '
@@ -223,6 +253,36 @@ def _main(argv: Sequence[str] | None) -> int:
     why = f'{stop.signal_name} received; ' if stop.signal_name else ''
     print(f'{PROG}: {why}played {played} messages on {len(connections)} topics')
     return EXIT_OK
+
+
+def wait_for_subscribers(node: Node, publishers: list, stop: StopRequest) -> list[str]:
+    """Wait until the subscribers running have matched ``publishers`` (bounded); say who has not.
+
+    Done after :data:`SETTLED_S` without change, every subscriber seen matched, once every
+    topic has one or :data:`MATCH_WAIT_S` has passed (one found late is found by then); given
+    up after :data:`UNMATCHED_WAIT_S` while a subscriber seen is not matched. Returns a line
+    per topic whose subscribers did not all match.
+    """
+    started = last_change = time.monotonic()
+    last_state = None
+    while not stop.is_set():
+        now = time.monotonic()
+        state = [(node.count_subscribers(publisher.topic_name),
+                  publisher.get_subscription_count()) for publisher in publishers]
+        if state != last_state:
+            last_state, last_change = state, now
+        matched = all(count >= seen for seen, count in state)
+        settled = now - last_change >= SETTLED_S
+        if matched and settled and (all(count for _, count in state)
+                                    or now - started >= MATCH_WAIT_S):
+            return []
+        if now - started >= UNMATCHED_WAIT_S:
+            return [f'{publisher.topic_name}: {seen - count} of its {seen} subscribers did not '
+                    f'match in {UNMATCHED_WAIT_S:g} s (a QoS they cannot take? '
+                    '--qos-profile-overrides-path); playing'
+                    for publisher, (seen, count) in zip(publishers, state) if count < seen]
+        stop.wait(0.02)
+    return []
 
 
 def _spin(executor, done: threading.Event) -> None:
