@@ -143,3 +143,9 @@ material:
     motion_timeout_s: 1.0    # the crank (or a rig's tray) unheard this long: STALE
     crank:
       joint: crank           # the crank's JointState entry (its speed is the trays')
+
+foxglove_server:             # bringup --foxglove [PORT]; ros2 run shaker_twin foxglove_server
+  ros__parameters:
+    host: 127.0.0.1          # this machine only; 0.0.0.0: anyone on its networks can watch
+    port: 8765
+    max_rate_hz: 100.0       # the 1 kHz streams, thinned for the viewer (newest per tick)

@@ -4,6 +4,7 @@
 """The startup API: its examples run, and bad requests are refused before anything starts."""
 
 from pathlib import Path
+import socket
 import subprocess
 import sys
 
@@ -61,6 +62,20 @@ def test_the_replayed_rig_example_follows_the_rig_and_fails_its_upper_tray():
 def test_bad_requests_are_refused_before_anything_starts(arguments, says):
     with pytest.raises(StartupError, match=says):
         Twin(**arguments)
+
+
+def test_a_foxglove_port_in_use_or_a_host_without_a_port_is_refused_before_anything_starts():
+    with socket.socket() as taken:
+        taken.bind(('127.0.0.1', 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        with pytest.raises(StartupError, match=f'cannot listen on 127.0.0.1 port {port}: '
+                           'Address already in use'):
+            Twin(foxglove=port)
+    with pytest.raises(StartupError, match='foxglove_host .* needs foxglove=PORT'):
+        Twin(foxglove_host='0.0.0.0')
+    with pytest.raises(StartupError, match='port = 70000 is above'):
+        Twin(foxglove=70000)
 
 
 def test_a_bad_parameters_file_is_refused_before_anything_starts(tmp_path):

@@ -57,13 +57,13 @@ def test_node_parameter_tables_are_the_schemas():
     from shaker_twin.model.drive.loads import DYNAMICS_PARAMETERS
     from shaker_twin.model.mechanism.geometry import TRAY_PARAMETERS, TRAYS
     from shaker_twin.model.monitoring.limits import LIMIT_PARAMETERS
-    from shaker_twin.parameters.registry import KINEMATICS_PARAMETERS
+    from shaker_twin.parameters.registry import FOXGLOVE_PARAMETERS, KINEMATICS_PARAMETERS
     # the trays' bands are in the band table (test_band_table_is_the_default_bands)
     bands = [s for s in LIMIT_PARAMETERS if s.name.split('.')[:2] in
              [['limits', tray] for tray in TRAYS]]
     documented = [s for s in (*DRIVE_PARAMETERS, *KINEMATICS_PARAMETERS, *TRAY_PARAMETERS,
                               *DYNAMICS_PARAMETERS, *MATERIAL_PARAMETERS, *DECK_PARAMETERS,
-                              *LIMIT_PARAMETERS)
+                              *LIMIT_PARAMETERS, *FOXGLOVE_PARAMETERS)
                   if s not in bands]
     missing = [_node_row(s) for s in documented if _node_row(s) not in DOCS]
     assert not missing, '\n'.join(missing)

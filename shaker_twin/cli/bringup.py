@@ -22,6 +22,9 @@ report names it and the exit code is 1. Each process gets a Fast DDS profiles fi
 its stream histories at their depth up front (``startup.processes.FastDdsProfiles``), so memory
 stays flat however far a reader falls behind (``--no-preallocate`` leaves the growth on demand to
 Fast DDS), and announces itself often enough at start that the processes find each other at once.
+With ``--foxglove [PORT]`` the ``foxglove_server`` node runs beside them, so the Foxglove app
+shows the twin live with no ROS on the viewer's side (loopback only unless ``--foxglove-host``;
+a port that cannot be listened on is refused before anything starts).
 Ctrl-C, SIGTERM or the end of ``--duration`` stops everything: SIGINT to each node, then SIGTERM
 and SIGKILL for any that do not stop in time. The nodes are started in their own sessions and die
 with this process, so none is left behind. Exit code 0 after a clean run, 1 when a node died (or
@@ -51,12 +54,14 @@ from shaker_twin.parameters.registry import ALL_PARAMETERS
 from shaker_twin.process import (EXIT_CHECK_FAILED, EXIT_OK, EXIT_USAGE, StopRequest,
                                  user_error_line)
 from shaker_twin.startup.processes import NODES, PROFILES_VARIABLE
-from shaker_twin.startup.twin import Recording, StartupError, Twin
+from shaker_twin.startup.twin import FOXGLOVE_HOST, Recording, StartupError, Twin
 
 PROG = 'bringup'
 TABLE_PERIOD_S = 1.0
 #: The rig node's faults --fault sets.
 FAULTS = ('amplitude_error', 'lag_ms')
+#: The Foxglove app's port for a WebSocket connection, as it suggests it.
+FOXGLOVE_PORT = 8765
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -89,6 +94,14 @@ def _parser() -> argparse.ArgumentParser:
                         help='also run the material node: what the trays deliver (live table '
                         'and report); FILE: a parameters file for it (material, decks, feed), '
                         'over --params-file')
+    parser.add_argument('--foxglove', nargs='?', const=FOXGLOVE_PORT, type=_port,
+                        metavar='PORT',
+                        help='also serve the twin to the Foxglove app (foxglove_server) on '
+                        f'ws://127.0.0.1:PORT (default {FOXGLOVE_PORT}; 0: a free port); the '
+                        'layout is share/shaker_twin/config/shaker_twin.foxglove.json')
+    parser.add_argument('--foxglove-host', metavar='HOST',
+                        help='with --foxglove: the address to listen on instead of loopback '
+                        '(0.0.0.0: every network; anyone who reaches it can watch)')
     parser.add_argument('--fault', action='append', default=[], type=_fault,
                         metavar='TRAY.KIND=VALUE@SECONDS',
                         help="with --rig-sim: at SECONDS into the run set the rig node's "
@@ -118,6 +131,17 @@ def _fault(text: str) -> tuple[float, str, float]:
     return at, f'fault.{tray}.{kind}', number
 
 
+def _port(text: str) -> int:
+    """Argparse type: a TCP port, 0 to 65535."""
+    try:
+        port = int(text)
+    except ValueError:
+        port = -1
+    if not 0 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f'{text!r} is no TCP port (0 to 65535)')
+    return port
+
+
 def _material_file(text: str) -> str:
     """Argparse type: '' (no file) or an existing parameters file."""
     return text if text == '' else existing_file(text)
@@ -131,7 +155,10 @@ def _main(argv: Sequence[str] | None) -> int:
                         '--single-process')
     if args.fault and not args.rig_sim:
         _parser().error("--fault sets the simulated rig's faults: it needs --rig-sim")
-    nodes = ('kinematics', 'monitor') if args.rig else \
+    if args.foxglove_host is not None and args.foxglove is None:
+        _parser().error('--foxglove-host is where the Foxglove server listens: it needs '
+                        '--foxglove')
+    nodes: tuple[str, ...] = ('kinematics', 'monitor') if args.rig else \
         ('rig', 'kinematics', 'monitor') if args.rig_sim else NODES
     rig = args.rig or args.rig_sim
     faults = sorted(args.fault)
@@ -169,7 +196,8 @@ def _main(argv: Sequence[str] | None) -> int:
                 ros_args=user_ros_args[1:], single_process=args.single_process,
                 respawn=args.respawn, preallocate=not args.no_preallocate,
                 hold_crank=bool(args.record) and not rig, log=screen.log,
-                on_diagnostics=on_diagnostics,
+                on_diagnostics=on_diagnostics, foxglove=args.foxglove,
+                foxglove_host=args.foxglove_host or FOXGLOVE_HOST,
                 on_exit=lambda name, how: deaths.append(f'{name} {how}'))
     if twin.own_profiles:
         screen.log(f'{PROG}: {PROFILES_VARIABLE} is set; discovery and the stream histories '

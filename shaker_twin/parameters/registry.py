@@ -42,6 +42,17 @@ MATERIAL_NODE_PARAMETERS: tuple[ParameterSpec, ...] = (
                   minimum=0.05, maximum=60.0),
 )
 
+#: The Foxglove server's parameters.
+FOXGLOVE_PARAMETERS: tuple[ParameterSpec, ...] = (
+    ParameterSpec('host', '127.0.0.1', '', 'address the Foxglove WebSocket server listens on '
+                  '(127.0.0.1: this machine only; 0.0.0.0: every network it is on)'),
+    ParameterSpec('port', 8765, '', 'its port (0: a free one, logged)', minimum=0,
+                  maximum=65535),
+    ParameterSpec('max_rate_hz', 100.0, 'Hz', "rate the twin's 1 kHz streams are thinned to "
+                  'for the viewer (the newest message at each tick)', minimum=1.0,
+                  maximum=1000.0),
+)
+
 #: The crank's JointState entry: the monitor reads the crank's speed from it too.
 _CRANK_JOINT = next(spec for spec in CRANK_STREAM_PARAMETERS if spec.name == 'crank.joint')
 #: What the monitor watches a rig's accelerometers with.
@@ -64,6 +75,8 @@ NODE_PARAMETERS: dict[str, tuple[ParameterSpec, ...]] = {
     # the material on the decks: it follows the trays' motion (the geometry gives its shape)
     'material': (*MATERIAL_PARAMETERS, *DECK_PARAMETERS, *GEOMETRY_PARAMETERS, *TRAY_PARAMETERS,
                  *MATERIAL_NODE_PARAMETERS, _CRANK_JOINT),
+    # the live twin in the Foxglove app (bringup --foxglove)
+    'foxglove_server': FOXGLOVE_PARAMETERS,
 }
 
 #: Parameters of the machine that the commands read too (the material: ``screening``,

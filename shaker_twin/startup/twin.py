@@ -45,6 +45,7 @@ from shaker_twin import topics
 from shaker_twin.model.mechanism.geometry import TRAYS
 from shaker_twin.model.monitoring.limits import LEVEL_NAMES
 from shaker_twin.model.schema import ParameterSpec
+from shaker_twin.nodes.foxglove_server import NAME as FOXGLOVE, port_problem
 from shaker_twin.nodes.messages import level_number
 from shaker_twin.nodes.qos import STATUS
 from shaker_twin.parameters.files import check_parameters_file, default_params_file
@@ -54,6 +55,10 @@ from shaker_twin.process import (RECORD_ENDS_PREFIX, RECORD_PROBLEM_PREFIXES, RE
 from shaker_twin.startup.processes import (ALL_NODES, Child, CrankRelease, FastDdsProfiles, NODES,
                                            NodeThread, PROFILES_VARIABLE, Respawner, stop_children,
                                            stop_in_order, write_hold_file)
+
+
+#: Where the Foxglove server listens unless told otherwise: this machine only.
+FOXGLOVE_HOST = next(spec.default for spec in NODE_PARAMETERS[FOXGLOVE] if spec.name == 'host')
 
 
 class StartupError(UserError):
@@ -169,6 +174,12 @@ class Twin:
     ``hold_crank`` starts the crank driver held until :meth:`release_crank`, so that a
     recording begins with the first crank sample; ``on_diagnostics`` receives every
     ``/diagnostics`` array (on the twin's spinning thread).
+
+    ``foxglove=PORT`` also starts the ``foxglove_server`` node, so the Foxglove app shows the
+    twin live (``ws://127.0.0.1:PORT``; 0: a free port, which its log line names); it listens
+    on loopback only unless ``foxglove_host`` names another address (then anyone who reaches
+    it can watch, and the node warns). A port that cannot be listened on is a
+    :class:`StartupError` before anything starts.
     """
 
     def __init__(self, nodes: Sequence[str] = NODES, *, namespace: str = '/',
@@ -178,7 +189,16 @@ class Twin:
                  on_exit: Callable[[str, str], None] | None = None,
                  log: Callable[[str], None] | None = None, ros_args: Sequence[str] = (),
                  respawn: bool = False, preallocate: bool = True, hold_crank: bool = False,
-                 on_diagnostics: Callable[[DiagnosticArray], None] | None = None):
+                 on_diagnostics: Callable[[DiagnosticArray], None] | None = None,
+                 foxglove: int | None = None, foxglove_host: str = FOXGLOVE_HOST):
+        parameters = dict(parameters or {})
+        if foxglove is not None:
+            nodes = (*[name for name in nodes if name != FOXGLOVE], FOXGLOVE)
+            parameters[FOXGLOVE] = {**parameters.get(FOXGLOVE, {}), 'port': foxglove,
+                                    'host': foxglove_host}
+        elif foxglove_host != FOXGLOVE_HOST:
+            raise StartupError('foxglove_host is where the Foxglove server listens: it needs '
+                               'foxglove=PORT')
         unknown = [name for name in nodes if name not in ALL_NODES]
         if unknown:
             raise StartupError(f'unknown node {unknown[0]!r}; the package has '
@@ -186,12 +206,17 @@ class Twin:
         self.nodes = tuple(nodes)
         self.namespace = _check_namespace(namespace)
         self._prefix = '' if self.namespace == '/' else self.namespace
-        parameters = dict(parameters or {})
         for node, values in parameters.items():
             if node not in self.nodes:
                 raise StartupError(f'parameters for {node!r}, which is not started '
                                    f'(nodes: {", ".join(self.nodes)})')
             _check_parameters(node, values)
+        viewer = parameters.get(FOXGLOVE, {})
+        if FOXGLOVE in self.nodes and viewer.get('port', 0):
+            # the node would end with it at once; said here, before anything starts
+            problem = port_problem(viewer.get('host', FOXGLOVE_HOST), viewer['port'])
+            if problem:
+                raise StartupError(problem)
         self.params_file = Path(params_file) if params_file else None
         if self.params_file is not None:
             for node in self.nodes:
@@ -302,12 +327,14 @@ class Twin:
 
     def _start_threads(self) -> None:
         from shaker_twin.nodes.crank_driver import CrankDriver
+        from shaker_twin.nodes.foxglove_server import FoxgloveServer
         from shaker_twin.nodes.kinematics import KinematicsNode
         from shaker_twin.nodes.material import MaterialNode
         from shaker_twin.nodes.monitor import MonitorNode
         from shaker_twin.nodes.rig import RigNode
         classes = {'crank_driver': CrankDriver, 'kinematics': KinematicsNode,
-                   'monitor': MonitorNode, 'rig': RigNode, 'material': MaterialNode}
+                   'monitor': MonitorNode, 'rig': RigNode, 'material': MaterialNode,
+                   FOXGLOVE: FoxgloveServer}
         for node in self.nodes:
             instance = classes[node](context=self._context, cli_args=self._ros_args(node))
             self._threads.append(NodeThread(instance))
