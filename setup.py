@@ -28,11 +28,12 @@ CONSOLE_SCRIPTS = [
     'calibrate = shaker_twin.cli.calibrate:main',
     'rig = shaker_twin.nodes.rig:main',
     'bag_info = shaker_twin.cli.bag_info:main',
+    'foxglove_server = shaker_twin.nodes.foxglove_server:main',
 ]
 
 setup(
     name=PACKAGE,
-    version='0.8.0',
+    version='0.9.0',
     packages=find_packages(exclude=['test', 'test.*', 'benchmarks']),
     # typed (PEP 561): type checkers read the package's own annotations
     package_data={PACKAGE: ['py.typed']},
@@ -48,15 +49,21 @@ setup(
     # and colcon does not check them.
     # scipy: calibrate's least-squares fit (scipy.optimize.least_squares; README, "Calibrating
     # the twin to your rig", says why it and not a hand-written Gauss-Newton)
-    install_requires=['setuptools', 'numpy', 'scipy', 'PyYAML', 'rosbags', 'mcap'],
+    # lz4: record --chunk-compression lz4 compresses mcap chunks with it (rosbags needs it too,
+    # so nothing more is installed; named because the package imports it itself)
+    install_requires=['setuptools', 'numpy', 'scipy', 'PyYAML', 'rosbags', 'mcap', 'lz4'],
     extras_require={
         # The ROS 2 Jazzy Python stack from PyPI wheels, for a machine without a ROS install.
         'ros': ['ros-jazzy-rclpy[fastrtps]', 'ros-jazzy-common-interfaces'],
         # validate --plots
         'plots': ['matplotlib'],
+        # bringup --foxglove, foxglove_server: the vendor's SDK speaks the Foxglove WebSocket
+        # protocol (a Rust core: far less CPU per message than a Python server would take)
+        'foxglove': ['foxglove-sdk'],
         # pytest-xdist: the quick loop on both cores (docs/development.md)
         'test': ['pytest', 'pytest-xdist', 'hypothesis', 'psutil', 'matplotlib',
-                 'mcap-ros2-support', 'flake8', 'flake8-quotes', 'flake8-import-order',
+                 'mcap-ros2-support', 'foxglove-sdk', 'websockets', 'flake8', 'flake8-quotes',
+                 'flake8-import-order',
                  'pydocstyle', 'mypy', 'colcon-core', 'colcon-ros', 'colcon-python-setup-py'],
     },
     zip_safe=False,   # PEP 561: a typed package is read from files, not from a zip

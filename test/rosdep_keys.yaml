@@ -18,6 +18,7 @@ rosdep:
   python3-pytest-xdist: '[python3-pytest-xdist]'
   python3-rosbags-pip: 'pip: packages: [rosbags]'
   python3-scipy: '[python3-scipy]'
+  python3-websockets: '[python3-websockets]'
   python3-yaml: '[python3-yaml]'
 jazzy:
   ament_index_python: ament_index
