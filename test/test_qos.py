@@ -20,7 +20,7 @@ from shaker_twin.cli.record import TWIN_TOPICS
 from shaker_twin.nodes.qos import (ANNOUNCEMENT_PERIOD_S, fast_dds_profiles, INITIAL_ANNOUNCEMENTS,
                                    LEASE_ANNOUNCEMENT_PERIOD_S, PROFILES_VARIABLE,
                                    RECORDER_DEPTH, STATUS, STREAM_DEPTH, STREAM_ENDPOINTS,
-                                   use_twin_discovery, with_overrides)
+                                   use_twin_discovery, users_profiles_file, with_overrides)
 
 FASTDDS = '{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}'
 
@@ -103,7 +103,10 @@ def test_every_profiles_file_sets_the_default_participants_initial_announcements
 
 @pytest.fixture
 def clean_environment(monkeypatch, tmp_path):
-    monkeypatch.delenv(PROFILES_VARIABLE, raising=False)
+    # set first, so that monkeypatch restores the variable's absence: what use_twin_discovery
+    # sets must not reach the tests after these (a later bringup took it for the user's file)
+    monkeypatch.setenv(PROFILES_VARIABLE, 'unset at the end')
+    monkeypatch.delenv(PROFILES_VARIABLE)
     monkeypatch.setattr(tempfile, 'tempdir', str(tmp_path))
     return tmp_path
 
@@ -135,6 +138,21 @@ def test_a_profiles_file_bringup_gave_is_taken_silently(clean_environment, monke
         assert use_twin_discovery(['monitor']) == ''
     finally:
         profiles.close()
+
+
+def test_the_twins_own_profiles_file_in_the_environment_is_not_the_users(
+        clean_environment, monkeypatch):
+    from shaker_twin.startup import Twin
+    # a script that ran record or replay in its own process, then starts a twin
+    use_twin_discovery(['record'])
+    assert users_profiles_file() is None
+    assert not Twin().own_profiles
+    # and a node started after it (by that script, or from it) gets its own role's
+    assert use_twin_discovery(['kinematics']) == ''
+    assert Path(os.environ[PROFILES_VARIABLE]).read_text() == fast_dds_profiles(['kinematics'])
+    own = clean_environment / 'mine.xml'
+    monkeypatch.setenv(PROFILES_VARIABLE, str(own))
+    assert users_profiles_file() == str(own) and Twin().own_profiles
 
 
 def test_qos_overrides_in_rosbag2s_format(tmp_path):

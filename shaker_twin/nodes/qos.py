@@ -123,6 +123,19 @@ def fast_dds_profiles(roles: list[str], preallocate: bool = True) -> str:
             f'  <profiles>\n{profiles}\n  </profiles>\n</dds>\n')
 
 
+def users_profiles_file() -> str | None:
+    """Return the Fast DDS profiles file the user set, or None (unset, or one of the twin's).
+
+    One of the twin's own (bringup's, or one :func:`use_twin_discovery` wrote, which stays in
+    the environment of the process that called it: a script that ran ``record`` and then starts
+    a ``Twin``) is not the user's choice, and does not stop the twin from giving its own.
+    """
+    given = os.environ.get(PROFILES_VARIABLE)
+    if not given or Path(given).parent.name.startswith(PROFILES_FOLDER_PREFIX):
+        return None
+    return given
+
+
 def use_twin_discovery(roles: list[str]) -> str:
     """Give this process the twin's Fast DDS profiles, unless it has a profiles file already.
 
@@ -134,15 +147,17 @@ def use_twin_discovery(roles: list[str]) -> str:
     ``FASTRTPS_DEFAULT_PROFILES_FILE`` names a file of the user's own, which is left to rule;
     '' otherwise (bringup's children are given the twin's and say nothing).
     """
-    given = os.environ.get(PROFILES_VARIABLE)
+    given = users_profiles_file()
     if given:
-        if Path(given).parent.name.startswith(PROFILES_FOLDER_PREFIX):
-            return ''
         return (f'{PROFILES_VARIABLE} is set ({given}): its discovery settings and histories '
                 "rule, not the twin's")
+    folder = Path(tempfile.gettempdir()) / f'{PROFILES_FOLDER_PREFIX}{os.getuid()}'
+    if os.environ.get(PROFILES_VARIABLE) and Path(os.environ[PROFILES_VARIABLE]).parent != folder:
+        return ''                   # bringup's, written for this process's role
+    # none, or one this function wrote for another role (an earlier call in this process, or
+    # in the process that started this one): this process's own
     text = fast_dds_profiles(roles)
     digest = hashlib.sha256(text.encode()).hexdigest()[:16]
-    folder = Path(tempfile.gettempdir()) / f'{PROFILES_FOLDER_PREFIX}{os.getuid()}'
     path = folder / f'{"+".join(roles) or "participant"}-{digest}.xml'
     if not path.is_file():
         folder.mkdir(mode=0o700, exist_ok=True)

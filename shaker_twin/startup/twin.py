@@ -47,13 +47,13 @@ from shaker_twin.model.monitoring.limits import LEVEL_NAMES
 from shaker_twin.model.schema import ParameterSpec
 from shaker_twin.nodes.foxglove_server import NAME as FOXGLOVE, port_problem
 from shaker_twin.nodes.messages import level_number
-from shaker_twin.nodes.qos import STATUS
+from shaker_twin.nodes.qos import STATUS, users_profiles_file
 from shaker_twin.parameters.files import check_parameters_file, default_params_file
 from shaker_twin.parameters.registry import did_you_mean, NODE_PARAMETERS, ROS_PARAMETERS
 from shaker_twin.process import (RECORD_ENDS_PREFIX, RECORD_PROBLEM_PREFIXES, RECORD_READY_LINE,
                                  UserError)
 from shaker_twin.startup.processes import (ALL_NODES, Child, CrankRelease, FastDdsProfiles, NODES,
-                                           NodeThread, PROFILES_VARIABLE, Respawner, stop_children,
+                                           NodeThread, Respawner, stop_children,
                                            stop_in_order, write_hold_file)
 
 
@@ -238,7 +238,7 @@ class Twin:
         self._threads: list[NodeThread] = []
         self._folder: Path | None = None
         #: Whether the user's own Fast DDS profiles file rules (none of the package's is given)
-        self.own_profiles = PROFILES_VARIABLE in os.environ
+        self.own_profiles = users_profiles_file() is not None
         self._profiles = FastDdsProfiles(not self.own_profiles, preallocate)
         self.respawner = Respawner(self._ros_args, self._log, self._profiles) if respawn \
             else None
