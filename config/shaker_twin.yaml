@@ -99,6 +99,10 @@ monitor:
       rig:                   # a rig's accelerometers against the twin (README, "Running beside a rig")
         amplitude_error: {warn_max: 0.05, error_max: 0.1, hysteresis: 0.01}  # |rig/twin - 1|
         phase_lag_ms: {warn_max: 2.0, error_max: 5.0, hysteresis: 0.3}       # ms
+      twin:                  # the twin's own lag, on "monitor: twin" (never a tray's fault)
+        hysteresis: 0.1                          # s
+        trays_behind_s: {warn_max: 0.5}          # the trays' accelerations behind the crank
+        check_late_s: {warn_max: 0.5}            # the monitor's own checks late
     crank:
       joint: crank           # the crank's JointState entry (the monitor reads its speed)
     rig:

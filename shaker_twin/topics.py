@@ -86,6 +86,11 @@ def drive_status(node: str) -> str:
     return f'{node}: drive'
 
 
+def twin_status(node: str) -> str:
+    """Return the name of a monitor's status of the twin keeping up (``monitor: twin``)."""
+    return f'{node}: twin'
+
+
 def crank_input_status(node: str) -> str:
     """Return the name of the kinematics node's status of its input."""
     return f'{node}: crank input'

@@ -114,12 +114,15 @@ class Recording:
     def __init__(self, node: Node, topic: str, message_type):
         self.message_type = message_type
         self.raw: list[bytes] = []
+        #: when each message was taken, on the system clock [ns] (a batch: one time)
+        self.arrivals: list[int] = []
         self.subscription = node.create_subscription(message_type, topic, self._on_message,
                                                      PROBE_QOS, raw=True)
 
     def _on_message(self, data: bytes) -> None:
         self.raw.append(data)
         self.raw.extend(take_queued(self.subscription, 1000))
+        self.arrivals.extend([time.time_ns()] * (len(self.raw) - len(self.arrivals)))
 
     def messages(self) -> list:
         """Return the messages received so far, decoded."""

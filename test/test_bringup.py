@@ -70,6 +70,29 @@ def test_unknown_values_show_as_dashes_in_the_table_and_the_report():
     assert any(line.startswith('drive') and 'peak torque - N m' in line for line in lines)
 
 
+def test_the_table_and_the_report_say_when_the_twin_fell_behind():
+    from shaker_twin.cli.tray_table import report
+    from shaker_twin.parameters.machine import sweep_model
+    table = TrayTable()
+    for level, message in ((0, 'keeping up: the trays 2 ms behind the crank'),
+                           (1, "behind: the trays' accelerations behind the crank by 0.82 s "
+                               'above the warn limit 0.50 by 0.32; the trays and the rig are '
+                               'judged on what has arrived'),
+                           (0, 'keeping up: the trays 3 ms behind the crank')):
+        table.news = False
+        table.update(diagnostic_array(seconds_to_stamp(1.0), [diagnostic_status(
+            'monitor: twin', 'shaker_twin/twin', level, message, {'trays_behind_s': 0.8})]))
+        assert table.news
+        assert table.lines(2.0)[-1] == f'twin          {message}  {["OK", "WARN"][level]}'
+    table.update(diagnostic_array(seconds_to_stamp(1.0), [diagnostic_status(
+        'monitor: upper tray', 'shaker_twin/upper', 0, 'within limits',
+        {'peak_horizontal_g': 2.891, 'crank_frequency_hz': 10.0})]))
+    lines = report(table, sweep_model(None), 2.0, [])
+    assert "the twin fell behind during the run (behind: the trays' accelerations behind the " \
+        'crank by 0.82 s' in '\n'.join(lines)
+    assert lines[-1].endswith('at the end: keeping up: the trays 3 ms behind the crank')
+
+
 def test_the_table_shows_the_material_nodes_statuses():
     table = TrayTable()
     status = diagnostic_status('material: upper tray', 'shaker_twin/upper_material', 1,

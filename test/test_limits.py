@@ -13,7 +13,8 @@ from shaker_twin.model.mechanism.geometry import Geometry, TRAYS
 from shaker_twin.model.mechanism.kinematics import Linkage
 from shaker_twin.model.monitoring.limits import (Band, bands_from_parameters, CYCLE_MARGIN,
                                                  cycle_window, DriveRule, ERROR, LIMIT_PARAMETERS,
-                                                 OK, RunUp, STALE, TrayRule, WARN)
+                                                 OK, RunUp, STALE, TrayRule,
+                                                 twin_bands_from_parameters, TwinRule, WARN)
 from shaker_twin.model.schema import values_from
 
 BANDS = bands_from_parameters(values_from(LIMIT_PARAMETERS, {}))
@@ -231,3 +232,60 @@ def test_trays_moving_before_the_crank_is_heard_wait_a_grace_then_are_judged():
     run_up.heard_motion(10.0)
     assert run_up.state(0.125, now=12.0) == "the crank's speed not heard yet"
     assert run_up.state(0.125, now=15.5) is None        # beyond the grace: judged as ever
+
+
+def _twin_rule():
+    return TwinRule(*twin_bands_from_parameters(values_from(LIMIT_PARAMETERS, {})))
+
+
+def test_the_twin_keeping_up_is_ok_and_says_how_far_behind_the_trays_are():
+    rule = _twin_rule()
+    # nothing judged before the crank and a tray are heard
+    assert not rule.check(0.0, 100.0, 0.05, None, [])
+    assert not rule.check(0.05, 100.05, 0.05, 1.0, [])
+    for index in range(40):
+        now = 0.1 + 0.05 * index
+        assert rule.check(now, 100.1 + 0.05 * index, 0.05, now, [now - 0.003, now - 0.002])
+    verdict = rule.verdict(now, 1.0, 0.5)
+    assert verdict.level == OK and verdict.message == 'keeping up: the trays 3 ms behind the crank'
+    assert verdict.values['trays_behind_s'] == pytest.approx(0.003)
+    assert verdict.values['check_late_s'] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_trays_trailing_the_crank_are_the_twin_behind_with_hysteresis_and_never_stale():
+    rule = _twin_rule()
+    trays = 0.0
+    levels, lags = [], []
+    # the kinematics stops for 1.2 s: its trays trail the crank by up to 1.2 s, then catch up
+    for index in range(120):
+        crank = 0.05 * (index + 1)
+        trays = crank if index < 20 or index >= 44 else trays
+        lags.append(crank - trays)
+        rule.check(crank, 100.0 + crank, 0.05, crank, [trays, crank])
+        verdict = rule.verdict(crank, 1.0, 0.5)
+        levels.append(verdict.level)
+        if index == 43:
+            assert verdict.level == WARN, verdict
+            assert verdict.message.startswith("behind: the trays' accelerations behind the "
+                                              'crank by 1.20 s above the warn limit 0.50')
+            assert verdict.message.endswith('judged on what has arrived')
+    assert STALE not in levels and ERROR not in levels
+    first_warn = levels.index(WARN)
+    assert first_warn == next(index for index, lag in enumerate(lags) if lag > 0.5)
+    # the worst lag of the last second: WARN until it has left the window, then OK
+    assert levels[first_warn:62] == [WARN] * (62 - first_warn)
+    assert levels[66:] == [OK] * (120 - 66)
+
+
+def test_late_checks_are_the_monitor_behind_and_time_going_back_is_no_lag():
+    rule = _twin_rule()
+    rule.check(1.0, 10.0, 0.05, 1.0, [1.0])
+    rule.check(1.05, 10.85, 0.05, 1.05, [1.05])          # 0.8 s later than due
+    verdict = rule.verdict(1.05, 1.0, 0.5)
+    assert verdict.level == WARN and "the monitor's checks late by 0.80 s" in verdict.message
+    assert verdict.values['check_late_s'] == pytest.approx(0.8)
+    # a looping replay: the crank goes back before the trays have; no lag, the windows restart
+    rule.check(0.01, 10.9, 0.05, 0.01, [1.05])
+    verdict = rule.verdict(0.01, 1.0, 0.5)
+    assert verdict.values['trays_behind_s'] == 0.0
+    assert verdict.values['check_late_s'] == pytest.approx(0.0, abs=1e-9)

@@ -5,10 +5,14 @@
 
 import json
 import math
+import os
+import re
+import signal
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
 from graph import stamp_ns
+import numpy as np
 import pytest
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
@@ -107,6 +111,69 @@ def test_a_loosened_bolt_and_a_lagging_sensor_show_on_their_tray_only(processes,
             stamp >= mended_at and level == 0 for stamp, level in _rig_levels(diagnostics, tray)),
             DETECTION_S + 5.0), (tray, _rig_values(diagnostics, tray))
     assert len(diagnostics.raw) > before
+
+
+def _statuses(diagnostics, name, since=0):
+    """Return (stamp [ns], level, message) of every status ``name`` stamped from ``since``."""
+    return [(stamp_ns(m), ord(s.level), s.message) for m in diagnostics.messages()
+            for s in m.status if s.name == name and stamp_ns(m) >= since]
+
+
+def test_a_twin_that_falls_behind_says_so_and_is_no_fault_of_the_rig(processes, probe):
+    processes.node('rig', '-p', 'ramp_time_s:=0.5')
+    kinematics = processes.node('kinematics', '-p', 'marker_rate_hz:=0.0')
+    processes.node('monitor')
+    diagnostics = probe.record(topics.DIAGNOSTICS, DiagnosticArray)
+    imu = probe.record(topics.rig_imu('upper'), Imu)
+    twin = topics.twin_status('monitor')
+
+    def settled():
+        return all(_rig_values(diagnostics, tray).get('cycles') == str(WINDOW_CYCLES)
+                   and _rig_levels(diagnostics, tray)[-1][1] == 0 for tray in TRAYS) and \
+            [level for _, level, _ in _statuses(diagnostics, twin)][-1:] == [0]
+
+    assert probe.spin_until(settled, 30.0), (processes.output('monitor')[-3000:],
+                                             processes.output('rig')[-2000:])
+    assert _statuses(diagnostics, twin)[-1][2].startswith('keeping up: the trays ')
+    # the kinematics process stopped for 2.5 s (a machine too busy for it, at its worst)
+    stopped_at = probe.node.get_clock().now().nanoseconds
+    os.kill(kinematics.pid, signal.SIGSTOP)
+    try:
+        probe.spin_for(2.5)
+    finally:
+        os.kill(kinematics.pid, signal.SIGCONT)
+    resumed_at = probe.node.get_clock().now().nanoseconds
+    assert probe.spin_until(lambda: [level for _, level, _ in _statuses(
+        diagnostics, twin, resumed_at)][-1:] == [0], 15.0), _statuses(diagnostics, twin)[-5:]
+    probe.spin_for(2.0)
+    # said where it is: the twin's own status went WARN while it was stopped, saying why
+    behind = [(stamp, message) for stamp, level, message in _statuses(diagnostics, twin,
+                                                                      stopped_at) if level == 1]
+    assert behind and behind[0][0] < resumed_at, (
+        [(round((stamp - stopped_at) * 1e-9, 2), level, message) for stamp, level, message
+         in _statuses(diagnostics, twin, stopped_at)], processes.output('monitor')[-3000:])
+    assert behind[0][1].startswith("behind: the trays' accelerations behind the crank by")
+    # never a fault of the rig: its statuses OK throughout. Unless the rig's own stream
+    # stalled (a simulated rig on a machine this busy, seen by the probe too): then its rate
+    # and silence may be said, as facts of its stream, but never a residual against the twin
+    # (the rig stamps on its grid and catches up: a stall shows in arrivals, not in stamps)
+    arrivals = np.array(imu.arrivals)
+    arrivals = arrivals[arrivals >= stopped_at]
+    rig_stalled = len(arrivals) < 2 or np.max(np.diff(arrivals)) > 0.2e9
+    for tray in TRAYS:
+        told = [(round((stamp - stopped_at) * 1e-9, 2), level, message) for stamp, level, message
+                in _statuses(diagnostics, topics.rig_status('monitor', tray), stopped_at)
+                if level]
+        assert all(rig_stalled and re.match(r'(\d+ messages a second|no data for)', message)
+                   for _, _, message in told), (tray, told)
+    # the trays, silent, STALE: once the twin's status says why, so do theirs
+    told = min(stamp for stamp, _ in behind)
+    for tray in TRAYS:
+        stale = [message for stamp, level, message in _statuses(
+            diagnostics, topics.tray_status('monitor', tray), told) if level == 3
+            and stamp < resumed_at]
+        assert stale and all(message.endswith('(the twin is behind: monitor: twin)')
+                             for message in stale[1:]), (tray, stale)
 
 
 def test_bad_accelerometer_messages_are_dropped_and_counted(processes, probe):

@@ -52,6 +52,10 @@ class TrayTable:
         self.material: dict[str, dict] = {}
         #: The kinematics node's latest ``crank input`` values (its matches among them).
         self.kinematics: dict[str, str] = {}
+        #: The monitor's latest ``twin`` status (whether the twin keeps up), and the first
+        #: message it gave when it was not OK (for the report: it may have caught up since).
+        self.twin: dict = {}
+        self.twin_fell_behind = ''
         #: Set when a tray or the drive is heard of for the first time or changes its level (the
         #: table is redrawn at once then, not at its next second); the caller clears it.
         self.news = False
@@ -75,6 +79,12 @@ class TrayTable:
                     self.news |= self.rig.get(tray, {}).get('level') != level
                     self.rig[tray] = {'level': level, 'message': status.message,
                                       'values': {item.key: item.value for item in status.values}}
+            if status.name == topics.twin_status(self.monitor):
+                level = level_number(status.level)
+                self.news |= self.twin.get('level') != level
+                self.twin = {'level': level, 'message': status.message}
+                if level != 0 and not self.twin_fell_behind:
+                    self.twin_fell_behind = status.message
             for tray in (*TRAYS, 'drive'):
                 if status.name == (topics.tray_status(self.monitor, tray) if tray != 'drive'
                                    else topics.drive_status(self.monitor)):
@@ -168,6 +178,9 @@ class TrayTable:
                          f'{_shown(self.value("drive", "peak_crank_torque_nm"), 0, 3)} N m, power '
                          f'{_shown(self.value("drive", "peak_drive_power_w"), 0, 1)} W  '
                          f'{LEVEL_NAMES.get(status["level"], str(status["level"]))}')
+        if self.twin:
+            lines.append(f'{"twin":14s}{self.twin["message"]}  '
+                         f'{LEVEL_NAMES.get(self.twin["level"], str(self.twin["level"]))}')
         return lines + self.rig_lines() + self.material_lines()
 
 
@@ -211,6 +224,9 @@ def report(table: TrayTable, machine: SweepModel, elapsed: float,
                      f'{_shown(table.value(tray, "ideal_conveying_speed_mps"), 0, 3)} m/s'
                      + (f'; model: {predicted.regime}, {predicted.particle_speed:.3f} m/s'
                         if predicted else ''))
+    if table.twin_fell_behind:
+        lines += ['', f'the twin fell behind during the run ({table.twin_fell_behind}); at the '
+                  f'end: {table.twin["message"]}']
     if table.material:
         lines += ['', 'what the trays delivered (the material node, at the end; over end: each '
                   "tray's product)", *table.material_lines()]

@@ -18,6 +18,13 @@ frequency. Once ``drive/crank_wrench`` has been heard, a ``monitor: drive`` stat
 peak crank torque and drive power (torque times the latest crank speed) against
 ``limits.drive.*``; a monitor watching only a rig's trays publishes none.
 
+Once the crank and a tray have been heard, a ``monitor: twin`` status says whether the twin
+keeps up (:class:`~shaker_twin.model.monitoring.limits.TwinRule`): how far the trays'
+accelerations trail the crank, how late the monitor's own checks come. A twin that falls
+behind (a busy machine, a stopped process) is WARN there, and the trays' and the rig's
+statuses, judged on what has arrived, say so in their messages: its lag is never a fault of
+the machine or the rig.
+
 Its five streams (three trays, the crank, the torque) are taken raw and read with the
 fixed-layout decoders of :mod:`shaker_twin.bags.cdr`; a payload those do not read (another
 encapsulation) goes through rclpy's own decoder.
@@ -50,7 +57,8 @@ from shaker_twin.model.mechanism.crank_stream import CrankStream
 from shaker_twin.model.mechanism.geometry import TRAYS
 from shaker_twin.model.monitoring.limits import (bands_from_parameters, cycle_window,
                                                  drive_bands_from_parameters, DriveRule, OK,
-                                                 PeakRule, RunUp, STALE, TrayRule, Verdict)
+                                                 PeakRule, RunUp, STALE, TrayRule,
+                                                 twin_bands_from_parameters, TwinRule, Verdict)
 from shaker_twin.model.monitoring.rig_watch import RigWatch
 from shaker_twin.model.rig.accelerometer import rpy_quaternion
 from shaker_twin.nodes.declare import declare
@@ -95,6 +103,8 @@ class MonitorNode(Node):
                                       self._values[f'trays.{tray}.deck_angle'],
                                       self._values['limits.hysteresis']) for tray in TRAYS}
         self._drive_rule = DriveRule(*drive_bands_from_parameters(self._values))
+        #: whether the twin keeps up (``monitor: twin``): its lag is said there, as its own
+        self._twin_rule = TwinRule(*twin_bands_from_parameters(self._values))
         # a rig's accelerometers, watched once heard (module docstring, "Rig in the loop")
         self._rig = {tray: RigWatch(tray, bands[tray], self._values[f'trays.{tray}.deck_angle'],
                                     self._values['limits.hysteresis'], self._values,
@@ -343,8 +353,11 @@ class MonitorNode(Node):
 
     def _subjects(self) -> dict[str, tuple[PeakRule | RigWatch, str]]:
         # what is judged: every tray, the drive once it has been heard, each rig sensor heard
-        subjects: dict[str, tuple[PeakRule | RigWatch, str]] = {
-            tray: (rule, f'{tray} tray') for tray, rule in self._rules.items()}
+        subjects: dict[str, tuple[PeakRule | RigWatch, str]] = {}
+        if self._twin_rule.samples:
+            # first: the trays' and the rig's statuses say when the twin is behind
+            subjects['twin'] = (self._twin_rule, 'twin')
+        subjects.update({tray: (rule, f'{tray} tray') for tray, rule in self._rules.items()})
         if self._drive_rule.samples:
             subjects['drive'] = (self._drive_rule, 'drive')
         for tray in TRAYS:
@@ -355,6 +368,8 @@ class MonitorNode(Node):
     def _evaluate(self, subject: str, rule: PeakRule | RigWatch, label: str) -> bool:
         """Update the subject's verdict; publish at once if its level changed."""
         window = cycle_window(self._crank_speed, self._values['window_s'])
+        if isinstance(rule, TwinRule):
+            window = PUBLISH_PERIOD        # the worst lag of the last second
         running_up = None
         if isinstance(rule, (TrayRule, RigWatch)):
             if isinstance(rule, TrayRule) and rule.samples:
@@ -366,6 +381,11 @@ class MonitorNode(Node):
         if running_up is not None and verdict.level != STALE:
             verdict = Verdict(verdict.level, running_up if verdict.level == OK else
                               f'{verdict.message} ({running_up})', verdict.values)
+        twin = self._verdicts.get('twin')
+        if isinstance(rule, (TrayRule, RigWatch)) and twin is not None and twin.level > OK:
+            # what it is judged on came late or not at all: the twin's fault, said so
+            verdict = Verdict(verdict.level, f'{verdict.message} (the twin is behind: '
+                              f'{topics.twin_status(self._status_prefix)})', verdict.values)
         previous = self._verdicts.get(subject)
         self._verdicts[subject] = verdict
         if previous is not None and previous.level == verdict.level:
@@ -392,6 +412,10 @@ class MonitorNode(Node):
             self._on_accels(tray, take_queued(subscription, DRAIN_LIMIT))
         self._on_wrenches(take_queued(self._wrench_subscription, DRAIN_LIMIT))
         self._take_imus()
+        self._twin_rule.check(self._checked_at, self._checked_steady, CHECK_PERIOD,
+                              self._newest_crank, [rule.last_stamp for rule in
+                                                   self._rules.values()
+                                                   if rule.last_stamp is not None])
         changed = False
         for subject, (rule, label) in self._subjects().items():
             rule.heard(self._checked_steady)
@@ -418,6 +442,16 @@ class MonitorNode(Node):
                 statuses.append(diagnostic_status(
                     topics.rig_status(self._status_prefix, rule.tray),
                     f'shaker_twin/{rule.tray}_rig', verdict.level, verdict.message, values))
+                continue
+            if subject == 'twin':
+                values = {'trays_behind_s': verdict.values.get('trays_behind_s'),
+                          'check_late_s': verdict.values.get('check_late_s'),
+                          'rig_waiting_for_twin': sum(self._rig[tray].waiting
+                                                      for tray in self._rig_heard),
+                          'window_s': PUBLISH_PERIOD, 'samples': rule.samples}
+                statuses.append(diagnostic_status(topics.twin_status(self._status_prefix),
+                                                  'shaker_twin/twin', verdict.level,
+                                                  verdict.message, values))
                 continue
             if subject == 'drive':
                 values = {'peak_crank_torque_nm': verdict.values.get('crank_torque'),

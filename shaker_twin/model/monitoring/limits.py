@@ -38,6 +38,9 @@ LEVEL_NAMES = {OK: 'OK', WARN: 'WARN', ERROR: 'ERROR', STALE: 'STALE'}
 #: What the monitor measures per tray, with the unit it is in.
 QUANTITIES = {'horizontal_g': 'g', 'vertical_g': 'g', 'throw_number': ''}
 _LABELS = {'horizontal_g': 'horizontal', 'vertical_g': 'vertical', 'throw_number': 'throw number'}
+#: What the twin's own status measures (how far the twin is behind), with unit and label.
+TWIN_QUANTITIES = {'trays_behind_s': ('s', "the trays' accelerations behind the crank by"),
+                   'check_late_s': ('s', "the monitor's checks late by")}
 #: What the drive rule measures, with its unit and label.
 DRIVE_QUANTITIES = {'crank_torque': ('N m', 'peak crank torque'),
                     'drive_power': ('W', 'peak drive power')}
@@ -79,6 +82,19 @@ LIMIT_PARAMETERS: tuple[ParameterSpec, ...] = tuple(
     ParameterSpec('limits.drive.drive_power.hysteresis', 0.5, 'W',
                   'how far back below a power limit the peak must come to leave a level',
                   minimum=0.0),
+    # the twin falling behind is the twin's fault, never the machine's: WARN on a status of
+    # its own (TwinRule), no ERROR unless asked for. 0.5 s: the stale timeout's default, where
+    # the trays' statuses start to be judged on old data
+    ParameterSpec('limits.twin.trays_behind_s.warn_max', 0.5, 's', 'warn limit of how far '
+                  "the trays' accelerations trail the crank (the twin behind)", minimum=0.0),
+    ParameterSpec('limits.twin.trays_behind_s.error_max', math.inf, 's', 'error limit of how '
+                  "far the trays' accelerations trail the crank (inf: none)", minimum=0.0),
+    ParameterSpec('limits.twin.check_late_s.warn_max', 0.5, 's', 'warn limit of how late the '
+                  "monitor's own checks come (the monitor behind)", minimum=0.0),
+    ParameterSpec('limits.twin.check_late_s.error_max', math.inf, 's', 'error limit of how '
+                  "late the monitor's own checks come (inf: none)", minimum=0.0),
+    ParameterSpec('limits.twin.hysteresis', 0.1, 's', 'how far back below a limit of the '
+                  "twin's lag it must come to leave a level", minimum=0.0),
 )
 
 
@@ -362,6 +378,59 @@ class DriveRule(PeakRule):
         # in the order of DRIVE_QUANTITIES: crank_torque, drive_power
         self.add_values(stamp, (abs(crank_torque), abs(crank_torque * crank_speed)), received)
         return True
+
+
+class TwinRule(PeakRule):
+    """Whether the twin keeps up: its own status, so that its lag is never the machine's fault.
+
+    At each of the monitor's checks (:meth:`check`) it takes how far the newest tray
+    acceleration the monitor holds trails the newest crank sample (the kinematics node behind
+    the crank: starved of CPU, stopped, its queue long), and how late the check itself came
+    on the steady clock (the monitor behind). Judged as peaks over the last second against
+    ``limits.twin.*``. A lag is said where it is, not charged to a tray or the rig: their
+    statuses are judged on what has arrived, and say that the twin is behind.
+    """
+
+    def __init__(self, bands: dict[str, Band], hysteresis: float):
+        super().__init__(TWIN_QUANTITIES, bands, {quantity: hysteresis
+                                                  for quantity in TWIN_QUANTITIES})
+        self._last_check: float | None = None
+
+    def check(self, now: float, steady: float, period: float, crank_stamp: float | None,
+              tray_stamps: list[float]) -> bool:
+        """Take one check's figures; False (nothing taken) before crank and trays are heard.
+
+        ``now`` the node clock [s], ``steady`` the steady clock [s], ``period`` how often the
+        checks are meant to come [s], ``crank_stamp`` the newest crank stamp heard [s],
+        ``tray_stamps`` each heard tray's newest acceleration stamp [s].
+        """
+        late = 0.0 if self._last_check is None else max(0.0, steady - self._last_check - period)
+        self._last_check = steady
+        if crank_stamp is None or not tray_stamps:
+            return False
+        # a tray ahead of the crank: taken after it in the check, or the clock went back
+        behind = max(0.0, crank_stamp - min(tray_stamps))
+        self.add_values(now, (behind, late), received=now)
+        return True
+
+    def verdict(self, now: float, window: float, stale_timeout: float,
+                minima: bool = True, steady_now: float | None = None) -> Verdict:
+        """Return whether the twin keeps up, over the last ``window`` [s]; never STALE."""
+        verdict = super().verdict(now, window, math.inf)
+        behind = verdict.values.get('trays_behind_s')
+        if verdict.level == OK:
+            return Verdict(OK, 'keeping up' + ('' if behind is None else
+                                               f': the trays {behind * 1e3:.0f} ms behind the '
+                                               'crank'), verdict.values)
+        return Verdict(verdict.level, f'behind: {verdict.message}; the trays and the rig are '
+                       'judged on what has arrived', verdict.values)
+
+
+def twin_bands_from_parameters(parameters: dict) -> tuple[dict[str, Band], float]:
+    """Return the twin rule's bands and hysteresis the ``limits.twin.*`` parameters describe."""
+    return ({quantity: Band(warn_max=float(parameters[f'limits.twin.{quantity}.warn_max']),
+                            error_max=float(parameters[f'limits.twin.{quantity}.error_max']))
+             for quantity in TWIN_QUANTITIES}, float(parameters['limits.twin.hysteresis']))
 
 
 def bands_from_parameters(parameters: dict) -> dict[str, dict[str, Band]]:

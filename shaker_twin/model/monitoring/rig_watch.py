@@ -234,6 +234,11 @@ class RigWatch:
         while losses and (losses[0][0] < now - LOSS_WINDOW_S or losses[0][0] > now):
             losses.popleft()          # old, or from before the clock went back
 
+    @property
+    def waiting(self) -> int:
+        """Return how many measurements wait for the twin's samples at their stamps."""
+        return len(self._pending)
+
     def loss_share(self) -> float:
         """Return the share of the recent messages sent that the monitor never took."""
         taken = sum(entry[1] for entry in self._losses)
