@@ -63,3 +63,33 @@ def test_crank_samples_outside_a_topics_span_are_counted_apart():
     matcher.finish()
     assert matcher.missing == 1        # 50
     assert matcher.at_ends == 6        # 0, 10, 20 before; 70, 80, 90 after
+
+
+@given(st.sets(st.tuples(st.integers(0, 2), st.integers(0, 399))),
+       st.lists(st.integers(-3, 3), min_size=1200, max_size=1200))
+@settings(max_examples=100, deadline=None)
+def test_a_looping_replay_is_matched_loop_by_loop(lost, shifts):
+    # three loops of a 4 s bag at 100 Hz: the same stamps each time, the outputs up to three
+    # samples before or after their crank, across the seams too
+    period = 10_000_000
+    stamps = [period * index for index in range(400)]
+    events, loop_of = [], []
+    for loop in range(3):
+        for index, stamp in enumerate(stamps):
+            order = 400 * loop + index
+            events.append((order, 1, 'crank', stamp))
+            if (loop, index) not in lost:
+                events.append((order + shifts[order], 0, 'output', stamp))
+            loop_of.append(loop)
+    matcher = StampMatcher(horizon_ns=1_000_000_000)
+    for _, _, kind, stamp in sorted(events):
+        getattr(matcher, kind)(stamp)
+        assert len(matcher._segments) <= 2         # memory: a loop or two, never the run
+    matcher.finish()
+    assert matcher.jumps == 2
+    # every lost output is counted, as missing or, at a loop's first or last samples, at an end
+    assert matcher.missing + matcher.at_ends == len(lost)
+    inside = {(loop, index) for loop, index in lost
+              if any(i < index and (loop, i) not in lost for i in range(400))
+              and any(i > index and (loop, i) not in lost for i in range(400))}
+    assert matcher.missing == len(inside)

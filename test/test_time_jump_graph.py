@@ -7,6 +7,7 @@ its rig watch cleanly: no false alarm, no STALE lock, no crash, and one log line
 
 import sys
 
+import numpy as np
 import pytest
 
 from shaker_twin import topics
@@ -28,6 +29,11 @@ def test_a_looped_replay_restarts_every_window_cleanly(processes, probe, tmp_pat
     processes.node('kinematics', '-p', 'use_sim_time:=true', '-p', 'marker_rate_hz:=0.0')
     processes.node('monitor', '-p', 'use_sim_time:=true')
     diagnostics = probe.record(topics.DIAGNOSTICS, DiagnosticArray)
+    # and a recorder on the same clock: its bag's time runs on over each jump
+    recorded = tmp_path / 'recorded'
+    processes.command('record', sys.executable, '-m', 'shaker_twin.cli.record', '-o',
+                      str(recorded), '/' + topics.CRANK, '/' + topics.TRAY_ACCELERATIONS['upper'],
+                      '--ros-args', '-p', 'use_sim_time:=true')
     # on sim time the nodes wait for /clock: the replay waits for them to be discovered
     # (nodes started alone take up to a few seconds)
     processes.command('replay', sys.executable, '-m', 'shaker_twin.cli.replay', str(bag),
@@ -53,3 +59,25 @@ def test_a_looped_replay_restarts_every_window_cleanly(processes, probe, tmp_pat
     jumps = monitor.count('time went back')
     assert 2 <= jumps <= 3, monitor[-3000:]
     assert 'Traceback' not in monitor + kinematics
+    # the recorder: every output matched to its crank sample loop by loop (exit 0: nothing
+    # lacking), each jump said once, and the stamps keep their spacing across the seams
+    processes.stop('replay')
+    code = processes.stop('record', timeout=30.0)
+    record = processes.output('record')
+    assert code == 0, record[-3000:]
+    assert 'Traceback' not in record and 1 <= record.count('the clock went back') <= 3, record
+    from rosbags.highlevel import AnyReader
+    with AnyReader([recorded]) as reader:
+        crank = [connection for connection in reader.connections
+                 if connection.topic == '/' + topics.CRANK]
+        log_times = np.array([timestamp for _, timestamp, _ in reader.messages(crank)])
+    steps = np.diff(log_times)
+    assert len(log_times) > 4000 and np.all(steps > 0)
+    # no run of messages squeezed into nanoseconds after a seam (the clamp alone stamped a
+    # whole loop, 4000 of them, a nanosecond apart); a burst taken at one clock reading is
+    # a few
+    squeezed = np.concatenate([[0], (steps < 1000).astype(int), [0]])
+    edges = np.flatnonzero(np.diff(squeezed))
+    longest = int(np.max(edges[1::2] - edges[::2])) if len(edges) else 0
+    assert longest < 200, longest
+    assert (log_times[-1] - log_times[0]) * 1e-9 > 8.0

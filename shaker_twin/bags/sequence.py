@@ -46,6 +46,77 @@ class SequenceGaps:
             self.countable = False
 
 
+#: A stamp older than its stream's newest by more than this is time that went back (a looping
+#: replay, a restarted clock), not reordering [ns].
+STAMP_JUMP_NS = 1_000_000_000
+
+
+class _Segment:
+    """One stretch of unbroken time of the crank and one output topic (between jumps back)."""
+
+    def __init__(self) -> None:
+        self.missing = 0
+        self.at_ends = 0
+        self.cranks: deque[int] = deque()
+        self.outputs: set[int] = set()
+        #: the span of the output's stamps in this segment
+        self.span_first: int | None = None
+        self.span_last: int | None = None
+        #: each stream's first and newest stamp in this segment (None: not entered yet)
+        self.first: dict[str, int | None] = {'crank': None, 'output': None}
+        self.newest: dict[str, int | None] = {'crank': None, 'output': None}
+
+    def takes(self, stream: str, stamp: int) -> bool:
+        """Tell whether ``stamp`` continues this segment's time for ``stream``."""
+        newest = self.newest[stream]
+        return newest is not None and stamp >= newest - STAMP_JUMP_NS
+
+    def spanned(self, stream: str) -> bool:
+        """Tell whether ``stream`` has run in this segment for longer than a jump."""
+        first, newest = self.first[stream], self.newest[stream]
+        return first is not None and newest is not None and newest - first > STAMP_JUMP_NS
+
+    def near(self, stream: str, stamp: int) -> bool:
+        """Tell whether ``stamp`` lies within a jump of this segment's newest for ``stream``."""
+        newest = self.newest[stream]
+        return newest is not None and abs(stamp - newest) <= STAMP_JUMP_NS
+
+    def nearer(self, stream: str, stamp: int, other: '_Segment') -> bool:
+        """Tell whether ``stamp`` is nearer this segment's newest than ``other``'s."""
+        mine, theirs = self.newest[stream], other.newest[stream]
+        return mine is not None and (theirs is None or abs(stamp - mine) <= abs(stamp - theirs))
+
+    def add_crank(self, stamp: int, horizon_ns: int) -> None:
+        self.cranks.append(stamp)
+        cutoff = stamp - horizon_ns
+        while self.cranks and self.cranks[0] < cutoff:
+            self.judge(self.cranks.popleft(), final=False)
+
+    def add_output(self, stamp: int) -> None:
+        self.outputs.add(stamp)
+        if self.span_first is None or stamp < self.span_first:
+            self.span_first = stamp
+        if self.span_last is None or stamp > self.span_last:
+            self.span_last = stamp
+
+    def judge(self, stamp: int, final: bool) -> None:
+        if stamp in self.outputs:
+            self.outputs.discard(stamp)
+        elif self.span_first is None or self.span_last is None or stamp < self.span_first or (
+                final and stamp > self.span_last):
+            self.at_ends += 1
+        else:
+            self.missing += 1
+        # outputs older than every crank stamp still to judge can never match: forget them
+        if len(self.outputs) > 4 * len(self.cranks) + 1000:
+            oldest = self.cranks[0] if self.cranks else stamp
+            self.outputs = {s for s in self.outputs if s >= oldest}
+
+    def finish(self) -> None:
+        while self.cranks:
+            self.judge(self.cranks.popleft(), final=True)
+
+
 class StampMatcher:
     """The crank samples one output topic of the twin has no message for, matched by stamp.
 
@@ -55,48 +126,76 @@ class StampMatcher:
     older than the newest crank stamp (or at :meth:`finish`), so memory stays bounded by the
     horizon. Crank samples before the topic's first message or after its last are counted
     apart, as ``at_ends``: there the recorder started or stopped, which is no loss by itself.
+
+    Time that goes back (a looping replay plays the same stamps again) starts a new segment.
+    Each stream enters it at its own jump, since they reach the recorder in no fixed order,
+    and a message that continues the previous segment's time (one that came late, across the
+    seam) still goes there. At most two segments are kept: the previous one is judged whole
+    once both streams have run a jump's length (1 s) into the new one, or when one jumps
+    again, its ends counted as ``at_ends`` (a loop's seam). Loops shorter than about 2 s
+    cannot be told from late messages.
     """
 
     def __init__(self, horizon_ns: int = 10_000_000_000):
         self.horizon_ns = horizon_ns
-        #: Crank samples inside the topic's span without a message of their stamp.
-        self.missing = 0
-        #: Crank samples before its first message or after its last.
-        self.at_ends = 0
-        self._cranks: deque[int] = deque()
-        self._outputs: set[int] = set()
-        self._first: int | None = None
-        self._last: int | None = None
+        #: the previous segment (if any) and the current one
+        self._segments: deque[_Segment] = deque([_Segment()])
+        self._judged_missing = self._judged_at_ends = 0
+        #: how many times time went back
+        self.jumps = 0
+
+    @property
+    def missing(self) -> int:
+        """Crank samples inside the topic's span without a message of their stamp."""
+        return self._judged_missing + sum(segment.missing for segment in self._segments)
+
+    @property
+    def at_ends(self) -> int:
+        """Crank samples before its first message or after its last (in each segment)."""
+        return self._judged_at_ends + sum(segment.at_ends for segment in self._segments)
+
+    def _segment_for(self, stream: str, stamp: int) -> _Segment:
+        current = self._segments[-1]
+        if len(self._segments) == 2 and all(current.spanned(name) for name in current.newest):
+            self._judge_whole(self._segments.popleft())   # too long ago for late ones
+        previous = self._segments[0] if len(self._segments) == 2 else None
+        if previous is not None and previous.near(stream, stamp) and not (
+                current.takes(stream, stamp) and current.nearer(stream, stamp, previous)):
+            previous.newest[stream] = max(previous.newest[stream] or stamp, stamp)
+            return previous                           # late, from before the seam
+        if current.newest[stream] is None and previous is None:
+            pass                                      # the first message of the stream
+        elif current.takes(stream, stamp):
+            pass
+        elif current.newest[stream] is None:
+            pass                                      # the other stream's jump: joined
+        else:
+            # time went back for this stream: a new segment; the one before is complete
+            if len(self._segments) == 2:
+                self._judge_whole(self._segments.popleft())
+            self._segments.append(_Segment())
+            self.jumps += 1
+            current = self._segments[-1]
+        newest = current.newest[stream]
+        current.newest[stream] = stamp if newest is None else max(newest, stamp)
+        if current.first[stream] is None:
+            current.first[stream] = stamp
+        return current
+
+    def _judge_whole(self, segment: _Segment) -> None:
+        segment.finish()
+        self._judged_missing += segment.missing
+        self._judged_at_ends += segment.at_ends
 
     def crank(self, stamp: int) -> None:
         """Note a crank sample's stamp [ns]; judge those older than the horizon."""
-        self._cranks.append(stamp)
-        cutoff = stamp - self.horizon_ns
-        while self._cranks and self._cranks[0] < cutoff:
-            self._judge(self._cranks.popleft(), final=False)
+        self._segment_for('crank', stamp).add_crank(stamp, self.horizon_ns)
 
     def output(self, stamp: int) -> None:
         """Note a message of the output topic with ``stamp`` [ns]."""
-        self._outputs.add(stamp)
-        if self._first is None or stamp < self._first:
-            self._first = stamp
-        if self._last is None or stamp > self._last:
-            self._last = stamp
-
-    def _judge(self, stamp: int, final: bool) -> None:
-        if stamp in self._outputs:
-            self._outputs.discard(stamp)
-        elif self._first is None or self._last is None or stamp < self._first or (
-                final and stamp > self._last):
-            self.at_ends += 1
-        else:
-            self.missing += 1
-        # outputs older than every crank stamp still to judge can never match: forget them
-        if len(self._outputs) > 4 * len(self._cranks) + 1000:
-            oldest = self._cranks[0] if self._cranks else stamp
-            self._outputs = {s for s in self._outputs if s >= oldest}
+        self._segment_for('output', stamp).add_output(stamp)
 
     def finish(self) -> None:
         """Judge every crank stamp still pending (the recording ended)."""
-        while self._cranks:
-            self._judge(self._cranks.popleft(), final=True)
+        for segment in self._segments:
+            segment.finish()

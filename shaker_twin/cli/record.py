@@ -59,7 +59,7 @@ from rosbags.typesys import get_types_from_msg
 from shaker_twin import topics
 from shaker_twin.bags.cdr import is_plain_cdr_le
 from shaker_twin.bags.qos_overrides import load_qos_overrides
-from shaker_twin.bags.sequence import SequenceGaps, StampMatcher
+from shaker_twin.bags.sequence import SequenceGaps, STAMP_JUMP_NS, StampMatcher
 from shaker_twin.bags.writer import BagWriter, CHUNK_COMPRESSIONS, TYPESTORE
 from shaker_twin.cli.common import run_command
 from shaker_twin.cli.options import (CommandParser, duration, existing_file, existing_folder,
@@ -219,6 +219,9 @@ class Recorder:
         self.refused: dict[str, str] = {}
         self._subscriptions: dict[str, Subscription] = {}
         self._last_stamp: dict[str, int] = {}
+        #: added to every stamp: the sum of the clock's jumps back, so the bag's time runs on
+        self._clock_offset = 0
+        self._newest_clock: int | None = None
         # the twin's outputs against its crank samples, by stamp (when both are recorded)
         self._crank = self.resolved(topics.CRANK)
         self.matchers = {self.resolved(topic): StampMatcher() for topic in topics.OUTPUTS
@@ -283,7 +286,7 @@ class Recorder:
         # taken here, each with the middleware's reception stamp and sequence number
         subscription = self._subscriptions.get(topic)
         taken = list(take_queued_with_info(subscription, 500)) if subscription is not None else []
-        first_stamp = self.node.get_clock().now().nanoseconds
+        first_stamp = self._clock_now()
         if taken and self._reception_stamps:
             # it was received before everything taken after it
             first_stamp = min(first_stamp, taken[0][1]['received_timestamp'] - 1)
@@ -293,12 +296,29 @@ class Recorder:
 
     def _stamp(self, info: dict) -> int:
         """Return a taken message's stamp: its reception time, or the node clock's now."""
-        return info['received_timestamp'] if self._reception_stamps else \
-            self.node.get_clock().now().nanoseconds
+        return info['received_timestamp'] if self._reception_stamps else self._clock_now()
+
+    def _clock_now(self) -> int:
+        """Return the node clock's now [ns]; a jump back is said once and added to the offset."""
+        now = self.node.get_clock().now().nanoseconds
+        newest = self._newest_clock
+        if newest is not None and now < newest - STAMP_JUMP_NS:
+            # a looping replay (--loop --clock) or a stepped wall clock: the bag's time runs
+            # on by the jump, so its stamps keep their spacing (clamped, every message of the
+            # next loop would be stamped a nanosecond after the last one's)
+            self._clock_offset += newest - now
+            self.node.get_logger().warning(
+                f'the clock went back {(newest - now) * 1e-9:.3g} s (a looping replay, a '
+                f"stepped clock): the bag's time runs on, {self._clock_offset * 1e-9:.3g} s "
+                'ahead of the clock from here')
+            newest = now
+        self._newest_clock = now if newest is None else max(newest, now)
+        return now
 
     def _write(self, topic: str, stamp: int, payload: bytes, number: int | None) -> None:
-        # strictly increasing per topic, whatever the clocks did
-        stamp = max(stamp, self._last_stamp.get(topic, -1) + 1)
+        # strictly increasing per topic, whatever the clocks did; a reception stamp taken
+        # before a jump back of the wall clock but written after it is placed by the offset
+        stamp = max(stamp + self._clock_offset, self._last_stamp.get(topic, -1) + 1)
         self._last_stamp[topic] = stamp
         self.writer.write(topic, stamp, payload)
         self.counts[topic] += 1
