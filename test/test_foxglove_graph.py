@@ -111,10 +111,13 @@ def test_a_viewer_sees_the_trays_decodes_them_and_the_fast_streams_are_thinned(p
         poses = [TYPESTORE.deserialize_cdr(payload, 'geometry_msgs/msg/PoseStamped')
                  for _, payload in received[pose]]
         assert poses and all(math.isfinite(m.pose.position.x) for m in poses)
-        # 1 kHz thinned to at most 50 a second (3 s: at most about 150), in time order
-        assert 30 <= len(decoded) <= 160, len(decoded)
+        # 1 kHz thinned to at most 50 a second, in time order: counted over the span of the
+        # server's own log times (the viewer's 3 s of reading is stretched on a busy machine)
         times = [log_time for log_time, _ in received[accel]]
         assert times == sorted(times)
+        span = (times[-1] - times[0]) * 1e-9
+        assert 30 <= len(decoded) and len(decoded) - 1 <= 50.0 * span * 1.05 + 1, (
+            len(decoded), span)
         # the markers (30 Hz, below the rate) come whole
         assert len(received[markers]) >= 60, len(received[markers])
 

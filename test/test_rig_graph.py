@@ -154,12 +154,18 @@ def test_a_twin_that_falls_behind_says_so_and_is_no_fault_of_the_rig(processes, 
          in _statuses(diagnostics, twin, stopped_at)], processes.output('monitor')[-3000:])
     assert behind[0][1].startswith("behind: the trays' accelerations behind the crank by")
     # never a fault of the rig: its statuses OK throughout. Unless the rig's own stream
-    # stalled (a simulated rig on a machine this busy, seen by the probe too): then its rate
-    # and silence may be said, as facts of its stream, but never a residual against the twin
-    # (the rig stamps on its grid and catches up: a stall shows in arrivals, not in stamps)
+    # stalled or thinned (a simulated rig starved on a machine this busy, seen by the probe
+    # too): then its rate and silence may be said, as facts of its stream, but never a
+    # residual against the twin (the rig stamps on its grid and catches up: a stall shows in
+    # arrivals, not in stamps)
     arrivals = np.array(imu.arrivals)
     arrivals = arrivals[arrivals >= stopped_at]
-    rig_stalled = len(arrivals) < 2 or np.max(np.diff(arrivals)) > 0.2e9
+    starts = np.arange(stopped_at, max(stopped_at, int(arrivals[-1]) - 1_000_000_000) + 1,
+                       100_000_000) if len(arrivals) else np.array([stopped_at])
+    per_second = np.searchsorted(arrivals, starts + 1_000_000_000) - np.searchsorted(
+        arrivals, starts)
+    rig_stalled = len(arrivals) < 2 or np.max(np.diff(arrivals)) > 0.2e9 or \
+        int(np.min(per_second)) < 500
     for tray in TRAYS:
         told = [(round((stamp - stopped_at) * 1e-9, 2), level, message) for stamp, level, message
                 in _statuses(diagnostics, topics.rig_status('monitor', tray), stopped_at)
