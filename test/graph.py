@@ -34,21 +34,27 @@ class Processes:
         self.folder = folder
         self.started: dict[str, subprocess.Popen] = {}
 
-    def node(self, module: str, *ros_args: str, name: str | None = None) -> subprocess.Popen:
+    def node(self, module: str, *ros_args: str, name: str | None = None,
+             environment: dict[str, str] | None = None) -> subprocess.Popen:
         """Start ``python -m shaker_twin.nodes.<module> --ros-args ...``.
 
         No params file: the nodes' defaults are the shipped YAML's (test_params_file), and rcl
         lets a params file win over a later ``-p``, which would hide the override under test.
         """
         return self.command(name or module, sys.executable, '-m', f'shaker_twin.nodes.{module}',
-                            '--ros-args', *ros_args)
+                            '--ros-args', *ros_args, environment=environment)
 
-    def command(self, name: str, *argv: str) -> subprocess.Popen:
-        """Start ``argv`` with stdout and stderr into ``<folder>/<name>.log``."""
+    def command(self, name: str, *argv: str,
+                environment: dict[str, str] | None = None) -> subprocess.Popen:
+        """Start ``argv`` with stdout and stderr into ``<folder>/<name>.log``.
+
+        ``environment``: variables for this process only, beside the test's.
+        """
         log = open(self.folder / f'{name}.log', 'w')
         process = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT,
                                    stdin=subprocess.DEVNULL, start_new_session=True,
-                                   env=dict(os.environ, PYTHONUNBUFFERED='1'))
+                                   env=dict(os.environ, PYTHONUNBUFFERED='1',
+                                            **(environment or {})))
         log.close()
         self.started[name] = process
         return process

@@ -153,6 +153,7 @@ def test_accelerations_near_the_float_limit_give_no_angle_and_no_error():
 def test_a_level_held_by_the_hysteresis_says_so_and_not_a_negative_excess():
     # the upper tray's throw number: WARN below 1 (a minimum), left above 1 + 0.05
     rule = TrayRule('upper', BANDS['upper'], hysteresis=0.05)
+    rule.add(-0.5, 0.0, -0.9 * 9.80665)      # a full window of data: minima are judged
     rule.add(0.0, 0.0, -0.9 * 9.80665)
     assert rule.verdict(0.0, 0.5, 1.0).level == WARN
     rule.add(1.0, 0.0, -1.03 * 9.80665)       # back inside, but by less than the hysteresis
@@ -289,3 +290,20 @@ def test_late_checks_are_the_monitor_behind_and_time_going_back_is_no_lag():
     verdict = rule.verdict(0.01, 1.0, 0.5)
     assert verdict.values['trays_behind_s'] == 0.0
     assert verdict.values['check_late_s'] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_a_window_not_full_yet_judges_the_maxima_only():
+    # after the start, or after time went back (a stepped clock, a looping replay), a window
+    # holds less than a cycle: its throw number is short of the truth, not of its minimum
+    rule = TrayRule('upper', BANDS['upper'])
+    times = np.arange(0.0, 0.2, 0.001)
+    rule.add(100.0, 0.0, -1.2 * 9.80665)
+    for time in times:
+        rule.add(time, 0.0, -0.2 * 9.80665)               # restarted: time went back
+    assert rule.verdict(times[-1], 0.5, 1.0).level == OK
+    rule.add(0.2, 0.0, 7.0 * 9.80665)                     # a maximum tells at once
+    assert rule.verdict(0.2, 0.5, 1.0).level == ERROR
+    for time in np.arange(0.201, 0.8, 0.001):
+        rule.add(time, 0.0, -0.2 * 9.80665)
+    verdict = rule.verdict(0.799, 0.5, 1.0)               # full again: the minimum is judged
+    assert verdict.level == WARN and 'throw number 0.20 below the warn limit' in verdict.message

@@ -84,3 +84,40 @@ def test_sweep_is_linear_and_holds_its_end():
 def test_bad_frequencies_are_refused(frequency, says):
     with pytest.raises(ValueError, match=says):
         DriveProfile().ramp_to(0.0, frequency, 1.0)
+
+
+def test_a_sample_grid_skips_ahead_when_starved_and_moves_with_a_stepped_clock():
+    from shaker_twin.model.mechanism.speed_law import SampleGrid
+    ms = 1_000_000
+    grid = SampleGrid(ms, 0.5)
+    grid.start(10_000 * ms, 0)
+    stamps, note = grid.due(10_004 * ms, 4 * ms)
+    assert stamps == [(10_000 + k) * ms for k in range(5)] and note == ''
+    # starved for 0.8 s (the steady clock moved as far): the drive's time follows, skipping
+    stamps, note = grid.due(10_804 * ms, 804 * ms)
+    assert note == 'fell 0.80 s behind the clock: skipped 799 samples' and len(stamps) == 1
+    assert grid.seconds(stamps[0]) == pytest.approx(0.804)
+    # the wall clock set back 5 s (the steady clock moved 5 ms): no wait, no skip; the drive
+    # goes on where it was, its stamps 5 s earlier
+    stamps, note = grid.due(5_809 * ms, 809 * ms)
+    assert note.startswith('the clock was stepped back by 5 s')
+    assert len(stamps) == 5 and grid.seconds(stamps[0]) == pytest.approx(0.805)
+    assert stamps[-1] == 5_809 * ms
+    # and set forward 3 s: the same, forward
+    stamps, note = grid.due(8_819 * ms, 819 * ms)
+    assert note.startswith('the clock was stepped forward by 3 s') and len(stamps) == 10
+    assert grid.seconds(stamps[-1]) == pytest.approx(0.819)
+
+
+def test_on_sim_time_a_pause_is_no_step_and_a_jump_back_moves_the_grid():
+    from shaker_twin.model.mechanism.speed_law import SampleGrid
+    ms = 1_000_000
+    grid = SampleGrid(ms, 0.5)
+    grid.start(4_000 * ms)
+    assert len(grid.due(4_002 * ms)[0]) == 3
+    # /clock paused (no steady clock here): nothing due, nothing said
+    assert grid.due(4_002 * ms) == ([], '')
+    # a looping replay: /clock back 4 s
+    stamps, note = grid.due(2 * ms)
+    assert note.startswith('the clock was stepped back by 4 s') and stamps == [2 * ms]
+    assert grid.seconds(stamps[0]) == pytest.approx(0.003)

@@ -5,7 +5,9 @@
 monitor on ``use_sim_time``. Each jump restarts the crank estimator, the monitor's windows and
 its rig watch cleanly: no false alarm, no STALE lock, no crash, and one log line a jump."""
 
+from pathlib import Path
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -81,3 +83,60 @@ def test_a_looped_replay_restarts_every_window_cleanly(processes, probe, tmp_pat
     longest = int(np.max(edges[1::2] - edges[::2])) if len(edges) else 0
     assert longest < 200, longest
     assert (log_times[-1] - log_times[0]) * 1e-9 > 8.0
+
+
+#: libfaketime, from Debian's faketime package: fakes the wall clock of the processes it is
+#: preloaded into, from a file that can be changed while they run
+LIBFAKETIME = Path('/usr/lib/x86_64-linux-gnu/faketime/libfaketimeMT.so.1')
+
+
+@pytest.mark.skipif(not LIBFAKETIME.exists(), reason='libfaketime is not installed here '
+                    '(Debian: apt-get install faketime)')
+def test_a_wall_clock_set_back_does_not_stop_the_twin(processes, probe, tmp_path):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
+    offset = tmp_path / 'offset'
+    offset.write_text('+0\n')
+    # the three nodes on one faked wall clock (the steady clock left alone), as a machine
+    # whose clock is set back; on the SingleThreadedExecutor: rclpy's EventsExecutor was seen
+    # to crash a few seconds after such a step (RELIABILITY.md, "Time that jumps")
+    faked = {'LD_PRELOAD': str(LIBFAKETIME), 'FAKETIME_TIMESTAMP_FILE': str(offset),
+             'FAKETIME_CACHE_DURATION': '1', 'FAKETIME_DONT_FAKE_MONOTONIC': '1',
+             'SHAKER_TWIN_EXECUTOR': 'single'}
+    for node in ('crank_driver', 'kinematics', 'monitor'):
+        processes.node(node, *(['-p', 'marker_rate_hz:=0.0'] if node == 'kinematics' else []),
+                       environment=faked)
+    diagnostics = probe.record(topics.DIAGNOSTICS, DiagnosticArray)
+    crank = probe.record(topics.CRANK, JointState)
+
+    def upper_ok():
+        statuses = _statuses(diagnostics, 'monitor: upper tray')
+        return bool(statuses) and ord(statuses[-1].level) == 0 and \
+            not dict((v.key, v.value) for v in statuses[-1].values).get('run_up')
+
+    assert probe.spin_until(upper_ok, 40.0), processes.output('monitor')[-2000:]
+    offset.write_text('-5\n')              # the wall clock set back 5 s
+    stepped_at = time.time_ns()
+    # the next 2.5 s: a few seconds on, the middleware itself was seen to stall 2-3 s as the
+    # clock passed its time before the step (RELIABILITY.md, left as it is)
+    probe.spin_for(2.5)
+    for name, recording, longest in (('diagnostics', diagnostics, 2.0), ('crank', crank, 2.0)):
+        arrivals = np.array(recording.arrivals)
+        arrivals = arrivals[arrivals >= stepped_at - 1_000_000_000]
+        # no wait of 5 s for the clock to come back: the checks and the samples go on
+        assert len(arrivals) > 1 and arrivals[-1] > stepped_at + 1_500_000_000 and \
+            np.max(np.diff(arrivals)) < longest * 1e9, \
+            (name, np.max(np.diff(arrivals)) * 1e-9 if len(arrivals) > 1 else None)
+    assert 'the clock was stepped back by 5 s' in processes.output('crank_driver')
+    assert 'time went back 5' in processes.output('monitor') or \
+        'time went back 4.9' in processes.output('monitor'), processes.output('monitor')
+    # no alarm: judged on what came, the windows started again
+    for tray in ('lower', 'intermediate', 'upper'):
+        after = [message for message, arrival in zip(diagnostics.messages(),
+                                                     diagnostics.arrivals)
+                 if arrival >= stepped_at]
+        levels = [ord(status.level) for message in after for status in message.status
+                  if status.name == f'monitor: {tray} tray']
+        assert levels and set(levels) <= {0}, (tray, levels, processes.output('monitor')[-2000:])
+    for name in ('crank_driver', 'kinematics', 'monitor'):
+        assert processes.started[name].poll() is None, processes.output(name)[-2000:]

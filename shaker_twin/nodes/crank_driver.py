@@ -14,7 +14,10 @@ Samples lie on an exact grid of ``1 / publish_rate_hz`` in node-clock time, as a
 sampled at a fixed rate would give them. A timer at up to :data:`TICK_RATE_HZ` publishes every
 sample that has come due, each stamped with its own grid time, so a late timer delays samples
 but never loses or bunches their stamps; more than :data:`MAX_CATCH_UP_S` behind (a stalled
-process, a jump of ``/clock``), it skips ahead and says how many it skipped.
+process), it skips ahead and says how many it skipped. A clock that was stepped (a wall clock
+set back or forward, a ``/clock`` gone back) moves the grid with it: the drive goes on where
+it was (:class:`~shaker_twin.model.mechanism.speed_law.SampleGrid`), and the timer ticks on the
+steady clock (:mod:`shaker_twin.nodes.clock`).
 
 While ``hold`` is true the drive is at rest and nothing is published; set false (at run time),
 it starts from rest, its first sample stamped at the release. ``bringup --record`` starts it
@@ -30,7 +33,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from shaker_twin import topics
-from shaker_twin.model.mechanism.speed_law import DriveProfile
+from shaker_twin.model.mechanism.speed_law import DriveProfile, SampleGrid
+from shaker_twin.nodes.clock import steady_now_ns, tick_timer
 from shaker_twin.nodes.declare import checker, declare
 from shaker_twin.nodes.messages import crank_state_bytes
 from shaker_twin.nodes.qos import LATCHED, STREAM_PUBLISHER
@@ -54,20 +58,19 @@ class CrankDriver(Node):
         self._publisher = self.create_publisher(JointState, topics.CRANK,
                                                 STREAM_PUBLISHER)
         self._target = self.create_publisher(Float64, topics.CRANK_TARGET, LATCHED)
-        self._period_ns = max(1, round(1e9 / self._values['publish_rate_hz']))
-        # both set when a profile starts (the profile None: not started)
-        self._next_sample_ns = 0
-        self._origin_ns = 0
+        # the stamps it publishes on, started with a profile (the profile None: not started)
+        self._grid = SampleGrid(max(1, round(1e9 / self._values['publish_rate_hz'])),
+                                MAX_CATCH_UP_S)
         self._profile: DriveProfile | None = None
         self._sweep_pending = False
         self.add_on_set_parameters_callback(checker(NODE_PARAMETERS[NAME]))
         self.add_post_set_parameters_callback(self._on_parameters_set)
-        self._timer = self.create_timer(
-            1.0 / min(self._values['publish_rate_hz'], TICK_RATE_HZ), self._tick)
+        self._timer = tick_timer(self, 1.0 / min(self._values['publish_rate_hz'], TICK_RATE_HZ),
+                                 self._tick)
 
-    def _start_profile(self, now_ns: int) -> None:
+    def _start_profile(self, now_ns: int, steady_ns: int | None) -> None:
         """Start from rest at ``now_ns``; profile times are seconds since then (no rounding)."""
-        self._origin_ns = now_ns
+        self._grid.start(now_ns, steady_ns)
         self._profile = DriveProfile()
         values = self._values
         if values['sweep.duration_s'] > 0.0:
@@ -83,9 +86,6 @@ class CrankDriver(Node):
         """Say where the drive is going: the monitor judges the trays once it is there."""
         self._target.publish(Float64(data=2.0 * math.pi * frequency_hz))
 
-    def _seconds(self, now_ns: int) -> float:
-        return (now_ns - self._origin_ns) * 1e-9
-
     def _tick(self) -> None:
         if self._values['hold']:
             self._profile = None   # released, it starts from rest
@@ -93,23 +93,17 @@ class CrankDriver(Node):
         now_ns = self.get_clock().now().nanoseconds
         if now_ns == 0:
             return  # use_sim_time and no /clock yet
-        if self._profile is None or now_ns < self._origin_ns:
-            if self._profile is not None:
-                self.get_logger().warning('clock went backwards: starting again from rest')
-            self._start_profile(now_ns)
-            self._next_sample_ns = now_ns
-        behind = now_ns - self._next_sample_ns
-        if behind > MAX_CATCH_UP_S * 1e9:
-            skipped = behind // self._period_ns
-            self._next_sample_ns += skipped * self._period_ns
-            self.get_logger().warning(f'fell {behind * 1e-9:.2f} s behind the clock: skipped '
-                                      f'{skipped} samples', throttle_duration_sec=1.0)
-        while self._next_sample_ns <= now_ns:
-            self._publish_sample(self._next_sample_ns)
-            self._next_sample_ns += self._period_ns
+        steady_ns = steady_now_ns(self)
+        if self._profile is None:
+            self._start_profile(now_ns, steady_ns)
+        stamps, note = self._grid.due(now_ns, steady_ns)
+        if note:
+            self.get_logger().warning(note, throttle_duration_sec=1.0)
+        for stamp_ns in stamps:
+            self._publish_sample(stamp_ns)
 
     def _publish_sample(self, stamp_ns: int) -> None:
-        time = self._seconds(stamp_ns)
+        time = self._grid.seconds(stamp_ns)
         profile = self._profile
         assert profile is not None   # _tick starts one before it publishes
         if self._sweep_pending and profile.settled(time):
@@ -132,8 +126,7 @@ class CrankDriver(Node):
         if not changed & {'frequency_hz', 'ramp_time_s'} or self._profile is None:
             return
         # the next sample to go out starts the ramp: earlier ones are published already
-        time = self._seconds(self._next_sample_ns if self._next_sample_ns is not None
-                             else self.get_clock().now().nanoseconds)
+        time = self._grid.seconds(self._grid.next_ns)
         self._sweep_pending = False
         self._profile.ramp_to(time, self._values['frequency_hz'], self._values['ramp_time_s'])
         self.get_logger().info(f'ramping from {self._profile.segment.start_hz:.3g} to '

@@ -35,6 +35,7 @@ from rclpy.subscription import Subscription
 from shaker_twin import topics
 from shaker_twin.bags.writer import TYPESTORE
 from shaker_twin.model.mechanism.geometry import TRAYS
+from shaker_twin.nodes.clock import tick_timer
 from shaker_twin.nodes.declare import checker, declare
 from shaker_twin.nodes.messages import message_class
 from shaker_twin.nodes.qos import adapted_qos
@@ -118,8 +119,8 @@ class FoxgloveServer(Node):
         #: The reader's subscription of each topic a viewer watches (not rclpy's own
         #: ``_subscriptions``, which the node keeps of its own).
         self._forwarded: dict[str, Subscription] = {}
-        self.create_timer(DISCOVERY_PERIOD_S, self._advertise)
-        self.create_timer(1.0 / self._values['max_rate_hz'], self._forward)
+        tick_timer(self, DISCOVERY_PERIOD_S, self._advertise)
+        tick_timer(self, 1.0 / self._values['max_rate_hz'], self._forward)
         self._advertise()
         where = f'ws://{host}:{self.port}'
         if host in LOOPBACK:

@@ -43,6 +43,7 @@ from shaker_twin.model.mechanism.frames import twin_frames
 from shaker_twin.model.mechanism.geometry import Geometry, TRAY_HINGES, TRAYS
 from shaker_twin.model.mechanism.kinematics import Linkage
 from shaker_twin.model.monitoring.limits import OK, STALE, WARN
+from shaker_twin.nodes.clock import tick_timer
 from shaker_twin.nodes.declare import declare
 from shaker_twin.nodes.messages import (crank_sample, diagnostic_array, diagnostic_status,
                                         FrameEncoder, LinkageMarkers, tf_message)
@@ -100,14 +101,14 @@ class KinematicsNode(Node):
         self._diagnostics = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, STATUS)
         self._output_publishers = [*(p for trio in self._tray_publishers for p in trio),
                                    self._crank_wrench, self._frame_wrench]
-        self.create_timer(1.0, self._report)
+        tick_timer(self, 1.0, self._report)
         if self._values['marker_rate_hz'] > 0.0:
             self._markers = self.create_publisher(MarkerArray, topics.MARKERS, STATUS)
             g = self._linkage.geometry
             self._marker_array = LinkageMarkers(
                 {'O': (0.0, 0.0), 'F': (g.x_f, g.y_f), 'L': (g.x_l, g.y_l)}, frame_id,
                 self._deck_angles, TRAY_HINGES)
-            self.create_timer(1.0 / self._values['marker_rate_hz'], self._publish_markers)
+            tick_timer(self, 1.0 / self._values['marker_rate_hz'], self._publish_markers)
         self._static_frames = self._publish_static_frames(frame_id)
         margin = self._linkage.assembly.transmission_margin
         self.get_logger().info(f'geometry assembles (closest to a toggle by {margin * 1e3:.1f} '

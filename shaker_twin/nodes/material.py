@@ -47,6 +47,7 @@ from shaker_twin.model.material.properties import (decks_from_parameters,
 from shaker_twin.model.mechanism.geometry import Geometry, TRAYS
 from shaker_twin.model.mechanism.kinematics import Linkage
 from shaker_twin.model.monitoring.limits import STALE
+from shaker_twin.nodes.clock import tick_timer
 from shaker_twin.nodes.declare import checker, declare, ParameterError
 from shaker_twin.nodes.messages import crank_sample, diagnostic_array, diagnostic_status
 from shaker_twin.nodes.qos import MATERIAL_CRANK, MATERIAL_RIG, STATUS, STREAM_PUBLISHER
@@ -114,7 +115,7 @@ class MaterialNode(Node):
         self._status_publisher = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, STATUS)
         self._last_update = self._now()
         self._dropped = 0
-        self.create_timer(1.0 / self._values['update_rate_hz'], self._update)
+        tick_timer(self, 1.0 / self._values['update_rate_hz'], self._update)
         self.get_logger().info(
             f'following the {"rig" if self._source == "rig" else "twin"}\'s tray motion; feed '
             f'{self._feed_rate * 3600:.1f} kg/h; publishing at '

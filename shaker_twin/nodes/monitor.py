@@ -61,6 +61,7 @@ from shaker_twin.model.monitoring.limits import (bands_from_parameters, cycle_wi
                                                  twin_bands_from_parameters, TwinRule, Verdict)
 from shaker_twin.model.monitoring.rig_watch import RigWatch
 from shaker_twin.model.rig.accelerometer import rpy_quaternion
+from shaker_twin.nodes.clock import tick_timer
 from shaker_twin.nodes.declare import declare
 from shaker_twin.nodes.messages import crank_sample, diagnostic_array, diagnostic_status
 from shaker_twin.nodes.qos import LATCHED, STATUS, STREAM_PUBLISHER, STREAM_SUBSCRIBER
@@ -167,7 +168,7 @@ class MonitorNode(Node):
             WrenchStamped, topics.CRANK_WRENCH, lambda message: self._on_wrenches(chain(
                 (message,), take_queued(self._wrench_subscription, DRAIN_LIMIT))),
             STREAM_SUBSCRIBER, raw=True)
-        self.create_timer(CHECK_PERIOD, self._check)
+        tick_timer(self, CHECK_PERIOD, self._check)
 
     def _on_matched(self, status) -> None:
         if status.current_count_change > 0 and self._verdicts:
@@ -420,7 +421,9 @@ class MonitorNode(Node):
         for subject, (rule, label) in self._subjects().items():
             rule.heard(self._checked_steady)
             changed |= self._evaluate(subject, rule, label)
-        if not changed and self._now() - self._last_published >= PUBLISH_PERIOD:
+        since = self._now() - self._last_published
+        # a clock gone back (a stepped wall clock, a looping /clock) is a second's end too
+        if not changed and (since >= PUBLISH_PERIOD or since < 0.0):
             self._publish()
 
     def _publish(self) -> None:

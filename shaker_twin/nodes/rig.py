@@ -35,9 +35,10 @@ from shaker_twin.bags.cdr import imu_bytes, joint_state_bytes
 from shaker_twin.model.mechanism.frames import imu_frame, twin_frames
 from shaker_twin.model.mechanism.geometry import Geometry, TRAYS
 from shaker_twin.model.mechanism.kinematics import Linkage
-from shaker_twin.model.mechanism.speed_law import DriveProfile
+from shaker_twin.model.mechanism.speed_law import DriveProfile, SampleGrid
 from shaker_twin.model.rig.accelerometer import rpy_quaternion
 from shaker_twin.model.rig.simulation import accelerometer_readings, encoder_positions
+from shaker_twin.nodes.clock import steady_now_ns, tick_timer
 from shaker_twin.nodes.declare import checker, declare
 from shaker_twin.nodes.messages import tf_message
 from shaker_twin.nodes.qos import LATCHED, STREAM_PUBLISHER, TF_STATIC
@@ -68,14 +69,13 @@ class RigNode(Node):
         self._target = self.create_publisher(Float64, topics.CRANK_TARGET, LATCHED)
         self._imus = {tray: self.create_publisher(Imu, topics.rig_imu(tray), STREAM_PUBLISHER)
                       for tray in TRAYS}
-        self._period_ns = max(1, round(1e9 / values['publish_rate_hz']))
-        self._origin_ns = 0
-        self._next_sample_ns = 0
+        # the stamps it samples on, as crank_driver's (a stepped clock moves them)
+        self._grid = SampleGrid(max(1, round(1e9 / values['publish_rate_hz'])), MAX_CATCH_UP_S)
         self._profile: DriveProfile | None = None
         self.add_on_set_parameters_callback(checker(NODE_PARAMETERS[NAME]))
         self.add_post_set_parameters_callback(self._on_parameters_set)
         self._static = self._publish_static_frames()
-        self.create_timer(1.0 / min(values['publish_rate_hz'], TICK_RATE_HZ), self._tick)
+        tick_timer(self, 1.0 / min(values['publish_rate_hz'], TICK_RATE_HZ), self._tick)
 
     def _publish_static_frames(self):
         """Publish the sensors' frames on /tf_static (the trays' are the kinematics node's)."""
@@ -93,18 +93,15 @@ class RigNode(Node):
         now_ns = self.get_clock().now().nanoseconds
         if now_ns == 0:
             return   # use_sim_time and no /clock yet
-        if self._profile is None or now_ns < self._origin_ns:
-            self._origin_ns, self._next_sample_ns = now_ns, now_ns
+        steady_ns = steady_now_ns(self)
+        if self._profile is None:
+            self._grid.start(now_ns, steady_ns)
             self._profile = DriveProfile()
             self._profile.ramp_to(0.0, self._values['frequency_hz'], self._values['ramp_time_s'])
             self._command()
-        if now_ns - self._next_sample_ns > MAX_CATCH_UP_S * 1e9:
-            self._next_sample_ns += (now_ns - self._next_sample_ns) // self._period_ns * \
-                self._period_ns
-        stamps = []
-        while self._next_sample_ns <= now_ns:
-            stamps.append(self._next_sample_ns)
-            self._next_sample_ns += self._period_ns
+        stamps, note = self._grid.due(now_ns, steady_ns)
+        if note:
+            self.get_logger().warning(note, throttle_duration_sec=1.0)
         if stamps:
             self._publish(stamps)
 
@@ -117,7 +114,7 @@ class RigNode(Node):
 
     def _publish(self, stamps: list[int]) -> None:
         values = self._values
-        times = [(stamp - self._origin_ns) * 1e-9 for stamp in stamps]
+        times = [self._grid.seconds(stamp) for stamp in stamps]
         crank = self._crank_at(times)
         angle, speed, _ = crank
         positions = encoder_positions(angle, int(values['encoder_counts']),
@@ -149,7 +146,7 @@ class RigNode(Node):
                 self.get_logger().info(f'fault: {parameter.name} = {parameter.value:g}')
         changed = {parameter.name for parameter in parameters}
         if self._profile is not None and changed & {'frequency_hz', 'ramp_time_s'}:
-            time = (self._next_sample_ns - self._origin_ns) * 1e-9
+            time = self._grid.seconds(self._grid.next_ns)
             self._profile.ramp_to(time, float(self._values['frequency_hz']),
                                   float(self._values['ramp_time_s']))
             self._command()

@@ -149,3 +149,70 @@ class DriveProfile:
     def settled(self, time: float) -> bool:
         """Return whether the last requested change is complete at ``time``."""
         return time >= self._segment.end_time
+
+
+#: A clock that moves more than this against the steady clock between two ticks was stepped,
+#: or a ``/clock`` jumped back (a looping replay) [ns]: not a source falling behind.
+CLOCK_STEP_NS = 1_000_000_000
+
+
+class SampleGrid:
+    """The stamps a simulated source (the crank driver, the rig) publishes: a grid from its start.
+
+    Each tick asks :meth:`due` for the stamps that are due on the node clock; the profile's time
+    of a stamp is :meth:`seconds` since the start. A source fallen further than ``max_catch_up_s``
+    behind (starved) skips ahead, so its drive time follows the clock. A clock that was stepped
+    (a wall clock set back or forward, told by the steady clock beside it, or a ``/clock``
+    gone back) moves the grid with it instead: the drive goes on where it was, with stamps
+    shifted by the step, no skipped samples, no five-second wait for the clock to come back.
+    """
+
+    def __init__(self, period_ns: int, max_catch_up_s: float):
+        self.period_ns = period_ns
+        self.max_catch_up_ns = round(max_catch_up_s * 1e9)
+        self.origin_ns = 0
+        self.next_ns = 0
+        self._last: tuple[int, int | None] | None = None
+
+    def start(self, now_ns: int, steady_ns: int | None = None) -> None:
+        """Start the grid at ``now_ns`` (the profile's time 0)."""
+        self.origin_ns = self.next_ns = now_ns
+        self._last = (now_ns, steady_ns)
+
+    def seconds(self, stamp_ns: int) -> float:
+        """Return the profile's time of ``stamp_ns`` [s] (no rounding)."""
+        return (stamp_ns - self.origin_ns) * 1e-9
+
+    def due(self, now_ns: int, steady_ns: int | None = None) -> tuple[list[int], str]:
+        """Return the stamps due by ``now_ns`` [ns], oldest first, and what to log ('' if none).
+
+        ``steady_ns``: the steady clock at the same moment, to tell a stepped clock from a
+        starved source; None on ``/clock`` (sim time), where a pause is no step and only a
+        jump back is one.
+        """
+        note = ''
+        step = 0
+        if self._last is not None:
+            last_now, last_steady = self._last
+            if steady_ns is not None and last_steady is not None:
+                excess = (now_ns - last_now) - (steady_ns - last_steady)
+                step = excess if abs(excess) > CLOCK_STEP_NS else 0
+            elif now_ns < self.next_ns - CLOCK_STEP_NS:
+                step = now_ns - self.next_ns
+        self._last = (now_ns, steady_ns)
+        if step:
+            self.origin_ns += step
+            self.next_ns += step
+            note = (f'the clock was stepped {"back" if step < 0 else "forward"} by '
+                    f'{abs(step) * 1e-9:.3g} s: the drive goes on where it was, its stamps '
+                    'moved with the clock')
+        behind = now_ns - self.next_ns
+        if behind > self.max_catch_up_ns:
+            skipped = behind // self.period_ns
+            self.next_ns += skipped * self.period_ns
+            note = (f'fell {behind * 1e-9:.2f} s behind the clock: skipped {skipped} samples')
+        stamps = []
+        while self.next_ns <= now_ns:
+            stamps.append(self.next_ns)
+            self.next_ns += self.period_ns
+        return stamps, note

@@ -184,6 +184,8 @@ class PeakRule:
         self._levels = {quantity: OK for quantity in quantities}
         self.last_stamp: float | None = None
         self.last_received: float | None = None
+        #: the stamp of the first sample since the start or the last restart [s]
+        self.first_stamp: float | None = None
         self.samples = 0
         #: the steady (monotonic) time at which :meth:`heard` last found new samples [s];
         #: None: not tracked (offline, where the stamps are the only clock)
@@ -201,6 +203,8 @@ class PeakRule:
             self.restart()
         for add, value in zip(self._adders, values):
             add(stamp, value)
+        if self.first_stamp is None:
+            self.first_stamp = stamp
         self.last_stamp = stamp
         self.last_received = stamp if received is None else received
         self.samples += 1
@@ -221,6 +225,7 @@ class PeakRule:
         """Forget the samples so far (time went back)."""
         for peak in self._peaks.values():
             peak.clear()
+        self.first_stamp = None
 
     def reset_levels(self) -> None:
         """Judge the next verdict afresh: no level is held by the hysteresis."""
@@ -261,6 +266,11 @@ class PeakRule:
             self.reset_levels()
             return Verdict(STALE, age, {})
         values = {quantity: self.peak(quantity, window) for quantity in self.quantities}
+        if self.first_stamp is None or self.last_stamp is None or \
+                self.last_stamp - self.first_stamp < window:
+            # a window not full yet (since the start, or since time went back) holds a lower
+            # bound of each peak: its maxima tell, a value short of a minimum does not
+            minima = False
         worst, reasons = OK, []
         for quantity, value in values.items():
             if value is None:
