@@ -8,6 +8,7 @@ Subscribers of streams are BEST_EFFORT, so they connect to reliable and best-eff
 alike (a real encoder driver is often best-effort); their deep queues ride out a busy moment.
 """
 
+import copy
 import hashlib
 import os
 from pathlib import Path
@@ -205,13 +206,7 @@ def with_overrides(profile: QoSProfile, override: dict) -> QoSProfile:
     """
     policies = {'history': HistoryPolicy, 'reliability': ReliabilityPolicy,
                 'durability': DurabilityPolicy, 'liveliness': LivelinessPolicy}
-    changed = QoSProfile(history=profile.history, depth=profile.depth,
-                         reliability=profile.reliability, durability=profile.durability,
-                         deadline=profile.deadline, lifespan=profile.lifespan,
-                         liveliness=profile.liveliness,
-                         liveliness_lease_duration=profile.liveliness_lease_duration,
-                         avoid_ros_namespace_conventions=profile.
-                         avoid_ros_namespace_conventions)
+    changed = copy.copy(profile)        # every policy, whatever rclpy adds; then the file's
     for key, value in override.items():
         if key in policies:
             value = policies[key][value.upper()]
