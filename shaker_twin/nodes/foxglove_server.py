@@ -116,6 +116,8 @@ class FoxgloveServer(Node):
         self._channels: dict[str, Any] = {}
         #: The message class of each channel's topic.
         self._kinds: dict[str, type] = {}
+        #: Topics that cannot be served (no definition, not installed): not looked at again.
+        self._unservable: set[str] = set()
         #: The reader's subscription of each topic a viewer watches (not rclpy's own
         #: ``_subscriptions``, which the node keeps of its own).
         self._forwarded: dict[str, Subscription] = {}
@@ -144,15 +146,20 @@ class FoxgloveServer(Node):
     def _advertise(self) -> None:
         """Give each new topic of the graph a channel, where its type is installed here."""
         for topic, types in self.get_topic_names_and_types():
-            if topic in self._channels or topic in LEFT_OUT or len(types) != 1:
+            if topic in self._channels or topic in self._unservable or topic in LEFT_OUT \
+                    or len(types) != 1:
                 continue
             msgtype = types[0]
-            if msgtype not in TYPESTORE.types:
-                continue               # no definition to give the viewer as schema
-            try:
-                self._kinds[topic] = message_class(msgtype)
-            except LookupError:
-                continue               # not installed here: nothing to subscribe with
+            kind = None
+            if msgtype in TYPESTORE.types:     # else no definition to give as its schema
+                try:
+                    kind = message_class(msgtype)
+                except LookupError:
+                    pass                       # not installed here: nothing to subscribe with
+            if kind is None:
+                self._unservable.add(topic)    # not imported and refused again every second
+                continue
+            self._kinds[topic] = kind
             definition, _ = TYPESTORE.generate_msgdef(msgtype, ros_version=2)
             schema = self._foxglove.Schema(name=msgtype, encoding='ros2msg',
                                            data=definition.encode())
