@@ -156,6 +156,12 @@ class StampMatcher:
 
     def _segment_for(self, stream: str, stamp: int) -> _Segment:
         current = self._segments[-1]
+        newest = current.newest[stream]
+        if len(self._segments) == 1 and newest is not None and stamp >= newest - STAMP_JUMP_NS:
+            # time running on, no seam near: every message but a few at each jump
+            if stamp > newest:
+                current.newest[stream] = stamp
+            return current
         if len(self._segments) == 2 and all(current.spanned(name) for name in current.newest):
             self._judge_whole(self._segments.popleft())   # too long ago for late ones
         previous = self._segments[0] if len(self._segments) == 2 else None
