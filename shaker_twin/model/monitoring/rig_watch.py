@@ -96,11 +96,22 @@ class _Cycle:
         self.stamps: list[int] = []
         self.values: list[tuple[float, float, float, float]] = []   # rig x, z; twin x, z
 
-    def harmonics(self) -> np.ndarray | None:
-        """Return the cycle's complex first harmonics: rig x, rig z, twin x, twin z (or None)."""
+    def harmonics(self, end: int) -> np.ndarray | None:
+        """Return the cycle's complex first harmonics: rig x, rig z, twin x, twin z (or None).
+
+        None too for a cycle with a hole in it (up to ``end`` [ns]): samples missing on either
+        side (the twin fell behind and lost some, the rig's link dropped some). Over part of a
+        cycle the tray's higher harmonics leak into the first one's fit, and the residual would
+        charge the rig with what is missing.
+        """
         if len(self.stamps) < 10:
             return None
-        phase = self.speed * (np.asarray(self.stamps, np.int64) - self.start) * 1e-9
+        stamps = np.asarray(self.stamps, np.int64)
+        spacing = np.diff(stamps)
+        hole = max(INTERPOLATION_GAP_NS, 3 * int(np.median(spacing)))
+        if np.max(np.diff(np.concatenate([[self.start], stamps, [end]]))) > hole:
+            return None
+        phase = self.speed * (stamps - self.start) * 1e-9
         basis = np.column_stack([np.ones(len(phase)), np.cos(phase), np.sin(phase)])
         gram = basis.T @ basis
         if abs(np.linalg.det(gram)) < 1e-9 * gram[0, 0] ** 3:
@@ -300,7 +311,7 @@ class RigWatch:
 
     def _close_cycle(self, end: int) -> None:
         assert self._cycle is not None
-        harmonics = self._cycle.harmonics()
+        harmonics = self._cycle.harmonics(end)
         if harmonics is not None and abs(harmonics[2]) > 0 and abs(harmonics[3]) > 0:
             self._cycles.append(harmonics)
             self._speeds.append(self._cycle.speed)
