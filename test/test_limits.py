@@ -307,3 +307,26 @@ def test_a_window_not_full_yet_judges_the_maxima_only():
         rule.add(time, 0.0, -0.2 * 9.80665)
     verdict = rule.verdict(0.799, 0.5, 1.0)               # full again: the minimum is judged
     assert verdict.level == WARN and 'throw number 0.20 below the warn limit' in verdict.message
+
+
+def test_a_hole_in_the_stamps_leaves_a_window_not_full():
+    # a wall clock stepped forward by 5 s (or a stream paused and resumed): what came since is
+    # less than a cycle, and judged by its maxima until it is a window long
+    rule, verdict = _run(10.0, 'upper')
+    assert verdict.level == OK
+    times = 5.5 + np.arange(0.0, 0.03, 0.001)
+    for time in times:
+        rule.add(time, 0.0, -0.2 * 9.80665)                # a throw number 0.2, briefly
+    assert rule.verdict(times[-1], 0.5, 1.0).level == OK
+    for time in np.arange(5.53, 6.1, 0.001):
+        rule.add(time, 0.0, -0.2 * 9.80665)
+    verdict = rule.verdict(6.099, 0.5, 1.0)               # a window since the hole: judged
+    assert verdict.level == WARN and 'throw number 0.20 below the warn limit' in verdict.message
+
+
+def test_a_slow_stream_is_no_stream_of_holes():
+    # samples 0.2 s apart, steadily: their spacing, not a hole; the window fills
+    rule = TrayRule('upper', BANDS['upper'])
+    for time in np.arange(0.0, 2.0, 0.2):
+        rule.add(time, 0.0, -0.2 * 9.80665)
+    assert rule.verdict(1.8, 0.5, 1.0).level == WARN

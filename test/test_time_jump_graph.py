@@ -98,8 +98,10 @@ def test_a_wall_clock_set_back_does_not_stop_the_twin(processes, probe, tmp_path
     offset = tmp_path / 'offset'
     offset.write_text('+0\n')
     # the three nodes on one faked wall clock (the steady clock left alone), as a machine
-    # whose clock is set back; on the SingleThreadedExecutor: rclpy's EventsExecutor was seen
-    # to crash a few seconds after such a step (RELIABILITY.md, "Time that jumps")
+    # whose clock is set back. libfaketime fakes the waits too, and under it the middleware
+    # stalls for seconds after the step and Fast DDS may crash as a node stops, on either
+    # executor, where a real step does neither (RELIABILITY.md, "Left as they are"): what is
+    # asked here is what holds under it, on the SingleThreadedExecutor it was first tried on
     faked = {'LD_PRELOAD': str(LIBFAKETIME), 'FAKETIME_TIMESTAMP_FILE': str(offset),
              'FAKETIME_CACHE_DURATION': '1', 'FAKETIME_DONT_FAKE_MONOTONIC': '1',
              'SHAKER_TWIN_EXECUTOR': 'single'}

@@ -32,6 +32,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from shaker_twin.model.errors import GeometryError
+from shaker_twin.nodes.clock import ClockStepWatch
 from shaker_twin.nodes.declare import ParameterError
 from shaker_twin.nodes.qos import STREAM_ENDPOINTS, use_twin_discovery
 from shaker_twin.parameters.files import check_parameters_file, load_parameters, ParamsFileError
@@ -54,16 +55,21 @@ def new_executor(context: Context | None = None) -> Executor:
 
     ``SHAKER_TWIN_EXECUTOR=single`` asks for the SingleThreadedExecutor. Spin it with
     ``spin_once(timeout_sec=...)`` only (see the module's docstring). ``context``: the nodes'
-    (default: rclpy's global one).
+    (default: rclpy's global one). A :class:`~shaker_twin.nodes.clock.ClockStepWatch` wakes it
+    when the wall clock is set back, for as long as it exists.
     """
+    kind: Callable[..., Executor] = SingleThreadedExecutor
     if os.environ.get(EXECUTOR_VARIABLE, 'events') != 'single':
         try:
             from rclpy.experimental import EventsExecutor
         except ImportError:   # an rclpy without it (before Jazzy's 7.1)
             pass
         else:
-            return EventsExecutor(context=context)
-    return SingleThreadedExecutor(context=context)
+            kind = EventsExecutor
+    executor = kind(context=context)
+    # its waits, woken when the wall clock is set back (they would last the step longer)
+    ClockStepWatch(executor)
+    return executor
 
 
 def finish_node(node: Node, timeout: float = FLUSH_TIMEOUT_S) -> None:

@@ -143,6 +143,12 @@ class Verdict:
         return LEVEL_NAMES[self.level]
 
 
+#: A step of the stamps longer than this [s], and than :data:`HOLE_SPACINGS` times the one
+#: before it, is a hole in the stream, not its sampling: a window over it is not full.
+HOLE_S = 0.1
+HOLE_SPACINGS = 10.0
+
+
 class _WindowPeak:
     """The largest value of a stamped stream over a trailing window (a monotonic deque)."""
 
@@ -184,8 +190,11 @@ class PeakRule:
         self._levels = {quantity: OK for quantity in quantities}
         self.last_stamp: float | None = None
         self.last_received: float | None = None
-        #: the stamp of the first sample since the start or the last restart [s]
+        #: the stamp of the first sample since the start, the last restart or the last hole
+        #: in the stamps [s]
         self.first_stamp: float | None = None
+        #: the spacing of the last two samples' stamps [s] (inf: not known yet)
+        self._spacing = math.inf
         self.samples = 0
         #: the steady (monotonic) time at which :meth:`heard` last found new samples [s];
         #: None: not tracked (offline, where the stamps are the only clock)
@@ -198,9 +207,17 @@ class PeakRule:
 
         ``received`` is the clock time of arrival, for staleness (default: the stamp).
         """
-        if self.last_stamp is not None and stamp < self.last_stamp:
-            # time went backwards (a replay restarted, a driver restarted): start over
-            self.restart()
+        last = self.last_stamp
+        if last is not None:
+            if stamp < last:
+                # time went backwards (a replay restarted, a driver restarted): start over
+                self.restart()
+            else:
+                if stamp - last > HOLE_S and stamp - last > HOLE_SPACINGS * self._spacing:
+                    # a hole in the stream (a pause, a wall clock stepped forward): the window
+                    # holds only what came since, until it is a window long again
+                    self.first_stamp = stamp
+                self._spacing = stamp - last
         for add, value in zip(self._adders, values):
             add(stamp, value)
         if self.first_stamp is None:
@@ -226,6 +243,7 @@ class PeakRule:
         for peak in self._peaks.values():
             peak.clear()
         self.first_stamp = None
+        self._spacing = math.inf
 
     def reset_levels(self) -> None:
         """Judge the next verdict afresh: no level is held by the hysteresis."""
@@ -268,7 +286,7 @@ class PeakRule:
         values = {quantity: self.peak(quantity, window) for quantity in self.quantities}
         if self.first_stamp is None or self.last_stamp is None or \
                 self.last_stamp - self.first_stamp < window:
-            # a window not full yet (since the start, or since time went back) holds a lower
+            # a window not full yet (since the start, a hole, or time going back) holds a lower
             # bound of each peak: its maxima tell, a value short of a minimum does not
             minima = False
         worst, reasons = OK, []
