@@ -92,3 +92,34 @@ def test_the_watch_ends_with_its_executor():
     gc.collect()
     watch._thread.join(timeout=2.0)
     assert not watch._thread.is_alive()
+
+
+class _HeldUp:
+    """Clocks in step, but one look held up 50 ms between its wall and second steady reading.
+
+    As a thread that loses the GIL to a long callback there: the wall clock then seems 50 ms
+    behind the steady one, which it is not.
+    """
+
+    def __init__(self):
+        self.readings, self.late_ns = 0, 0
+
+    def steady(self):
+        self.readings += 1
+        if self.readings == 8:            # the second reading of the fourth look comes late
+            self.late_ns = 50_000_000
+        return time.monotonic_ns() + self.late_ns
+
+    def wall(self):
+        return time.monotonic_ns() + self.late_ns + 10**15
+
+
+def test_a_look_held_up_between_its_readings_is_no_step():
+    executor, clocks = _Executor(), _HeldUp()
+    watch = ClockStepWatch(executor, wall_ns=clocks.wall, steady_ns=clocks.steady,
+                           period_s=0.005)
+    try:
+        time.sleep(0.1)
+        assert clocks.readings > 8 and executor.wakes == 0 and watch.steps == 0
+    finally:
+        watch.stop()

@@ -36,6 +36,8 @@ from shaker_twin.cli.validate import main as validate
 from shaker_twin.nodes.qos import fast_dds_profiles
 
 pytestmark = pytest.mark.ros_graph
+#: The crank's rate here [Hz] (see the test).
+RATE_HZ = 250.0
 HOSTS = ('drive', 'model', 'watch')
 
 
@@ -120,8 +122,12 @@ def test_the_twin_runs_across_three_hosts_over_udp(network, tmp_path):
             return processes.command(name, 'ip', 'netns', 'exec', network[host][0],
                                      sys.executable, *argv)
 
+        # at 250 Hz, not 1 kHz: UDP through veth links and a bridge costs several times
+        # shared memory, and at 1 kHz the four processes saturated a slower machine's two
+        # cores (the driver starved, statuses STALE, a status writer matched too late: 7 of 14
+        # runs here); the rate at 1 kHz is the other graph tests' to prove
         on('drive', 'crank_driver', '-m', 'shaker_twin.nodes.crank_driver', '--ros-args',
-           '-p', 'ramp_time_s:=0.3')
+           '-p', 'ramp_time_s:=0.3', '-p', f'publish_rate_hz:={RATE_HZ!r}')
         on('model', 'kinematics', '-m', 'shaker_twin.nodes.kinematics')
         on('watch', 'monitor', '-m', 'shaker_twin.nodes.monitor')
         on('watch', 'record', '-m', 'shaker_twin.cli.record', '-o', str(bag))
@@ -145,7 +151,7 @@ def test_the_twin_runs_across_three_hosts_over_udp(network, tmp_path):
             else:
                 os.environ[key] = value
     # every crank sample crossed drive -> model and its outputs model -> watch, by the network
-    samples = 4000 * 100   # bytes: > 4 s at 1 kHz of ~100-byte crank samples
+    samples = 4 * round(RATE_HZ) * 100   # bytes: > 4 s of ~100-byte crank samples
     assert traffic['drive'][1] > samples and traffic['model'][0] > samples
     assert traffic['model'][1] > 9 * samples and traffic['watch'][0] > 9 * samples
     with Bag(bag) as recorded:
@@ -161,8 +167,8 @@ def test_the_twin_runs_across_three_hosts_over_udp(network, tmp_path):
     assert any(s.name == 'kinematics: crank input' for s in statuses), {s.name for s in statuses}
     crank = np.sort(arrays[topics.CRANK]['stamps'])
     outputs = arrays[topics.tray('upper', 'accel')]['stamps']
-    assert len(crank) > 3000
-    assert set(np.diff(crank).tolist()) == {1_000_000}
+    assert len(crank) > 3 * RATE_HZ
+    assert set(np.diff(crank).tolist()) == {round(1e9 / RATE_HZ)}
     inside = [s for s in crank.tolist() if outputs.min() <= s <= outputs.max()]
     if 'record: lost: /trays/upper/accel' not in record_output:
         assert set(inside) <= set(outputs.tolist())

@@ -48,6 +48,8 @@ STEP_WATCH_PERIOD_S = 0.1
 #: A wall clock that loses this much against the steady clock between two looks was set
 #: back [ns] (the two drift apart by microseconds a second).
 STEP_BACK_NS = 20_000_000
+#: Longest the three readings of one look may take for it to count [ns].
+CLEAN_READ_NS = 1_000_000
 
 
 class ClockStepWatch:
@@ -75,11 +77,27 @@ class ClockStepWatch:
         self._thread = threading.Thread(target=self._run, name='clock_step_watch', daemon=True)
         self._thread.start()
 
+    def _offset(self) -> int | None:
+        """Return the wall clock minus the steady clock [ns], or None if not read cleanly.
+
+        The wall clock is read between two readings of the steady clock: a thread held up
+        between the readings (the GIL taken by a long callback, a busy machine) would
+        otherwise see the wall clock fall behind by the hold-up, a step back that never was.
+        """
+        before = self._steady_ns()
+        wall = self._wall_ns()
+        after = self._steady_ns()
+        if after - before > CLEAN_READ_NS:
+            return None
+        return wall - (before + after) // 2
+
     def _run(self) -> None:
-        offset = self._wall_ns() - self._steady_ns()
+        offset = None
         while not self._stopped.wait(self._period_s):
-            now_offset = self._wall_ns() - self._steady_ns()
-            stepped_back = now_offset < offset - STEP_BACK_NS
+            now_offset = self._offset()
+            if now_offset is None:
+                continue                # held up while reading: look again next time
+            stepped_back = offset is not None and now_offset < offset - STEP_BACK_NS
             offset = now_offset
             executor = self._executor()
             if executor is None:
