@@ -121,6 +121,10 @@ class FoxgloveServer(Node):
         #: The reader's subscription of each topic a viewer watches (not rclpy's own
         #: ``_subscriptions``, which the node keeps of its own).
         self._forwarded: dict[str, Subscription] = {}
+        #: How many messages of each watched topic one tick forwards at most: one of a thinned
+        #: stream (a 1 kHz stream refills while a slow tick takes, so "until none is left"
+        #: forwarded two or three at a tick: 57 a second at 50, seen in CI), else WHOLE_DEPTH.
+        self._per_tick: dict[str, int] = {}
         tick_timer(self, DISCOVERY_PERIOD_S, self._advertise)
         tick_timer(self, 1.0 / self._values['max_rate_hz'], self._forward)
         self._advertise()
@@ -170,10 +174,10 @@ class FoxgloveServer(Node):
         # the twin's streams by their names relative to its namespace, whatever that is
         if any(topic.endswith('/' + fast) for fast in FAST_TOPICS):
             # the newest sample is all the viewer gets: no acknowledgements, no resending
-            qos = THINNED
+            qos, self._per_tick[topic] = THINNED, 1
         else:
             offers = [info.qos_profile for info in self.get_publishers_info_by_topic(topic)]
-            qos = adapted_qos(offers, WHOLE_DEPTH)
+            qos, self._per_tick[topic] = adapted_qos(offers, WHOLE_DEPTH), WHOLE_DEPTH
         self._forwarded[topic] = self._reader.create_subscription(
             self._kinds[topic], topic, lambda message: None, qos, raw=True)
 
@@ -189,7 +193,7 @@ class FoxgloveServer(Node):
                 self._subscribe(topic)
         for topic, subscription in self._forwarded.items():
             channel = self._channels[topic]
-            for payload, info in take_queued_with_info(subscription, WHOLE_DEPTH):
+            for payload, info in take_queued_with_info(subscription, self._per_tick[topic]):
                 channel.log(payload, log_time=info['received_timestamp'])
 
     def destroy_node(self) -> None:
