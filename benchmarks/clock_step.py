@@ -35,6 +35,7 @@ from rclpy.node import Node
 from benchmarks.report import benchmark_parser, publish, reference_workload, stop_processes
 from shaker_twin import topics
 from shaker_twin.model.mechanism.geometry import TRAYS
+from shaker_twin.model.monitoring.limits import ERROR, LEVEL_NAMES, OK, STALE, WARN
 from shaker_twin.nodes.qos import STATUS, STREAM_SUBSCRIBER
 from shaker_twin.nodes.spin import new_executor
 
@@ -43,7 +44,6 @@ SETTLE_S = 8.0
 #: The statuses judged: an alarm from any of them after a step is a false one.
 JUDGED = tuple(f'monitor: {tray} tray' for tray in TRAYS) + ('monitor: drive',)
 TWIN = 'monitor: twin'
-LEVELS = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}
 
 
 class _Watcher:
@@ -89,11 +89,11 @@ class _Watcher:
         seen = [(name, level, text) for t, name, level, text in self.statuses
                 if since_ns <= t <= until_ns]
         return {'gap': gap,
-                'alarms': [f'{name}: {LEVELS[level]} {text}' for name, level, text in seen
-                           if name in JUDGED and level in (1, 2)],
-                'stale': sum(1 for name, level, _ in seen if name in JUDGED and level == 3),
-                'twin': [f'{LEVELS[level]} {text}' for name, level, text in seen
-                         if name == TWIN and level != 0],
+                'alarms': [f'{name}: {LEVEL_NAMES[level]} {text}' for name, level, text in seen
+                           if name in JUDGED and level in (WARN, ERROR)],
+                'stale': sum(1 for name, level, _ in seen if name in JUDGED and level == STALE),
+                'twin': [f'{LEVEL_NAMES[level]} {text}' for name, level, text in seen
+                         if name == TWIN and level != OK],
                 'statuses': len(seen)}
 
 

@@ -119,12 +119,11 @@ class FoxgloveServer(Node):
         #: Topics that cannot be served (no definition, not installed): not looked at again.
         self._unservable: set[str] = set()
         #: The reader's subscription of each topic a viewer watches (not rclpy's own
-        #: ``_subscriptions``, which the node keeps of its own).
-        self._forwarded: dict[str, Subscription] = {}
-        #: How many messages of each watched topic one tick forwards at most: one of a thinned
-        #: stream (a 1 kHz stream refills while a slow tick takes, so "until none is left"
-        #: forwarded two or three at a tick: 57 a second at 50, seen in CI), else WHOLE_DEPTH.
-        self._per_tick: dict[str, int] = {}
+        #: ``_subscriptions``, which the node keeps of its own), and how many of its messages
+        #: one tick forwards at most: one of a thinned stream (a 1 kHz stream refills while a
+        #: slow tick takes, so "until none is left" forwarded two or three at a tick: 57 a
+        #: second at 50, seen in CI), else WHOLE_DEPTH.
+        self._forwarded: dict[str, tuple[Subscription, int]] = {}
         tick_timer(self, DISCOVERY_PERIOD_S, self._advertise)
         tick_timer(self, 1.0 / self._values['max_rate_hz'], self._forward)
         self._advertise()
@@ -174,12 +173,12 @@ class FoxgloveServer(Node):
         # the twin's streams by their names relative to its namespace, whatever that is
         if any(topic.endswith('/' + fast) for fast in FAST_TOPICS):
             # the newest sample is all the viewer gets: no acknowledgements, no resending
-            qos, self._per_tick[topic] = THINNED, 1
+            qos, per_tick = THINNED, 1
         else:
             offers = [info.qos_profile for info in self.get_publishers_info_by_topic(topic)]
-            qos, self._per_tick[topic] = adapted_qos(offers, WHOLE_DEPTH), WHOLE_DEPTH
-        self._forwarded[topic] = self._reader.create_subscription(
-            self._kinds[topic], topic, lambda message: None, qos, raw=True)
+            qos, per_tick = adapted_qos(offers, WHOLE_DEPTH), WHOLE_DEPTH
+        self._forwarded[topic] = (self._reader.create_subscription(
+            self._kinds[topic], topic, lambda message: None, qos, raw=True), per_tick)
 
     def _forward(self) -> None:
         """Follow the viewers' subscriptions, then send what has come since the last tick."""
@@ -187,13 +186,13 @@ class FoxgloveServer(Node):
             watched = {topic for topic, count in self._viewers.items() if count}
         for topic in list(self._forwarded):
             if topic not in watched:
-                self._reader.destroy_subscription(self._forwarded.pop(topic))
+                self._reader.destroy_subscription(self._forwarded.pop(topic)[0])
         for topic in watched - set(self._forwarded):
             if topic in self._channels:
                 self._subscribe(topic)
-        for topic, subscription in self._forwarded.items():
+        for topic, (subscription, per_tick) in self._forwarded.items():
             channel = self._channels[topic]
-            for payload, info in take_queued_with_info(subscription, self._per_tick[topic]):
+            for payload, info in take_queued_with_info(subscription, per_tick):
                 channel.log(payload, log_time=info['received_timestamp'])
 
     def destroy_node(self) -> None:
