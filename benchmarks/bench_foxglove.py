@@ -3,11 +3,13 @@
 
 """Benchmark: what the Foxglove server adds to the twin at 1 kHz, against the twin alone.
 
-Three runs in the same process, each after a warm-up, the CPU of every process read from
-outside: the twin alone (crank_driver, kinematics, monitor in their own processes, as bringup
-runs them), the twin with ``foxglove_server`` and no viewer, and the twin with a viewer (a
-WebSocket client in this process, as the Foxglove app would be) subscribed to every channel.
-What the server costs is the whole difference against the twin alone: its own process and what
+Runs in the same process, interleaved, each after a warm-up, the CPU of every process read
+from outside: the twin alone (crank_driver, kinematics, monitor in their own processes), then
+the server with no viewer, with a viewer (a WebSocket client in this process, as the Foxglove app
+would be) subscribed to what the package's layout shows, and with one on every channel; the
+server once in the kinematics process, as ``bringup --foxglove`` runs it (``nodes.composed``),
+and once as a ``foxglove_server`` process of its own, as a user runs it beside any graph.
+What the server costs is the whole difference against the twin alone: its own work and what
 the twin's publishers spend on one more reader. The viewer's own CPU is not counted (it is the
 app, on the user's machine). The messages the viewer got are counted per topic, to show the
 thinning of the 1 kHz streams. Run from the repository's top:
@@ -41,10 +43,12 @@ WARM_UP_S = 5.0
 MAX_RATE_HZ = 100.0
 SUBPROTOCOL = 'foxglove.sdk.v1'
 LAYOUT = Path(__file__).resolve().parents[1] / 'config' / 'shaker_twin.foxglove.json'
-LAYOUT_CASE = "twin + foxglove_server, a viewer with the package's layout"
-EVERY_CASE = 'twin + foxglove_server, a viewer on every channel'
+#: The server in the kinematics process (bringup's), and in a process of its own.
+HOSTED, OWN = 'in kinematics (bringup --foxglove)', 'foxglove_server alone'
+NO_VIEWER, LAYOUT_VIEWER, EVERY_VIEWER = ('no viewer', "a viewer with the package's layout",
+                                          'a viewer on every channel')
 SLOW_RATE_HZ = 10.0
-SLOW_CASE = f'the same, max_rate_hz {SLOW_RATE_HZ:g}'
+SLOW_CASE = f'{OWN}, {EVERY_VIEWER}, max_rate_hz {SLOW_RATE_HZ:g}'
 
 
 class Viewer(threading.Thread):
@@ -176,15 +180,19 @@ def run(seconds: float, repeats: int) -> list[str]:
             'kinematics': _command('shaker_twin.nodes.kinematics'),
             'monitor': _command('shaker_twin.nodes.monitor')}
     port = _free_port()
-    server = _command('shaker_twin.nodes.foxglove_server', '--ros-args', '-p', f'port:={port}',
-                      '-p', f'max_rate_hz:={MAX_RATE_HZ!r}')
-    served = {**twin, 'foxglove_server': server}
-    slow = {**twin, 'foxglove_server': [*server[:-1], f'max_rate_hz:={SLOW_RATE_HZ!r}']}
-    cases = {'twin alone': (twin, None, None),
-             'twin + foxglove_server, no viewer': (served, None, None),
-             LAYOUT_CASE: (served, port, layout_topics()),
-             EVERY_CASE: (served, port, None),
-             SLOW_CASE: (slow, port, None)}
+    viewer_arguments = ['--ros-args', '-p', f'port:={port}', '-p', f'max_rate_hz:={MAX_RATE_HZ!r}']
+    own = {**twin, 'foxglove_server': _command('shaker_twin.nodes.foxglove_server',
+                                               *viewer_arguments)}
+    slow = {**own, 'foxglove_server': [*own['foxglove_server'][:-1],
+                                       f'max_rate_hz:={SLOW_RATE_HZ!r}']}
+    hosted = {**twin, 'kinematics': _command('shaker_twin.nodes.composed', 'kinematics',
+                                             'foxglove_server', *viewer_arguments)}
+    cases = {'twin alone': (twin, None, None)}
+    for where, commands in ((HOSTED, hosted), (OWN, own)):
+        cases[f'{where}, {NO_VIEWER}'] = (commands, None, None)
+        cases[f'{where}, {LAYOUT_VIEWER}'] = (commands, port, layout_topics())
+        cases[f'{where}, {EVERY_VIEWER}'] = (commands, port, None)
+    cases[SLOW_CASE] = (slow, port, None)
     measured: dict[str, list] = {name: [] for name in cases}
     try:
         # interleaved, so that a slow spell of the machine falls on every case alike
@@ -211,24 +219,31 @@ def run(seconds: float, repeats: int) -> list[str]:
                      + f' | {sum(cpu.values()):.1f} | {added[name]:+.1f} |')
     fast = '/' + topics.tray('upper', 'accel')
     lines.append('')
-    for name in (LAYOUT_CASE, EVERY_CASE):
-        rates = runs[name][1]
-        lines.append(f'{name}: {sum(rates.values()):.0f} messages a second on {len(rates)} '
-                     f'channels ({fast}: {rates.get(fast, 0.0):.0f}); it adds '
-                     f'{added[name]:.1f} % of a core to the twin alone ({alone:.1f} %), '
-                     f'{added[name] / alone:.2f}x the twin.')
+    for where in (HOSTED, OWN):
+        for viewer in (LAYOUT_VIEWER, EVERY_VIEWER):
+            name = f'{where}, {viewer}'
+            rates = runs[name][1]
+            lines.append(f'{name}: {sum(rates.values()):.0f} messages a second on {len(rates)} '
+                         f'channels ({fast}: {rates.get(fast, 0.0):.0f}); it adds '
+                         f'{added[name]:.1f} % of a core to the twin alone ({alone:.1f} %), '
+                         f'{added[name] / alone:.2f}x the twin.')
     lines += ['', f'The 1 kHz streams are thinned to {MAX_RATE_HZ:g} Hz (`max_rate_hz`: the '
               'newest sample at each tick, read best effort), every other topic goes whole. '
-              'What a lower rate cannot take away is Fast DDS delivering every 1 kHz sample '
-              f'to one more reader: at `max_rate_hz` {SLOW_RATE_HZ:g} the server itself still '
-              f'took {runs[SLOW_CASE][0]["foxglove_server"]:.1f} % on every channel, against '
-              f'{runs[EVERY_CASE][0]["foxglove_server"]:.1f} % at {MAX_RATE_HZ:g}. '
-              'Reference workload (benchmarks.report.reference_workload) '
-              f'{reference * 1e3:.1f} ms in this run.',
-              f'Goal: at most {GOAL_PERCENT:g} % of one core added at 1 kHz with the '
-              f'package\'s layout: {"met" if added[LAYOUT_CASE] <= GOAL_PERCENT else "NOT met"}'
-              f'; with every channel: {"met" if added[EVERY_CASE] <= GOAL_PERCENT else "NOT met"}'
-              ' in this run.']
+              'In the kinematics process the server reads eleven of the twelve 1 kHz streams '
+              'as Fast DDS delivers within a process, with no transport; in a process of its '
+              'own every 1 kHz sample is delivered to one more reader through shared memory, '
+              'which a lower rate cannot take away: at `max_rate_hz` '
+              f'{SLOW_RATE_HZ:g} that server itself still took '
+              f'{runs[SLOW_CASE][0]["foxglove_server"]:.1f} % on every channel, against '
+              f'{runs[f"{OWN}, {EVERY_VIEWER}"][0]["foxglove_server"]:.1f} % at '
+              f'{MAX_RATE_HZ:g}. Reference workload (benchmarks.report.reference_workload) '
+              f'{reference * 1e3:.1f} ms in this run.']
+    verdicts = ['met' if added[f'{where}, {viewer}'] <= GOAL_PERCENT else 'NOT met'
+                for where in (HOSTED, OWN) for viewer in (LAYOUT_VIEWER, EVERY_VIEWER)]
+    lines.append(f"Goal: at most {GOAL_PERCENT:g} % of one core added at 1 kHz. Bringup's "
+                 f'server (in kinematics): with the layout {verdicts[0]}, with every channel '
+                 f'{verdicts[1]}; foxglove_server alone: with the layout {verdicts[2]}, with '
+                 f'every channel {verdicts[3]}; in this run.')
     return lines
 
 
@@ -239,10 +254,12 @@ def main() -> None:
     parser.add_argument('--repeats', type=int, default=3)
     args = parser.parse_args()
     publish(SECTION, 'What the Foxglove server adds to the twin at 1 kHz (crank_driver, '
-            'kinematics, monitor in their own processes): the twin alone, with the server '
-            "and no viewer, with a WebSocket viewer subscribed to what the package's layout "
-            "shows (the trays' accelerations, /diagnostics, the markers, /tf_static), and "
-            'with one subscribed to every channel, each '
+            'kinematics, monitor in their own processes): the twin alone; the server in the '
+            'kinematics process (as bringup --foxglove runs it; its CPU is in the kinematics '
+            'column) and as a process of its own, each with no viewer, with a WebSocket viewer '
+            "subscribed to what the package's layout shows (the trays' accelerations, "
+            '/diagnostics, the markers, /tf_static), and with one subscribed to every '
+            'channel; each '
             f'for {args.seconds:g} s after a {WARM_UP_S:g} s warm-up, {args.repeats} times '
             'interleaved; the median CPU of each process, read from outside, in % of one core '
             '(the viewer itself not counted).',

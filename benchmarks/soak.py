@@ -7,12 +7,15 @@ Starts ``bringup --record`` (crank_driver at its default 1 kHz, kinematics, moni
 recorder, each its own process; with ``--rig-sim`` the simulated rig node drives the crank and
 its three accelerometers are watched, with ``--material`` the material node runs too), samples
 every process's resident memory and CPU time every few seconds, stops it with SIGINT, and
-reads the bag:
+reads the bag. ``--rate-hz`` runs the crank (the driver's or the rig's ``publish_rate_hz``, and
+the monitor's ``rig.expected_rate_hz``) at another rate than 1000 Hz: on two cores the whole twin
+with the rig, the material and the recorder does not keep up at 1 kHz (RELIABILITY.md).
 
-- loss: every crank sample on the driver's exact 1 ms grid (no gaps), and for every crank sample
+- loss: every crank sample on the driver's exact grid (no gaps), and for every crank sample
   after the recorder had found all topics, each of the 11 outputs (9 tray messages, 2 drive
   wrenches) with its stamp;
-- memory: each process's RSS growth from the end of the warm-up to the end (goal under 5 %);
+- memory: each process's RSS growth from the end of the warm-up to the end (goal under 5 %;
+  2 % for the whole twin, issue 23's hour);
 - CPU: each process's CPU time over the run, as a share of one core;
 - false alarms: every status on ``/diagnostics`` (the bag's) that was not OK after the warm-up,
   counted by name, with its messages (the run has no fault, so each is a false alarm);
@@ -22,7 +25,7 @@ reads the bag:
 Not part of the test suite (it runs for minutes). From the repository's top:
 
     python -m benchmarks.soak [--minutes 10] [--no-preallocate] [--rig-sim] [--material]
-        [--update BENCHMARKS.md]
+        [--rate-hz 1000] [--update BENCHMARKS.md]
 """
 
 from pathlib import Path
@@ -47,6 +50,9 @@ RIG_SECTION = 'soak-rig-material'
 SAMPLE_PERIOD_S = 5.0
 WARM_UP_S = 60.0
 GOAL_GROWTH = 0.05
+#: The whole twin's goal (rig, material, recorder: issue 23's hour).
+WHOLE_TWIN_GOAL_GROWTH = 0.02
+RATE_HZ = 1000.0
 
 
 def _role(process: psutil.Process) -> str | None:
@@ -77,8 +83,14 @@ def _sample(bringup: psutil.Process) -> dict[str, tuple[int, float]]:
     return sample
 
 
-def _alarms(bag: Path, since_ns: int) -> tuple[dict[str, list[str]], dict[str, dict]]:
-    """Return the statuses not OK after ``since_ns`` (name: messages) and each last values."""
+def _alarms(bag: Path, since_ns: int,
+            until_ns: int) -> tuple[dict[str, list[str]], dict[str, dict]]:
+    """Return the statuses not OK from ``since_ns`` to ``until_ns``, and each one's last values.
+
+    The first maps a status name to its messages. From the stop on, the source is stopped
+    first and each node in turn after it, so the nodes still running rightly say that their
+    inputs went quiet: that is the stop, no false alarm.
+    """
     from rosbags.highlevel import AnyReader
     alarms: dict[str, list[str]] = {}
     last: dict[str, dict] = {}
@@ -88,22 +100,36 @@ def _alarms(bag: Path, since_ns: int) -> tuple[dict[str, list[str]], dict[str, d
             message = reader.deserialize(data, connection.msgtype)
             for status in message.status:
                 last[status.name] = {value.key: value.value for value in status.values}
-                if timestamp >= since_ns and status.level != 0:
+                if since_ns <= timestamp < until_ns and status.level != 0:
                     alarms.setdefault(status.name, []).append(
                         f'{status.level}: {status.message}')
     return alarms, last
 
 
+def _rate_file(folder: Path, rate_hz: float) -> list[str]:
+    """Return bringup's options for a crank at ``rate_hz`` (none at the default)."""
+    if rate_hz == RATE_HZ:
+        return []
+    path = folder / 'rate.yaml'
+    path.write_text(f'/**/crank_driver:\n  ros__parameters:\n    publish_rate_hz: {rate_hz!r}\n'
+                    f'/**/rig:\n  ros__parameters:\n    publish_rate_hz: {rate_hz!r}\n'
+                    f'/**/monitor:\n  ros__parameters:\n    rig.expected_rate_hz: {rate_hz!r}\n')
+    return ['--params-file', str(path)]
+
+
 def run(minutes: float, preallocate: bool, rig_sim: bool = False,
-        material: bool = False) -> list[str]:
+        material: bool = False, rate_hz: float = RATE_HZ) -> list[str]:
     """Run the soak and return its section of BENCHMARKS.md, as lines."""
     duration = minutes * 60.0
+    period_ns = round(1e9 / rate_hz)
+    goal_growth = WHOLE_TWIN_GOAL_GROWTH if rig_sim and material else GOAL_GROWTH
     with tempfile.TemporaryDirectory() as folder:
         bag = Path(folder) / 'soak'
         process = subprocess.Popen([sys.executable, '-m', 'shaker_twin.cli.bringup', '--record',
                                     str(bag), *([] if preallocate else ['--no-preallocate']),
                                     *(['--rig-sim'] if rig_sim else []),
-                                    *(['--material'] if material else [])],
+                                    *(['--material'] if material else []),
+                                    *_rate_file(Path(folder), rate_hz)],
                                    stdout=subprocess.DEVNULL,
                                    stderr=subprocess.STDOUT, start_new_session=True)
         bringup = psutil.Process(process.pid)
@@ -116,6 +142,8 @@ def run(minutes: float, preallocate: bool, rig_sim: bool = False,
                 if process.poll() is not None:
                     raise RuntimeError(f'bringup ended early with code {process.returncode}')
         finally:
+            # the bag's times are reception times on this clock
+            stopped_ns = time.time_ns()
             if process.poll() is None:
                 process.send_signal(signal.SIGINT)
             code = process.wait(timeout=60.0)
@@ -124,9 +152,9 @@ def run(minutes: float, preallocate: bool, rig_sim: bool = False,
             arrays = recorded.read([topics.CRANK, *topics.OUTPUTS])
             size = sum(f.stat().st_size for f in bag.iterdir())
             bag_start = recorded.start_time
-        alarms, last_values = _alarms(bag, bag_start + int(WARM_UP_S * 1e9))
+        alarms, last_values = _alarms(bag, bag_start + int(WARM_UP_S * 1e9), stopped_ns)
     crank = np.sort(arrays[topics.CRANK]['stamps'])
-    gaps = int(np.sum(np.diff(crank) != 1_000_000))
+    gaps = int(np.sum(np.diff(crank) != period_ns))
     first_complete = max(arrays[topic]['stamps'].min() for topic in topics.OUTPUTS)
     last_complete = min(arrays[topic]['stamps'].max() for topic in topics.OUTPUTS)
     covered = crank[(crank >= first_complete) & (crank <= last_complete)]
@@ -137,13 +165,14 @@ def run(minutes: float, preallocate: bool, rig_sim: bool = False,
                  else 'grown by Fast DDS on demand (`--no-preallocate`)')
     lines = [f'Ran {elapsed / 60:.1f} min; bringup exited {code}; bag {size / 1e6:.0f} MB; '
              f'stream histories {histories}.', '',
-             f'- crank samples in the bag: {len(crank):,}, gaps in the 1 ms grid: {gaps}',
+             f'- crank samples in the bag: {len(crank):,}, gaps in the {period_ns / 1e6:g} ms '
+             f'grid: {gaps}',
              f'- crank samples with all 11 outputs expected (after the recorder found every '
              f'topic): {len(covered):,}; outputs missing: {lost} '
              f'({"none lost" if lost == 0 and gaps == 0 else "LOSS"})'
              + ''.join(f'; {topic} {count}' for topic, count in missing.items() if count),
-             f'- statuses not OK after the {WARM_UP_S:.0f} s warm-up (false alarms: the run '
-             f'has no fault): {sum(len(v) for v in alarms.values())}'
+             f'- statuses not OK after the {WARM_UP_S:.0f} s warm-up and before the stop (false '
+             f'alarms: the run has no fault): {sum(len(v) for v in alarms.values())}'
              + ''.join(f'; {name}: {len(messages)} (first: "{messages[0]}")'
                        for name, messages in sorted(alarms.items()))]
     for name, values in sorted(last_values.items()):
@@ -169,9 +198,9 @@ def run(minutes: float, preallocate: bool, rig_sim: bool = False,
                      f'| {end[role][0] / 2 ** 20:.1f} | {growth:+.1%} | '
                      f'{end[role][0] / half[role][0] - 1.0:+.1%} | {peak / 2 ** 20:.1f} | '
                      f'{100 * end[role][1] / end_time:.0f} |')
-    met = lost == 0 and gaps == 0 and worst < GOAL_GROWTH and not alarms
-    lines += ['', f'Goals: zero loss end to end, no false alarm, and RSS growth under '
-              f'{GOAL_GROWTH:.0%} after {WARM_UP_S:.0f} s of warm-up: '
+    met = lost == 0 and gaps == 0 and worst <= goal_growth and not alarms
+    lines += ['', f'Goals: zero loss end to end, no false alarm, and RSS growth of at most '
+              f'{goal_growth:.0%} after {WARM_UP_S:.0f} s of warm-up: '
               f'{"met" if met else "NOT met"} in this run '
               f'(largest growth {worst:+.1%}).']
     return lines
@@ -187,16 +216,20 @@ def main() -> None:
     parser.add_argument('--rig-sim', action='store_true',
                         help='the simulated rig drives the crank, watched by the monitor')
     parser.add_argument('--material', action='store_true', help='run the material node too')
+    parser.add_argument('--rate-hz', type=float, default=RATE_HZ,
+                        help='the crank (driver or rig) at this rate [Hz]')
     args = parser.parse_args()
-    flag = (' --no-preallocate' if args.no_preallocate else '') + \
+    bringup_flags = (' --no-preallocate' if args.no_preallocate else '') + \
         (' --rig-sim' if args.rig_sim else '') + (' --material' if args.material else '')
+    flag = bringup_flags + (f' --rate-hz {args.rate_hz:g}' if args.rate_hz != RATE_HZ else '')
     section = BASELINE_SECTION if args.no_preallocate else \
         RIG_SECTION if args.rig_sim or args.material else SECTION
     publish(section,
-            f'The twin through `bringup --record{flag}` for {args.minutes:g} minutes at '
-            '1000 Hz: every process sampled every '
+            f'The twin through `bringup --record{bringup_flags}` for {args.minutes:g} minutes at '
+            f'{args.rate_hz:g} Hz: every process sampled every '
             f'{SAMPLE_PERIOD_S:g} s; the bag read afterwards.',
-            run(args.minutes, not args.no_preallocate, args.rig_sim, args.material),
+            run(args.minutes, not args.no_preallocate, args.rig_sim, args.material,
+                args.rate_hz),
             f'python -m benchmarks.soak --minutes {args.minutes:g}{flag} --update BENCHMARKS.md',
             args.update)
 

@@ -123,6 +123,7 @@ rig:                         # the simulated rig (ros2 run shaker_twin rig; brin
     frequency_hz: 10.0
     ramp_time_s: 2.0
     publish_rate_hz: 1000.0  # encoder and accelerometer samples, on one clock
+    hold: false              # true: at rest, nothing published, until set false
     encoder_counts: 4096
     encoder_velocity: false  # most encoders report the position only
     imu_noise_mps2: 0.05

@@ -56,6 +56,8 @@ def test_the_replayed_rig_example_follows_the_rig_and_fails_its_upper_tray():
     ({'parameters': {'crank_driver': {'frequncy_hz': 8.0}}}, 'did you mean frequency_hz'),
     ({'parameters': {'monitor': {'marker_rate_hz': 8.0}}}, 'monitor has no parameter'),
     ({'nodes': ('kinematics',), 'parameters': {'monitor': {}}}, 'which is not started'),
+    ({'nodes': ('kinematics', 'monitor'), 'hold_crank': True},
+     'hold_crank holds the crank driver or the simulated rig, and neither is started'),
     ({'namespace': '/line 2'}, "namespace '/line 2' is not a valid ROS name"),
     ({'namespace': '/2line'}, 'is not a valid ROS name'),
 ])

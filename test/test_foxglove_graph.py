@@ -81,10 +81,18 @@ class Viewer:
         return received
 
 
-def test_a_viewer_sees_the_trays_decodes_them_and_the_fast_streams_are_thinned(processes):
+@pytest.mark.parametrize('hosted', [False, True], ids=['own process', 'in kinematics'])
+def test_a_viewer_sees_the_trays_decodes_them_and_the_fast_streams_are_thinned(
+        processes, hosted):
     processes.node('crank_driver')
-    processes.node('kinematics')
-    processes.node('foxglove_server', '-p', 'port:=0', '-p', 'max_rate_hz:=50.0')
+    viewer_arguments = ('-p', 'port:=0', '-p', 'max_rate_hz:=50.0')
+    if hosted:
+        # as bringup --foxglove runs it: the tray streams reach it within the process
+        processes.command('foxglove_server', sys.executable, '-m', 'shaker_twin.nodes.composed',
+                          'kinematics', 'foxglove_server', '--ros-args', *viewer_arguments)
+    else:
+        processes.node('kinematics')
+        processes.node('foxglove_server', *viewer_arguments)
     port = _port(processes, 'foxglove_server')
     with websockets_sync.connect(f'ws://127.0.0.1:{port}', subprotocols=[SUBPROTOCOL],
                                  open_timeout=10) as connection:
@@ -144,6 +152,9 @@ def test_the_startup_api_serves_the_twin_on_another_host_and_warns(tmp_path):
             twin.run(0.1)
         said = next(line for line in lines if 'Foxglove: ' in line)
         assert '[WARN]' in said and 'anyone who reaches that address can watch' in said, said
+        # served from the kinematics process: no process of its own
+        assert said.startswith('[kinematics] '), said
+        assert not any(line.startswith('[foxglove_server]') for line in lines), lines
         port = int(re.search(r'ws://0\.0\.0\.0:(\d+)', said).group(1))
         # 0.0.0.0 is every address of the machine, loopback among them
         with websockets_sync.connect(f'ws://127.0.0.1:{port}', subprotocols=[SUBPROTOCOL],
@@ -169,3 +180,19 @@ def test_without_the_sdk_the_node_says_what_to_install_in_one_line():
     assert result.stderr.strip().splitlines() == [
         'foxglove_server: error: the Foxglove server needs the foxglove-sdk package: '
         'pip install foxglove-sdk'], result.stderr
+
+
+def test_nodes_composed_in_one_process_say_which_cannot_start_in_one_line():
+    composed = [sys.executable, '-m', 'shaker_twin.nodes.composed']
+    cases = [(['kinematics', 'foxglove_server', '--ros-args', '-p', 'geometry.l_oa:=-1.0'],
+              'kinematics: error: geometry.l_oa must be a positive length, got -1.0 m'),
+             (['kinematics', 'planner'], "composed: error: unknown node 'planner'; the package "
+              'has crank_driver, kinematics, monitor, rig, material, foxglove_server'),
+             (['kinematics', 'kinematics'], 'composed: error: name each node to run once: '
+              'python -m shaker_twin.nodes.composed NODE [NODE ...] [--ros-args ...]')]
+    for arguments, says in cases:
+        result = subprocess.run([*composed, *arguments], capture_output=True, text=True,
+                                timeout=60)
+        assert result.returncode == 2, result.stdout + result.stderr
+        assert [line for line in result.stderr.splitlines() if line.strip()] == [says], (
+            result.stderr)

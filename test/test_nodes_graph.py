@@ -25,7 +25,7 @@ from sensor_msgs.msg import JointState
 from shaker_twin import topics
 from shaker_twin.model.drive.loads import drive_cycle, DriveModel, MassModel
 from shaker_twin.model.material.conveying import ideal_speed
-from shaker_twin.model.mechanism.crank_stream import CrankStream
+from shaker_twin.model.mechanism.crank_stream import CrankStream, FIT_START_SAMPLES
 from shaker_twin.model.mechanism.figures import cycle_figures
 from shaker_twin.model.mechanism.geometry import Geometry, TRAYS
 from shaker_twin.model.mechanism.kinematics import Linkage
@@ -481,14 +481,31 @@ def test_record_the_twin_then_validate_the_bag(processes, tmp_path):
     assert recorder.returncode == 0
 
 
-def test_bringup_records_the_twin_it_starts(processes, tmp_path):
+@pytest.mark.parametrize('source', ['crank_driver', 'rig'])
+def test_bringup_records_the_twin_it_starts(processes, tmp_path, source):
+    from shaker_twin.bags.reader import Bag
     from shaker_twin.cli.validate import main as validate
     bag = tmp_path / 'bringup_bag'
-    process = _bringup(processes, '--record', str(bag), '--duration', '6')
+    process = _bringup(processes, '--record', str(bag), '--duration', '6',
+                       *(['--rig-sim'] if source == 'rig' else []))
     assert process.wait(timeout=40.0) == 0, processes.output('bringup')
-    assert 'all nodes stopped cleanly' in processes.output('bringup')
-    report = tmp_path / 'report.json'
-    assert validate([str(bag), '--report', str(report)]) == 0, report.read_text()
+    output = processes.output('bringup')
+    # the source held until the recorder heard every topic: nothing unmatched at the start
+    assert 'all nodes stopped cleanly' in output and 'crank started' in output, output
+    assert 'unmatched' not in output, output
+    if source == 'crank_driver':
+        report = tmp_path / 'report.json'
+        assert validate([str(bag), '--report', str(report)]) == 0, report.read_text()
+        return
+    with Bag(bag) as recorded:
+        data = recorded.read([topics.CRANK, *(topics.rig_imu(tray) for tray in TRAYS),
+                              topics.tray('upper', 'accel')])
+    crank = np.sort(data[topics.CRANK]['stamps'])
+    # the rig's first sample, encoder and accelerometers alike, is in the bag; the twin's
+    # outputs start at the third (the first two start its speed fit: a position-only encoder)
+    firsts = {topic: int(data[topic]['stamps'].min() - crank[0]) for topic in data}
+    assert all(firsts[topics.rig_imu(tray)] == 0 for tray in TRAYS), firsts
+    assert data[topics.tray('upper', 'accel')]['stamps'].min() == crank[FIT_START_SAMPLES], firsts
 
 
 def test_replay_with_clock_reproduces_the_monitors_verdicts(processes, probe, tmp_path):

@@ -7,6 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from shaker_twin.bags.sequence import SequenceGaps, StampMatcher
+from shaker_twin.model.mechanism.crank_stream import FIT_START_SAMPLES
 
 
 @given(st.integers(2, 300), st.sets(st.integers(1, 300)), st.sets(st.integers(1, 300)))
@@ -63,6 +64,31 @@ def test_crank_samples_outside_a_topics_span_are_counted_apart():
     matcher.finish()
     assert matcher.missing == 1        # 50
     assert matcher.at_ends == 6        # 0, 10, 20 before; 70, 80, 90 after
+
+
+def test_a_position_only_encoders_first_samples_are_no_loss_and_not_at_the_ends():
+    # the kinematics' speed fit starts with them: the outputs begin at the third sample, in
+    # each segment (a looping replay starts the fit again)
+    matcher = StampMatcher(horizon_ns=1_000_000_000_000)
+    matcher.fit_samples = FIT_START_SAMPLES
+    for loop in range(2):
+        for index in range(3000):       # 3 s loops: longer than a jump's two seconds
+            stamp = 5_000_000_000 + index * 1_000_000
+            matcher.crank(stamp)
+            if index >= FIT_START_SAMPLES and index != 50:
+                matcher.output(stamp)
+    matcher.finish()
+    assert matcher.jumps == 1
+    assert matcher.missing == 2 and matcher.at_ends == 0    # only index 50, in each loop
+    # a third sample without its output is before the span: at the ends, as before
+    late = StampMatcher(horizon_ns=1000)
+    late.fit_samples = FIT_START_SAMPLES
+    for index in range(10):
+        late.crank(index)
+        if index > FIT_START_SAMPLES:
+            late.output(index)
+    late.finish()
+    assert (late.missing, late.at_ends) == (0, 1)
 
 
 @given(st.sets(st.tuples(st.integers(0, 2), st.integers(0, 399))),

@@ -57,6 +57,10 @@ class _Segment:
     def __init__(self) -> None:
         self.missing = 0
         self.at_ends = 0
+        #: the first crank stamps of the segment that only start the twin's speed fit
+        #: (the matcher's ``fit_samples``)
+        self.fit_samples = 0
+        self.fit_start: set[int] = set()
         self.cranks: deque[int] = deque()
         self.outputs: set[int] = set()
         #: the span of the output's stamps in this segment
@@ -87,6 +91,9 @@ class _Segment:
         return mine is not None and (theirs is None or abs(stamp - mine) <= abs(stamp - theirs))
 
     def add_crank(self, stamp: int, horizon_ns: int) -> None:
+        if len(self.fit_start) < self.fit_samples and (
+                self.span_first is None or stamp < self.span_first):
+            self.fit_start.add(stamp)
         self.cranks.append(stamp)
         cutoff = stamp - horizon_ns
         while self.cranks and self.cranks[0] < cutoff:
@@ -102,6 +109,8 @@ class _Segment:
     def judge(self, stamp: int, final: bool) -> None:
         if stamp in self.outputs:
             self.outputs.discard(stamp)
+        elif stamp in self.fit_start and (self.span_first is None or stamp < self.span_first):
+            pass        # no output by design: the twin's speed fit starts with it
         elif self.span_first is None or self.span_last is None or stamp < self.span_first or (
                 final and stamp > self.span_last):
             self.at_ends += 1
@@ -126,6 +135,9 @@ class StampMatcher:
     older than the newest crank stamp (or at :meth:`finish`), so memory stays bounded by the
     horizon. Crank samples before the topic's first message or after its last are counted
     apart, as ``at_ends``: there the recorder started or stopped, which is no loss by itself.
+    With ``fit_samples`` (a position-only encoder: ``crank_stream.FIT_START_SAMPLES``) the
+    first crank samples of each segment before the topic's first message are not counted at
+    all: they only start the kinematics' speed fit, and have no output by design.
 
     Time that goes back (a looping replay plays the same stamps again) starts a new segment.
     Each stream enters it at its own jump, since they reach the recorder in no fixed order,
@@ -136,8 +148,10 @@ class StampMatcher:
     cannot be told from late messages.
     """
 
-    def __init__(self, horizon_ns: int = 10_000_000_000):
+    def __init__(self, horizon_ns: int = 10_000_000_000, fit_samples: int = 0):
         self.horizon_ns = horizon_ns
+        #: may be set until the first crank sample (the recorder learns it from that sample)
+        self.fit_samples = fit_samples
         #: the previous segment (if any) and the current one
         self._segments: deque[_Segment] = deque([_Segment()])
         self._judged_missing = self._judged_at_ends = 0
@@ -195,7 +209,9 @@ class StampMatcher:
 
     def crank(self, stamp: int) -> None:
         """Note a crank sample's stamp [ns]; judge those older than the horizon."""
-        self._segment_for('crank', stamp).add_crank(stamp, self.horizon_ns)
+        segment = self._segment_for('crank', stamp)
+        segment.fit_samples = self.fit_samples
+        segment.add_crank(stamp, self.horizon_ns)
 
     def output(self, stamp: int) -> None:
         """Note a message of the output topic with ``stamp`` [ns]."""

@@ -22,9 +22,10 @@ report names it and the exit code is 1. Each process gets a Fast DDS profiles fi
 its stream histories at their depth up front (``startup.processes.FastDdsProfiles``), so memory
 stays flat however far a reader falls behind (``--no-preallocate`` leaves the growth on demand to
 Fast DDS), and announces itself often enough at start that the processes find each other at once.
-With ``--foxglove [PORT]`` the ``foxglove_server`` node runs beside them, so the Foxglove app
-shows the twin live with no ROS on the viewer's side (loopback only unless ``--foxglove-host``;
-a port that cannot be listened on is refused before anything starts).
+With ``--foxglove [PORT]`` the ``foxglove_server`` node runs too, in the kinematics process
+(``nodes.composed``: the 1 kHz tray streams reach it there with no transport), so the Foxglove
+app shows the twin live with no ROS on the viewer's side (loopback only unless
+``--foxglove-host``; a port that cannot be listened on is refused before anything starts).
 Ctrl-C, SIGTERM or the end of ``--duration`` stops everything: SIGINT to each node, then SIGTERM
 and SIGKILL for any that do not stop in time. The nodes are started in their own sessions and die
 with this process, so none is left behind. Exit code 0 after a clean run, 1 when a node died (or
@@ -96,7 +97,8 @@ def _parser() -> argparse.ArgumentParser:
                         'over --params-file')
     parser.add_argument('--foxglove', nargs='?', const=FOXGLOVE_PORT, type=_port,
                         metavar='PORT',
-                        help='also serve the twin to the Foxglove app (foxglove_server) on '
+                        help='also serve the twin to the Foxglove app (foxglove_server, in '
+                        'the kinematics process) on '
                         f'ws://127.0.0.1:PORT (default {FOXGLOVE_PORT}; 0: a free port); the '
                         'layout is share/shaker_twin/config/shaker_twin.foxglove.json')
     parser.add_argument('--foxglove-host', metavar='HOST',
@@ -190,12 +192,13 @@ def _main(argv: Sequence[str] | None) -> int:
     problems: list[str] = []
     # the user's --ros-args after the package's files: a namespace, remaps, log levels and
     # parameters reach every child (rcl lets a file's value win over a -p of the same key)
-    # the crank is held for a recording where it is the twin's own (a rig's is not ours)
+    # the crank is held for a recording where it is the twin's own or the simulated rig's (a
+    # real rig's is not ours)
     twin = Twin(nodes, namespace=namespace or '/', params_file=args.params_file,
                 parameters=material_parameters,
                 ros_args=user_ros_args[1:], single_process=args.single_process,
                 respawn=args.respawn, preallocate=not args.no_preallocate,
-                hold_crank=bool(args.record) and not rig, log=screen.log,
+                hold_crank=bool(args.record) and not args.rig, log=screen.log,
                 on_diagnostics=on_diagnostics, foxglove=args.foxglove,
                 foxglove_host=args.foxglove_host or FOXGLOVE_HOST,
                 on_exit=lambda name, how: deaths.append(f'{name} {how}'))
@@ -228,7 +231,7 @@ def _main(argv: Sequence[str] | None) -> int:
             # recorder: matching is per side, and under load one side can lag by seconds
             with table_lock:
                 connected = table.kinematics_connected()
-            running = recording is None or rig or twin.release_crank(
+            running = recording is None or args.rig or twin.release_crank(
                 recording.child.ready.is_set() and connected, now - started)
             released_at = twin.crank_released_at
             if released_at is not None and running and started < released_at:

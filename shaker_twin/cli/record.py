@@ -57,7 +57,8 @@ from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, Q
 from rosbags.typesys import get_types_from_msg
 
 from shaker_twin import topics
-from shaker_twin.bags.cdr import is_plain_cdr_le
+from shaker_twin.bags.cdr import CRANK_JOINT, is_plain_cdr_le, joint_state_sample
+from shaker_twin.bags.errors import BagError
 from shaker_twin.bags.qos_overrides import load_qos_overrides
 from shaker_twin.bags.sequence import SequenceGaps, STAMP_JUMP_NS, StampMatcher
 from shaker_twin.bags.writer import BagWriter, CHUNK_COMPRESSIONS, TYPESTORE
@@ -66,6 +67,7 @@ from shaker_twin.cli.options import (CommandParser, duration, existing_file, exi
                                      new_path, number, regex, split_ros_args)
 from shaker_twin.cli.terminal import LiveBlock
 from shaker_twin.model.errors import GeometryError
+from shaker_twin.model.mechanism.crank_stream import FIT_START_SAMPLES
 from shaker_twin.model.mechanism.geometry import GEOMETRY_PARAMETERS, TRAYS
 from shaker_twin.nodes.messages import message_class
 from shaker_twin.nodes.qos import (adapted_qos, RECORDER_DEPTH, use_twin_discovery,
@@ -224,6 +226,9 @@ class Recorder:
         self._newest_clock: int | None = None
         # the twin's outputs against its crank samples, by stamp (when both are recorded)
         self._crank = self.resolved(topics.CRANK)
+        #: whether the crank is an encoder's position only, from its first message (None: no
+        #: message yet): the kinematics' speed fit then starts with samples it has no output for
+        self._position_only: bool | None = None
         self.matchers = {self.resolved(topic): StampMatcher() for topic in topics.OUTPUTS
                          if self.resolved(topic) in self.wanted} \
             if self._crank in self.wanted else {}
@@ -328,6 +333,10 @@ class Recorder:
             sample = _STAMP.unpack_from(payload, 4)
             sample_ns = sample[0] * 1_000_000_000 + sample[1]
             if topic == self._crank:
+                if self._position_only is None:
+                    self._position_only = _position_only(payload)
+                    for matcher in self.matchers.values():
+                        matcher.fit_samples = FIT_START_SAMPLES if self._position_only else 0
                 for matcher in self.matchers.values():
                     matcher.crank(sample_ns)
             else:
@@ -447,6 +456,15 @@ class TwinFrames:
         self._recorder.writer.write_static_frames(frames,
                                                   self._node.get_clock().now().nanoseconds)
         self.written = True
+
+
+def _position_only(payload: bytes) -> bool:
+    """Tell whether a crank message is an encoder's position without a velocity."""
+    try:
+        _, found, position, velocity = joint_state_sample(payload, CRANK_JOINT)
+    except BagError:
+        return False
+    return found and position is not None and velocity is None
 
 
 def _size(path) -> int:

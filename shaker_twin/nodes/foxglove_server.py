@@ -18,6 +18,10 @@ newest message, not spun by the executor (what it does not keep never reaches Py
 at that rate; every other topic is forwarded whole. The streams are known by their names
 relative to the twin's namespace, whatever it is. Each message is logged with its reception time.
 
+``bringup --foxglove`` and the startup API run it in the kinematics process
+(:mod:`shaker_twin.nodes.composed`), where the tray streams reach its readers with no transport;
+run on its own, every 1 kHz sample of a watched stream is still delivered to this process.
+
 Loopback only (``host`` 127.0.0.1) unless ``host`` says otherwise; then anyone who reaches that
 address can watch, and the node says so. A port in use or an address that cannot be bound ends
 it at start-up with one line (exit code 2).

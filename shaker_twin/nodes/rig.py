@@ -14,6 +14,10 @@ Its crank runs as ``crank_driver``'s does (``frequency_hz``, reached by a ramp o
   145 specific force in the sensor frame that ``rig.<tray>.mounting.*`` rotates, with
   ``imu_noise_mps2`` of noise, its orientation in the message unless ``unknown_orientation``.
 
+While ``hold`` is true the rig is at rest and publishes nothing; set false, it starts from rest,
+as the crank driver does (``bringup --record --rig-sim`` holds it until the recorder hears every
+topic, so the bag begins with the rig's first sample).
+
 The faults may be set while it runs (``ros2 param set /rig fault.upper.amplitude_error 0.08``):
 ``fault.<tray>.amplitude_error`` (the sensor reads (1 + e) x the tray's acceleration) and
 ``fault.<tray>.lag_ms``. The readings are :mod:`shaker_twin.model.rig.simulation`'s, as
@@ -90,6 +94,9 @@ class RigNode(Node):
         return publisher
 
     def _tick(self) -> None:
+        if self._values['hold']:
+            self._profile = None   # released, it starts from rest
+            return
         now_ns = self.get_clock().now().nanoseconds
         if now_ns == 0:
             return   # use_sim_time and no /clock yet

@@ -21,7 +21,7 @@ acknowledged everything, so a clean stop loses nothing in flight.
 import os
 import sys
 import time
-from typing import Callable, Sequence
+from typing import Callable, Mapping, Sequence
 
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
@@ -168,14 +168,29 @@ def spin_node(prog: str, factory: Callable[[], Node], args: Sequence[str] | None
     (``parameters.files.check_parameters_file``): unreadable, malformed, a value of
     the wrong type or range, an unknown key.
     """
+    return spin_nodes({prog: factory}, args)
+
+
+def spin_nodes(factories: Mapping[str, Callable[[], Node]], args: Sequence[str] | None) -> int:
+    """Create a node with each of ``factories`` (its name: its factory) and spin them together.
+
+    One process, one executor, the same ROS arguments for all (each node takes its own sections
+    of the parameters files): what :func:`spin_node` does for one node. A node that cannot start
+    ends the process at start-up with ``name: error: ...`` (its own name) and exit code 2; the
+    nodes made before it are destroyed. At the stop each finishes what it was given, in order.
+    """
     stop = StopRequest()
     arguments = sys.argv if args is None else args
     files = params_files(arguments)
+    progs = list(factories)
+    prog = progs[0]
     try:
-        for path in files:
-            check_parameters_file(path, prog, node_fqn(arguments, prog))
+        for prog in progs:
+            for path in files:
+                check_parameters_file(path, prog, node_fqn(arguments, prog))
+        prog = '+'.join(progs)
         # before the participant starts: it reads the profiles then
-        own_profiles = use_twin_discovery([prog] if prog in STREAM_ENDPOINTS else [])
+        own_profiles = use_twin_discovery([name for name in progs if name in STREAM_ENDPOINTS])
         rclpy.init(args=None if args is None else list(args),
                    signal_handler_options=SignalHandlerOptions.NO)
     except ParamsFileError as error:
@@ -186,31 +201,43 @@ def spin_node(prog: str, factory: Callable[[], Node], args: Sequence[str] | None
         print(f'{prog}: error: could not start: {" ".join(str(error).split())}',
               file=sys.stderr)
         return EXIT_USAGE
+    nodes: list[Node] = []
     try:
-        node = factory()
+        for prog, factory in factories.items():
+            nodes.append(factory())
     except STARTUP_ERRORS as error:
         where = _named_in(files, node_fqn(arguments, prog), error) if isinstance(
             error, (ParameterError, GeometryError)) else []
         print(user_error_line(prog, f'{", ".join(where) + ": " if where else ""}{error}'),
               file=sys.stderr)
+        _destroy(nodes)
         rclpy.try_shutdown()
         return EXIT_USAGE
     except KeyboardInterrupt:
+        _destroy(nodes)
         rclpy.try_shutdown()
         return 0
     if own_profiles:
-        node.get_logger().info(own_profiles)
+        nodes[0].get_logger().info(own_profiles)
     executor = new_executor()
-    executor.add_node(node)
+    for node in nodes:
+        executor.add_node(node)
     try:
         while not stop.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=STOP_LATENCY_S)
         if rclpy.ok():
-            finish_node(node)
+            for node in nodes:
+                finish_node(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        executor.remove_node(node)
-        node.destroy_node()
+        for node in nodes:
+            executor.remove_node(node)
+        _destroy(nodes)
         rclpy.try_shutdown()
     return 0
+
+
+def _destroy(nodes: list[Node]) -> None:
+    for node in nodes:
+        node.destroy_node()

@@ -67,7 +67,7 @@ NODE_PARAMETERS: dict[str, tuple[ParameterSpec, ...]] = {
     # the simulated rig: its drive as crank_driver's, its geometry and encoder mounting as the
     # kinematics', its sensors' mountings as the monitor's, and its own sensors and faults
     'rig': (*(spec for spec in DRIVE_PARAMETERS
-              if spec.name in ('frequency_hz', 'ramp_time_s', 'publish_rate_hz')),
+              if spec.name in ('frequency_hz', 'ramp_time_s', 'publish_rate_hz', 'hold')),
             *GEOMETRY_PARAMETERS,
             *(spec for spec in CRANK_STREAM_PARAMETERS if spec.name.startswith('crank.')),
             *RIG_PARAMETERS,

@@ -35,6 +35,8 @@ NODES = ('crank_driver', 'kinematics', 'monitor')
 #: simulated ``rig``, which stands in for the crank driver, the ``material`` on the decks, and
 #: the viewers' ``foxglove_server``, which only reads.
 ALL_NODES = ('rig', *NODES, 'material', 'foxglove_server')
+#: The nodes that drive the crank, which ``hold`` keeps at rest (bringup --record).
+CRANK_SOURCES = ('crank_driver', 'rig')
 #: How many of its last output lines a child keeps (:attr:`Child.last_lines`).
 LAST_LINES = 5
 #: How long the nodes get to stop after SIGINT, and then after SIGTERM [s].
@@ -140,8 +142,11 @@ class Child:
 
     def __init__(self, name: str, arguments: list[str], log: Callable[[str], None],
                  profiles: FastDdsProfiles, module: str | None = None,
-                 ready_line: str | None = None, problem_prefixes: tuple[str, ...] = ()):
+                 ready_line: str | None = None, problem_prefixes: tuple[str, ...] = (),
+                 hosted: Sequence[str] = ()):
         self.name = name
+        #: The nodes that run in this node's process beside it (``nodes.composed``).
+        self.hosted = tuple(hosted)
         #: Set once the child prints ``ready_line``.
         self.ready = threading.Event()
         self._ready_line = ready_line
@@ -150,8 +155,11 @@ class Child:
         self.problems: list[str] = []
         #: Its last lines of output, to say why it ended where nobody watched its output.
         self.last_lines: collections.deque[str] = collections.deque(maxlen=LAST_LINES)
-        env = dict(os.environ, PYTHONUNBUFFERED='1', **profiles.environment([name]),
+        env = dict(os.environ, PYTHONUNBUFFERED='1',
+                   **profiles.environment([name, *self.hosted]),
                    **{PARENT_VARIABLE: str(os.getpid())})
+        if self.hosted:
+            module, arguments = 'shaker_twin.nodes.composed', [name, *self.hosted, *arguments]
         self.process = _start_with_sigint_blocked(
             [sys.executable, '-c', _CHILD_LAUNCHER, module or f'shaker_twin.nodes.{name}',
              *arguments],
@@ -242,7 +250,8 @@ class Respawner:
         self.restarts.setdefault(child.name, []).append(how)
         self.log(f'bringup: {child.name} {how}; restarting it '
                  f'(restart {len(self.restarts[child.name])})')
-        restarted = Child(child.name, self.arguments(child.name), self.log, self.profiles)
+        restarted = Child(child.name, self.arguments(child.name), self.log, self.profiles,
+                          hosted=child.hosted)
         self.started(restarted)
         return restarted
 
@@ -311,27 +320,30 @@ class NodeThread:
 
 
 def write_hold_file(folder: Path) -> Path:
-    """Write the parameters file that starts the crank driver held; return its path."""
+    """Write the parameters file that starts the crank's source held; return its path."""
     path = folder / 'hold.yaml'
     # any namespace: bringup --ros-args -r __ns:=/line2 moves the driver there
-    path.write_text('/**/crank_driver:\n  ros__parameters:\n    hold: true\n')
+    path.write_text(''.join(f'/**/{source}:\n  ros__parameters:\n    hold: true\n'
+                            for source in CRANK_SOURCES))
     return path
 
 
 class CrankRelease:
     """Holds the crank until the recorder hears every topic, then releases it (``--record``).
 
-    The crank driver starts with ``hold: true`` (a parameters file of its own, given last so
-    that it wins over the user's); once the recorder prints :data:`record.READY_LINE`, ``hold``
-    is set false through the driver's parameter service, or directly on the node in one
-    process. A recorder that is not ready within :data:`RECORD_READY_TIMEOUT_S` is said so
-    loudly and the crank released all the same: what the bag then lacks, the recorder counts.
+    The crank's source (``crank_driver``, or the simulated ``rig``) starts with ``hold: true``
+    (a parameters file of its own, given last so that it wins over the user's); once the
+    recorder prints :data:`record.READY_LINE`, ``hold`` is set false through the source's
+    parameter service, or directly on the node in one process. A recorder that is not ready
+    within :data:`RECORD_READY_TIMEOUT_S` is said so loudly and the crank released all the
+    same: what the bag then lacks, the recorder counts.
     """
 
-    def __init__(self, viewer: Node, log: Callable[[str], None], hold_file: Path):
+    def __init__(self, viewer: Node, log: Callable[[str], None], hold_file: Path,
+                 source: str = 'crank_driver'):
         self.log = log
         self.hold_file = hold_file
-        self._client = AsyncParameterClient(viewer, 'crank_driver')
+        self._client = AsyncParameterClient(viewer, source)
         self._future: Future | None = None
         self._asked = 0.0
         self.released_at: float | None = None

@@ -45,6 +45,7 @@ from shaker_twin import topics
 from shaker_twin.model.mechanism.geometry import TRAYS
 from shaker_twin.model.monitoring.limits import LEVEL_NAMES
 from shaker_twin.model.schema import ParameterSpec
+from shaker_twin.nodes.composed import node_class
 from shaker_twin.nodes.foxglove_server import NAME as FOXGLOVE, port_problem
 from shaker_twin.nodes.messages import level_number
 from shaker_twin.nodes.qos import STATUS, users_profiles_file
@@ -52,7 +53,8 @@ from shaker_twin.parameters.files import check_parameters_file, default_params_f
 from shaker_twin.parameters.registry import did_you_mean, NODE_PARAMETERS, ROS_PARAMETERS
 from shaker_twin.process import (RECORD_ENDS_PREFIX, RECORD_PROBLEM_PREFIXES, RECORD_READY_LINE,
                                  UserError)
-from shaker_twin.startup.processes import (ALL_NODES, Child, CrankRelease, FastDdsProfiles, NODES,
+from shaker_twin.startup.processes import (ALL_NODES, Child, CRANK_SOURCES, CrankRelease,
+                                           FastDdsProfiles, NODES,
                                            NodeThread, Respawner, stop_children,
                                            stop_in_order, write_hold_file)
 
@@ -171,12 +173,15 @@ class Twin:
     recorder (what follows a user's ``--ros-args``); ``respawn`` restarts a node process that
     dies (:class:`~shaker_twin.startup.processes.Respawner`; ``on_exit`` then hears only of one
     given up on); ``preallocate=False`` lets Fast DDS grow the stream histories on demand;
-    ``hold_crank`` starts the crank driver held until :meth:`release_crank`, so that a
-    recording begins with the first crank sample; ``on_diagnostics`` receives every
+    ``hold_crank`` starts the crank's source (the crank driver, or the simulated rig) held
+    until :meth:`release_crank`, so that a recording begins with the first crank sample;
+    ``on_diagnostics`` receives every
     ``/diagnostics`` array (on the twin's spinning thread).
 
     ``foxglove=PORT`` also starts the ``foxglove_server`` node, so the Foxglove app shows the
-    twin live (``ws://127.0.0.1:PORT``; 0: a free port, which its log line names); it listens
+    twin live (``ws://127.0.0.1:PORT``; 0: a free port, which its log line names). Where the
+    kinematics node runs, the server runs in its process (``nodes.composed``): it reads the
+    1 kHz tray streams there without a transport, for a fifth of the CPU. It listens
     on loopback only unless ``foxglove_host`` names another address (then anyone who reaches
     it can watch, and the node warns). A port that cannot be listened on is a
     :class:`StartupError` before anything starts.
@@ -224,11 +229,19 @@ class Twin:
         self.parameters = parameters
         self.remaps = dict(remaps or {})
         self.single_process = single_process
+        #: The nodes that run in another node's process (that node: them). The viewers'
+        #: server reads what kinematics publishes best in its process (nodes.composed).
+        self._hosted: dict[str, tuple[str, ...]] = {}
+        if not single_process and {'kinematics', FOXGLOVE} <= set(self.nodes):
+            self._hosted['kinematics'] = (FOXGLOVE,)
         if respawn and single_process:
             raise StartupError('respawn restarts node processes: it does not go with '
                                'single_process')
-        if hold_crank and 'crank_driver' not in self.nodes:
-            raise StartupError('hold_crank holds the crank driver, which is not started')
+        #: The node that drives the crank here, if any (the crank driver, or the simulated rig).
+        self._crank_source = next((name for name in CRANK_SOURCES if name in self.nodes), None)
+        if hold_crank and self._crank_source is None:
+            raise StartupError('hold_crank holds the crank driver or the simulated rig, and '
+                               'neither is started')
         self.ros_args = list(ros_args)
         self.hold_crank = hold_crank
         self._on_diagnostics_callback = on_diagnostics
@@ -267,13 +280,14 @@ class Twin:
         arguments = ['--ros-args', '--params-file', str(default_params_file())]
         if self.params_file is not None:
             arguments += ['--params-file', str(self.params_file)]
-        if self.parameters.get(node):
-            # a section of the node's full name, last: it wins over the files' sections
-            path = self._folder / f'{node}.yaml'
-            path.write_text(yaml.safe_dump({self.fqn(node): {
-                'ros__parameters': dict(self.parameters[node])}}))
-            arguments += ['--params-file', str(path)]
-        if node == 'crank_driver' and self.hold_crank:
+        for name in (node, *self._hosted.get(node, ())):
+            if self.parameters.get(name):
+                # a section of the node's full name, last: it wins over the files' sections
+                path = self._folder / f'{name}.yaml'
+                path.write_text(yaml.safe_dump({self.fqn(name): {
+                    'ros__parameters': dict(self.parameters[name])}}))
+                arguments += ['--params-file', str(path)]
+        if node == self._crank_source and self.hold_crank:
             # last of the files: holding wins over the user's
             arguments += ['--params-file', str(self._folder / 'hold.yaml')]
         if self.namespace != '/':
@@ -307,15 +321,19 @@ class Twin:
                                              self._on_diagnostics, STATUS)
             self._executor = SingleThreadedExecutor(context=self._context)
             self._executor.add_node(self._helper)
-            if self.hold_crank:
+            if self.hold_crank and self._crank_source is not None:
                 self._release = CrankRelease(self._helper, self._log,
-                                             self._folder / 'hold.yaml')
+                                             self._folder / 'hold.yaml', self._crank_source)
             if self.single_process:
                 self._start_threads()
             else:
+                guests = {name for hosted in self._hosted.values() for name in hosted}
                 for node in self.nodes:
+                    if node in guests:
+                        continue
                     self._children[node] = Child(node, self._ros_args(node), self._log,
-                                                 self._profiles)
+                                                 self._profiles,
+                                                 hosted=self._hosted.get(node, ()))
                     if self.respawner is not None:
                         self.respawner.started(self._children[node])
             self._spinner = threading.Thread(target=self._spin, daemon=True)
@@ -326,17 +344,8 @@ class Twin:
         return self
 
     def _start_threads(self) -> None:
-        from shaker_twin.nodes.crank_driver import CrankDriver
-        from shaker_twin.nodes.foxglove_server import FoxgloveServer
-        from shaker_twin.nodes.kinematics import KinematicsNode
-        from shaker_twin.nodes.material import MaterialNode
-        from shaker_twin.nodes.monitor import MonitorNode
-        from shaker_twin.nodes.rig import RigNode
-        classes = {'crank_driver': CrankDriver, 'kinematics': KinematicsNode,
-                   'monitor': MonitorNode, 'rig': RigNode, 'material': MaterialNode,
-                   FOXGLOVE: FoxgloveServer}
         for node in self.nodes:
-            instance = classes[node](context=self._context, cli_args=self._ros_args(node))
+            instance = node_class(node)(context=self._context, cli_args=self._ros_args(node))
             self._threads.append(NodeThread(instance))
 
     def _spin(self) -> None:
@@ -434,7 +443,8 @@ class Twin:
         """
         if self._release is None:
             return True
-        driver = self.node('crank_driver') if self.single_process else None
+        assert self._crank_source is not None   # hold_crank needs one
+        driver = self.node(self._crank_source) if self.single_process else None
         return self._release.poll(ready, waited, driver)
 
     @property

@@ -39,7 +39,8 @@ measured accuracy). Two rules are the encoder's own, each dropping the sample, c
 restarting the fit from it: a step larger than ``crank_max_frequency_hz`` allows (the encoder
 jumped: re-zeroed, a lost count burst), and a step backwards against ``crank.direction`` by
 more than :data:`BACKWARD_TOLERANCE` (counts dithering at a standstill are not a reversal).
-The first two samples after a (re)start only start the fit (:data:`ESTIMATING`).
+The first two samples after a (re)start only start the fit (:data:`ESTIMATING`,
+:data:`FIT_START_SAMPLES`).
 """
 
 from collections import deque
@@ -65,6 +66,9 @@ ENCODER_BACKWARDS = 'encoder ran backwards against crank.direction'
 #: Not a fault: a position-only stream needs three samples before it has a speed; the nodes
 #: count these apart from the drops.
 ESTIMATING = 'position only: estimating the speed'
+#: How many samples of a position-only stream, after a (re)start, only start the speed fit
+#: (no estimate, so no outputs, for them: a recorder does not count them as lost).
+FIT_START_SAMPLES = 2
 #: A position-only step backwards (against ``crank.direction``) smaller than this is noise
 #: (a count dithering at a standstill: 6 counts of a 4096-count encoder), not a reversal [rad].
 BACKWARD_TOLERANCE = 0.01
@@ -266,7 +270,7 @@ class CrankStream:
         self._unwrapped += step
         history.append((stamp, self._unwrapped))
         self._trim(history, stamp, self.position_window)
-        if len(history) < 3:
+        if len(history) <= FIT_START_SAMPLES:
             return ESTIMATING
         speed, acceleration = self._parabola()
         self._speed = speed
