@@ -57,9 +57,7 @@ class _Segment:
     def __init__(self) -> None:
         self.missing = 0
         self.at_ends = 0
-        #: the first crank stamps of the segment that only start the twin's speed fit
-        #: (the matcher's ``fit_samples``)
-        self.fit_samples = 0
+        #: the first crank stamps of the segment, which may only start the twin's speed fit
         self.fit_start: set[int] = set()
         self.cranks: deque[int] = deque()
         self.outputs: set[int] = set()
@@ -90,9 +88,8 @@ class _Segment:
         mine, theirs = self.newest[stream], other.newest[stream]
         return mine is not None and (theirs is None or abs(stamp - mine) <= abs(stamp - theirs))
 
-    def add_crank(self, stamp: int, horizon_ns: int) -> None:
-        if len(self.fit_start) < self.fit_samples and (
-                self.span_first is None or stamp < self.span_first):
+    def add_crank(self, stamp: int, horizon_ns: int, fit_samples: int) -> None:
+        if len(self.fit_start) < fit_samples:
             self.fit_start.add(stamp)
         self.cranks.append(stamp)
         cutoff = stamp - horizon_ns
@@ -209,9 +206,7 @@ class StampMatcher:
 
     def crank(self, stamp: int) -> None:
         """Note a crank sample's stamp [ns]; judge those older than the horizon."""
-        segment = self._segment_for('crank', stamp)
-        segment.fit_samples = self.fit_samples
-        segment.add_crank(stamp, self.horizon_ns)
+        self._segment_for('crank', stamp).add_crank(stamp, self.horizon_ns, self.fit_samples)
 
     def output(self, stamp: int) -> None:
         """Note a message of the output topic with ``stamp`` [ns]."""

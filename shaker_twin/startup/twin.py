@@ -181,7 +181,8 @@ class Twin:
     ``foxglove=PORT`` also starts the ``foxglove_server`` node, so the Foxglove app shows the
     twin live (``ws://127.0.0.1:PORT``; 0: a free port, which its log line names). Where the
     kinematics node runs, the server runs in its process (``nodes.composed``): it reads the
-    1 kHz tray streams there without a transport, for a fifth of the CPU. It listens
+    1 kHz tray streams there without a transport, for a fifth to three fifths of the CPU it
+    takes as a process of its own (docs/nodes.md). It listens
     on loopback only unless ``foxglove_host`` names another address (then anyone who reaches
     it can watch, and the node warns). A port that cannot be listened on is a
     :class:`StartupError` before anything starts.
