@@ -23,9 +23,12 @@ from shaker_twin.bags.reader import Bag
 from shaker_twin.bags.writer import BagWriter
 from shaker_twin.cli.rig_sim import main as rig_sim
 from shaker_twin.cli.validate import main as validate
+from shaker_twin.model.mechanism.geometry import Geometry, TRAYS
+from shaker_twin.model.mechanism.kinematics import Linkage
 from shaker_twin.model.rig.accelerometer import (machine_acceleration, quaternion_matrices,
-                                                 rpy_quaternion)
+                                                 rpy_quaternion, sensed_specific_force)
 from shaker_twin.model.rig.harmonic import HarmonicFit
+from shaker_twin.model.rig.simulation import accelerometer_readings, sensor_readings
 from shaker_twin.model.rig.validation import match_stamps
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -253,6 +256,30 @@ def test_an_accelerometer_at_rest_gives_no_acceleration_whatever_its_mounting():
     gravity_in_sensor = np.array([0, 0, 9.80665]) @ quaternion_matrices(quaternion[None])[0]
     np.testing.assert_allclose(machine_acceleration(gravity_in_sensor[None], quaternion),
                                [[0, 0, 0]], atol=1e-12)
+
+
+def test_readings_of_one_shared_solution_equal_each_trays_own():
+    # the rig node solves the linkage once a tick for every sensor without a lag, and the
+    # mounting's rotation is kept between calls: both must give rig_sim's readings exactly
+    linkage = Linkage(Geometry.paper())
+    crank = (np.linspace(0.0, 7.0, 11), np.full(11, 62.8), np.full(11, 3.0))
+    motion = linkage.solve(*crank)
+    for tray, angles in zip(TRAYS, [(0.0, 0.0, 0.0), (0.4, -0.3, 1.1), (0.0, 0.2, 0.0)]):
+        mounting = rpy_quaternion(*angles)
+        for _ in range(2):      # the second call turns by the kept rotation
+            own = accelerometer_readings(linkage, tray, *crank, mounting, 0.08)
+            shared = sensor_readings(motion.tray(tray).acceleration, mounting, 0.08)
+            np.testing.assert_array_equal(shared, own)
+        acceleration = motion.tray(tray).acceleration * 1.08
+        np.testing.assert_allclose(
+            machine_acceleration(own, mounting),
+            np.column_stack([acceleration[:, 0], np.zeros(11), acceleration[:, 1]]), atol=1e-9)
+    # what a caller does with a reading leaves the kept rotation alone
+    first = sensed_specific_force(np.ones((1, 3)), rpy_quaternion(0.4, -0.3, 1.1))
+    expected = first.copy()
+    first *= 0.0
+    np.testing.assert_array_equal(
+        sensed_specific_force(np.ones((1, 3)), rpy_quaternion(0.4, -0.3, 1.1)), expected)
 
 
 def test_match_stamps():

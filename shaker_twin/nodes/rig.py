@@ -41,7 +41,7 @@ from shaker_twin.model.mechanism.geometry import Geometry, TRAYS
 from shaker_twin.model.mechanism.kinematics import Linkage
 from shaker_twin.model.mechanism.speed_law import DriveProfile, SampleGrid
 from shaker_twin.model.rig.accelerometer import rpy_quaternion
-from shaker_twin.model.rig.simulation import accelerometer_readings, encoder_positions
+from shaker_twin.model.rig.simulation import encoder_positions, sensor_readings
 from shaker_twin.nodes.clock import steady_now_ns, tick_timer
 from shaker_twin.nodes.declare import checker, declare
 from shaker_twin.nodes.messages import tf_message
@@ -134,12 +134,16 @@ class RigNode(Node):
                 sec, nanosec, joint, position,
                 int(values['crank.direction']) * rate if values['encoder_velocity'] else None))
         known = not values['unknown_orientation']
+        # one linkage solution for every sensor that sees the same crank state (no lag, most)
+        motions = {}
         for tray, publisher in self._imus.items():
             lag = values[f'fault.{tray}.lag_ms'] * 1e-3
-            # the sensor sees the crank lag seconds ago (at rest before the start)
-            seen = self._crank_at([max(t - lag, 0.0) for t in times]) if lag else crank
-            forces = accelerometer_readings(
-                self._linkage, tray, *seen, self._mountings[tray],
+            if lag not in motions:
+                # the sensor sees the crank lag seconds ago (at rest before the start)
+                seen = self._crank_at([max(t - lag, 0.0) for t in times]) if lag else crank
+                motions[lag] = self._linkage.solve(*seen)
+            forces = sensor_readings(
+                motions[lag].tray(tray).acceleration, self._mountings[tray],
                 values[f'fault.{tray}.amplitude_error'], values['imu_noise_mps2'], self._rng)
             frame = imu_frame(tray)
             for (sec, nanosec), force in zip(seconds, forces):

@@ -9,6 +9,7 @@ mounting (roll, pitch, yaw of the sensor in machine_frame) must come from elsewh
 and the monitor's rig watching both read accelerometers through these functions.
 """
 
+import functools
 import math
 
 import numpy as np
@@ -67,4 +68,16 @@ def sensed_specific_force(acceleration: np.ndarray, orientation: np.ndarray) -> 
     """
     force = np.array(acceleration, dtype=np.float64)
     force[:, 2] += STANDARD_GRAVITY
-    return force @ quaternion_matrices(np.asarray(orientation)[None, :])[0]
+    return force @ _mounting_rotation(tuple(np.asarray(orientation, dtype=np.float64).tolist()))
+
+
+@functools.lru_cache(maxsize=64)
+def _mounting_rotation(orientation: tuple[float, ...]) -> np.ndarray:
+    """Return the rotation matrix of one mounting, read-only (the rig node's sensors have three).
+
+    Kept, since the live rig turns every tick's readings by the same few mountings and the
+    matrix took a third of its work.
+    """
+    rotation = quaternion_matrices(np.array(orientation)[None, :])[0]
+    rotation.setflags(write=False)
+    return rotation

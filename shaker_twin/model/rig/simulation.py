@@ -74,12 +74,24 @@ def accelerometer_readings(linkage: Linkage, tray: str, crank_angle, crank_speed
     """Return what the tray's accelerometer reads (N, 3): specific force in its own frame.
 
     The crank state is the one the sensor sees, its lag already applied (the caller evaluates
-    the crank at ``t - lag``); the tray's acceleration is scaled by ``1 + amplitude_error``,
-    read as specific force (REP 145: +g0 up at rest) in the frame that ``mounting`` (x, y, z, w
-    in machine_frame) rotates, with white ``noise`` [m/s^2 RMS per axis] from ``rng``.
+    the crank at ``t - lag``); the rest is :func:`sensor_readings`.
     """
-    acceleration = linkage.solve(crank_angle, crank_speed, crank_acceleration).tray(
-        tray).acceleration * (1.0 + amplitude_error)
+    return sensor_readings(
+        linkage.solve(crank_angle, crank_speed, crank_acceleration).tray(tray).acceleration,
+        mounting, amplitude_error, noise, rng)
+
+
+def sensor_readings(tray_acceleration: np.ndarray, mounting, amplitude_error: float = 0.0,
+                    noise: float = 0.0, rng: np.random.Generator | None = None) -> np.ndarray:
+    """Return what an accelerometer reads (N, 3) on a tray moving with ``tray_acceleration``.
+
+    ``tray_acceleration`` (N, 2) is x, z in the machine's plane [m/s^2] (one linkage solution
+    serves every tray whose sensor sees the same crank state: the rig node solves once a tick).
+    It is scaled by ``1 + amplitude_error``, read as specific force (REP 145: +g0 up at rest)
+    in the frame that ``mounting`` (x, y, z, w in machine_frame) rotates, with white ``noise``
+    [m/s^2 RMS per axis] from ``rng``.
+    """
+    acceleration = np.asarray(tray_acceleration, dtype=np.float64) * (1.0 + amplitude_error)
     count = len(acceleration)
     force = sensed_specific_force(np.column_stack(
         [acceleration[:, 0], np.zeros(count), acceleration[:, 1]]), np.asarray(mounting))
