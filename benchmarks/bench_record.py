@@ -5,8 +5,10 @@
 
 The feeder of bench_kinematics_node publishes crank states at the rate for a fixed time into a
 kinematics node; ``record`` records all the twin's topics. Counted from the bag afterwards:
-crank states recorded against those sent, and each tray topic against the crank states. Run
-from the repository's top:
+crank states recorded against those sent, and each tray topic against the crank states. The
+recorder's CPU over the feed is read from outside, per message recorded, beside the kinematics
+node's (which turns each crank state into eleven messages: the baseline of the same run) and a
+fixed pure-Python reference workload. Run from the repository's top:
 
     python -m benchmarks.bench_record [--seconds 10] [--update BENCHMARKS.md]
 """
@@ -20,7 +22,9 @@ import sys
 import tempfile
 import time
 
-from benchmarks.report import benchmark_parser, publish
+import psutil
+
+from benchmarks.report import benchmark_parser, publish, reference_workload
 from shaker_twin import topics
 from shaker_twin.bags.reader import Bag
 from shaker_twin.model.mechanism.geometry import TRAYS
@@ -41,11 +45,18 @@ def run(seconds: float) -> list[str]:
                                      str(bag)], stdout=subprocess.DEVNULL,
                                     stderr=subprocess.DEVNULL)
         time.sleep(3.0)   # discovery: the recorder subscribes as the topics appear
+        reference_before = reference_workload()
+        watched = {'record': psutil.Process(recorder.pid),
+                   'kinematics': psutil.Process(kinematics.pid)}
+        before = {name: sum(process.cpu_times()[:2]) for name, process in watched.items()}
         feeder = subprocess.run([sys.executable, '-m', 'benchmarks.bench_kinematics_node',
                                  '--feed', str(RATE_HZ), '--seconds', str(seconds)],
                                 capture_output=True, text=True, check=True)
         sent = int(feeder.stdout.strip())
-        time.sleep(2.0)
+        time.sleep(2.0)   # what is still queued (both within the measure)
+        cpu = {name: sum(process.cpu_times()[:2]) - before[name]
+               for name, process in watched.items()}
+        reference = min(reference_before, reference_workload())
         recorder.send_signal(signal.SIGINT)
         recorder.wait(timeout=30)
         kinematics.send_signal(signal.SIGINT)
@@ -60,7 +71,16 @@ def run(seconds: float) -> list[str]:
     lines += [f'| {topic} | {sent} | {count} | {sent - count} |'
               for topic, count in trays.items()]
     lost = sent - crank + sum(sent - count for count in trays.values())
-    lines += ['', f'Goal: nothing lost at {RATE_HZ} Hz with all the twin topics: '
+    recorded = sum(counts.values())
+    span = seconds + 2.0
+    lines += ['', f'CPU over the {seconds:g} s feed and 2 s after it: the recorder '
+              f'{100 * cpu["record"] / span:.0f} % of a core, '
+              f'{1e6 * cpu["record"] / max(recorded, 1):.1f} us a message recorded '
+              f'({recorded} on {len(counts)} topics); the kinematics node '
+              f'{100 * cpu["kinematics"] / span:.0f} %; recorder / kinematics '
+              f'{cpu["record"] / max(cpu["kinematics"], 1e-9):.2f}. Reference workload '
+              f'(benchmarks.report.reference_workload) {1e3 * reference:.1f} ms in this run.',
+              '', f'Goal: nothing lost at {RATE_HZ} Hz with all the twin topics: '
               f'{"met" if lost == 0 else f"NOT met ({lost} messages lost)"} in this run.']
     return lines
 

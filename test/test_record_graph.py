@@ -229,8 +229,9 @@ def test_qos_overrides_set_what_record_subscribes_with(processes, probe, tmp_pat
     bag = tmp_path / 'overridden'
     _record(processes, bag, '/overridden', '--qos-profile-overrides-path', str(overrides))
     assert processes.wait_for_output('record', READY_LINE, 20.0), processes.output('record')
+    # the recorder's subscriptions are its hidden reader node's (read by polling)
     taken = [info.qos_profile for info in probe.node.get_subscriptions_info_by_topic(
-        '/overridden') if info.node_name == 'recorder']
+        '/overridden') if info.node_name == '_recorder_reader']
     assert [q.reliability for q in taken] == [ReliabilityPolicy.BEST_EFFORT]
     publisher.publish(String(data='one'))
     probe.spin_for(0.5)

@@ -6,9 +6,12 @@
 Subscribes with ``raw=True`` and writes the serialized bytes as they arrive (rosbag2 metadata
 version 9, mcap by default, sqlite3 on request, optional zstd). Each message is stamped with its
 own receive time, as rosbag2 in Jazzy records it: the middleware's reception stamp of each
-message taken (system time), or the node clock under ``use_sim_time``; the stamps of a topic are
-strictly increasing. Each topic's type is found on the graph and its publishers' QoS offers are
-recorded; the subscription adapts to them as rosbag2 does (reliable when every publisher is,
+message taken (system time), or the node clock at its reception under ``use_sim_time``; the
+stamps of a topic are strictly increasing. The subscriptions belong to a hidden node,
+``_recorder_reader``, that no executor spins: every 10 ms the recorder takes what each holds
+(its history keeps ten seconds of a 1 kHz stream), instead of a callback for each message.
+Each topic's type is found on the graph and its publishers' QoS offers are recorded; the
+subscription adapts to them as rosbag2 does (reliable when every publisher is,
 else best effort; transient local when every publisher is, so a latched message such as
 ``/tf_static``'s is recorded). A type that rosbags' Jazzy store does not know is registered
 from its ``.msg`` definition, found in the ament index or in a ``--msg-dir``; what still cannot
@@ -34,7 +37,6 @@ too.
 """
 
 import argparse
-import functools
 import os
 from pathlib import Path
 import re
@@ -72,7 +74,7 @@ from shaker_twin.model.mechanism.geometry import GEOMETRY_PARAMETERS, TRAYS
 from shaker_twin.nodes.messages import message_class
 from shaker_twin.nodes.qos import (adapted_qos, RECORDER_DEPTH, use_twin_discovery,
                                    with_overrides)
-from shaker_twin.nodes.queued import take_queued_with_info
+from shaker_twin.nodes.queued import polled_node, take_queued_with_info
 from shaker_twin.nodes.spin import new_executor
 from shaker_twin.parameters.machine import FRAME_PARAMETERS, static_frames
 from shaker_twin.process import EXIT_CHECK_FAILED, EXIT_OK, RECORD_READY_LINE, StopRequest
@@ -91,6 +93,15 @@ READY_LINE = RECORD_READY_LINE
 _STAMP = struct.Struct('<iI')
 #: Longest the stop spends taking what is still queued [s].
 FINAL_DRAIN_S = 8.0
+#: How often the subscriptions are read [s] (at most: the executor's work wakes it sooner).
+#: Their histories hold ten seconds of a 1 kHz stream; a look every 10 ms takes ten messages of
+#: each, where a callback a message cost the recorder most of its CPU.
+POLL_PERIOD_S = 0.01
+#: Most messages taken from one subscription in one look, so one topic cannot hold up the rest.
+POLL_LIMIT = 1000
+#: Longest a message is taken to have waited in its history, under use_sim_time [s]: its
+#: stamp is the node clock's now less that wait (the reception stamp is system time).
+MAX_WAIT_S = 1.0
 #: The smallest file --max-bag-size may ask for [bytes]: below it a file holds a few messages.
 MIN_FILE_BYTES = 4096
 
@@ -219,6 +230,10 @@ class Recorder:
         self.seen: set[str] = set()
         #: Topics that cannot be recorded, with why (named once, when found).
         self.refused: dict[str, str] = {}
+        #: The subscriptions, on a node no executor spins (:meth:`poll` reads them): a callback
+        #: a message cost most of the recorder's CPU, and the EventsExecutor's queue of one
+        #: event per message grew without bound when the recorder fell behind.
+        self._reader = polled_node(node, f'{node.get_name()}_reader')
         self._subscriptions: dict[str, Subscription] = {}
         self._last_stamp: dict[str, int] = {}
         #: added to every stamp: the sum of the clock's jumps back, so the bag's time runs on
@@ -282,26 +297,32 @@ class Recorder:
             self.gaps[topic] = SequenceGaps()
             self.gaps[topic].publishers_seen(len(offers))
             self.seen.add(topic)
-            self._subscriptions[topic] = self.node.create_subscription(
-                subscribed_class, topic, functools.partial(self._on_message, topic), qos,
-                raw=True)
+            self._subscriptions[topic] = self._reader.create_subscription(
+                subscribed_class, topic, _never_called, qos, raw=True)
 
-    def _on_message(self, topic: str, data: bytes) -> None:
-        # the executor hands over one message without its info; the rest of the burst is
-        # taken here, each with the middleware's reception stamp and sequence number
-        subscription = self._subscriptions.get(topic)
-        taken = list(take_queued_with_info(subscription, 500)) if subscription is not None else []
-        first_stamp = self._clock_now()
-        if taken and self._reception_stamps:
-            # it was received before everything taken after it
-            first_stamp = min(first_stamp, taken[0][1]['received_timestamp'] - 1)
-        self._write(topic, first_stamp, data, None)
-        for payload, info in taken:
-            self._write(topic, self._stamp(info), payload, info.get('publication_sequence_number'))
+    def poll(self, limit: int = POLL_LIMIT) -> int:
+        """Write what every subscription holds (up to ``limit`` a topic); return how many."""
+        now = self._clock_now()      # once a look: it notices a clock that went back
+        wall_now = time.time_ns()
+        taken = 0
+        for topic, subscription in list(self._subscriptions.items()):
+            for payload, info in take_queued_with_info(subscription, limit):
+                taken += 1
+                self._write(topic, self._stamp(info, now, wall_now), payload,
+                            info.get('publication_sequence_number'))
+        return taken
 
-    def _stamp(self, info: dict) -> int:
-        """Return a taken message's stamp: its reception time, or the node clock's now."""
-        return info['received_timestamp'] if self._reception_stamps else self._clock_now()
+    def _stamp(self, info: dict, now: int, wall_now: int) -> int:
+        """Return a taken message's stamp: its reception time, or the node clock's at it.
+
+        Under use_sim_time the reception stamp (system time) says how long the message waited
+        to be taken: the node clock's ``now`` less that wait (at most :data:`MAX_WAIT_S`),
+        so what one look takes keeps its spacing.
+        """
+        if self._reception_stamps:
+            return info['received_timestamp']
+        waited = min(max(wall_now - info['received_timestamp'], 0), round(MAX_WAIT_S * 1e9))
+        return max(now - waited, 0)     # 0: no /clock yet, as the clock itself says
 
     def _clock_now(self) -> int:
         """Return the node clock's now [ns]; a jump back is said once and added to the offset."""
@@ -345,14 +366,8 @@ class Recorder:
     def drain(self, seconds: float = FINAL_DRAIN_S) -> None:
         """Take everything still queued on every subscription (bounded by ``seconds``)."""
         deadline = time.monotonic() + seconds
-        busy = True
-        while busy and time.monotonic() < deadline:
-            busy = False
-            for topic, subscription in list(self._subscriptions.items()):
-                for payload, info in take_queued_with_info(subscription, 1000):
-                    busy = True
-                    self._write(topic, self._stamp(info), payload,
-                                info.get('publication_sequence_number'))
+        while self.poll() and time.monotonic() < deadline:
+            pass
 
     def matched(self) -> bool:
         """Tell whether every wanted topic is subscribed and matched to a publisher."""
@@ -389,8 +404,9 @@ class Recorder:
     def close(self) -> None:
         """Stop receiving."""
         for subscription in self._subscriptions.values():
-            self.node.destroy_subscription(subscription)
+            self._reader.destroy_subscription(subscription)
         self._subscriptions.clear()
+        self._reader.destroy_node()
 
 
 class TwinFrames:
@@ -456,6 +472,10 @@ class TwinFrames:
         self._recorder.writer.write_static_frames(frames,
                                                   self._node.get_clock().now().nanoseconds)
         self.written = True
+
+
+def _never_called(message) -> None:
+    """Stand in for a callback: the recorder's subscriptions are read by polling."""
 
 
 def _position_only(payload: bytes) -> bool:
@@ -525,7 +545,8 @@ def _main(argv: Sequence[str] | None) -> int:
                              f'MB' + (f'  waiting for {len(recorder.missing())} topics'
                                       if recorder.missing() else '')])
                 next_status = now + 1.0
-            executor.spin_once(timeout_sec=0.02)
+            recorder.poll()
+            executor.spin_once(timeout_sec=POLL_PERIOD_S)
         recorder.drain()
         executor.remove_node(node)
         recorder.close()

@@ -43,7 +43,7 @@ from shaker_twin.nodes.clock import tick_timer
 from shaker_twin.nodes.declare import checker, declare
 from shaker_twin.nodes.messages import message_class
 from shaker_twin.nodes.qos import adapted_qos
-from shaker_twin.nodes.queued import take_queued_with_info
+from shaker_twin.nodes.queued import polled_node, take_queued_with_info
 from shaker_twin.nodes.spin import spin_node
 from shaker_twin.parameters.registry import NODE_PARAMETERS
 from shaker_twin.process import UserError
@@ -114,9 +114,7 @@ class FoxgloveServer(Node):
             raise UserError(f'the Foxglove server cannot listen on {host} port {port}: '
                             f'{str(error).removeprefix("FoxgloveError: ")}') from None
         self.port = self._server.port
-        self._reader = Node(f'_{NAME}_reader', context=self.context,
-                            namespace=self.get_namespace(), start_parameter_services=False,
-                            enable_rosout=False)
+        self._reader = polled_node(self, f'{NAME}_reader')
         self._channels: dict[str, Any] = {}
         #: The message class of each channel's topic.
         self._kinds: dict[str, type] = {}

@@ -65,7 +65,7 @@ from shaker_twin.nodes.clock import tick_timer
 from shaker_twin.nodes.declare import declare
 from shaker_twin.nodes.messages import crank_sample, diagnostic_array, diagnostic_status
 from shaker_twin.nodes.qos import LATCHED, STATUS, STREAM_PUBLISHER, STREAM_SUBSCRIBER
-from shaker_twin.nodes.queued import take_queued, take_queued_with_info
+from shaker_twin.nodes.queued import polled_node, take_queued, take_queued_with_info
 from shaker_twin.nodes.spin import spin_node
 from shaker_twin.parameters.registry import NODE_PARAMETERS
 
@@ -155,9 +155,7 @@ class MonitorNode(Node):
         # message: their subscriptions are on a reader node that no executor spins, so a
         # message costs its decoding and not an executor wake-up (which at 3 kHz cost more than
         # all the rest of the rig watching: BENCHMARKS.md, "rig")
-        self._rig_reader = Node(f'_{NAME}_rig_reader', context=self.context,
-                                namespace=self.get_namespace(),
-                                start_parameter_services=False, enable_rosout=False)
+        self._rig_reader = polled_node(self, f'{NAME}_rig_reader')
         self._imu_sequences = {tray: SequenceGaps() for tray in TRAYS}
         self._imu_subscriptions = {tray: self._rig_reader.create_subscription(
             Imu, topics.rig_imu(tray), lambda message: None, STREAM_SUBSCRIBER, raw=True)

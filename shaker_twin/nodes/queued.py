@@ -1,7 +1,7 @@
 # Copyright 2026 shaker_twin maintainers
 # Licensed under the Apache License, Version 2.0 (see package.xml).
 
-"""Taking the messages already queued on a subscription, inside its callback.
+"""Taking the messages already queued on a subscription: in its callback, or by polling.
 
 rclpy's executors rebuild their wait set for every message they deliver, about 200 us of
 Python on the development machine: at a 1 kHz crank stream that is most of a node's CPU. A
@@ -9,11 +9,30 @@ callback that also takes what is already waiting pays that once per burst instea
 message, so a node that falls behind catches up instead of dropping. It uses the subscription
 handle's ``take_message``, which is what the executors themselves call; where it is missing,
 nothing is drained and every message still arrives through the executor.
+
+A reader that only needs what has arrived by its next look (a recorder, a viewer's bridge) does
+better still on a node no executor spins (:func:`polled_node`): the EventsExecutor queues one
+event for every message a subscription of its nodes receives, and handles each, even where the
+callback already took the message, so a process that falls behind for minutes grows that
+queue without bound; a node it does not spin gets no events, and its messages wait in their
+histories until taken.
 """
 
 from typing import Any, Iterator
 
+from rclpy.node import Node
 from rclpy.subscription import Subscription
+
+
+def polled_node(owner: Node, name: str) -> Node:
+    """Return a hidden node ``_<name>`` beside ``owner`` for subscriptions read by polling.
+
+    Same context and namespace; no parameter services, no rosout. Never add it to an executor:
+    its subscriptions' callbacks are never called, and :func:`take_queued_with_info` reads them.
+    Destroy it with its owner.
+    """
+    return Node(f'_{name}', context=owner.context, namespace=owner.get_namespace(),
+                start_parameter_services=False, enable_rosout=False)
 
 
 def take_queued(subscription: Subscription, limit: int) -> Iterator[Any]:
