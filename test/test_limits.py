@@ -330,3 +330,34 @@ def test_a_slow_stream_is_no_stream_of_holes():
     for time in np.arange(0.0, 2.0, 0.2):
         rule.add(time, 0.0, -0.2 * 9.80665)
     assert rule.verdict(1.8, 0.5, 1.0).level == WARN
+
+
+def _with_trough_lost(note_lost: bool):
+    # the upper tray at 10 Hz (throw number 1.19, band minimum 1.0), its trough's 30 ms lost on
+    # the way, as a best-effort link drops them on a saturated machine
+    linkage = Linkage(Geometry.paper())
+    times = np.arange(0, 600) / 1000.0
+    omega = 2 * math.pi * 10.0
+    acceleration = linkage.solve(omega * times, omega).tray('upper').acceleration
+    rule = TrayRule('upper', BANDS['upper'])
+    # the deepest point of the last cycle: where the throw number peaks (z most negative)
+    trough = 500 + int(np.argmin(acceleration[500:, 1]))
+    lost = range(trough - 15, trough + 15)
+    for index, (time, (ax, az)) in enumerate(zip(times, acceleration)):
+        if index in lost:
+            continue
+        if note_lost and index == lost.stop:
+            rule.note_lost(len(lost))
+        rule.add(time, ax, az)
+    return rule, rule.verdict(times[-1], cycle_window(omega, 1.0), 0.5), times[-1]
+
+
+def test_samples_lost_on_the_way_leave_the_window_judged_by_its_maxima():
+    rule, verdict, _ = _with_trough_lost(note_lost=False)
+    # unknown to the rule, the gap reads as a throw number short of its minimum: a false alarm
+    assert verdict.level == WARN and 'throw number' in verdict.message
+    rule, verdict, end = _with_trough_lost(note_lost=True)
+    assert verdict.level == OK and rule.lost == 30
+    # a level above its band still tells at once, loss or not
+    rule.add(end + 0.001, 0.0, 7.0 * 9.80665)
+    assert rule.verdict(end + 0.001, 0.125, 0.5).level == ERROR

@@ -139,12 +139,16 @@ class MonitorNode(Node):
         self._publisher = self.create_publisher(
             DiagnosticArray, topics.DIAGNOSTICS, STATUS,
             event_callbacks=PublisherEventCallbacks(matched=self._on_matched))
+        # the tray and drive streams' sequence numbers: samples a busy machine's best-effort
+        # link dropped leave their window judged by its maxima (PeakRule.note_lost)
+        self._sequences = {subject: SequenceGaps() for subject in (*TRAYS, 'drive')}
         self._accel_subscriptions = {}
         for tray in TRAYS:
             self._accel_subscriptions[tray] = self.create_subscription(
                 AccelStamped, topics.TRAY_ACCELERATIONS[tray],
                 lambda message, tray=tray: self._on_accels(tray, chain(
-                    (message,), take_queued(self._accel_subscriptions[tray], DRAIN_LIMIT))),
+                    ((message, None),), take_queued_with_info(self._accel_subscriptions[tray],
+                                                              DRAIN_LIMIT))),
                 STREAM_SUBSCRIBER, raw=True)
         self._crank_subscription = self.create_subscription(
             JointState, topics.CRANK, lambda message: self._on_cranks(
@@ -164,7 +168,8 @@ class MonitorNode(Node):
                                                         STREAM_PUBLISHER) for tray in TRAYS}
         self._wrench_subscription = self.create_subscription(
             WrenchStamped, topics.CRANK_WRENCH, lambda message: self._on_wrenches(chain(
-                (message,), take_queued(self._wrench_subscription, DRAIN_LIMIT))),
+                ((message, None),), take_queued_with_info(self._wrench_subscription,
+                                                          DRAIN_LIMIT))),
             STREAM_SUBSCRIBER, raw=True)
         tick_timer(self, CHECK_PERIOD, self._check)
 
@@ -236,10 +241,19 @@ class MonitorNode(Node):
             doubles = (first.x, first.y, first.z, second.x, second.y, second.z)
         return stamp_ns, doubles
 
-    def _on_accels(self, tray: str, payloads: Iterable[bytes]) -> None:
-        """Take a tray's accelerations from the twin, oldest first."""
+    def _lost_before(self, subject: str, rule: PeakRule, info: dict | None) -> None:
+        """Count a sample's sequence number; tell the rule of samples lost before it."""
+        sequence = self._sequences[subject]
+        lost = sequence.lost
+        sequence.take(None if info is None else info.get('publication_sequence_number'))
+        if sequence.countable and sequence.lost > lost:
+            rule.note_lost(sequence.lost - lost)
+
+    def _on_accels(self, tray: str, taken: Iterable[tuple[bytes, dict | None]]) -> None:
+        """Take a tray's accelerations from the twin (with their infos), oldest first."""
         rule, now = self._rules[tray], self._checked_at
-        for queued in payloads:
+        for queued, info in taken:
+            self._lost_before(tray, rule, info)
             sample = self._sample(ACCEL, AccelStamped, queued)
             if sample is not None and tray in self._rig_heard:
                 self._rig[tray].add_twin(sample[0], sample[1][LINEAR_X], sample[1][LINEAR_Z])
@@ -333,10 +347,11 @@ class MonitorNode(Node):
         return (stamps[readable], named[readable], orientation[readable], unknown[readable],
                 force[readable], count - int(np.count_nonzero(readable)))
 
-    def _on_wrenches(self, payloads: Iterable[bytes]) -> None:
-        """Take crank wrenches from the twin, oldest first."""
+    def _on_wrenches(self, taken: Iterable[tuple[bytes, dict | None]]) -> None:
+        """Take crank wrenches from the twin (with their infos), oldest first."""
         now = self._checked_at
-        for queued in payloads:
+        for queued, info in taken:
+            self._lost_before('drive', self._drive_rule, info)
             sample = self._sample(WRENCH, WrenchStamped, queued)
             if sample is not None and self._crank_speed is None:
                 # the kinematics' first torques can come before the crank's first speed here:
@@ -408,8 +423,10 @@ class MonitorNode(Node):
         if payloads:
             self._on_cranks(payloads)
         for tray, subscription in self._accel_subscriptions.items():
-            self._on_accels(tray, take_queued(subscription, DRAIN_LIMIT))
-        self._on_wrenches(take_queued(self._wrench_subscription, DRAIN_LIMIT))
+            self._sequences[tray].publishers_seen(subscription.get_publisher_count())
+            self._on_accels(tray, take_queued_with_info(subscription, DRAIN_LIMIT))
+        self._sequences['drive'].publishers_seen(self._wrench_subscription.get_publisher_count())
+        self._on_wrenches(take_queued_with_info(self._wrench_subscription, DRAIN_LIMIT))
         self._take_imus()
         self._twin_rule.check(self._checked_at, self._checked_steady, CHECK_PERIOD,
                               self._newest_crank, [rule.last_stamp for rule in
@@ -469,7 +486,8 @@ class MonitorNode(Node):
                 # on its way to the commanded speed (the message says where), else ''
                 values['run_up'] = self._run_up.state(window, self._now()) or ''
             values.update({'window_s': window, 'samples': rule.samples,
-                           'dropped': self._dropped[subject], 'crank_frequency_hz': frequency})
+                           'dropped': self._dropped[subject], 'not_taken': rule.lost,
+                           'crank_frequency_hz': frequency})
             hardware = 'drive' if subject == 'drive' else f'{subject}_tray'
             name = topics.drive_status(self._status_prefix) if subject == 'drive' else \
                 topics.tray_status(self._status_prefix, subject)

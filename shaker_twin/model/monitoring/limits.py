@@ -200,6 +200,9 @@ class PeakRule:
         #: None: not tracked (offline, where the stamps are the only clock)
         self.last_heard: float | None = None
         self._heard_samples = 0
+        #: samples the stream sent that never arrived, so far (:meth:`note_lost`)
+        self.lost = 0
+        self._lost_pending = False
 
     def add_values(self, stamp: float, values: tuple[float, ...],
                    received: float | None = None) -> None:
@@ -213,11 +216,14 @@ class PeakRule:
                 # time went backwards (a replay restarted, a driver restarted): start over
                 self.restart()
             else:
-                if stamp - last > HOLE_S and stamp - last > HOLE_SPACINGS * self._spacing:
-                    # a hole in the stream (a pause, a wall clock stepped forward): the window
-                    # holds only what came since, until it is a window long again
+                if self._lost_pending or (stamp - last > HOLE_S
+                                          and stamp - last > HOLE_SPACINGS * self._spacing):
+                    # a hole in the stream (samples lost, a pause, a wall clock stepped
+                    # forward): the window holds only what came since, until it is a window
+                    # long again
                     self.first_stamp = stamp
                 self._spacing = stamp - last
+        self._lost_pending = False
         for add, value in zip(self._adders, values):
             add(stamp, value)
         if self.first_stamp is None:
@@ -225,6 +231,18 @@ class PeakRule:
         self.last_stamp = stamp
         self.last_received = stamp if received is None else received
         self.samples += 1
+
+    def note_lost(self, count: int) -> None:
+        """Note that ``count`` samples were sent but never arrived, just before the next one.
+
+        A live node knows it from the publisher's sequence numbers: a best-effort link drops
+        samples on a saturated machine (a trough's few milliseconds lost read as a throw
+        number short of its minimum, a false WARN). The window then judges its maxima only
+        until it is a window long again past the gap, as after any hole.
+        """
+        if count > 0:
+            self.lost += count
+            self._lost_pending = True
 
     def heard(self, steady: float) -> None:
         """Note at steady time ``steady`` [s] whether samples came since the last call.
