@@ -19,8 +19,8 @@ with the rig, the material and the recorder does not keep up at 1 kHz (RELIABILI
 - CPU: each process's CPU time over the run, as a share of one core;
 - false alarms: every status on ``/diagnostics`` (the bag's) that was not OK after the warm-up,
   counted by name, with its messages (the run has no fault, so each is a false alarm);
-- the rig watch's own counts, from its last statuses: accelerometer messages received and
-  dropped (with ``--rig-sim``).
+- the monitor's own counts, from its last statuses: accelerometer messages received, dropped
+  and never taken (with ``--rig-sim``), and the tray and drive samples never taken.
 
 Not part of the test suite (it runs for minutes). From the repository's top:
 
@@ -84,15 +84,17 @@ def _sample(bringup: psutil.Process) -> dict[str, tuple[int, float]]:
 
 
 def _alarms(bag: Path, since_ns: int,
-            until_ns: int) -> tuple[dict[str, list[str]], dict[str, dict]]:
-    """Return the statuses not OK from ``since_ns`` to ``until_ns``, and each one's last values.
+            until_ns: int) -> tuple[dict[str, list[str]], dict[str, dict], dict[str, dict]]:
+    """Return the statuses not OK from ``since_ns`` to ``until_ns``, and each one's values.
 
-    The first maps a status name to its messages. From the stop on, the source is stopped
-    first and each node in turn after it, so the nodes still running rightly say that their
-    inputs went quiet: that is the stop, no false alarm.
+    The first maps a status name to its messages; then each status's values at its last
+    message before ``until_ns``, and at its last of all. From the stop on, the source is
+    stopped first and each node in turn after it, so the nodes still running rightly say that
+    their inputs went quiet: that is the stop, no false alarm.
     """
     from rosbags.highlevel import AnyReader
     alarms: dict[str, list[str]] = {}
+    before_stop: dict[str, dict] = {}
     last: dict[str, dict] = {}
     with AnyReader([bag]) as reader:
         wanted = [c for c in reader.connections if c.topic == topics.DIAGNOSTICS]
@@ -100,10 +102,12 @@ def _alarms(bag: Path, since_ns: int,
             message = reader.deserialize(data, connection.msgtype)
             for status in message.status:
                 last[status.name] = {value.key: value.value for value in status.values}
+                if timestamp < until_ns:
+                    before_stop[status.name] = last[status.name]
                 if since_ns <= timestamp < until_ns and status.level != 0:
                     alarms.setdefault(status.name, []).append(
                         f'{status.level}: {status.message}')
-    return alarms, last
+    return alarms, before_stop, last
 
 
 def _rate_file(folder: Path, rate_hz: float) -> list[str]:
@@ -152,7 +156,8 @@ def run(minutes: float, preallocate: bool, rig_sim: bool = False,
             arrays = recorded.read([topics.CRANK, *topics.OUTPUTS])
             size = sum(f.stat().st_size for f in bag.iterdir())
             bag_start = recorded.start_time
-        alarms, last_values = _alarms(bag, bag_start + int(WARM_UP_S * 1e9), stopped_ns)
+        alarms, stop_values, last_values = _alarms(bag, bag_start + int(WARM_UP_S * 1e9),
+                                                   stopped_ns)
     crank = np.sort(arrays[topics.CRANK]['stamps'])
     gaps = int(np.sum(np.diff(crank) != period_ns))
     first_complete = max(arrays[topic]['stamps'].min() for topic in topics.OUTPUTS)
@@ -176,9 +181,18 @@ def run(minutes: float, preallocate: bool, rig_sim: bool = False,
              + ''.join(f'; {name}: {len(messages)} (first: "{messages[0]}")'
                        for name, messages in sorted(alarms.items()))]
     for name, values in sorted(last_values.items()):
+        # the counts as they were before the stop, and in all (the stop's own in between)
+        before = stop_values.get(name, {})
         if name.endswith(' rig'):
             lines.append(f'- {name}: {values.get("received")} accelerometer messages '
-                         f'received, {values.get("dropped")} dropped')
+                         f'received, {values.get("dropped")} dropped ({before.get("dropped")} '
+                         f'before the stop), {values.get("not_taken") or 0} sent but never '
+                         f'taken ({before.get("not_taken") or 0} before the stop)')
+        elif name.endswith((' tray', ': drive')) and 'not_taken' in values:
+            # a best-effort link's losses on a busy machine: judged by the maxima, no alarm
+            lines.append(f'- {name}: {values.get("samples")} samples, '
+                         f'{values.get("not_taken")} sent but never taken '
+                         f'({before.get("not_taken")} before the stop)')
     lines += ['',
               '| process | RSS after warm-up [MiB] | at half time | at end | growth | '
               'growth in the second half | peak | CPU [% of a core] |',
