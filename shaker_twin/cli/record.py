@@ -74,7 +74,7 @@ from shaker_twin.model.mechanism.geometry import GEOMETRY_PARAMETERS, TRAYS
 from shaker_twin.nodes.messages import message_class
 from shaker_twin.nodes.qos import (adapted_qos, RECORDER_DEPTH, use_twin_discovery,
                                    with_overrides)
-from shaker_twin.nodes.queued import polled_node, take_queued_with_info
+from shaker_twin.nodes.queued import polled_node, polled_subscription, take_queued_with_info
 from shaker_twin.nodes.spin import new_executor
 from shaker_twin.parameters.machine import FRAME_PARAMETERS, static_frames
 from shaker_twin.process import EXIT_CHECK_FAILED, EXIT_OK, RECORD_READY_LINE, StopRequest
@@ -95,7 +95,7 @@ _STAMP = struct.Struct('<iI')
 FINAL_DRAIN_S = 8.0
 #: How often the subscriptions are read [s] (at most: the executor's work wakes it sooner).
 #: Their histories hold ten seconds of a 1 kHz stream; a look every 10 ms takes ten messages of
-#: each, where a callback a message cost the recorder most of its CPU.
+#: each, where a callback a message cost the recorder half as much CPU again.
 POLL_PERIOD_S = 0.01
 #: Most messages taken from one subscription in one look, so one topic cannot hold up the rest.
 POLL_LIMIT = 1000
@@ -231,8 +231,8 @@ class Recorder:
         #: Topics that cannot be recorded, with why (named once, when found).
         self.refused: dict[str, str] = {}
         #: The subscriptions, on a node no executor spins (:meth:`poll` reads them): a callback
-        #: a message cost most of the recorder's CPU, and the EventsExecutor's queue of one
-        #: event per message grew without bound when the recorder fell behind.
+        #: a message cost half as much CPU again, and the EventsExecutor's queue of one event
+        #: per message grew without bound when the recorder fell behind.
         self._reader = polled_node(node, f'{node.get_name()}_reader')
         self._subscriptions: dict[str, Subscription] = {}
         self._last_stamp: dict[str, int] = {}
@@ -297,8 +297,8 @@ class Recorder:
             self.gaps[topic] = SequenceGaps()
             self.gaps[topic].publishers_seen(len(offers))
             self.seen.add(topic)
-            self._subscriptions[topic] = self._reader.create_subscription(
-                subscribed_class, topic, _never_called, qos, raw=True)
+            self._subscriptions[topic] = polled_subscription(self._reader, subscribed_class,
+                                                             topic, qos)
 
     def poll(self, limit: int = POLL_LIMIT) -> int:
         """Write what every subscription holds (up to ``limit`` a topic); return how many."""
@@ -472,10 +472,6 @@ class TwinFrames:
         self._recorder.writer.write_static_frames(frames,
                                                   self._node.get_clock().now().nanoseconds)
         self.written = True
-
-
-def _never_called(message) -> None:
-    """Stand in for a callback: the recorder's subscriptions are read by polling."""
 
 
 def _position_only(payload: bytes) -> bool:

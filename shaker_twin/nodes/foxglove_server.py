@@ -43,7 +43,7 @@ from shaker_twin.nodes.clock import tick_timer
 from shaker_twin.nodes.declare import checker, declare
 from shaker_twin.nodes.messages import message_class
 from shaker_twin.nodes.qos import adapted_qos
-from shaker_twin.nodes.queued import polled_node, take_queued_with_info
+from shaker_twin.nodes.queued import polled_node, polled_subscription, take_queued_with_info
 from shaker_twin.nodes.spin import spin_node
 from shaker_twin.parameters.registry import NODE_PARAMETERS
 from shaker_twin.process import UserError
@@ -179,8 +179,8 @@ class FoxgloveServer(Node):
         else:
             offers = [info.qos_profile for info in self.get_publishers_info_by_topic(topic)]
             qos, per_tick = adapted_qos(offers, WHOLE_DEPTH), WHOLE_DEPTH
-        self._forwarded[topic] = (self._reader.create_subscription(
-            self._kinds[topic], topic, lambda message: None, qos, raw=True), per_tick)
+        self._forwarded[topic] = (polled_subscription(self._reader, self._kinds[topic], topic,
+                                                      qos), per_tick)
 
     def _forward(self) -> None:
         """Follow the viewers' subscriptions, then send what has come since the last tick."""

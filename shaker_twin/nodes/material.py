@@ -51,7 +51,7 @@ from shaker_twin.nodes.clock import tick_timer
 from shaker_twin.nodes.declare import checker, declare, ParameterError
 from shaker_twin.nodes.messages import crank_sample, diagnostic_array, diagnostic_status
 from shaker_twin.nodes.qos import MATERIAL_CRANK, MATERIAL_RIG, STATUS, STREAM_PUBLISHER
-from shaker_twin.nodes.queued import take_queued
+from shaker_twin.nodes.queued import polled_node, polled_subscription, take_queued
 from shaker_twin.nodes.spin import spin_node
 from shaker_twin.parameters.registry import NODE_PARAMETERS
 
@@ -97,15 +97,12 @@ class MaterialNode(Node):
         self._timeout = self._values['motion_timeout_s']
         self.add_on_set_parameters_callback(checker(specs))
         self.add_post_set_parameters_callback(self._on_parameters_set)
-        self._reader = Node(f'_{NAME}_reader', context=self.context,
-                            namespace=self.get_namespace(), start_parameter_services=False,
-                            enable_rosout=False)
-        self._crank_reader = self._reader.create_subscription(
-            JointState, topics.CRANK, lambda message: None, MATERIAL_CRANK, raw=True)
+        self._reader = polled_node(self, f'{NAME}_reader')
+        self._crank_reader = polled_subscription(self._reader, JointState, topics.CRANK,
+                                                 MATERIAL_CRANK)
         self._accel_readers = {} if self._source != 'rig' else {
-            tray: self._reader.create_subscription(AccelStamped, topics.rig_accel(tray),
-                                                   lambda message: None, MATERIAL_RIG, raw=True)
-            for tray in TRAYS}
+            tray: polled_subscription(self._reader, AccelStamped, topics.rig_accel(tray),
+                                      MATERIAL_RIG) for tray in TRAYS}
         self._figure_publishers = {(tray, figure): self.create_publisher(
             Float64, topics.material_figure(tray, figure), STREAM_PUBLISHER)
             for tray in TRAYS for figure in topics.MATERIAL_TRAY_FIGURES}

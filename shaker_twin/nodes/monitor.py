@@ -65,7 +65,8 @@ from shaker_twin.nodes.clock import tick_timer
 from shaker_twin.nodes.declare import declare
 from shaker_twin.nodes.messages import crank_sample, diagnostic_array, diagnostic_status
 from shaker_twin.nodes.qos import LATCHED, STATUS, STREAM_PUBLISHER, STREAM_SUBSCRIBER
-from shaker_twin.nodes.queued import polled_node, take_queued, take_queued_with_info
+from shaker_twin.nodes.queued import (polled_node, polled_subscription, take_queued,
+                                      take_queued_with_info)
 from shaker_twin.nodes.spin import spin_node
 from shaker_twin.parameters.registry import NODE_PARAMETERS
 
@@ -161,9 +162,8 @@ class MonitorNode(Node):
         # all the rest of the rig watching: BENCHMARKS.md, "rig")
         self._rig_reader = polled_node(self, f'{NAME}_rig_reader')
         self._imu_sequences = {tray: SequenceGaps() for tray in TRAYS}
-        self._imu_subscriptions = {tray: self._rig_reader.create_subscription(
-            Imu, topics.rig_imu(tray), lambda message: None, STREAM_SUBSCRIBER, raw=True)
-            for tray in TRAYS}
+        self._imu_subscriptions = {tray: polled_subscription(
+            self._rig_reader, Imu, topics.rig_imu(tray), STREAM_SUBSCRIBER) for tray in TRAYS}
         self._rig_accels = {tray: self.create_publisher(AccelStamped, topics.rig_accel(tray),
                                                         STREAM_PUBLISHER) for tray in TRAYS}
         self._wrench_subscription = self.create_subscription(

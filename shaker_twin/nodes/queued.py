@@ -35,6 +35,15 @@ def polled_node(owner: Node, name: str) -> Node:
                 start_parameter_services=False, enable_rosout=False)
 
 
+def polled_subscription(reader: Node, msg_type: type, topic: str, qos) -> Subscription:
+    """Subscribe ``reader`` (a :func:`polled_node`) to ``topic``, raw, for polling."""
+    return reader.create_subscription(msg_type, topic, _never_called, qos, raw=True)
+
+
+def _never_called(message) -> None:
+    """Stand in for a callback: a polled node's subscriptions are read by taking."""
+
+
 def take_queued(subscription: Subscription, limit: int) -> Iterator[Any]:
     """Yield up to ``limit`` messages already waiting on ``subscription``, oldest first.
 
