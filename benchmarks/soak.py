@@ -16,7 +16,8 @@ with the rig, the material and the recorder does not keep up at 1 kHz (RELIABILI
   wrenches) with its stamp;
 - memory: each process's RSS growth from the end of the warm-up to the end (goal under 5 %;
   2 % for the whole twin, issue 23's hour);
-- CPU: each process's CPU time over the run, as a share of one core;
+- CPU: each process's CPU time over the run, and over its second half, as a share of one core;
+  beside it the reference workload, timed every minute (the host's own speed varies);
 - false alarms: every status on ``/diagnostics`` (the bag's) that was not OK after the warm-up,
   counted by name, with its messages (the run has no fault, so each is a false alarm);
 - the monitor's own counts, from its last statuses: accelerometer messages received, dropped
@@ -38,7 +39,7 @@ import time
 import numpy as np
 import psutil
 
-from benchmarks.report import benchmark_parser, publish
+from benchmarks.report import benchmark_parser, publish, reference_workload
 from shaker_twin import topics
 from shaker_twin.bags.reader import Bag
 
@@ -53,6 +54,8 @@ GOAL_GROWTH = 0.05
 #: The whole twin's goal (rig, material, recorder: issue 23's hour).
 WHOLE_TWIN_GOAL_GROWTH = 0.02
 RATE_HZ = 1000.0
+#: How often the reference workload is timed during the run [s] (about 0.1 s of CPU each).
+SPEED_PERIOD_S = 60.0
 
 
 def _role(process: psutil.Process) -> str | None:
@@ -83,17 +86,19 @@ def _sample(bringup: psutil.Process) -> dict[str, tuple[int, float]]:
     return sample
 
 
-def _alarms(bag: Path, since_ns: int,
-            until_ns: int) -> tuple[dict[str, list[str]], dict[str, dict], dict[str, dict]]:
+def _alarms(bag: Path, since_ns: int, until_ns: int) -> tuple[
+        dict[str, list[str]], dict[str, int], dict[str, dict], dict[str, dict]]:
     """Return the statuses not OK from ``since_ns`` to ``until_ns``, and each one's values.
 
-    The first maps a status name to its messages; then each status's values at its last
+    The first maps a status name to its messages, the second to its first one's bag time
+    [ns]; then each status's values at its last
     message before ``until_ns``, and at its last of all. From the stop on, the source is
     stopped first and each node in turn after it, so the nodes still running rightly say that
     their inputs went quiet: that is the stop, no false alarm.
     """
     from rosbags.highlevel import AnyReader
     alarms: dict[str, list[str]] = {}
+    firsts: dict[str, int] = {}
     before_stop: dict[str, dict] = {}
     last: dict[str, dict] = {}
     with AnyReader([bag]) as reader:
@@ -107,7 +112,25 @@ def _alarms(bag: Path, since_ns: int,
                 if since_ns <= timestamp < until_ns and status.level != 0:
                     alarms.setdefault(status.name, []).append(
                         f'{status.level}: {status.message}')
-    return alarms, before_stop, last
+                    firsts.setdefault(status.name, timestamp)
+    return alarms, firsts, before_stop, last
+
+
+def _minutes(stamp_ns: int, start_ns: int) -> str:
+    return f'{(stamp_ns - start_ns) * 1e-9 / 60.0:.1f} min'
+
+
+def _speed_line(speeds: list[tuple[float, float]]) -> str:
+    """Say how the host's speed went: the reference workload over the run, slowest first."""
+    if not speeds:
+        return '- reference workload: not timed (the run was shorter than a sample)'
+    times = np.array([seconds for _, seconds in speeds]) * 1e3
+    slowest = sorted(speeds, key=lambda sample: -sample[1])[:3]
+    return (f'- reference workload (benchmarks.report.reference_workload, timed every '
+            f'{SPEED_PERIOD_S:g} s beside the twin): {len(times)} times, median '
+            f'{np.median(times):.1f} ms, fastest {times.min():.1f} ms, slowest '
+            + ', '.join(f'{seconds * 1e3:.1f} ms at {minute:.1f} min'
+                        for minute, seconds in slowest))
 
 
 def _rate_file(folder: Path, rate_hz: float) -> list[str]:
@@ -139,10 +162,17 @@ def run(minutes: float, preallocate: bool, rig_sim: bool = False,
         bringup = psutil.Process(process.pid)
         started = time.monotonic()
         samples: list[tuple[float, dict]] = []
+        #: (minutes into the run, the reference workload [s]): the host's own speed, which on
+        #: a shared machine varies by more than the twin's headroom
+        speeds: list[tuple[float, float]] = []
+        next_speed = 0.0
         try:
             while time.monotonic() - started < duration:
                 time.sleep(SAMPLE_PERIOD_S)
                 samples.append((time.monotonic() - started, _sample(bringup)))
+                if samples[-1][0] >= next_speed:
+                    speeds.append((samples[-1][0] / 60.0, reference_workload()))
+                    next_speed += SPEED_PERIOD_S
                 if process.poll() is not None:
                     raise RuntimeError(f'bringup ended early with code {process.returncode}')
         finally:
@@ -156,8 +186,8 @@ def run(minutes: float, preallocate: bool, rig_sim: bool = False,
             arrays = recorded.read([topics.CRANK, *topics.OUTPUTS])
             size = sum(f.stat().st_size for f in bag.iterdir())
             bag_start = recorded.start_time
-        alarms, stop_values, last_values = _alarms(bag, bag_start + int(WARM_UP_S * 1e9),
-                                                   stopped_ns)
+        alarms, firsts, stop_values, last_values = _alarms(
+            bag, bag_start + int(WARM_UP_S * 1e9), stopped_ns)
     crank = np.sort(arrays[topics.CRANK]['stamps'])
     gaps = int(np.sum(np.diff(crank) != period_ns))
     first_complete = max(arrays[topic]['stamps'].min() for topic in topics.OUTPUTS)
@@ -178,8 +208,9 @@ def run(minutes: float, preallocate: bool, rig_sim: bool = False,
              + ''.join(f'; {topic} {count}' for topic, count in missing.items() if count),
              f'- statuses not OK after the {WARM_UP_S:.0f} s warm-up and before the stop (false '
              f'alarms: the run has no fault): {sum(len(v) for v in alarms.values())}'
-             + ''.join(f'; {name}: {len(messages)} (first: "{messages[0]}")'
-                       for name, messages in sorted(alarms.items()))]
+             + ''.join(f'; {name}: {len(messages)} (first, at {_minutes(firsts[name], bag_start)}:'
+                       f' "{messages[0]}")' for name, messages in sorted(alarms.items())),
+             _speed_line(speeds)]
     for name, values in sorted(last_values.items()):
         # the counts as they were before the stop, and in all (the stop's own in between)
         before = stop_values.get(name, {})
@@ -195,10 +226,10 @@ def run(minutes: float, preallocate: bool, rig_sim: bool = False,
                          f'({before.get("not_taken")} before the stop)')
     lines += ['',
               '| process | RSS after warm-up [MiB] | at half time | at end | growth | '
-              'growth in the second half | peak | CPU [% of a core] |',
-              '| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |']
+              'growth in the second half | peak | CPU [% of a core] | in the second half |',
+              '| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |']
     warm = next((s for t, s in samples if t >= WARM_UP_S), samples[0][1])
-    half = next((s for t, s in samples if t >= elapsed / 2), samples[-1][1])
+    half_time, half = next(((t, s) for t, s in samples if t >= elapsed / 2), samples[-1])
     end_time, end = samples[-1]
     worst = 0.0
     for role in ('crank_driver', 'rig', 'kinematics', 'monitor', 'material', 'record',
@@ -211,7 +242,9 @@ def run(minutes: float, preallocate: bool, rig_sim: bool = False,
         lines.append(f'| {role} | {warm[role][0] / 2 ** 20:.1f} | {half[role][0] / 2 ** 20:.1f} '
                      f'| {end[role][0] / 2 ** 20:.1f} | {growth:+.1%} | '
                      f'{end[role][0] / half[role][0] - 1.0:+.1%} | {peak / 2 ** 20:.1f} | '
-                     f'{100 * end[role][1] / end_time:.0f} |')
+                     f'{100 * end[role][1] / end_time:.0f} | '
+                     + (f'{100 * (end[role][1] - half[role][1]) / (end_time - half_time):.0f} |'
+                        if end_time > half_time else '- |'))
     met = lost == 0 and gaps == 0 and worst <= goal_growth and not alarms
     lines += ['', f'Goals: zero loss end to end, no false alarm, and RSS growth of at most '
               f'{goal_growth:.0%} after {WARM_UP_S:.0f} s of warm-up: '

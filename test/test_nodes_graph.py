@@ -486,8 +486,16 @@ def test_bringup_records_the_twin_it_starts(processes, tmp_path, source):
     from shaker_twin.bags.reader import Bag
     from shaker_twin.cli.validate import main as validate
     bag = tmp_path / 'bringup_bag'
+    # at 250 Hz: this is a test of the held start and of what the bag holds, not of
+    # throughput; at 1 kHz the whole twin with the rig and a recorder of 17 topics takes most of
+    # two cores (RELIABILITY.md, benchmarks/soak.py), and a CI host in a slow spell fell behind
+    rates = tmp_path / 'rates.yaml'
+    rates.write_text(''.join(
+        f'/**/{node}:\n  ros__parameters:\n    {name}: 250.0\n' for node, name in (
+            ('crank_driver', 'publish_rate_hz'), ('rig', 'publish_rate_hz'),
+            ('monitor', 'rig.expected_rate_hz'))))
     process = _bringup(processes, '--record', str(bag), '--duration', '6',
-                       *(['--rig-sim'] if source == 'rig' else []))
+                       '--params-file', str(rates), *(['--rig-sim'] if source == 'rig' else []))
     assert process.wait(timeout=40.0) == 0, processes.output('bringup')
     output = processes.output('bringup')
     # the source held until the recorder heard every topic: nothing unmatched at the start
@@ -501,6 +509,7 @@ def test_bringup_records_the_twin_it_starts(processes, tmp_path, source):
         data = recorded.read([topics.CRANK, *(topics.rig_imu(tray) for tray in TRAYS),
                               topics.tray('upper', 'accel')])
     crank = np.sort(data[topics.CRANK]['stamps'])
+    assert np.all(np.diff(crank) == 4_000_000)     # the rates file reached the rig: 250 Hz
     # the rig's first sample, encoder and accelerometers alike, is in the bag; the twin's
     # outputs start at the third (the first two start its speed fit: a position-only encoder)
     firsts = {topic: int(data[topic]['stamps'].min() - crank[0]) for topic in data}

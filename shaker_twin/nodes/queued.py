@@ -24,20 +24,37 @@ from rclpy.node import Node
 from rclpy.subscription import Subscription
 
 
-def polled_node(owner: Node, name: str) -> Node:
+class PolledNode(Node):
+    """A hidden node beside ``owner`` for subscriptions read by polling (:func:`polled_node`)."""
+
+    def __init__(self, owner: Node, name: str):
+        # no global arguments: the owner resolves every topic name, its node-specific remaps
+        # included, and a ``__node:=`` rename meant for the owner does not rename this one
+        super().__init__(name, context=owner.context, namespace=owner.get_namespace(),
+                         start_parameter_services=False, enable_rosout=False,
+                         use_global_arguments=False)
+        #: The node whose names (namespace, remaps) the subscriptions follow.
+        self.owner = owner
+
+
+def polled_node(owner: Node, name: str) -> PolledNode:
     """Return a hidden node ``_<name>`` beside ``owner`` for subscriptions read by polling.
 
     Same context and namespace; no parameter services, no rosout. Never add it to an executor:
     its subscriptions' callbacks are never called, and :func:`take_queued_with_info` reads them.
     Destroy it with its owner.
     """
-    return Node(f'_{name}', context=owner.context, namespace=owner.get_namespace(),
-                start_parameter_services=False, enable_rosout=False)
+    return PolledNode(owner, f'_{name}')
 
 
-def polled_subscription(reader: Node, msg_type: type, topic: str, qos) -> Subscription:
-    """Subscribe ``reader`` (a :func:`polled_node`) to ``topic``, raw, for polling."""
-    return reader.create_subscription(msg_type, topic, _never_called, qos, raw=True)
+def polled_subscription(reader: PolledNode, msg_type: type, topic: str, qos) -> Subscription:
+    """Subscribe ``reader`` (a :func:`polled_node`) to ``topic``, raw, for polling.
+
+    ``topic`` is resolved as its owner would resolve it, with the owner's remaps (global and
+    node-specific alike).
+    """
+    return reader.create_subscription(msg_type, reader.owner.resolve_topic_name(topic),
+                                      _never_called, qos, raw=True)
 
 
 def _never_called(message) -> None:
