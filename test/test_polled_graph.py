@@ -12,7 +12,7 @@ from shaker_twin import topics
 
 
 @pytest.fixture
-def context_with(request):
+def context_with():
     """Yield a starter of rclpy contexts with given arguments; each is shut down after."""
     started = []
 
