@@ -26,7 +26,7 @@ with the rig, the material and the recorder does not keep up at 1 kHz (RELIABILI
 Not part of the test suite (it runs for minutes). From the repository's top:
 
     python -m benchmarks.soak [--minutes 10] [--no-preallocate] [--rig-sim] [--material]
-        [--rate-hz 1000] [--update BENCHMARKS.md]
+        [--rate-hz 1000] [--log FILE] [--update BENCHMARKS.md]
 """
 
 from pathlib import Path
@@ -145,8 +145,11 @@ def _rate_file(folder: Path, rate_hz: float) -> list[str]:
 
 
 def run(minutes: float, preallocate: bool, rig_sim: bool = False,
-        material: bool = False, rate_hz: float = RATE_HZ) -> list[str]:
-    """Run the soak and return its section of BENCHMARKS.md, as lines."""
+        material: bool = False, rate_hz: float = RATE_HZ, log: Path | None = None) -> list[str]:
+    """Run the soak and return its section of BENCHMARKS.md, as lines.
+
+    ``log``: a file for bringup's output (its table, the nodes' logs); None: dropped.
+    """
     duration = minutes * 60.0
     period_ns = round(1e9 / rate_hz)
     goal_growth = WHOLE_TWIN_GOAL_GROWTH if rig_sim and material else GOAL_GROWTH
@@ -157,7 +160,8 @@ def run(minutes: float, preallocate: bool, rig_sim: bool = False,
                                     *(['--rig-sim'] if rig_sim else []),
                                     *(['--material'] if material else []),
                                     *_rate_file(Path(folder), rate_hz)],
-                                   stdout=subprocess.DEVNULL,
+                                   stdout=subprocess.DEVNULL if log is None else
+                                   log.open('w', encoding='utf-8'),
                                    stderr=subprocess.STDOUT, start_new_session=True)
         bringup = psutil.Process(process.pid)
         started = time.monotonic()
@@ -265,6 +269,8 @@ def main() -> None:
     parser.add_argument('--material', action='store_true', help='run the material node too')
     parser.add_argument('--rate-hz', type=float, default=RATE_HZ,
                         help='the crank (driver or rig) at this rate [Hz]')
+    parser.add_argument('--log', type=Path, metavar='FILE',
+                        help="write bringup's output (its table, the nodes' logs) to FILE")
     args = parser.parse_args()
     bringup_flags = (' --no-preallocate' if args.no_preallocate else '') + \
         (' --rig-sim' if args.rig_sim else '') + (' --material' if args.material else '')
@@ -276,7 +282,7 @@ def main() -> None:
             f'{args.rate_hz:g} Hz: every process sampled every '
             f'{SAMPLE_PERIOD_S:g} s; the bag read afterwards.',
             run(args.minutes, not args.no_preallocate, args.rig_sim, args.material,
-                args.rate_hz),
+                args.rate_hz, args.log),
             f'python -m benchmarks.soak --minutes {args.minutes:g}{flag} --update BENCHMARKS.md',
             args.update)
 
