@@ -12,8 +12,7 @@ callbacks.
 They spin on rclpy's EventsExecutor (:func:`new_executor`): its wait and dispatch are C++, where
 the SingleThreadedExecutor rebuilds a Python wait set for every callback (measured in
 BENCHMARKS.md, "kinematics-node"). Its ``spin()`` busy-loops in the rclpy 7.1 wheels, so every
-loop here waits in turns of a tenth of a second (:func:`spin_for`), each handling every event
-that comes meanwhile in the executor's own loop. Before a node goes, it
+loop here calls ``spin_once`` with a timeout, which waits properly. Before a node goes, it
 finishes what it was given (:func:`finish_node`): what is still queued on its inputs is
 processed, and its reliable publishers wait, bounded, until their subscribers (a recorder) have
 acknowledged everything, so a clean stop loses nothing in flight.
@@ -31,7 +30,6 @@ from rclpy.duration import Duration
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
-from rclpy.task import Future
 
 from shaker_twin.model.errors import GeometryError
 from shaker_twin.nodes.clock import ClockStepWatch
@@ -56,7 +54,7 @@ def new_executor(context: Context | None = None) -> Executor:
     """Return the executor the package spins its nodes on: rclpy's EventsExecutor if it has one.
 
     ``SHAKER_TWIN_EXECUTOR=single`` asks for the SingleThreadedExecutor. Spin it with
-    :func:`spin_for` (see the module's docstring). ``context``: the nodes'
+    ``spin_once(timeout_sec=...)`` only (see the module's docstring). ``context``: the nodes'
     (default: rclpy's global one). A :class:`~shaker_twin.nodes.clock.ClockStepWatch` wakes it
     when the wall clock is set back, for as long as it exists.
     """
@@ -72,23 +70,6 @@ def new_executor(context: Context | None = None) -> Executor:
     # its waits, woken when the wall clock is set back (they would last the step longer)
     ClockStepWatch(executor)
     return executor
-
-
-def spin_for(executor: Executor, seconds: float) -> None:
-    """Handle every event (message, timer) that comes on ``executor`` within ``seconds``.
-
-    ``spin_once`` handles one event and returns: at a 1 kHz stream that is a turn of a Python
-    loop, and a crossing into rclpy and back, for every message. The EventsExecutor's
-    ``spin_until_future_complete`` on a future that is never done stays in its C++ loop for the
-    whole time instead: in two runs 0.88x and 0.81x the CPU a message taken (medians of four
-    pairs, five 1 kHz streams; BENCHMARKS.md, "spin"). The SingleThreadedExecutor's own is a
-    Python loop of ``spin_once`` that keeps two callbacks on the future per call, so that one
-    keeps ``spin_once``.
-    """
-    if isinstance(executor, SingleThreadedExecutor):
-        executor.spin_once(timeout_sec=seconds)
-    else:
-        executor.spin_until_future_complete(Future(), timeout_sec=seconds)
 
 
 def finish_node(node: Node, timeout: float = FLUSH_TIMEOUT_S) -> None:
@@ -243,7 +224,7 @@ def spin_nodes(factories: Mapping[str, Callable[[], Node]], args: Sequence[str] 
         executor.add_node(node)
     try:
         while not stop.is_set() and rclpy.ok():
-            spin_for(executor, STOP_LATENCY_S)
+            executor.spin_once(timeout_sec=STOP_LATENCY_S)
         if rclpy.ok():
             for node in nodes:
                 finish_node(node)

@@ -27,7 +27,7 @@ from rclpy.parameter_client import AsyncParameterClient
 from rclpy.task import Future
 
 from shaker_twin.nodes.qos import fast_dds_profiles, PROFILES_FOLDER_PREFIX, PROFILES_VARIABLE
-from shaker_twin.nodes.spin import finish_node, new_executor, spin_for
+from shaker_twin.nodes.spin import finish_node, new_executor
 
 #: The nodes of the twin, in the order the data flows through them.
 NODES = ('crank_driver', 'kinematics', 'monitor')
@@ -309,7 +309,7 @@ class NodeThread:
         executor = new_executor(self.node.context)
         executor.add_node(self.node)
         while not self._stop.is_set():
-            spin_for(executor, 0.05)
+            executor.spin_once(timeout_sec=0.05)
         finish_node(self.node)
         executor.remove_node(self.node)
 
