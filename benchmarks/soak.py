@@ -155,14 +155,16 @@ def run(minutes: float, preallocate: bool, rig_sim: bool = False,
     goal_growth = WHOLE_TWIN_GOAL_GROWTH if rig_sim and material else GOAL_GROWTH
     with tempfile.TemporaryDirectory() as folder:
         bag = Path(folder) / 'soak'
+        output = subprocess.DEVNULL if log is None else log.open('w', encoding='utf-8')
         process = subprocess.Popen([sys.executable, '-m', 'shaker_twin.cli.bringup', '--record',
                                     str(bag), *([] if preallocate else ['--no-preallocate']),
                                     *(['--rig-sim'] if rig_sim else []),
                                     *(['--material'] if material else []),
                                     *_rate_file(Path(folder), rate_hz)],
-                                   stdout=subprocess.DEVNULL if log is None else
-                                   log.open('w', encoding='utf-8'),
-                                   stderr=subprocess.STDOUT, start_new_session=True)
+                                   stdout=output, stderr=subprocess.STDOUT,
+                                   start_new_session=True)
+        if log is not None:
+            output.close()          # bringup writes through its own copy of the descriptor
         bringup = psutil.Process(process.pid)
         started = time.monotonic()
         samples: list[tuple[float, dict]] = []
