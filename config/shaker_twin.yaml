@@ -147,11 +147,15 @@ rig:                         # the simulated rig (ros2 run shaker_twin rig; brin
 
 material:
   ros__parameters:
-    motion_source: twin      # twin: the linkage's motion; rig: scaled to rig/<tray>/accel
+    motion_source: twin      # twin: the linkage's motion; rig: scaled to rig/<tray>/imu
     update_rate_hz: 2.0      # material figures and statuses
     motion_timeout_s: 1.0    # the crank (or a rig's tray) unheard this long: STALE
     crank:
       joint: crank           # the crank's JointState entry (its speed is the trays')
+    rig:                     # with motion_source rig: the accelerometers, as the monitor's
+      lower: {frame_id: lower_imu, mounting: {roll: 0.0, pitch: 0.0, yaw: 0.0}}
+      intermediate: {frame_id: intermediate_imu, mounting: {roll: 0.0, pitch: 0.0, yaw: 0.0}}
+      upper: {frame_id: upper_imu, mounting: {roll: 0.0, pitch: 0.0, yaw: 0.0}}
 
 foxglove_server:             # bringup --foxglove [PORT]; ros2 run shaker_twin foxglove_server
   ros__parameters:

@@ -59,3 +59,34 @@ def test_a_material_that_cannot_be_used_stops_the_node_with_its_parameter_named(
     assert result.returncode == 2
     assert 'material.mass_fractions has 2 values for 12 material.sizes' in result.stderr
     assert 'Traceback' not in result.stderr
+
+
+@pytest.mark.ros_graph
+def test_on_a_rig_it_reads_the_accelerometers_themselves():
+    # no monitor: the material turns rig/<tray>/imu into machine_frame itself, with the same
+    # mountings (here the upper sensor turned a quarter turn and its messages saying nothing
+    # of their orientation), and the upper sensor reads 8 % high
+    mounting = {'rig.upper.mounting.yaw': 1.5708}
+    with Twin(('rig', 'material'),
+              parameters={'rig': {'ramp_time_s': 0.5, 'unknown_orientation': True,
+                                  'fault.upper.amplitude_error': 0.08, **mounting},
+                          'material': {'motion_source': 'rig', 'update_rate_hz': 5.0,
+                                       **mounting}}) as twin:
+        twin.wait_connected()
+
+        def scaled(statuses):
+            scales = [statuses.get(f'{tray} tray', {}).get('values', {}).get('amplitude_scale')
+                      for tray in TRAYS]
+            return all(scale is not None for scale in scales)
+
+        _wait(twin, scaled, 90.0, 'each tray scaled to its accelerometer')
+        # each estimate is from 0.4 s of samples and moves by about 0.02: a few, averaged
+        scales = {tray: [] for tray in TRAYS}
+        for _ in range(8):
+            twin.run(0.5)
+            for tray in TRAYS:
+                scales[tray].append(twin.material()[f'{tray} tray']['values']['amplitude_scale'])
+        assert sum(scales['upper']) / 8 == pytest.approx(1.08, abs=0.015), scales
+        assert sum(scales['lower']) / 8 == pytest.approx(1.0, abs=0.015), scales
+        values = twin.material()['upper tray']['values']
+        assert values['motion_source'] == 'rig' and values['dropped'] == 0

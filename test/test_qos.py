@@ -19,7 +19,8 @@ from shaker_twin.bags.qos_overrides import load_qos_overrides
 from shaker_twin.cli.record import TWIN_TOPICS
 from shaker_twin.nodes.qos import (ANNOUNCEMENT_PERIOD_S, fast_dds_profiles, INITIAL_ANNOUNCEMENTS,
                                    LEASE_ANNOUNCEMENT_PERIOD_S, PROFILES_VARIABLE,
-                                   RECORDER_DEPTH, STATUS, STREAM_DEPTH, STREAM_ENDPOINTS,
+                                   RECORDER_DEPTH, SHM_HEALTH_CHECK_MS, STATUS, STREAM_DEPTH,
+                                   STREAM_ENDPOINTS, TRANSPORT_ID,
                                    use_twin_discovery, users_profiles_file, with_overrides)
 
 FASTDDS = '{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}'
@@ -32,7 +33,7 @@ def _profiles(roles, preallocate=True):
     found = {}
     for profile in root.find(f'{FASTDDS}profiles'):
         kind = profile.tag.removeprefix(FASTDDS)
-        if kind == 'participant':
+        if kind in ('participant', 'transport_descriptors'):
             continue
         allocated = profile.find(f'{FASTDDS}topic/{FASTDDS}resourceLimitsQos/'
                                  f'{FASTDDS}allocated_samples')
@@ -202,3 +203,20 @@ def test_a_qos_overrides_file_that_is_wrong_is_named_with_its_key(tmp_path, text
     with pytest.raises(BagError) as refused:
         load_qos_overrides(path)
     assert str(refused.value).startswith(f'{path}: ') and says in str(refused.value), refused.value
+
+
+def test_the_shared_memory_outlasts_a_starved_reader():
+    # Fast DDS's default health check (1 s) let a stopped reader's port be declared dead, and
+    # nothing reached that process for up to 41 s after (nodes/qos.py, TRANSPORT_ID)
+    root = ElementTree.fromstring(fast_dds_profiles([]))
+    descriptors = {descriptor.find(f'{FASTDDS}transport_id').text: descriptor for descriptor in
+                   root.iter(f'{FASTDDS}transport_descriptor')}
+    shared = descriptors[TRANSPORT_ID]
+    assert shared.find(f'{FASTDDS}type').text == 'SHM'
+    assert int(shared.find(f'{FASTDDS}healthy_check_timeout_ms').text) == SHM_HEALTH_CHECK_MS
+    assert SHM_HEALTH_CHECK_MS >= 10000
+    participant = root.find(f'{FASTDDS}profiles/{FASTDDS}participant')
+    used = [element.text for element in participant.iter(f'{FASTDDS}transport_id')]
+    # shared memory and UDP (other hosts, a viewer elsewhere), and no built-in transport more
+    assert set(used) == set(descriptors) and len(used) == 2
+    assert participant.find(f'{FASTDDS}rtps/{FASTDDS}useBuiltinTransports').text == 'false'

@@ -82,24 +82,41 @@ def test_messages_the_monitor_never_took_are_said_and_not_judged_as_the_rigs():
         verdict.message and verdict.values['not_taken'] == 100
     _at_rest(watch, 300, 0.2, 1.6)
     watch.note_losses(300, 0, 1.6)
-    assert watch.rate(1.6) == pytest.approx(600 / 0.6)
+    assert watch.rate() == pytest.approx(1000.0)
     # a second later without more losses: judged in full again
     _at_rest(watch, 300, 0.5, 2.7)
     watch.note_losses(300, 0, 2.7)
     assert watch.verdict(2.7, 0.15, 0.5).level == WARN
 
 
-def test_the_rate_starts_again_when_the_clock_goes_back():
-    # a looping replay: 1000 messages a second, the clock back 4 s after the first pass
+def test_the_rate_is_the_stamps_not_the_arrivals():
+    # a starved rig or monitor: a second's messages in one batch, then none for a while
     watch = _watch()
     _at_rest(watch, 1000, 0.0, 100.0)
-    assert watch.rate(100.0) is None                 # too soon
-    _at_rest(watch, 500, 1.0, 100.5)
-    assert watch.rate(100.5) == pytest.approx(3000.0)   # (1000 + 500) over 0.5 s, as counted
-    _at_rest(watch, 500, 1.5, 101.0)
-    assert watch.rate(101.0) == pytest.approx(1000.0)
-    # back 4 s: what comes after is counted from the jump, not over it
+    assert watch.rate() == pytest.approx(1000.0)
+    assert watch.rate() is None                       # nothing new: nothing said
+    _at_rest(watch, 10, 1.0, 103.0)
+    assert watch.rate() is None                       # too few to say
+    _at_rest(watch, 2000, 1.01, 103.0)                # two seconds at once, after a pause
+    assert watch.rate() == pytest.approx(1000.0)
+    # a looping replay: the clock back 4 s, the rate the same on both sides of the jump
     for step in range(1, 10):
         _at_rest(watch, 500, 0.5 * step, 97.0 + 0.5 * step)
-        rate = watch.rate(97.0 + 0.5 * step)
-        assert rate is None or rate == pytest.approx(1000.0), (step, rate)
+        assert watch.rate() == pytest.approx(1000.0), step
+
+
+def test_a_sensor_at_another_rate_is_said():
+    from shaker_twin.model.monitoring.limits import WARN
+    watch = _watch()
+    stamps = np.arange(200, dtype=np.int64) * 2_500_000          # 400 Hz
+    watch.add_imus(stamps, np.ones(200, bool), np.tile([0.0, 0.0, 0.0, 1.0], (200, 1)),
+                   np.zeros(200, bool), np.tile([0.0, 0.0, 9.80665], (200, 1)), 1.0)
+    verdict = watch.verdict(1.0, 0.15, 0.5, minima=False)
+    assert verdict.level == WARN and '400 messages a second, expected 1000' in verdict.message
+    # one in five lost on the way: the sensor's rate still (the losses are said apart)
+    watch = _watch()
+    stamps = np.array([index for index in range(500) if index % 5], np.int64) * 1_000_000
+    watch.add_imus(stamps, np.ones(len(stamps), bool),
+                   np.tile([0.0, 0.0, 0.0, 1.0], (len(stamps), 1)), np.zeros(len(stamps), bool),
+                   np.tile([0.0, 0.0, 9.80665], (len(stamps), 1)), 1.0)
+    assert watch.rate() == pytest.approx(1000.0)

@@ -5,7 +5,8 @@
 
 It follows the trays' motion at the crank's speed (``crank/joint_state``): the twin's trays
 move as the linkage does; with ``motion_source: rig`` each tray's motion is scaled to what the
-monitor reads of the rig's accelerometers (``rig/<tray>/accel``), so a degraded rig shows
+rig's accelerometers read (``rig/<tray>/imu``, turned into machine_frame as the monitor turns
+them: ``rig.<tray>.frame_id`` and ``rig.<tray>.mounting.*``), so a degraded rig shows
 degraded screening (:mod:`shaker_twin.model.material.live`). The material model
 (:mod:`shaker_twin.model.material`) steps the material on the three decks in time
 (:class:`~shaker_twin.model.material.flow.FlowState`): a change of feed or crank speed reaches
@@ -20,7 +21,9 @@ clock's (``use_sim_time`` follows ``/clock``).
 
 Its inputs are taken at each update from a reader node that no executor spins, from shallow
 histories: the crank's latest 20 samples, a rig tray's latest 0.4 s (``nodes/qos.py``); the
-rest of a 1 kHz stream never reaches Python.
+rest of a 1 kHz stream never reaches Python. It reads the accelerometers themselves, not the
+monitor's ``rig/<tray>/accel``: the monitor then publishes that 3 kHz stream only for a viewer
+or a recorder that asks for it.
 """
 
 import math
@@ -28,16 +31,12 @@ import sys
 import threading
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import AccelStamped
 import numpy as np
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64
 
 from shaker_twin import topics
-from shaker_twin.bags.cdr import decode_fixed
-from shaker_twin.bags.errors import BagError
 from shaker_twin.model.material.flow import FlowState
 from shaker_twin.model.material.live import (amplitude_scale, ConveyingTable, crank_frequency,
                                              MotionEstimate)
@@ -47,20 +46,19 @@ from shaker_twin.model.material.properties import (decks_from_parameters,
 from shaker_twin.model.mechanism.geometry import Geometry, TRAYS
 from shaker_twin.model.mechanism.kinematics import Linkage
 from shaker_twin.model.monitoring.limits import STALE
+from shaker_twin.model.rig.accelerometer import (machine_acceleration, rpy_quaternion,
+                                                 sensor_orientations)
 from shaker_twin.nodes.clock import tick_timer
 from shaker_twin.nodes.declare import checker, declare, ParameterError
-from shaker_twin.nodes.messages import crank_sample, diagnostic_array, diagnostic_status
+from shaker_twin.nodes.messages import (crank_sample, diagnostic_array, diagnostic_status,
+                                        imu_rows)
 from shaker_twin.nodes.qos import MATERIAL_CRANK, MATERIAL_RIG, STATUS, STREAM_PUBLISHER
 from shaker_twin.nodes.queued import polled_node, polled_subscription, take_queued
 from shaker_twin.nodes.spin import spin_node
 from shaker_twin.parameters.registry import NODE_PARAMETERS
 
 NAME = 'material'
-ACCEL = 'geometry_msgs/msg/AccelStamped'
-#: Most accelerations taken per tray and update (5 s at 1 kHz: the stream's depth).
-BATCH_LIMIT = 5000
-#: Where x and z lie in an AccelStamped's linear acceleration.
-LINEAR_X, LINEAR_Z = 0, 2
+ANGLES = ('roll', 'pitch', 'yaw')
 
 
 class MaterialNode(Node):
@@ -102,8 +100,10 @@ class MaterialNode(Node):
         self._crank_reader = polled_subscription(self._reader, JointState, topics.CRANK,
                                                  MATERIAL_CRANK)
         self._accel_readers = {} if self._source != 'rig' else {
-            tray: polled_subscription(self._reader, AccelStamped, topics.rig_accel(tray),
-                                      MATERIAL_RIG) for tray in TRAYS}
+            tray: polled_subscription(self._reader, Imu, topics.rig_imu(tray), MATERIAL_RIG)
+            for tray in TRAYS}
+        self._mountings = {tray: rpy_quaternion(*(self._values[f'rig.{tray}.mounting.{angle}']
+                                                  for angle in ANGLES)) for tray in TRAYS}
         self._figure_publishers = {(tray, figure): self.create_publisher(
             Float64, topics.material_figure(tray, figure), STREAM_PUBLISHER)
             for tray in TRAYS for figure in topics.MATERIAL_TRAY_FIGURES}
@@ -161,31 +161,23 @@ class MaterialNode(Node):
         payloads = list(take_queued(self._accel_readers[tray], MATERIAL_RIG.depth))
         if not payloads or self._frequency is None:
             return
-        try:
-            decoded = decode_fixed(ACCEL, payloads, self._decode_one)
-        except BagError as error:
-            self._dropped += len(payloads)
-            self.get_logger().warning(f'{tray}: dropped {len(payloads)} unreadable '
-                                      f'accelerations: {error}', throttle_duration_sec=5.0)
-            return
-        acceleration = decoded['linear'][:, [LINEAR_X, LINEAR_Z]]
-        usable = np.all(np.isfinite(acceleration), axis=1)
-        if not usable.all():
-            self._dropped += int(np.count_nonzero(~usable))
-            self.get_logger().warning(f'{tray}: dropped non-finite accelerations',
-                                      throttle_duration_sec=5.0)
+        stamps, named, orientation, unknown, force, unreadable = imu_rows(
+            self._values[f'rig.{tray}.frame_id'], payloads)
+        usable = named & np.isfinite(force).all(axis=1) & np.isfinite(orientation).all(axis=1) \
+            & (unknown | (np.sum(orientation ** 2, axis=1) > 1e-12))
+        dropped = len(payloads) - int(np.count_nonzero(usable))
+        if dropped:
+            self._dropped += dropped
+            self.get_logger().warning(
+                f'{tray}: dropped {dropped} accelerometer messages (unreadable, non-finite, '
+                f'another frame than rig.{tray}.frame_id, or no orientation)',
+                throttle_duration_sec=5.0)
         if np.count_nonzero(usable) >= 8:
+            acceleration = machine_acceleration(force[usable], sensor_orientations(
+                orientation[usable], unknown[usable], self._mountings[tray]))
             self._scales[tray] = amplitude_scale(self._model.motions[tray], self._frequency,
-                                                 acceleration[usable])
+                                                 acceleration[:, [0, 2]])
             self._heard_at[tray] = self._now()
-
-    @staticmethod
-    def _decode_one(msgtype: str, payload: bytes):
-        # another encapsulation than plain little-endian CDR: rclpy's own decoder
-        message = deserialize_message(payload, AccelStamped)
-        stamp = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
-        linear, angular = message.accel.linear, message.accel.angular
-        return stamp, (linear.x, linear.y, linear.z, angular.x, angular.y, angular.z)
 
     def _update(self) -> None:
         now = self._now()

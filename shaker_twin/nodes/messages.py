@@ -11,21 +11,23 @@ sends them as they are. The other messages are built here.
 
 import importlib
 import math
+import struct
 
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, TransformStamped
+import numpy as np
 from rclpy.serialization import deserialize_message
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import Imu, JointState
 from visualization_msgs.msg import Marker, MarkerArray
 
-from shaker_twin.bags.cdr import (CRANK_JOINT, crank_state_bytes, deck_quaternion, FrameEncoder,
-                                  joint_state_sample)
+from shaker_twin.bags.cdr import (CRANK_JOINT, crank_state_bytes, deck_quaternion, decode_fixed,
+                                  FrameEncoder, is_plain_cdr_le, joint_state_sample)
 from shaker_twin.bags.errors import BagError
 from shaker_twin.model.mechanism.crank_stream import NON_FINITE
 
 __all__ = ['crank_message', 'crank_sample', 'crank_state', 'crank_state_bytes', 'deck_quaternion',
-           'diagnostic_array', 'diagnostic_status', 'FrameEncoder', 'level_byte',
+           'diagnostic_array', 'diagnostic_status', 'FrameEncoder', 'imu_rows', 'level_byte',
            'linkage_markers', 'LinkageMarkers', 'message_class', 'seconds_to_stamp',
            'stamp_to_seconds']
 #: Why a crank message could not give a sample (besides the stream's own reasons).
@@ -264,3 +266,49 @@ def diagnostic_array(stamp: Time, statuses: list[DiagnosticStatus]) -> Diagnosti
     array.header.stamp = stamp
     array.status = statuses
     return array
+
+
+#: The shortest Imu payload the batch decoder takes (an empty frame_id); shorter: one by one.
+IMU_MINIMUM_BYTES = 4 + 8 + 8 + 37 * 8
+IMU = 'sensor_msgs/msg/Imu'
+
+
+def imu_rows(frame_id: str, payloads: list[bytes]):
+    """Return a batch of Imu payloads as arrays, in their order, and how many were unreadable.
+
+    (stamps [ns], named ``frame_id``, orientation (N, 4), orientation unknown, specific force
+    (N, 3), unreadable count). The fixed-layout decoder reads the batch at once; a payload
+    it does not read (another encapsulation, a short one) goes through rclpy's decoder.
+    """
+    frame = frame_id.encode('utf-8') + b'\x00'
+    head = struct.pack('<I', len(frame)) + frame
+    fast = [index for index, payload in enumerate(payloads)
+            if is_plain_cdr_le(payload) and len(payload) >= IMU_MINIMUM_BYTES]
+    try:
+        arrays = decode_fixed(IMU, [payloads[index] for index in fast]) if fast else None
+    except BagError:
+        fast, arrays = [], None      # one of them is shorter than its layout: one by one
+    count = len(payloads)
+    stamps = np.zeros(count, np.int64)
+    orientation, force = np.zeros((count, 4)), np.zeros((count, 3))
+    unknown, named, readable = (np.zeros(count, bool) for _ in range(3))
+    if arrays is not None:
+        stamps[fast] = arrays['stamps']
+        orientation[fast] = arrays['orientation']
+        unknown[fast] = arrays['orientation_covariance'][:, 0] == -1.0
+        force[fast] = arrays['linear_acceleration']
+        named[fast] = [payloads[index][12:16 + len(frame)] == head for index in fast]
+        readable[fast] = True
+    for index in sorted(set(range(count)) - set(fast)):
+        try:
+            message = deserialize_message(payloads[index], Imu)
+        except Exception:  # noqa: B902 - rclpy raises several types for bad bytes
+            continue
+        o, a = message.orientation, message.linear_acceleration
+        stamps[index] = message.header.stamp.sec * 1_000_000_000 + \
+            message.header.stamp.nanosec
+        orientation[index], force[index] = (o.x, o.y, o.z, o.w), (a.x, a.y, a.z)
+        unknown[index] = message.orientation_covariance[0] == -1.0
+        named[index], readable[index] = message.header.frame_id == frame_id, True
+    return (stamps[readable], named[readable], orientation[readable], unknown[readable],
+            force[readable], count - int(np.count_nonzero(readable)))

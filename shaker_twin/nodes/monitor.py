@@ -33,14 +33,12 @@ encapsulation) goes through rclpy's own decoder.
 from collections import Counter
 from itertools import chain
 import math
-import struct
 import sys
 import time
 from typing import Iterable
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import AccelStamped, WrenchStamped
-import numpy as np
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
@@ -48,7 +46,7 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64
 
 from shaker_twin import topics
-from shaker_twin.bags.cdr import decode_fixed, fixed_sample, FrameEncoder, is_plain_cdr_le
+from shaker_twin.bags.cdr import fixed_sample, FrameEncoder
 from shaker_twin.bags.errors import BagError
 from shaker_twin.bags.sequence import SequenceGaps
 
@@ -63,7 +61,8 @@ from shaker_twin.model.monitoring.rig_watch import RigWatch
 from shaker_twin.model.rig.accelerometer import rpy_quaternion
 from shaker_twin.nodes.clock import tick_timer
 from shaker_twin.nodes.declare import declare
-from shaker_twin.nodes.messages import crank_sample, diagnostic_array, diagnostic_status
+from shaker_twin.nodes.messages import (crank_sample, diagnostic_array, diagnostic_status,
+                                        imu_rows)
 from shaker_twin.nodes.qos import LATCHED, STATUS, STREAM_PUBLISHER, STREAM_SUBSCRIBER
 from shaker_twin.nodes.queued import (polled_node, polled_subscription, take_queued,
                                       take_queued_with_info)
@@ -75,7 +74,6 @@ NAME = 'monitor'
 TIME_JUMP_S = 0.001
 ACCEL = 'geometry_msgs/msg/AccelStamped'
 WRENCH = 'geometry_msgs/msg/WrenchStamped'
-IMU = 'sensor_msgs/msg/Imu'
 ANGLES = ('roll', 'pitch', 'yaw')
 #: Where the fields the monitor reads lie among each layout's doubles (shaker_twin.bags.cdr).
 LINEAR_X, LINEAR_Z, TORQUE_Y = 0, 2, 4
@@ -87,8 +85,6 @@ DRAIN_LIMIT = 200
 PUBLISH_PERIOD = 1.0
 #: Most accelerometer messages taken per tray and check (5 s at 1 kHz: the stream's depth).
 IMU_BATCH_LIMIT = 5000
-#: The shortest Imu payload the batch decoder takes (an empty frame_id); shorter: one by one.
-IMU_MINIMUM_BYTES = 4 + 8 + 8 + 37 * 8
 
 
 class MonitorNode(Node):
@@ -284,7 +280,7 @@ class MonitorNode(Node):
         """Judge one accelerometer's batch; publish its accelerations where someone listens."""
         watch = self._rig[tray]
         self._rig_heard.add(tray)
-        stamps, frame_ok, orientation, unknown, force, unreadable = self._imu_rows(
+        stamps, frame_ok, orientation, unknown, force, unreadable = imu_rows(
             watch.frame_id, payloads)
         if unreadable:
             watch.received += unreadable
@@ -305,47 +301,6 @@ class MonitorNode(Node):
                 sec, nanosec = divmod(stamp, 1_000_000_000)
                 publisher.publish(self._rig_encoder.accel(sec, nanosec, x, z, y))
         watch.match(self._crank_speed)
-
-    @staticmethod
-    def _imu_rows(frame_id: str, payloads: list[bytes]):
-        """Return a batch of Imu payloads as arrays, in their order, and how many were unreadable.
-
-        (stamps [ns], named ``frame_id``, orientation (N, 4), orientation unknown, specific force
-        (N, 3), unreadable count). The fixed-layout decoder reads the batch at once; a payload
-        it does not read (another encapsulation, a short one) goes through rclpy's decoder.
-        """
-        frame = frame_id.encode('utf-8') + b'\x00'
-        head = struct.pack('<I', len(frame)) + frame
-        fast = [index for index, payload in enumerate(payloads)
-                if is_plain_cdr_le(payload) and len(payload) >= IMU_MINIMUM_BYTES]
-        try:
-            arrays = decode_fixed(IMU, [payloads[index] for index in fast]) if fast else None
-        except BagError:
-            fast, arrays = [], None      # one of them is shorter than its layout: one by one
-        count = len(payloads)
-        stamps = np.zeros(count, np.int64)
-        orientation, force = np.zeros((count, 4)), np.zeros((count, 3))
-        unknown, named, readable = (np.zeros(count, bool) for _ in range(3))
-        if arrays is not None:
-            stamps[fast] = arrays['stamps']
-            orientation[fast] = arrays['orientation']
-            unknown[fast] = arrays['orientation_covariance'][:, 0] == -1.0
-            force[fast] = arrays['linear_acceleration']
-            named[fast] = [payloads[index][12:16 + len(frame)] == head for index in fast]
-            readable[fast] = True
-        for index in sorted(set(range(count)) - set(fast)):
-            try:
-                message = deserialize_message(payloads[index], Imu)
-            except Exception:  # noqa: B902 - rclpy raises several types for bad bytes
-                continue
-            o, a = message.orientation, message.linear_acceleration
-            stamps[index] = message.header.stamp.sec * 1_000_000_000 + \
-                message.header.stamp.nanosec
-            orientation[index], force[index] = (o.x, o.y, o.z, o.w), (a.x, a.y, a.z)
-            unknown[index] = message.orientation_covariance[0] == -1.0
-            named[index], readable[index] = message.header.frame_id == frame_id, True
-        return (stamps[readable], named[readable], orientation[readable], unknown[readable],
-                force[readable], count - int(np.count_nonzero(readable)))
 
     def _on_wrenches(self, taken: Iterable[tuple[bytes, dict | None]]) -> None:
         """Take crank wrenches from the twin (with their infos), oldest first."""

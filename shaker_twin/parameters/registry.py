@@ -34,8 +34,8 @@ KINEMATICS_PARAMETERS: tuple[ParameterSpec, ...] = (
 #: The material node's own parameters (besides the material, the decks and the machine).
 MATERIAL_NODE_PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec('motion_source', 'twin', '', "the trays' motion the material follows, at the "
-                  "crank's speed: twin (the linkage's) or rig (scaled to the monitor's measured "
-                  'rig/<tray>/accel)', choices=('twin', 'rig')),
+                  "crank's speed: twin (the linkage's) or rig (scaled to what the accelerometers "
+                  'rig/<tray>/imu measure)', choices=('twin', 'rig')),
     ParameterSpec('update_rate_hz', 2.0, 'Hz', 'rate of the material figures and statuses',
                   minimum=0.1, maximum=20.0),
     ParameterSpec('motion_timeout_s', 1.0, 's', "a tray's motion unheard this long: STALE",
@@ -73,8 +73,12 @@ NODE_PARAMETERS: dict[str, tuple[ParameterSpec, ...]] = {
             *RIG_PARAMETERS,
             *(spec for spec in _RIG_WATCH if '.mounting.' in spec.name)),
     # the material on the decks: it follows the trays' motion (the geometry gives its shape)
+    # (with motion_source rig it reads the accelerometers as the monitor does: their frames
+    # and mountings)
     'material': (*MATERIAL_PARAMETERS, *DECK_PARAMETERS, *GEOMETRY_PARAMETERS, *TRAY_PARAMETERS,
-                 *MATERIAL_NODE_PARAMETERS, _CRANK_JOINT),
+                 *MATERIAL_NODE_PARAMETERS, _CRANK_JOINT,
+                 *(spec for spec in _RIG_WATCH if spec.name.startswith(
+                     tuple(f'rig.{tray}.' for tray in TRAYS)))),
     # the live twin in the Foxglove app (bringup --foxglove)
     'foxglove_server': FOXGLOVE_PARAMETERS,
 }

@@ -28,7 +28,7 @@ import math
 import numpy as np
 
 from shaker_twin.model.monitoring.limits import Band, OK, PeakRule, STALE, TrayRule, Verdict, WARN
-from shaker_twin.model.rig.accelerometer import machine_acceleration
+from shaker_twin.model.rig.accelerometer import machine_acceleration, sensor_orientations
 from shaker_twin.model.schema import ParameterSpec
 
 #: Why an accelerometer message was dropped; the monitor counts each reason.
@@ -45,6 +45,8 @@ INTERPOLATION_GAP_NS = 5_000_000
 PENDING_LIMIT = 5000
 #: A stamp older than the last by more than this is a restarted clock: start again [ns].
 RESET_AFTER_NS = 1_000_000_000
+#: Fewest stamp spacings the rate is said from (:meth:`RigWatch.rate`).
+RATE_MINIMUM_SPACINGS = 20
 #: Over how long [s] the share of messages sent but never taken is judged (:meth:`loss_share`).
 LOSS_WINDOW_S = 1.0
 #: Above this share of messages not taken, the measured levels are judged on their maxima
@@ -147,8 +149,8 @@ class RigWatch:
         self._cycle: _Cycle | None = None
         self._cycles: deque[np.ndarray] = deque(maxlen=self.window_cycles)
         self._speeds: deque[float] = deque(maxlen=self.window_cycles)
-        self._rate_count = 0
-        self._rate_since: float | None = None
+        #: spacings of the accepted messages' stamps since the rate was last said [ns]
+        self._spacings: list[np.ndarray] = []
         self._last_rate: float | None = None
         #: messages the accelerometer sent that never reached the monitor (None: not known)
         self.not_taken: int | None = None
@@ -210,8 +212,8 @@ class RigWatch:
         keep = np.flatnonzero(usable & ~older)
         if not len(keep):
             return keep, np.empty((0, 3))
-        rotation = np.where(orientation_unknown[keep, None], np.asarray(self.mounting, float),
-                            orientation[keep])
+        rotation = sensor_orientations(orientation[keep], orientation_unknown[keep],
+                                       self.mounting)
         self.orientation_from = 'mounting' if orientation_unknown[keep[-1]] else 'message'
         acceleration = machine_acceleration(specific_force[keep], rotation)
         kept_stamps = stamps[keep].tolist()
@@ -223,10 +225,13 @@ class RigWatch:
         while len(self._pending) > PENDING_LIMIT:
             self._pending.popleft()
             self.dropped['no twin sample at its stamp'] += 1
+        # the rate by the stamps, not by arrival: a starved rig or monitor delivers a second's
+        # messages in a burst, or none for a while, and the sensor's rate is the same
+        spaced = stamps[keep] if self._last_stamp is None else \
+            np.concatenate([[self._last_stamp], stamps[keep]])
+        if len(spaced) > 1:
+            self._spacings.append(np.diff(spaced))
         self._last_stamp = kept_stamps[-1]
-        self._rate_count += len(keep)
-        if self._rate_since is None:
-            self._rate_since = received
         return keep, acceleration
 
     def note_losses(self, taken: int, lost: int, now: float) -> None:
@@ -234,12 +239,11 @@ class RigWatch:
 
         ``lost``: the messages the publisher sent before them that the monitor never took (gaps
         in its sequence numbers), lost while the monitor was behind (its queue overflowed) or
-        on the link. They count in the rate as sent (the rig sent them), and above
+        on the link. Above
         :data:`LOSS_SHARE_LIMIT` of the last :data:`LOSS_WINDOW_S` the verdict says so instead
         of judging the rig's troughs on the rest.
         """
         self.not_taken = (self.not_taken or 0) + lost
-        self._rate_count += lost
         losses = self._losses
         losses.append((now, taken, lost))
         while losses and (losses[0][0] < now - LOSS_WINDOW_S or losses[0][0] > now):
@@ -258,6 +262,7 @@ class RigWatch:
 
     def _restart(self) -> None:
         self._last_stamp = None
+        self._spacings.clear()
         self.measured.restart()
         self._pending.clear()
         self._twin.clear()
@@ -339,18 +344,19 @@ class RigWatch:
 
     # -- the verdict ------------------------------------------------------------------------
 
-    def rate(self, now: float) -> float | None:
-        """Return the messages' rate since the last call [Hz] (None: too soon to say)."""
-        if self._rate_since is not None and now < self._rate_since:
-            # the clock went back (a looping replay): the count so far spans the jump, and
-            # over the 0.5 s after it would be the messages of seconds (a rate 9 times true)
-            self._rate_count, self._rate_since = 0, now
+    def rate(self) -> float | None:
+        """Return the messages' rate by their stamps since the last call [Hz] (None: too few).
+
+        One over the median spacing of consecutive stamps: what the sensor samples at, however
+        its messages arrive (a burst after a stall, a pause, some lost on the way: a lost
+        message makes one spacing longer, and the median passes over it).
+        """
+        count = sum(len(spacing) for spacing in self._spacings)
+        if count < RATE_MINIMUM_SPACINGS:
             return None
-        if self._rate_since is None or now - self._rate_since < 0.5:
-            return None
-        rate = self._rate_count / (now - self._rate_since)
-        self._rate_count, self._rate_since = 0, now
-        return rate
+        median = float(np.median(np.concatenate(self._spacings)))
+        self._spacings.clear()
+        return 1e9 / median if median > 0 else None
 
     def heard(self, steady: float) -> None:
         """Note whether accelerometer samples came since the last call (PeakRule.heard)."""
@@ -378,7 +384,7 @@ class RigWatch:
         figures = self.figures()
         values.update(figures)
         level, messages = measured.level, [] if measured.level == OK else [measured.message]
-        rate = self.rate(now)
+        rate = self.rate()
         if rate is not None:
             self._last_rate = rate
         values['rate_hz'] = self._last_rate

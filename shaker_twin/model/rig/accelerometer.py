@@ -60,6 +60,17 @@ def machine_acceleration(specific_force: np.ndarray, orientation: np.ndarray) ->
     return force
 
 
+def sensor_orientations(orientation: np.ndarray, orientation_unknown: np.ndarray,
+                        mounting: np.ndarray) -> np.ndarray:
+    """Return each message's rotation into machine_frame (N, 4): its own, or the mounting's.
+
+    ``orientation`` (N, 4) as the messages carry it, ``orientation_unknown`` (N,) where they mark
+    it unknown (REP 145: covariance[0] = -1), ``mounting`` (4,) the sensor as mounted.
+    """
+    return np.where(np.asarray(orientation_unknown)[:, None], np.asarray(mounting, float),
+                    orientation)
+
+
 def sensed_specific_force(acceleration: np.ndarray, orientation: np.ndarray) -> np.ndarray:
     """Return what an accelerometer reads (N, 3) for machine_frame accelerations (N, 3).
 
