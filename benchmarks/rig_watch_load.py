@@ -33,22 +33,23 @@ BOUND_S = WINDOW_CYCLES / FREQUENCY_HZ + 0.5
 RUN_TIMEOUT_S = 150.0
 
 
-def starve(nodes: list[subprocess.Popen], done: threading.Event, log: list) -> None:
-    """Until ``done``: every 2-5 s, stop one node (SIGSTOP) for 0.5-3 s, then go on."""
+def starve(nodes: dict[str, subprocess.Popen], done: threading.Event, log: list) -> None:
+    """Until ``done``: every 2-5 s, stop one of ``nodes`` (SIGSTOP) for 0.5-3 s, then go on."""
     chance = random.Random()
     while not done.wait(chance.uniform(2.0, 5.0)):
-        victim = chance.randrange(len(nodes))
+        victim = chance.choice(sorted(nodes))
         pause = chance.uniform(0.5, 3.0)
-        log.append((NODES[victim], round(pause, 2)))
+        log.append((victim, round(pause, 2)))
         nodes[victim].send_signal(signal.SIGSTOP)
         done.wait(pause)
         nodes[victim].send_signal(signal.SIGCONT)
 
 
-def one_run(busy: int, folder: str, starving: bool = False) -> dict:
+def one_run(busy: int, folder: str, starving: bool = False,
+            victims: tuple[str, ...] = NODES) -> dict:
     """Run the set-up once; return the watcher's result with the run's verdict.
 
-    ``starving``: the nodes are stopped now and then (:func:`starve`); the run is then judged
+    ``starving``: the ``victims`` are stopped now and then (:func:`starve`); the run is judged
     on false faults only (a stopped monitor flags late, by as long as it was stopped).
     """
     environment = dict(os.environ, ROS_DOMAIN_ID=str(random.SystemRandom().randint(1, 101)),
@@ -67,13 +68,14 @@ def one_run(busy: int, folder: str, starving: bool = False) -> dict:
     try:
         for index in range(busy):
             start(f'busy{index}', [sys.executable, '-c', 'while True: pass'])
-        nodes = [start(name, [sys.executable, '-m', f'shaker_twin.nodes.{name}'])
-                 for name in NODES]
+        nodes = {name: start(name, [sys.executable, '-m', f'shaker_twin.nodes.{name}'])
+                 for name in NODES}
         watcher = start('watcher', [sys.executable, '-m', 'benchmarks.rig_watcher',
                                     '--window-cycles', str(WINDOW_CYCLES),
                                     '--frequency', str(FREQUENCY_HZ)])
         done, pauses = threading.Event(), []
-        chaos = threading.Thread(target=starve, args=(nodes, done, pauses))
+        chaos = threading.Thread(target=starve, args=(
+            {name: nodes[name] for name in victims}, done, pauses))
         if starving:
             chaos.start()
         try:
@@ -122,12 +124,18 @@ def main(argv=None) -> int:
     parser.add_argument('--busy', type=int, default=2, help='busy loops beside the twin')
     parser.add_argument('--starve', action='store_true',
                         help='stop a random node for 0.5-3 s every 2-5 s (SIGSTOP)')
+    parser.add_argument('--victims', default=','.join(NODES),
+                        help='the nodes --starve stops, comma-separated (default: all three)')
     options = parser.parse_args(argv)
+    unknown = set(options.victims.split(',')) - set(NODES)
+    if unknown:
+        parser.error(f'--victims: {", ".join(sorted(unknown))}: not one of {", ".join(NODES)}')
     results = []
     started = time.monotonic()
     for run in range(options.runs):
         with tempfile.TemporaryDirectory() as folder:
-            result = one_run(options.busy, folder, options.starve)
+            result = one_run(options.busy, folder, options.starve,
+                             tuple(options.victims.split(',')))
             if not result['right']:
                 print(f'--- run {run + 1}: {json.dumps(result)}', file=sys.stderr)
                 for name in NODES:

@@ -58,6 +58,37 @@ RATE_HZ = 1000.0
 SPEED_PERIOD_S = 60.0
 
 
+def cpu_jiffies() -> tuple[int, int]:
+    """Return (steal, all) of the machine's CPU time so far, in jiffies (/proc/stat's cpu line).
+
+    Steal is time the hypervisor ran something else while this machine's vCPUs had work: a
+    busy host, not this machine. (0, 0) where there is no /proc/stat.
+    """
+    try:
+        fields = Path('/proc/stat').read_text().split('\n', 1)[0].split()[1:]
+    except OSError:
+        return 0, 0
+    values = [int(field) for field in fields[:8]]     # user .. steal (guest is in user)
+    return (values[7] if len(values) > 7 else 0), sum(values)
+
+
+def steal_line(jiffies: list[tuple[float, tuple[int, int]]]) -> str:
+    """Say the hypervisor's steal over the run: in all, and its worst minute."""
+    if len(jiffies) < 2 or jiffies[-1][1][1] == jiffies[0][1][1]:
+        return '- steal (/proc/stat): not read'
+    total = (jiffies[-1][1][0] - jiffies[0][1][0]) / (jiffies[-1][1][1] - jiffies[0][1][1])
+    worst, at = 0.0, 0.0
+    for index, (start, (steal, every)) in enumerate(jiffies):
+        later = next(((t, j) for t, j in jiffies[index:] if t - start >= 60.0), None)
+        if later is None:
+            break
+        share = (later[1][0] - steal) / max(1, later[1][1] - every)
+        if share > worst:
+            worst, at = share, start / 60.0
+    return (f"- steal (the hypervisor's, /proc/stat, read every {SAMPLE_PERIOD_S:g} s): "
+            f'{total:.1%} of the run; its worst minute {worst:.1%} (from {at:.1f} min)')
+
+
 def _role(process: psutil.Process) -> str | None:
     line = ' '.join(process.cmdline())
     for role in ('crank_driver', 'kinematics', 'monitor', 'rig', 'material'):
@@ -171,11 +202,14 @@ def run(minutes: float, preallocate: bool, rig_sim: bool = False,
         #: (minutes into the run, the reference workload [s]): the host's own speed, which on
         #: a shared machine varies by more than the twin's headroom
         speeds: list[tuple[float, float]] = []
+        #: (seconds into the run, (steal, all) jiffies): the hypervisor's share
+        jiffies: list[tuple[float, tuple[int, int]]] = [(0.0, cpu_jiffies())]
         next_speed = 0.0
         try:
             while time.monotonic() - started < duration:
                 time.sleep(SAMPLE_PERIOD_S)
                 samples.append((time.monotonic() - started, _sample(bringup)))
+                jiffies.append((samples[-1][0], cpu_jiffies()))
                 if samples[-1][0] >= next_speed:
                     speeds.append((samples[-1][0] / 60.0, reference_workload()))
                     next_speed += SPEED_PERIOD_S
@@ -216,7 +250,7 @@ def run(minutes: float, preallocate: bool, rig_sim: bool = False,
              f'alarms: the run has no fault): {sum(len(v) for v in alarms.values())}'
              + ''.join(f'; {name}: {len(messages)} (first, at {_minutes(firsts[name], bag_start)}:'
                        f' "{messages[0]}")' for name, messages in sorted(alarms.items())),
-             _speed_line(speeds)]
+             _speed_line(speeds), steal_line(jiffies)]
     for name, values in sorted(last_values.items()):
         # the counts as they were before the stop, and in all (the stop's own in between)
         before = stop_values.get(name, {})

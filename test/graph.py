@@ -9,6 +9,7 @@ included) when the test ends, however it ends.
 
 import os
 from pathlib import Path
+import re
 import signal
 import subprocess
 import sys
@@ -23,6 +24,9 @@ from rclpy.serialization import deserialize_message
 
 from shaker_twin.nodes.queued import take_queued
 
+#: The recorder's status line ("record: BAG   3.0 s  36012 messages on 14 topics ..."), printed
+#: once a second where its output is not a terminal.
+RECORDED = re.compile(r' (\d+) messages on \d+ topics')
 #: Reliable and deep: the probe must not lose what it is asked to count.
 PROBE_QOS = QoSProfile(depth=20000, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -78,6 +82,25 @@ class Processes:
                 return text in self.output(name)
             time.sleep(0.05)
         return False
+
+    def recorded(self, name: str) -> int:
+        """Return how many messages the recorder ``name`` says it has written so far."""
+        counts = RECORDED.findall(self.output(name))
+        return int(counts[-1]) if counts else 0
+
+    def wait_for_recorded(self, name: str, messages: int, timeout: float) -> bool:
+        """Wait until the recorder ``name`` has written ``messages``; False after ``timeout``.
+
+        A condition, not a fixed time: a slow host records as much, later.
+        """
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if self.recorded(name) >= messages:
+                return True
+            if self.started[name].poll() is not None:
+                break
+            time.sleep(0.1)
+        return self.recorded(name) >= messages
 
     def stop(self, name: str, number: int = signal.SIGINT, timeout: float = 10.0) -> int:
         """Signal ``name`` and wait for it; kill it if it does not end in time."""

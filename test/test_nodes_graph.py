@@ -457,7 +457,8 @@ def test_record_the_twin_then_validate_the_bag(processes, tmp_path):
                                  '-o', str(bag))
     # the twin's 14 topics (kinematics also reports its input on /diagnostics)
     assert processes.wait_for_output('record', 'on 14 topics', 30.0), processes.output('record')
-    time.sleep(2.0)
+    # two seconds of the twin's 12 streams at 1 kHz in the bag, however long that takes here
+    assert processes.wait_for_recorded('record', 24000, 60.0), processes.output('record')
     # SIGTERM, as a service manager stops it: the bag must still be complete
     assert processes.stop('record', signal.SIGTERM, timeout=15.0) == 0, \
         processes.output('record')

@@ -33,7 +33,7 @@ def test_a_remap_for_the_node_only_reaches_its_polled_accelerometers(context_wit
                            '-r', 'other:rig/lower/imu:=/elsewhere')
     node = MonitorNode(context=context)
     try:
-        assert node._rig_reader.get_name() == '_monitor_rig_reader'
+        assert node._reader.get_name() == '_monitor_reader'
         assert node._imu_subscriptions['upper'].topic_name == '/sensors/upper'
         # a remap for another node reaches none of them
         assert node._imu_subscriptions['lower'].topic_name == '/' + topics.rig_imu('lower')
@@ -49,7 +49,7 @@ def test_a_renamed_node_keeps_its_reader_apart(context_with):
     try:
         assert node.get_fully_qualified_name() == '/line2/line2_monitor'
         # its reader is its own node, in its namespace, not a second line2_monitor
-        assert node._rig_reader.get_fully_qualified_name() == '/line2/_monitor_rig_reader'
+        assert node._reader.get_fully_qualified_name() == '/line2/_monitor_reader'
         assert node._imu_subscriptions['upper'].topic_name == '/line2/' + topics.rig_imu('upper')
     finally:
         node.destroy_node()

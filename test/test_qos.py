@@ -19,8 +19,7 @@ from shaker_twin.bags.qos_overrides import load_qos_overrides
 from shaker_twin.cli.record import TWIN_TOPICS
 from shaker_twin.nodes.qos import (ANNOUNCEMENT_PERIOD_S, fast_dds_profiles, INITIAL_ANNOUNCEMENTS,
                                    LEASE_ANNOUNCEMENT_PERIOD_S, PROFILES_VARIABLE,
-                                   RECORDER_DEPTH, SHM_HEALTH_CHECK_MS, STATUS, STREAM_DEPTH,
-                                   STREAM_ENDPOINTS, TRANSPORT_ID,
+                                   RECORDER_DEPTH, STATUS, STREAM_DEPTH, STREAM_ENDPOINTS,
                                    use_twin_discovery, users_profiles_file, with_overrides)
 
 FASTDDS = '{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}'
@@ -33,7 +32,7 @@ def _profiles(roles, preallocate=True):
     found = {}
     for profile in root.find(f'{FASTDDS}profiles'):
         kind = profile.tag.removeprefix(FASTDDS)
-        if kind in ('participant', 'transport_descriptors'):
+        if kind == 'participant':
             continue
         allocated = profile.find(f'{FASTDDS}topic/{FASTDDS}resourceLimitsQos/'
                                  f'{FASTDDS}allocated_samples')
@@ -56,7 +55,7 @@ def test_profiles_name_every_stream_endpoint_a_node_creates(role):
     node = {'crank_driver': CrankDriver, 'kinematics': KinematicsNode,
             'monitor': MonitorNode, 'rig': RigNode}[role]()
     # the monitor's accelerometer readers are on its reader node, in the same process
-    nodes = [node, *([node._rig_reader] if role == 'monitor' else [])]
+    nodes = [node, *([node._reader] if role == 'monitor' else [])]
     try:
         created = {('data_writer', p.topic_name): p.qos_profile.depth for each in nodes
                    for p in each.publishers if p.qos_profile.depth >= STREAM_DEPTH}
@@ -203,20 +202,3 @@ def test_a_qos_overrides_file_that_is_wrong_is_named_with_its_key(tmp_path, text
     with pytest.raises(BagError) as refused:
         load_qos_overrides(path)
     assert str(refused.value).startswith(f'{path}: ') and says in str(refused.value), refused.value
-
-
-def test_the_shared_memory_outlasts_a_starved_reader():
-    # Fast DDS's default health check (1 s) let a stopped reader's port be declared dead, and
-    # nothing reached that process for up to 41 s after (nodes/qos.py, TRANSPORT_ID)
-    root = ElementTree.fromstring(fast_dds_profiles([]))
-    descriptors = {descriptor.find(f'{FASTDDS}transport_id').text: descriptor for descriptor in
-                   root.iter(f'{FASTDDS}transport_descriptor')}
-    shared = descriptors[TRANSPORT_ID]
-    assert shared.find(f'{FASTDDS}type').text == 'SHM'
-    assert int(shared.find(f'{FASTDDS}healthy_check_timeout_ms').text) == SHM_HEALTH_CHECK_MS
-    assert SHM_HEALTH_CHECK_MS >= 10000
-    participant = root.find(f'{FASTDDS}profiles/{FASTDDS}participant')
-    used = [element.text for element in participant.iter(f'{FASTDDS}transport_id')]
-    # shared memory and UDP (other hosts, a viewer elsewhere), and no built-in transport more
-    assert set(used) == set(descriptors) and len(used) == 2
-    assert participant.find(f'{FASTDDS}rtps/{FASTDDS}useBuiltinTransports').text == 'false'

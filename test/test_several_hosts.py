@@ -22,7 +22,6 @@ import shutil
 import signal
 import subprocess
 import sys
-import time
 
 from graph import Processes
 import numpy as np
@@ -133,7 +132,11 @@ def test_the_twin_runs_across_three_hosts_over_udp(network, tmp_path):
         on('watch', 'record', '-m', 'shaker_twin.cli.record', '-o', str(bag))
         assert processes.wait_for_output('record', READY_LINE, 60.0), \
             processes.output('record') + processes.output('kinematics')
-        time.sleep(8.0)   # a reliable status writer on another host can match seconds late
+        # a reliable status writer on another host can match seconds late: eight seconds of
+        # the twin's 12 streams in the bag (the condition, not the time: a slow host records
+        # them later)
+        assert processes.wait_for_recorded('record', round(8 * 12 * RATE_HZ), 120.0), \
+            processes.output('record')
         # over UDP between three hosts on two cores the recorder can fall further behind
         # than the publishers' histories: then it must say so (exit 1, per topic), not hide it
         recorded_code = processes.stop('record', signal.SIGINT, timeout=20.0)

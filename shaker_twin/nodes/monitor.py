@@ -31,7 +31,6 @@ encapsulation) goes through rclpy's own decoder.
 """
 
 from collections import Counter
-from itertools import chain
 import math
 import sys
 import time
@@ -80,11 +79,9 @@ LINEAR_X, LINEAR_Z, TORQUE_Y = 0, 2, 4
 #: How often levels and staleness are evaluated [s]; the diagnostics go out about once a
 #: second, and at once (within this period) on a level change.
 CHECK_PERIOD = 0.05
-#: Most queued messages processed in one callback (see shaker_twin.nodes.queued).
-DRAIN_LIMIT = 200
+#: Most messages of a stream taken at one check (5 s at 1 kHz: the streams' depth).
+DRAIN_LIMIT = 5000
 PUBLISH_PERIOD = 1.0
-#: Most accelerometer messages taken per tray and check (5 s at 1 kHz: the stream's depth).
-IMU_BATCH_LIMIT = 5000
 
 
 class MonitorNode(Node):
@@ -139,34 +136,25 @@ class MonitorNode(Node):
         # the tray and drive streams' sequence numbers: samples a busy machine's best-effort
         # link dropped leave their window judged by its maxima (PeakRule.note_lost)
         self._sequences = {subject: SequenceGaps() for subject in (*TRAYS, 'drive')}
-        self._accel_subscriptions = {}
-        for tray in TRAYS:
-            self._accel_subscriptions[tray] = self.create_subscription(
-                AccelStamped, topics.TRAY_ACCELERATIONS[tray],
-                lambda message, tray=tray: self._on_accels(tray, chain(
-                    ((message, None),), take_queued_with_info(self._accel_subscriptions[tray],
-                                                              DRAIN_LIMIT))),
-                STREAM_SUBSCRIBER, raw=True)
-        self._crank_subscription = self.create_subscription(
-            JointState, topics.CRANK, lambda message: self._on_cranks(
-                (message, *take_queued(self._crank_subscription, DRAIN_LIMIT))),
-            STREAM_SUBSCRIBER, raw=True)
         self.create_subscription(Float64, topics.CRANK_TARGET, self._on_target, LATCHED)
-        # the accelerometers are taken in batches at each check (CHECK_PERIOD), not message by
-        # message: their subscriptions are on a reader node that no executor spins, so a
-        # message costs its decoding and not an executor wake-up (which at 3 kHz cost more than
-        # all the rest of the rig watching: BENCHMARKS.md, "rig")
-        self._rig_reader = polled_node(self, f'{NAME}_rig_reader')
+        # every stream is taken in batches at each check (CHECK_PERIOD), not message by
+        # message: the subscriptions are on a reader node that no executor spins, so a message
+        # costs its decoding and not an executor wake-up (which at 3 kHz of accelerometers cost
+        # more than all the rest of the rig watching: BENCHMARKS.md, "rig"), and what has
+        # arrived by a check is judged at that check, however busy the machine
+        self._reader = polled_node(self, f'{NAME}_reader')
+        self._accel_subscriptions = {tray: polled_subscription(
+            self._reader, AccelStamped, topics.TRAY_ACCELERATIONS[tray], STREAM_SUBSCRIBER)
+            for tray in TRAYS}
+        self._crank_subscription = polled_subscription(self._reader, JointState, topics.CRANK,
+                                                       STREAM_SUBSCRIBER)
+        self._wrench_subscription = polled_subscription(
+            self._reader, WrenchStamped, topics.CRANK_WRENCH, STREAM_SUBSCRIBER)
         self._imu_sequences = {tray: SequenceGaps() for tray in TRAYS}
         self._imu_subscriptions = {tray: polled_subscription(
-            self._rig_reader, Imu, topics.rig_imu(tray), STREAM_SUBSCRIBER) for tray in TRAYS}
+            self._reader, Imu, topics.rig_imu(tray), STREAM_SUBSCRIBER) for tray in TRAYS}
         self._rig_accels = {tray: self.create_publisher(AccelStamped, topics.rig_accel(tray),
                                                         STREAM_PUBLISHER) for tray in TRAYS}
-        self._wrench_subscription = self.create_subscription(
-            WrenchStamped, topics.CRANK_WRENCH, lambda message: self._on_wrenches(chain(
-                ((message, None),), take_queued_with_info(self._wrench_subscription,
-                                                          DRAIN_LIMIT))),
-            STREAM_SUBSCRIBER, raw=True)
         tick_timer(self, CHECK_PERIOD, self._check)
 
     def _on_matched(self, status) -> None:
@@ -263,7 +251,7 @@ class MonitorNode(Node):
     def _take_imus(self) -> None:
         """Take and process what each accelerometer has queued since the last check."""
         for tray, subscription in self._imu_subscriptions.items():
-            taken = list(take_queued_with_info(subscription, IMU_BATCH_LIMIT))
+            taken = list(take_queued_with_info(subscription, DRAIN_LIMIT))
             if not taken:
                 continue
             # what the accelerometer sent that never got here: the gaps in its numbers
@@ -371,9 +359,7 @@ class MonitorNode(Node):
 
     def _check(self) -> None:
         self._checked_at, self._checked_steady = self._now(), time.monotonic()
-        # what has arrived by now is judged now: taken here, not left to the executor, which
-        # on a busy machine can run this timer ahead of callbacks long waiting (their samples
-        # would be judged missing)
+        # what has arrived by now is judged now (the streams are polled: __init__)
         payloads = tuple(take_queued(self._crank_subscription, DRAIN_LIMIT))
         if payloads:
             self._on_cranks(payloads)
@@ -469,8 +455,8 @@ class MonitorNode(Node):
         return values
 
     def destroy_node(self) -> None:
-        """Destroy the accelerometers' reader node with this one."""
-        self._rig_reader.destroy_node()
+        """Destroy the streams' reader node with this one."""
+        self._reader.destroy_node()
         super().destroy_node()
 
 

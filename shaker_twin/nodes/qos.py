@@ -75,19 +75,6 @@ INITIAL_ANNOUNCEMENTS, ANNOUNCEMENT_PERIOD_S = 20, 0.1
 #: with the default, and after 0.04-0.17 s with announcements every 0.1 s. Each is one datagram
 #: of about 0.5 KiB to each peer; BENCHMARKS.md, "discovery", has the cost.
 LEASE_ANNOUNCEMENT_PERIOD_S = 0.2
-#: The transports the twin's processes talk over: Fast DDS's shared memory beside UDP, as by
-#: default, but with the shared-memory port's health check at 60 s instead of 1 s. A reader
-#: whose process is starved (stopped for 0.5-3 s, a machine far too busy) fills its port; at
-#: the default, the writers declared the port dead after 1 s and were measured to deliver
-#: nothing more to that process for 14 to 41 s (six stops of the monitor for 2.5 s, two busy
-#: loops beside: its trays and accelerometers unheard, STALE, for up to 41 s; over UDP only,
-#: up to 15 s). With the long health check no status went STALE in the same test; a writer may
-#: wait for the stopped reader's port once (its samples then come late, never shifted:
-#: RELIABILITY.md, "Starved processes").
-TRANSPORT_ID = 'shaker_twin_shm'
-SHM_HEALTH_CHECK_MS = 60000
-#: Fast DDS's own choice of built-in transports; where set, the twin's profile leaves them be.
-BUILTIN_TRANSPORTS_VARIABLE = 'FASTDDS_BUILTIN_TRANSPORTS'
 #: The environment variable Fast DDS 2 (Jazzy's) reads its XML profiles file from.
 PROFILES_VARIABLE = 'FASTRTPS_DEFAULT_PROFILES_FILE'
 #: What the folders of the twin's own profiles files are called (so a process started by
@@ -100,16 +87,15 @@ def fast_dds_profiles(roles: list[str], preallocate: bool = True) -> str:
 
     It always holds the default participant profile, with more initial announcements
     (:data:`INITIAL_ANNOUNCEMENTS`), so that processes started together discover each other at
-    once, and whose shared memory outlasts a starved reader (:data:`TRANSPORT_ID`). With
-    ``preallocate`` it also allocates the stream histories of ``roles``: Fast DDS grows each
-    history on demand, up to its depth, and never gives the memory back, so every time a reader
-    falls further behind than ever before (a busy moment), resident memory steps up. Allocating
-    every history at its depth when the endpoint is created makes memory flat from the start, at
-    a cost known up front (about 0.45 KiB a sample written and 0.55 KiB a sample read,
-    measured), and takes allocation out of the 1 kHz path. rmw_fastrtps applies a
+    once. With ``preallocate`` it also allocates the stream histories of ``roles``: Fast DDS
+    grows each history on demand, up to its depth, and never gives the memory back, so every
+    time a reader falls further behind than ever before (a busy moment), resident memory steps
+    up. Allocating every history at its depth when the endpoint is created makes memory flat
+    from the start, at a cost known up front (about 0.45 KiB a sample written and 0.55 KiB a
+    sample read, measured), and takes allocation out of the 1 kHz path. rmw_fastrtps applies a
     ``<data_writer>`` or ``<data_reader>`` profile named after the fully qualified topic; the
-    ROS QoS (depth, reliability, durability) still comes from the code. Topics are taken in the
-    root namespace, as ``bringup`` runs them.
+    ROS QoS (depth, reliability, durability) still comes from the code. Topics are taken in
+    the root namespace, as ``bringup`` runs them.
     """
     endpoints = []
     for role in roles if preallocate else []:
@@ -120,28 +106,15 @@ def fast_dds_profiles(roles: list[str], preallocate: bool = True) -> str:
         endpoints += [('data_reader', topic, read_depth) for topic in read]
     period_ns = round(ANNOUNCEMENT_PERIOD_S * 1e9)
     lease_seconds, lease_ns = divmod(round(LEASE_ANNOUNCEMENT_PERIOD_S * 1e9), 1_000_000_000)
-    # FASTDDS_BUILTIN_TRANSPORTS set (UDPv4 only, say, between hosts): that choice rules
-    chosen = bool(os.environ.get(BUILTIN_TRANSPORTS_VARIABLE))
-    transports = '' if chosen else (
-        f'<userTransports><transport_id>{TRANSPORT_ID}</transport_id>'
-        f'<transport_id>{TRANSPORT_ID}_udp</transport_id></userTransports>'
-        '<useBuiltinTransports>false</useBuiltinTransports>')
     participant = (
         '    <participant profile_name="shaker_twin_participant" is_default_profile="true">\n'
         '      <rtps><builtin><discovery_config><initialAnnouncements>'
         f'<count>{INITIAL_ANNOUNCEMENTS}</count><period><nanosec>{period_ns}</nanosec>'
         '</period></initialAnnouncements><leaseAnnouncement>'
         f'<sec>{lease_seconds}</sec><nanosec>{lease_ns}</nanosec></leaseAnnouncement>'
-        f'</discovery_config></builtin>{transports}</rtps>\n'
+        '</discovery_config></builtin></rtps>\n'
         '    </participant>')
-    descriptors = [] if chosen else [
-        '    <transport_descriptors><transport_descriptor>'
-        f'<transport_id>{TRANSPORT_ID}</transport_id><type>SHM</type>'
-        f'<healthy_check_timeout_ms>{SHM_HEALTH_CHECK_MS}</healthy_check_timeout_ms>'
-        '</transport_descriptor><transport_descriptor>'
-        f'<transport_id>{TRANSPORT_ID}_udp</transport_id><type>UDPv4</type>'
-        '</transport_descriptor></transport_descriptors>']
-    profiles = '\n'.join([*descriptors, participant] + [
+    profiles = '\n'.join([participant] + [
         f'    <{kind} profile_name={quoteattr("/" + topic)}>\n'
         f'      <topic><resourceLimitsQos><allocated_samples>{depth}</allocated_samples>'
         f'</resourceLimitsQos></topic>\n'
