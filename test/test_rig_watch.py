@@ -120,3 +120,37 @@ def test_a_sensor_at_another_rate_is_said():
                    np.tile([0.0, 0.0, 0.0, 1.0], (len(stamps), 1)), np.zeros(len(stamps), bool),
                    np.tile([0.0, 0.0, 9.80665], (len(stamps), 1)), 1.0)
     assert watch.rate() == pytest.approx(1000.0)
+
+
+def _feed(watch, times, angles, speed):
+    """Give the twin and the rig the same tray motion at ``times`` [s]; match at ``speed``."""
+    stamps = (np.asarray(times) * 1e9).astype(np.int64)
+    x, z = 30.0 * np.cos(angles), 15.0 * np.sin(angles)
+    for stamp, ax, az in zip(stamps.tolist(), x.tolist(), z.tolist()):
+        watch.add_twin(stamp, ax, az)
+    count = len(stamps)
+    force = np.column_stack([x, np.zeros(count), z + 9.80665])
+    watch.add_imus(stamps, np.ones(count, bool), np.tile([0.0, 0.0, 0.0, 1.0], (count, 1)),
+                   np.zeros(count, bool), force, float(times[-1]))
+    watch.match(speed)
+
+
+def test_cycles_of_a_run_up_are_not_compared_a_steady_crank_is():
+    watch = _watch()
+    # a ramp from 2 to 10 Hz in 2 s, fed in 10 ms batches at the speed of each batch
+    acceleration = 2 * np.pi * 8.0 / 2.0
+    for start in np.arange(0.0, 2.0, 0.01):
+        times = start + np.arange(10) * 1e-3
+        speed = 2 * np.pi * 2.0 + acceleration * times
+        angles = 2 * np.pi * 2.0 * times + 0.5 * acceleration * times ** 2
+        _feed(watch, times, angles, float(speed[-1]))
+    assert watch.figures() == {}          # one frequency fits none of those cycles
+    # then steady at 10 Hz: compared, and the same motion matches
+    omega, offset = 2 * np.pi * 10.0, 2 * np.pi * 2.0 * 2.0 + 0.5 * acceleration * 4.0
+    for start in np.arange(2.0, 3.0, 0.01):
+        times = start + np.arange(10) * 1e-3
+        _feed(watch, times, offset + omega * (times - 2.0), omega)
+    figures = watch.figures()
+    assert figures['cycles'] == 4
+    assert figures['amplitude_ratio_x'] == pytest.approx(1.0, abs=1e-6)
+    assert figures['phase_lag_ms'] == pytest.approx(0.0, abs=1e-3)

@@ -45,6 +45,11 @@ INTERPOLATION_GAP_NS = 5_000_000
 PENDING_LIMIT = 5000
 #: A stamp older than the last by more than this is a restarted clock: start again [ns].
 RESET_AFTER_NS = 1_000_000_000
+#: Most a crank cycle's speed may change, start to end (a share of it), for the cycle to be
+#: compared: each cycle is fitted at one frequency, and on a run-up (the rig's 2 s ramp) the
+#: first slow cycles compared that way showed a lag of 140-360 ms and an amplitude error of
+#: 0.06-0.10 on all three trays at once, for one check (a 500 Hz soak, 2026-12-22).
+STEADY_SPEED_CHANGE = 0.03
 #: Fewest stamp spacings the rate is said from (:meth:`RigWatch.rate`).
 RATE_MINIMUM_SPACINGS = 20
 #: Over how long [s] the share of messages sent but never taken is judged (:meth:`loss_share`).
@@ -308,15 +313,22 @@ class RigWatch:
         for stamp, value in zip(stamps, values):
             if self._cycle is not None and stamp >= self._cycle.start + 2e9 * math.pi / \
                     self._cycle.speed:
-                self._close_cycle(int(self._cycle.start + 2e9 * math.pi / self._cycle.speed))
+                self._close_cycle(int(self._cycle.start + 2e9 * math.pi / self._cycle.speed),
+                                  speed)
             if self._cycle is None:
                 self._cycle = _Cycle(stamp, speed)
             self._cycle.stamps.append(stamp)
             self._cycle.values.append(value)
 
-    def _close_cycle(self, end: int) -> None:
+    def _close_cycle(self, end: int, speed: float) -> None:
+        """Fit the cycle that ends at ``end`` [ns], the crank at ``speed`` [rad/s] by then.
+
+        A cycle over which the speed changed by more than :data:`STEADY_SPEED_CHANGE` (a
+        run-up, a run-down) is not compared: one frequency does not describe it.
+        """
         assert self._cycle is not None
-        harmonics = self._cycle.harmonics(end)
+        steady = abs(speed - self._cycle.speed) <= STEADY_SPEED_CHANGE * self._cycle.speed
+        harmonics = self._cycle.harmonics(end) if steady else None
         if harmonics is not None and abs(harmonics[2]) > 0 and abs(harmonics[3]) > 0:
             self._cycles.append(harmonics)
             self._speeds.append(self._cycle.speed)
