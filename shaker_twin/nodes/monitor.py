@@ -25,9 +25,11 @@ behind (a busy machine, a stopped process) is WARN there, and the trays' and the
 statuses, judged on what has arrived, say so in their messages: its lag is never a fault of
 the machine or the rig.
 
-Its five streams (three trays, the crank, the torque) are taken raw and read with the
-fixed-layout decoders of :mod:`shaker_twin.bags.cdr`; a payload those do not read (another
-encapsulation) goes through rclpy's own decoder.
+Its five streams (three trays, the crank, the torque) and the rig's accelerometers are taken
+raw, by polling at each check from a hidden reader node no executor spins (no wake-up per
+message, and what has arrived by a check is judged at it), and read with the fixed-layout
+decoders of :mod:`shaker_twin.bags.cdr`; a payload those do not read (another encapsulation)
+goes through rclpy's own decoder.
 """
 
 from collections import Counter
