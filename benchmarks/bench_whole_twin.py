@@ -1,8 +1,7 @@
 # Copyright 2026 shaker_twin maintainers
 # Licensed under the Apache License, Version 2.0 (see package.xml).
 
-"""Benchmark: the whole twin's CPU (rig simulated and watched, material on the rig), against
-the same processes of an earlier checkout, interleaved in one run.
+"""Benchmark: the whole twin's CPU against the same processes of an earlier checkout.
 
 The rig node (its encoder and three accelerometers at ``--rate-hz``), kinematics, monitor and
 the material node with ``motion_source: rig``, each its own process as ``bringup --rig-sim

@@ -46,8 +46,8 @@ from shaker_twin.model.material.properties import (decks_from_parameters,
 from shaker_twin.model.mechanism.geometry import Geometry, TRAYS
 from shaker_twin.model.mechanism.kinematics import Linkage
 from shaker_twin.model.monitoring.limits import STALE
-from shaker_twin.model.rig.accelerometer import (machine_acceleration, rpy_quaternion,
-                                                 sensor_orientations)
+from shaker_twin.model.rig.accelerometer import (machine_acceleration, mounting_quaternion,
+                                                 sensor_orientations, usable_readings)
 from shaker_twin.nodes.clock import tick_timer
 from shaker_twin.nodes.declare import checker, declare, ParameterError
 from shaker_twin.nodes.messages import (crank_sample, diagnostic_array, diagnostic_status,
@@ -58,7 +58,6 @@ from shaker_twin.nodes.spin import spin_node
 from shaker_twin.parameters.registry import NODE_PARAMETERS
 
 NAME = 'material'
-ANGLES = ('roll', 'pitch', 'yaw')
 
 
 class MaterialNode(Node):
@@ -102,8 +101,7 @@ class MaterialNode(Node):
         self._accel_readers = {} if self._source != 'rig' else {
             tray: polled_subscription(self._reader, Imu, topics.rig_imu(tray), MATERIAL_RIG)
             for tray in TRAYS}
-        self._mountings = {tray: rpy_quaternion(*(self._values[f'rig.{tray}.mounting.{angle}']
-                                                  for angle in ANGLES)) for tray in TRAYS}
+        self._mountings = {tray: mounting_quaternion(self._values, tray) for tray in TRAYS}
         self._figure_publishers = {(tray, figure): self.create_publisher(
             Float64, topics.material_figure(tray, figure), STREAM_PUBLISHER)
             for tray in TRAYS for figure in topics.MATERIAL_TRAY_FIGURES}
@@ -161,10 +159,9 @@ class MaterialNode(Node):
         payloads = list(take_queued(self._accel_readers[tray], MATERIAL_RIG.depth))
         if not payloads or self._frequency is None:
             return
-        stamps, named, orientation, unknown, force, unreadable = imu_rows(
+        _, named, orientation, unknown, force, _ = imu_rows(
             self._values[f'rig.{tray}.frame_id'], payloads)
-        usable = named & np.isfinite(force).all(axis=1) & np.isfinite(orientation).all(axis=1) \
-            & (unknown | (np.sum(orientation ** 2, axis=1) > 1e-12))
+        usable = usable_readings(named, orientation, unknown, force)[0]
         dropped = len(payloads) - int(np.count_nonzero(usable))
         if dropped:
             self._dropped += dropped

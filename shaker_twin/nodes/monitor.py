@@ -59,7 +59,7 @@ from shaker_twin.model.monitoring.limits import (bands_from_parameters, cycle_wi
                                                  PeakRule, RunUp, STALE, TrayRule,
                                                  twin_bands_from_parameters, TwinRule, Verdict)
 from shaker_twin.model.monitoring.rig_watch import RigWatch
-from shaker_twin.model.rig.accelerometer import rpy_quaternion
+from shaker_twin.model.rig.accelerometer import mounting_quaternion
 from shaker_twin.nodes.clock import tick_timer
 from shaker_twin.nodes.declare import declare
 from shaker_twin.nodes.messages import (crank_sample, diagnostic_array, diagnostic_status,
@@ -75,7 +75,6 @@ NAME = 'monitor'
 TIME_JUMP_S = 0.001
 ACCEL = 'geometry_msgs/msg/AccelStamped'
 WRENCH = 'geometry_msgs/msg/WrenchStamped'
-ANGLES = ('roll', 'pitch', 'yaw')
 #: Where the fields the monitor reads lie among each layout's doubles (shaker_twin.bags.cdr).
 LINEAR_X, LINEAR_Z, TORQUE_Y = 0, 2, 4
 #: How often levels and staleness are evaluated [s]; the diagnostics go out about once a
@@ -105,8 +104,7 @@ class MonitorNode(Node):
         # a rig's accelerometers, watched once heard (module docstring, "Rig in the loop")
         self._rig = {tray: RigWatch(tray, bands[tray], self._values[f'trays.{tray}.deck_angle'],
                                     self._values['limits.hysteresis'], self._values,
-                                    tuple(rpy_quaternion(*(self._values[f'rig.{tray}.mounting.{a}']
-                                                           for a in ANGLES)).tolist()))
+                                    tuple(mounting_quaternion(self._values, tray).tolist()))
                      for tray in TRAYS}
         self._rig_heard: set[str] = set()
         self._rig_encoder = FrameEncoder('machine_frame')

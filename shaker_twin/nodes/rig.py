@@ -40,7 +40,7 @@ from shaker_twin.model.mechanism.frames import imu_frame, twin_frames
 from shaker_twin.model.mechanism.geometry import Geometry, TRAYS
 from shaker_twin.model.mechanism.kinematics import Linkage
 from shaker_twin.model.mechanism.speed_law import DriveProfile, SampleGrid
-from shaker_twin.model.rig.accelerometer import rpy_quaternion
+from shaker_twin.model.rig.accelerometer import mounting_quaternion
 from shaker_twin.model.rig.simulation import encoder_positions, sensor_readings
 from shaker_twin.nodes.clock import steady_now_ns, tick_timer
 from shaker_twin.nodes.declare import checker, declare
@@ -54,7 +54,6 @@ NAME = 'rig'
 TICK_RATE_HZ = 200.0
 #: Most sample time published in one tick [s]; further behind, the rig skips ahead.
 MAX_CATCH_UP_S = 0.5
-ANGLES = ('roll', 'pitch', 'yaw')
 
 
 class RigNode(Node):
@@ -66,8 +65,7 @@ class RigNode(Node):
         values = self._values
         self._linkage = Linkage(Geometry.from_parameters(
             {k: v for k, v in values.items() if k.startswith('geometry.')}))
-        self._mountings = {tray: rpy_quaternion(*(values[f'rig.{tray}.mounting.{angle}']
-                                                  for angle in ANGLES)) for tray in TRAYS}
+        self._mountings = {tray: mounting_quaternion(values, tray) for tray in TRAYS}
         self._rng = np.random.default_rng()
         self._crank = self.create_publisher(JointState, topics.CRANK, STREAM_PUBLISHER)
         self._target = self.create_publisher(Float64, topics.CRANK_TARGET, LATCHED)

@@ -28,7 +28,8 @@ import math
 import numpy as np
 
 from shaker_twin.model.monitoring.limits import Band, OK, PeakRule, STALE, TrayRule, Verdict, WARN
-from shaker_twin.model.rig.accelerometer import machine_acceleration, sensor_orientations
+from shaker_twin.model.rig.accelerometer import (machine_acceleration, sensor_orientations,
+                                                 usable_readings)
 from shaker_twin.model.schema import ParameterSpec
 
 #: Why an accelerometer message was dropped; the monitor counts each reason.
@@ -185,10 +186,9 @@ class RigWatch:
         arrival [s], for staleness and the rate. Returns (the accepted messages' index, their
         accelerations (M, 3) in machine_frame). The others are dropped and counted by reason.
         """
-        finite = np.isfinite(specific_force).all(axis=1) & np.isfinite(orientation).all(axis=1)
+        usable, finite, zero = usable_readings(frame_ok, orientation, orientation_unknown,
+                                               specific_force)
         named = frame_ok & finite
-        zero = ~orientation_unknown & (np.sum(orientation ** 2, axis=1) < 1e-12)
-        usable = named & ~zero
         # not newer than the newest accepted before it (the running maximum)
         lowest = np.iinfo(np.int64).min
         candidates = np.where(usable, stamps, lowest)

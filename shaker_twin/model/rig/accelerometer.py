@@ -60,6 +60,24 @@ def machine_acceleration(specific_force: np.ndarray, orientation: np.ndarray) ->
     return force
 
 
+def mounting_quaternion(parameters: dict, tray: str) -> np.ndarray:
+    """Return the quaternion (x, y, z, w) of ``rig.<tray>.mounting.{roll,pitch,yaw}``."""
+    return rpy_quaternion(*(parameters[f'rig.{tray}.mounting.{angle}']
+                            for angle in ('roll', 'pitch', 'yaw')))
+
+
+def usable_readings(named: np.ndarray, orientation: np.ndarray, orientation_unknown: np.ndarray,
+                    specific_force: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return which Imu readings can be used: (usable, finite, zero quaternion), each (N,).
+
+    Usable: in the expected frame (``named``), finite, and with an orientation of nonzero length
+    where the message carries one.
+    """
+    finite = np.isfinite(specific_force).all(axis=1) & np.isfinite(orientation).all(axis=1)
+    zero = ~orientation_unknown & (np.sum(orientation ** 2, axis=1) < 1e-12)
+    return named & finite & ~zero, finite, zero
+
+
 def sensor_orientations(orientation: np.ndarray, orientation_unknown: np.ndarray,
                         mounting: np.ndarray) -> np.ndarray:
     """Return each message's rotation into machine_frame (N, 4): its own, or the mounting's.
