@@ -21,6 +21,7 @@ from pathlib import Path
 import random
 import shutil
 import signal
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -129,6 +130,27 @@ def _measure(commands: dict[str, list[str]], seconds: float) -> dict[str, float]
     return {name: 100.0 * ((after[name].user + after[name].system)
                            - (before[name].user + before[name].system)) / wall
             for name in commands}
+
+
+def cpu_table(results: dict[str, list[dict[str, float]]], roles, against: str | None = None
+              ) -> tuple[list[str], dict[str, float]]:
+    """Return a markdown table of interleaved runs, and each run's median total [% of a core].
+
+    ``results`` maps a run's name to its measurements (each :func:`_measure`'s CPU by role); a
+    row holds the median of each role and of the total, and with ``against`` (a run's name)
+    the total over that run's median total.
+    """
+    totals = {name: statistics.median(sum(cpu.values()) for cpu in measured)
+              for name, measured in results.items()}
+    lines = ['| run | ' + ' | '.join(f'{role} [%]' for role in roles) + ' | total [%] |'
+             + (f' / {against} |' if against else ''),
+             '| --- |' + ' ---: |' * (len(roles) + 1 + bool(against))]
+    for name, measured in results.items():
+        lines.append(f'| {name} | ' + ' | '.join(
+            f'{statistics.median(cpu[role] for cpu in measured):.1f}' for role in roles)
+            + f' | {totals[name]:.1f} |'
+            + (f' {totals[name] / totals[against]:.2f} |' if against else ''))
+    return lines, totals
 
 
 def run(seconds: float) -> list[str]:

@@ -17,11 +17,10 @@ each process and of the total, and the total's ratio to the floor's median.
 import os
 from pathlib import Path
 import random
-import statistics
 import sys
 import tempfile
 
-from benchmarks.bench_twin import _command, _measure
+from benchmarks.bench_twin import _command, _measure, cpu_table
 from benchmarks.report import benchmark_parser, publish
 from shaker_twin.nodes.qos import fast_dds_profiles, PROFILES_VARIABLE
 
@@ -51,14 +50,7 @@ def run(checkouts: list[Path], rounds: int, seconds: float) -> list[str]:
                 os.environ['PYTHONPATH'] = str(here if name == FLOOR else Path(name).resolve())
                 results[name].append(_measure(floor if name == FLOOR else twin, seconds))
     os.environ.pop('PYTHONPATH', None)
-    floor_total = statistics.median(sum(cpu.values()) for cpu in results[FLOOR])
-    lines = ['| run | ' + ' | '.join(f'{role} [%]' for role in ROLES)
-             + ' | total [%] | / floor twin |', '| --- |' + ' ---: |' * (len(ROLES) + 2)]
-    for name, measured in results.items():
-        total = statistics.median(sum(cpu.values()) for cpu in measured)
-        lines.append(f'| {name} | ' + ' | '.join(
-            f'{statistics.median(cpu[role] for cpu in measured):.1f}' for role in ROLES)
-            + f' | {total:.1f} | {total / floor_total:.2f} |')
+    lines, _ = cpu_table(results, ROLES, against=FLOOR)
     lines += ['', f'Medians of {rounds} rounds; every round runs the floor twin and each '
               f'version in turn for {seconds:g} s after a warm-up.']
     return lines

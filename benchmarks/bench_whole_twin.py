@@ -22,7 +22,7 @@ import random
 import statistics
 import sys
 
-from benchmarks.bench_twin import _command, _measure
+from benchmarks.bench_twin import _command, _measure, cpu_table
 from benchmarks.report import benchmark_parser, publish, reference_workload
 from shaker_twin.nodes.qos import PROFILES_VARIABLE
 
@@ -55,14 +55,7 @@ def run(baseline: Path, runs: int, seconds: float, rate_hz: float) -> list[str]:
             results[name].append(_measure(_commands(rate_hz), seconds))
             references.append(reference_workload())
     os.environ.pop('PYTHONPATH', None)
-    lines = ['| run | ' + ' | '.join(f'{role} [%]' for role in ROLES) + ' | total [%] |',
-             '| --- |' + ' ---: |' * (len(ROLES) + 1)]
-    totals = {}
-    for name, measured in results.items():
-        medians = {role: statistics.median(cpu[role] for cpu in measured) for role in ROLES}
-        totals[name] = statistics.median(sum(cpu.values()) for cpu in measured)
-        lines.append(f'| {name} | ' + ' | '.join(f'{medians[role]:.1f}' for role in ROLES)
-                     + f' | {totals[name]:.1f} |')
+    lines, totals = cpu_table(results, ROLES)
     ours, before = totals.values()
     lines += ['', f'Medians of {runs} runs each, interleaved; the whole twin now / the baseline: '
               f'{ours / before:.2f} ({before - ours:+.1f} % of a core saved). Reference '
