@@ -12,7 +12,11 @@ same executor, is the cheapest rclpy node that could do the job: raw crank bytes
 output messages out, pre-serialized, with the crank's stamp spliced in, computing nothing.
 Run from the repository's top:
 
-    python -m benchmarks.bench_kinematics_node [--seconds 10] [--update BENCHMARKS.md]
+    python -m benchmarks.bench_kinematics_node [--seconds 10] [--repeats 3] \
+        [--update BENCHMARKS.md]
+
+With ``--repeats N`` every (node, rate) runs N times, all interleaved, and the table gives each
+run's CPU and the medians; the ratio is of the medians.
 """
 
 import argparse
@@ -36,9 +40,9 @@ from shaker_twin.nodes.qos import fast_dds_profiles
 RATES_HZ = tuple(int(rate) for rate in os.environ.get(
     'SHAKER_BENCH_RATES', '1000,2000,4000,8000').split(','))
 SECTION = 'kinematics-node'
-#: Goals against the floor measured in the same run: CPU per sample at 1 kHz, highest lossless
-#: rate, p50 latency at 1 kHz.
-GOAL_CPU_RATIO, GOAL_RATE_FRACTION, GOAL_P50_MS = 1.5, 0.8, 0.2
+#: Goals against the floor measured in the same run: CPU per sample at 1 kHz (issue 32's
+#: 1.3x), highest lossless rate, p50 latency at 1 kHz.
+GOAL_CPU_RATIO, GOAL_RATE_FRACTION, GOAL_P50_MS = 1.3, 0.8, 0.2
 
 
 def feed(rate: float, seconds: float) -> None:
@@ -178,7 +182,15 @@ def _measure(command: list[str], rate: int, seconds: float) -> dict:
             'cpu': cpu}
 
 
-def run(seconds: float) -> list[str]:
+def _median_row(rows: list[dict]) -> dict:
+    """Return the run of median CPU among ``rows`` (one node, one rate), lossless if all were."""
+    chosen = dict(sorted(rows, key=lambda row: row['cpu'])[len(rows) // 2])
+    chosen['received'] = min(row['received'] - row['sent'] for row in rows) + chosen['sent']
+    chosen['cpu_runs'] = [row['cpu'] for row in rows]
+    return chosen
+
+
+def run(seconds: float, repeats: int = 1) -> list[str]:
     """Run both nodes at every rate and return the BENCHMARKS.md section, as lines."""
     import rclpy
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 101)))
@@ -192,19 +204,25 @@ def run(seconds: float) -> list[str]:
         'kinematics': [sys.executable, '-m', 'shaker_twin.nodes.kinematics'],
         'floor': [sys.executable, '-m', 'benchmarks.bench_kinematics_node', '--floor'],
     }
-    # interleaved, rate by rate, so that a slow minute of the shared machine hits both
-    results = {name: [] for name in subjects}
+    # interleaved, rate by rate and run by run, so that a slow minute of the shared machine
+    # hits both
+    runs: dict[tuple[str, int], list[dict]] = {}
     for rate in RATES_HZ:
-        for name, command in subjects.items():
-            results[name].append(_measure(command, rate, seconds))
+        for _ in range(repeats):
+            for name, command in subjects.items():
+                runs.setdefault((name, rate), []).append(_measure(command, rate, seconds))
     rclpy.shutdown()
+    results = {name: [_median_row(runs[(name, rate)]) for rate in RATES_HZ]
+               for name in subjects}
     lines = ['| node | rate [Hz] | sent | delivered | latency p50 [ms] | p99 [ms] | CPU [%] '
-             '| CPU per sample [us] |', '| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |']
+             '| CPU per sample [us] | CPU of each run [%] |',
+             '| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |']
     for name, rows in results.items():
         for row in rows:
             lines.append(f'| {name} | {row["rate"]} | {row["sent"]} | {row["fraction"]:.4f} | '
                          f'{row["p50"]:.2f} | {row["p99"]:.2f} | {row["cpu"]:.0f} | '
-                         f'{row["cpu_per_sample_us"]:.0f} |')
+                         f'{row["cpu_per_sample_us"]:.0f} | '
+                         + ', '.join(f'{cpu:.1f}' for cpu in row['cpu_runs']) + ' |')
 
     def highest_lossless(rows):
         return max([row['rate'] for row in rows if row['received'] >= row['sent']], default=0)
@@ -238,6 +256,8 @@ def main() -> None:
     """Run the benchmark (or, with --feed / --pass-through, one of its processes)."""
     parser = benchmark_parser(__doc__)
     parser.add_argument('--seconds', type=float, default=10.0)
+    parser.add_argument('--repeats', type=int, default=1,
+                        help='runs per node and rate, interleaved; the medians are compared')
     parser.add_argument('--feed', type=float, help=argparse.SUPPRESS)
     parser.add_argument('--floor', action='store_true', help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -245,14 +265,21 @@ def main() -> None:
         return feed(args.feed, args.seconds)
     if args.floor:
         return floor_node()
+    if args.repeats < 1:
+        parser.error(f'--repeats must be at least 1, got {args.repeats}')
     publish(SECTION, f'The kinematics node fed crank states for {args.seconds:g} s at each rate '
             'by a feeder process, against the floor node in the same harness and on the same '
             'executor (raw crank bytes in, the eleven outputs out pre-serialized with the '
             "crank's stamp spliced in, computing nothing; the two interleaved rate by rate). "
             "Latency: stamp (wall clock at sending) to receipt of the upper tray's accel in the "
             'benchmark process. Three processes share the two cores. CPU per sample is the '
-            "node's CPU time over the samples sent.", run(args.seconds),
-            'python -m benchmarks.bench_kinematics_node --update BENCHMARKS.md', args.update)
+            "node's CPU time over the samples sent; each row is the run of median CPU of "
+            f"{args.repeats}, lossless only if every run was. The floor publishes with rclpy's "
+            "Publisher.publish; the kinematics node calls the publisher handle's publish_raw "
+            '(the call publish makes, without its Python wrapper).',
+            run(args.seconds, args.repeats),
+            f'python -m benchmarks.bench_kinematics_node --repeats {args.repeats} '
+            '--update BENCHMARKS.md', args.update)
 
 
 if __name__ == '__main__':

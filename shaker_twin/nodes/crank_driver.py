@@ -36,7 +36,7 @@ from shaker_twin import topics
 from shaker_twin.model.mechanism.speed_law import DriveProfile, SampleGrid
 from shaker_twin.nodes.clock import steady_now_ns, tick_timer
 from shaker_twin.nodes.declare import checker, declare
-from shaker_twin.nodes.messages import crank_state_bytes
+from shaker_twin.nodes.messages import bytes_sender, crank_state_bytes
 from shaker_twin.nodes.qos import LATCHED, STREAM_PUBLISHER
 from shaker_twin.nodes.spin import spin_node
 from shaker_twin.parameters.registry import NODE_PARAMETERS
@@ -57,6 +57,7 @@ class CrankDriver(Node):
         self._values = declare(self, NODE_PARAMETERS[NAME])
         self._publisher = self.create_publisher(JointState, topics.CRANK,
                                                 STREAM_PUBLISHER)
+        self._send = bytes_sender(self._publisher)
         self._target = self.create_publisher(Float64, topics.CRANK_TARGET, LATCHED)
         # the stamps it publishes on, started with a profile (the profile None: not started)
         self._grid = SampleGrid(max(1, round(1e9 / self._values['publish_rate_hz'])),
@@ -115,8 +116,7 @@ class CrankDriver(Node):
                                    f'{values["sweep.stop_hz"]:g} Hz over '
                                    f'{values["sweep.duration_s"]:g} s')
         sec, nanosec = divmod(stamp_ns, 1_000_000_000)
-        self._publisher.publish(crank_state_bytes(sec, nanosec, profile.angle(time),
-                                                  profile.speed(time)))
+        self._send(crank_state_bytes(sec, nanosec, profile.angle(time), profile.speed(time)))
 
     def _on_parameters_set(self, parameters) -> None:
         changed = {parameter.name for parameter in parameters}

@@ -45,8 +45,9 @@ from shaker_twin.model.mechanism.kinematics import Linkage
 from shaker_twin.model.monitoring.limits import OK, STALE, WARN
 from shaker_twin.nodes.clock import tick_timer
 from shaker_twin.nodes.declare import declare
-from shaker_twin.nodes.messages import (crank_sample, diagnostic_array, diagnostic_status,
-                                        FrameEncoder, LinkageMarkers, tf_message)
+from shaker_twin.nodes.messages import (bytes_sender, crank_sample, diagnostic_array,
+                                        diagnostic_status, FrameEncoder, LinkageMarkers,
+                                        tf_message)
 from shaker_twin.nodes.qos import STATUS, STREAM_PUBLISHER, STREAM_SUBSCRIBER, TF_STATIC
 from shaker_twin.nodes.queued import take_queued
 from shaker_twin.nodes.spin import spin_node
@@ -101,6 +102,13 @@ class KinematicsNode(Node):
         self._diagnostics = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, STATUS)
         self._output_publishers = [*(p for trio in self._tray_publishers for p in trio),
                                    self._crank_wrench, self._frame_wrench]
+        # per tray: its encoder's pose, twist and accel packers, each with its sender
+        self._tray_outputs = [
+            ((encoder.pose, bytes_sender(pose)), (encoder.twist, bytes_sender(twist)),
+             (encoder.accel, bytes_sender(accel)))
+            for encoder, (pose, twist, accel) in zip(self._encoders, self._tray_publishers)]
+        self._send_crank_wrench = bytes_sender(self._crank_wrench)
+        self._send_frame_wrench = bytes_sender(self._frame_wrench)
         tick_timer(self, 1.0, self._report)
         if self._values['marker_rate_hz'] > 0.0:
             self._markers = self.create_publisher(MarkerArray, topics.MARKERS, STATUS)
@@ -171,18 +179,21 @@ class KinematicsNode(Node):
         values = self._linkage.motion_from_coefficients(coefficients, speed, acceleration)
         torque, _, force_x, force_z, moment = self._drive.loads_from_coefficients(
             coefficients, speed, acceleration)
-        if not all(math.isfinite(value) for value in (*values, torque, force_x, force_z, moment)):
+        # one sum for all 22 outputs: any NaN or infinity makes it non-finite (finite outputs
+        # are far below where their sum could overflow: the speed is bounded)
+        if not math.isfinite(sum(values) + torque + force_x + force_z + moment):
             self._drop(NON_FINITE_RESULT)
             return
-        for index, (encoder, (pose, twist, accel)) in enumerate(zip(self._encoders,
-                                                                    self._tray_publishers)):
-            x, z, vx, vz, ax, az = values[6 * index:6 * index + 6]
-            pose.publish(encoder.pose(sec, nanosec, x, z))
-            twist.publish(encoder.twist(sec, nanosec, vx, vz))
-            accel.publish(encoder.accel(sec, nanosec, ax, az))
-        self._crank_wrench.publish(self._wrench_encoder.wrench(sec, nanosec, 0.0, 0.0, torque))
-        self._frame_wrench.publish(self._wrench_encoder.wrench(sec, nanosec, force_x, force_z,
-                                                               moment))
+        index = 0
+        for (pose, send_pose), (twist, send_twist), (accel, send_accel) in self._tray_outputs:
+            x, z, vx, vz, ax, az = values[index:index + 6]
+            index += 6
+            send_pose(pose(sec, nanosec, x, z))
+            send_twist(twist(sec, nanosec, vx, vz))
+            send_accel(accel(sec, nanosec, ax, az))
+        self._send_crank_wrench(self._wrench_encoder.wrench(sec, nanosec, 0.0, 0.0, torque))
+        self._send_frame_wrench(self._wrench_encoder.wrench(sec, nanosec, force_x, force_z,
+                                                            moment))
         self.published += 1
         self._latest = (sec, nanosec, coefficients, values)
 

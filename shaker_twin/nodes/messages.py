@@ -5,13 +5,14 @@
 
 The tray outputs and the crank state go out as serialized CDR from
 :mod:`shaker_twin.bags.cdr` (fixed layouts packed with :mod:`struct`, several times cheaper than
-filling message objects at the rates a crank stream runs at); ``publisher.publish(bytes)``
-sends them as they are. The other messages are built here.
+filling message objects at the rates a crank stream runs at); :func:`bytes_sender` sends them
+as they are. The other messages are built here.
 """
 
 import importlib
 import math
 import struct
+from typing import Callable
 
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -26,9 +27,9 @@ from shaker_twin.bags.cdr import (CRANK_JOINT, crank_state_bytes, deck_quaternio
 from shaker_twin.bags.errors import BagError
 from shaker_twin.model.mechanism.crank_stream import NON_FINITE
 
-__all__ = ['crank_message', 'crank_sample', 'crank_state', 'crank_state_bytes', 'deck_quaternion',
-           'diagnostic_array', 'diagnostic_status', 'FrameEncoder', 'imu_rows', 'level_byte',
-           'linkage_markers', 'LinkageMarkers', 'message_class', 'seconds_to_stamp',
+__all__ = ['bytes_sender', 'crank_message', 'crank_sample', 'crank_state', 'crank_state_bytes',
+           'deck_quaternion', 'diagnostic_array', 'diagnostic_status', 'FrameEncoder', 'imu_rows',
+           'level_byte', 'linkage_markers', 'LinkageMarkers', 'message_class', 'seconds_to_stamp',
            'stamp_to_seconds']
 #: Why a crank message could not give a sample (besides the stream's own reasons).
 NO_CRANK_JOINT = 'no crank.joint entry'
@@ -98,6 +99,19 @@ def crank_state(message: JointState,
     if not (math.isfinite(angle) and (speed is None or math.isfinite(speed))):
         return NON_FINITE
     return angle, speed
+
+
+def bytes_sender(publisher) -> Callable[[bytes], None]:
+    """Return a function that publishes serialized bytes on ``publisher``, as they are.
+
+    It is the publisher handle's ``publish_raw``, the call ``Publisher.publish(bytes)`` makes
+    after its own checks; without that Python wrapper a 1 kHz stream of eleven outputs costs
+    about a tenth less of the node's time (BENCHMARKS.md, "kinematics-node"). The handle's
+    lock, which the wrapper takes, guards against a destroy from another thread; a node's
+    streams are published and destroyed on its executor's one thread. Where the handle has no
+    ``publish_raw`` (another rclpy), it is ``publisher.publish``.
+    """
+    return getattr(publisher.handle, 'publish_raw', publisher.publish)
 
 
 def crank_sample(payload: bytes,

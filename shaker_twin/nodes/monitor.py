@@ -62,8 +62,8 @@ from shaker_twin.model.monitoring.rig_watch import RigWatch
 from shaker_twin.model.rig.accelerometer import mounting_quaternion
 from shaker_twin.nodes.clock import tick_timer
 from shaker_twin.nodes.declare import declare
-from shaker_twin.nodes.messages import (crank_sample, diagnostic_array, diagnostic_status,
-                                        imu_rows)
+from shaker_twin.nodes.messages import (bytes_sender, crank_sample, diagnostic_array,
+                                        diagnostic_status, imu_rows)
 from shaker_twin.nodes.qos import LATCHED, STATUS, STREAM_PUBLISHER, STREAM_SUBSCRIBER
 from shaker_twin.nodes.queued import (polled_node, polled_subscription, take_queued,
                                       take_queued_with_info)
@@ -285,9 +285,10 @@ class MonitorNode(Node):
         # takes would be most of what the rig watching costs
         publisher = self._rig_accels[tray]
         if len(accepted) and publisher.get_subscription_count() > 0:
+            send = bytes_sender(publisher)
             for stamp, (x, y, z) in zip(stamps[accepted].tolist(), acceleration.tolist()):
                 sec, nanosec = divmod(stamp, 1_000_000_000)
-                publisher.publish(self._rig_encoder.accel(sec, nanosec, x, z, y))
+                send(self._rig_encoder.accel(sec, nanosec, x, z, y))
         watch.match(self._crank_speed)
 
     def _on_wrenches(self, taken: Iterable[tuple[bytes, dict | None]]) -> None:

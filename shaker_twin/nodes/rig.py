@@ -44,7 +44,7 @@ from shaker_twin.model.rig.accelerometer import mounting_quaternion
 from shaker_twin.model.rig.simulation import encoder_positions, sensor_readings
 from shaker_twin.nodes.clock import steady_now_ns, tick_timer
 from shaker_twin.nodes.declare import checker, declare
-from shaker_twin.nodes.messages import tf_message
+from shaker_twin.nodes.messages import bytes_sender, tf_message
 from shaker_twin.nodes.qos import LATCHED, STREAM_PUBLISHER, TF_STATIC
 from shaker_twin.nodes.spin import spin_node
 from shaker_twin.parameters.registry import NODE_PARAMETERS
@@ -71,6 +71,8 @@ class RigNode(Node):
         self._target = self.create_publisher(Float64, topics.CRANK_TARGET, LATCHED)
         self._imus = {tray: self.create_publisher(Imu, topics.rig_imu(tray), STREAM_PUBLISHER)
                       for tray in TRAYS}
+        self._send_crank = bytes_sender(self._crank)
+        self._send_imus = {tray: bytes_sender(publisher) for tray, publisher in self._imus.items()}
         # the stamps it samples on, as crank_driver's (a stepped clock moves them)
         self._grid = SampleGrid(max(1, round(1e9 / values['publish_rate_hz'])), MAX_CATCH_UP_S)
         self._profile: DriveProfile | None = None
@@ -128,13 +130,13 @@ class RigNode(Node):
         seconds = [divmod(stamp, 1_000_000_000) for stamp in stamps]
         joint = values['crank.joint']
         for (sec, nanosec), position, rate in zip(seconds, positions.tolist(), speed.tolist()):
-            self._crank.publish(joint_state_bytes(
+            self._send_crank(joint_state_bytes(
                 sec, nanosec, joint, position,
                 int(values['crank.direction']) * rate if values['encoder_velocity'] else None))
         known = not values['unknown_orientation']
         # one linkage solution for every sensor that sees the same crank state (no lag, most)
         motions = {}
-        for tray, publisher in self._imus.items():
+        for tray, send in self._send_imus.items():
             lag = values[f'fault.{tray}.lag_ms'] * 1e-3
             if lag not in motions:
                 # the sensor sees the crank lag seconds ago (at rest before the start)
@@ -145,8 +147,7 @@ class RigNode(Node):
                 values[f'fault.{tray}.amplitude_error'], values['imu_noise_mps2'], self._rng)
             frame = imu_frame(tray)
             for (sec, nanosec), force in zip(seconds, forces):
-                publisher.publish(imu_bytes(sec, nanosec, frame, self._mountings[tray], force,
-                                            known))
+                send(imu_bytes(sec, nanosec, frame, self._mountings[tray], force, known))
 
     def _on_parameters_set(self, parameters) -> None:
         for parameter in parameters:

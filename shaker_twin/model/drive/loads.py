@@ -126,46 +126,30 @@ class DriveModel:
             'rocker': masses.rocker_mass * (g.l_cf + g.l_kf) ** 2 / 12.0,
             'upper_guide': masses.upper_guide_mass * g.l_lq ** 2 / 12.0,
         }
-
-    def _bodies(self, a_x, a_z, u_x, u_z, db_x, db_z, ddb_x, ddb_z):
-        """Yield each body's (mass, inertia, c, c', c'', theta', theta''), c as (x, z) pairs.
-
-        Arguments are :meth:`Linkage.sample_coefficients`' values, floats or arrays alike.
-        """
-        g, m = self.linkage.geometry, self.masses
-        b_x, b_z = a_x + u_x, a_z + u_z
-        for tray, mass in zip(TRAYS, m.tray_masses):
-            gain, (offset_x, offset_z) = self._gains[TRAY_HINGES[tray]]
-            if mass > 0.0:
-                yield (mass, 0.0, (offset_x + gain * b_x, offset_z + gain * b_z),
-                       (gain * db_x, gain * db_z), (gain * ddb_x, gain * ddb_z), 0.0, 0.0)
-        if m.connecting_rod_mass > 0.0:
-            # rod AB: centre at the midpoint; A' = (-A_z, A_x), A'' = -A
-            rel1_x, rel1_z = db_x + a_z, db_z - a_x
-            rel2_x, rel2_z = ddb_x + a_x, ddb_z + a_z
-            inv_length_sq = 1.0 / (g.l_ab * g.l_ab)
-            yield (m.connecting_rod_mass, self._inertias['connecting_rod'],
-                   (0.5 * (a_x + b_x), 0.5 * (a_z + b_z)),
-                   (0.5 * (db_x - a_z), 0.5 * (db_z + a_x)),
-                   (0.5 * (ddb_x - a_x), 0.5 * (ddb_z - a_z)),
-                   _cross(u_x, u_z, rel1_x, rel1_z) * inv_length_sq,
-                   _cross(u_x, u_z, rel2_x, rel2_z) * inv_length_sq)
-        if m.rocker_mass > 0.0 or m.upper_guide_mass > 0.0:
-            # the rocker turns about F with C = B - (l_bc, 0); LQ stays parallel to F - C
-            r_x, r_z = b_x - g.l_bc - g.x_f, b_z - g.y_f
-            theta1 = _cross(r_x, r_z, db_x, db_z) / self._rocker_length_sq
-            theta2 = _cross(r_x, r_z, ddb_x, ddb_z) / self._rocker_length_sq
-            if m.rocker_mass > 0.0:
-                s = self._rocker_com
-                yield (m.rocker_mass, self._inertias['rocker'],
-                       (g.x_f + s * r_x, g.y_f + s * r_z), (s * db_x, s * db_z),
-                       (s * ddb_x, s * ddb_z), theta1, theta2)
-            if m.upper_guide_mass > 0.0:
-                gain, (q_x, q_z) = self._gains['Q']
-                half = 0.5 * gain
-                yield (m.upper_guide_mass, self._inertias['upper_guide'],
-                       (0.5 * (g.x_l + q_x + gain * b_x), 0.5 * (g.y_l + q_z + gain * b_z)),
-                       (half * db_x, half * db_z), (half * ddb_x, half * ddb_z), theta1, theta2)
+        # Every body but the connecting rod follows B: its centre of mass is offset + k B, so
+        # c' = k B' and c'' = k B''. Their sums over the bodies then collapse into the constants
+        # below (per sample a handful of products instead of a loop over the bodies).
+        followers = []   # (mass, k, offset)
+        for tray, mass in zip(TRAYS, masses.tray_masses):
+            gain, offset = self._gains[TRAY_HINGES[tray]]
+            followers.append((mass, gain, offset))
+        # the rocker turns about F with C = B - (l_bc, 0); its centre lies on C-F-K at
+        # F + s (C - F); the upper guide LQ stays parallel to F - C, its centre halfway to Q
+        s = self._rocker_com
+        followers.append((masses.rocker_mass, s,
+                          (g.x_f - s * (g.l_bc + g.x_f), g.y_f - s * g.y_f)))
+        q_gain, (q_x, q_z) = self._gains['Q']
+        followers.append((masses.upper_guide_mass, 0.5 * q_gain,
+                          (0.5 * (g.x_l + q_x), 0.5 * (g.y_l + q_z))))
+        self._followers = tuple(followers)
+        #: sum m k, sum m k^2, sum m k offset (x, z), sum m offset_z
+        self._follower_moment = math.fsum(m * k for m, k, _ in followers)
+        self._follower_inertia = math.fsum(m * k * k for m, k, _ in followers)
+        self._follower_offset = tuple(math.fsum(m * k * offset[axis] for m, k, offset in followers)
+                                      for axis in (0, 1))
+        self._follower_height = math.fsum(m * offset[1] for m, _, offset in followers)
+        #: the rocker's and the upper guide's own inertias: both turn with theta of C-F
+        self._turning_inertia = self._inertias['rocker'] + self._inertias['upper_guide']
 
     def _unit_coefficients(self, crank_angle: np.ndarray):
         """Return B's motion at unit speed and the arrays of sample_coefficients.
@@ -178,28 +162,66 @@ class DriveModel:
                    b.velocity[:, 0], b.velocity[:, 1], b.acceleration[:, 0],
                    b.acceleration[:, 1])
 
+    def _body_accelerations(self, coefficients):
+        """Yield each moving body's (mass, c'') with c'' as an (x, z) pair; the balance's input."""
+        a_x, a_z, _, _, _, _, ddb_x, ddb_z = coefficients
+        for mass, k, _ in self._followers:
+            if mass > 0.0:
+                yield mass, (k * ddb_x, k * ddb_z)
+        if self.masses.connecting_rod_mass > 0.0:
+            yield self.masses.connecting_rod_mass, (0.5 * (ddb_x - a_x), 0.5 * (ddb_z - a_z))
+
     def _terms(self, coefficients):
         """Return the speed-free sums the loads are made of, floats or arrays alike.
 
         ``(J, H, V, V', S1_x, S1_z, S2_x, S2_z, L1, L2)``: generalised inertia and half its
         derivative, potential energy and its derivative, the mass-weighted sums of c' and c''
         (force), and of c x c' + I theta' and c x c'' + I theta'' (moment about O).
+        Arguments are :meth:`Linkage.sample_coefficients`' values.
         """
+        a_x, a_z, u_x, u_z, db_x, db_z, ddb_x, ddb_z = coefficients
+        g, m = self.linkage.geometry, self.masses
+        b_x, b_z = a_x + u_x, a_z + u_z
+        first, second = self._follower_moment, self._follower_inertia
+        offset_x, offset_z = self._follower_offset
         # the crank turns with theta' = 1 and theta'' = 0, its centre of mass at O
-        inertia = moment1 = self.masses.crank_inertia
-        half_derivative = potential = potential_rate = 0.0
-        s1_x = s1_z = s2_x = s2_z = moment2 = 0.0
-        for mass, body_inertia, c, c1, c2, theta1, theta2 in self._bodies(*coefficients):
-            inertia = inertia + mass * (c1[0] * c1[0] + c1[1] * c1[1]) \
-                + body_inertia * theta1 * theta1
-            half_derivative = half_derivative + mass * (c1[0] * c2[0] + c1[1] * c2[1]) \
-                + body_inertia * theta1 * theta2
-            potential = potential + mass * c[1]
-            potential_rate = potential_rate + mass * c1[1]
-            s1_x, s1_z = s1_x + mass * c1[0], s1_z + mass * c1[1]
-            s2_x, s2_z = s2_x + mass * c2[0], s2_z + mass * c2[1]
-            moment1 = moment1 + mass * _cross(*c, *c1) + body_inertia * theta1
-            moment2 = moment2 + mass * _cross(*c, *c2) + body_inertia * theta2
+        inertia = m.crank_inertia + second * (db_x * db_x + db_z * db_z)
+        half_derivative = second * (db_x * ddb_x + db_z * ddb_z)
+        potential = self._follower_height + first * b_z
+        potential_rate = first * db_z
+        s1_x, s1_z, s2_x, s2_z = first * db_x, first * db_z, first * ddb_x, first * ddb_z
+        moment1 = (m.crank_inertia + _cross(offset_x, offset_z, db_x, db_z)
+                   + second * _cross(b_x, b_z, db_x, db_z))
+        moment2 = _cross(offset_x, offset_z, ddb_x, ddb_z) + second * _cross(b_x, b_z, ddb_x,
+                                                                             ddb_z)
+        if self._turning_inertia > 0.0:
+            r_x, r_z = b_x - g.l_bc - g.x_f, b_z - g.y_f
+            theta1 = _cross(r_x, r_z, db_x, db_z) / self._rocker_length_sq
+            theta2 = _cross(r_x, r_z, ddb_x, ddb_z) / self._rocker_length_sq
+            inertia = inertia + self._turning_inertia * theta1 * theta1
+            half_derivative = half_derivative + self._turning_inertia * theta1 * theta2
+            moment1 = moment1 + self._turning_inertia * theta1
+            moment2 = moment2 + self._turning_inertia * theta2
+        rod_mass = m.connecting_rod_mass
+        if rod_mass > 0.0:
+            # rod AB: centre at the midpoint; A' = (-A_z, A_x), A'' = -A
+            c_x, c_z = 0.5 * (a_x + b_x), 0.5 * (a_z + b_z)
+            c1_x, c1_z = 0.5 * (db_x - a_z), 0.5 * (db_z + a_x)
+            c2_x, c2_z = 0.5 * (ddb_x - a_x), 0.5 * (ddb_z - a_z)
+            inv_length_sq = 1.0 / (g.l_ab * g.l_ab)
+            theta1 = _cross(u_x, u_z, db_x + a_z, db_z - a_x) * inv_length_sq
+            theta2 = _cross(u_x, u_z, ddb_x + a_x, ddb_z + a_z) * inv_length_sq
+            rod_inertia = self._inertias['connecting_rod']
+            inertia = inertia + rod_mass * (c1_x * c1_x + c1_z * c1_z) \
+                + rod_inertia * theta1 * theta1
+            half_derivative = half_derivative + rod_mass * (c1_x * c2_x + c1_z * c2_z) \
+                + rod_inertia * theta1 * theta2
+            potential = potential + rod_mass * c_z
+            potential_rate = potential_rate + rod_mass * c1_z
+            s1_x, s1_z = s1_x + rod_mass * c1_x, s1_z + rod_mass * c1_z
+            s2_x, s2_z = s2_x + rod_mass * c2_x, s2_z + rod_mass * c2_z
+            moment1 = moment1 + rod_mass * _cross(c_x, c_z, c1_x, c1_z) + rod_inertia * theta1
+            moment2 = moment2 + rod_mass * _cross(c_x, c_z, c2_x, c2_z) + rod_inertia * theta2
         return (inertia, half_derivative, STANDARD_GRAVITY * potential,
                 STANDARD_GRAVITY * potential_rate, s1_x, s1_z, s2_x, s2_z, moment1, moment2)
 
@@ -343,7 +365,7 @@ def _balance(model: DriveModel, crank_angle: np.ndarray) -> tuple[float, float, 
     norm = float(np.real(np.vdot(reference, reference)))
     with_lower = against_lower = 0.0
     total = np.zeros(2, dtype=complex)
-    for mass, _, _, _, c2, _, _ in model._bodies(*coefficients):
+    for mass, c2 in model._body_accelerations(coefficients):
         harmonic = _first_harmonic(crank_angle, np.stack(np.broadcast_arrays(*c2), axis=1))
         total += mass * harmonic
         worth = mass * float(np.real(np.vdot(reference, harmonic))) / norm

@@ -45,12 +45,17 @@ The first two samples after a (re)start only start the fit (:data:`ESTIMATING`,
 
 from collections import deque
 from dataclasses import dataclass
+from itertools import repeat
 import math
-from typing import Any, Mapping
+from operator import mul, sub
+from typing import Any, Mapping, NamedTuple
 
 from shaker_twin.model.schema import ParameterSpec, values_from
 
 _STAMP_RESOLUTION = 1e-9
+#: Integer-nanosecond offsets kept as floats stay below this (2**52 ns, 52 days): whole numbers,
+#: exact, as are their differences.
+_EXACT_OFFSET = 2 ** 52
 #: Largest crank angle magnitude accepted [rad]: a double's spacing there is 1.2e-4 rad.
 MAX_ANGLE = 1e12
 #: Default largest crank speed magnitude accepted [rad/s]: 100 turns a second.
@@ -133,12 +138,12 @@ class CrankStreamSettings:
                    int(values['crank.direction']), values['crank.angle_offset'])
 
 
-@dataclass(frozen=True)
-class CrankSample:
+class CrankSample(NamedTuple):
     """One accepted crank sample: stamp, phi [rad], omega [rad/s], epsilon [rad/s^2].
 
     phi and omega are the paper's (the encoder's direction and offset applied; omega estimated
-    where the message had no velocity).
+    where the message had no velocity). A named tuple: made once per sample on the live path,
+    where a frozen dataclass costs several times more.
     """
 
     stamp: float
@@ -164,6 +169,11 @@ class CrankStream:
         self._per_second = 1_000_000_000 if nanoseconds else 1.0
         self._seconds_per_unit = 1e-9 if nanoseconds else 1.0
         self._resolution = 0 if nanoseconds else _STAMP_RESOLUTION
+        self._nanoseconds = nanoseconds
+        #: integer-nanosecond stamps are kept as floats after this one (the fit's first): whole
+        #: numbers below 2**53, so their differences and the fit's time sums stay exact and do
+        #: not depend on where it lies; float seconds are kept as given (origin 0)
+        self._origin: float = 0
         self.window = window * self._per_second
         self.position_window = position_window * self._per_second
         self.max_speed = max_speed
@@ -174,9 +184,12 @@ class CrankStream:
         self.direction, self.angle_offset = direction, angle_offset
         #: How many times the clock was seen to restart.
         self.resets = 0
-        # (stamp, speed) with velocities; (stamp, unwrapped phi) for positions only
-        self._history: deque[tuple[float, float]] = deque(maxlen=max_samples)
-        self._angles: deque[tuple[float, float]] = deque(maxlen=max_position_samples)
+        # stamps and speeds with velocities, stamps and unwrapped phi for positions only: each
+        # a pair of deques, so the fits sum over them with builtins
+        self._times: deque[float] = deque(maxlen=max_samples)
+        self._speeds: deque[float] = deque(maxlen=max_samples)
+        self._angle_times: deque[float] = deque(maxlen=max_position_samples)
+        self._angles: deque[float] = deque(maxlen=max_position_samples)
         self.last_stamp: float | None = None
         #: position-only: the last position and its unwrapped phi; None with velocities
         self._last_position: float | None = None
@@ -194,8 +207,8 @@ class CrankStream:
 
     def reset(self) -> None:
         """Forget the history (the next sample starts a fresh fit, and any stamp is newer)."""
-        self._history.clear()
-        self._angles.clear()
+        for history in (self._times, self._speeds, self._angle_times, self._angles):
+            history.clear()
         self.last_stamp = None
         self._last_position = None
         self._speed = None
@@ -222,34 +235,49 @@ class CrankStream:
                 return NOT_NEWER
             self.reset()
             self.resets += 1
-        history = self._history
+        times = self._times
         if self.last_stamp is not None and stamp - self.last_stamp > self.max_gap:
             self.reset()
         # a switch between velocities and positions only starts the fit afresh
-        if (velocity is None) != (self._last_position is not None) and (history or self._angles):
+        if (velocity is None) != (self._last_position is not None) and (times or self._angles):
             self.reset()
         angle = self.direction * position + self.angle_offset
         if velocity is None:
             return self._accept_position(stamp, position, angle)
         self.last_stamp = stamp
         speed = self.direction * velocity
-        history.append((stamp, speed))
-        self._trim(history, stamp, self.window)
+        if self._nanoseconds:
+            if not times:
+                self._origin = stamp
+            elif stamp - self._origin > _EXACT_OFFSET:
+                self._rebase()
+            times.append(float(stamp - self._origin))
+        else:
+            times.append(stamp)
+        self._speeds.append(speed)
+        self._trim(times, self._speeds, times[-1], self.window)
         return CrankSample(stamp, angle, speed, self._slope())
 
-    def _trim(self, history: deque, stamp: float, window: float) -> None:
+    def _rebase(self) -> None:
+        # after 52 days without a restart: move the origin to the oldest kept stamp, exactly
+        # (whole-number floats and integers)
+        shift = int(self._times[0])
+        self._origin += shift
+        self._times = deque((time - shift for time in self._times), maxlen=self._times.maxlen)
+
+    def _trim(self, times: deque, values: deque, stamp: float, window: float) -> None:
         # a sample exactly one window back stays in, whatever the rounding of the caller's
         # float seconds: stamps have nanosecond resolution, round-off is far below it
         oldest = stamp - window - self._resolution
-        while history[0][0] < oldest:
-            history.popleft()
+        while times[0] < oldest:
+            times.popleft()
+            values.popleft()
 
     def _accept_position(self, stamp: float, position: float,
                          angle: float) -> CrankSample | str:
-        history = self._angles
         last_stamp, last_position = self.last_stamp, self._last_position
         self.last_stamp, self._last_position = stamp, position
-        if last_position is None or last_stamp is None or not history:
+        if last_position is None or last_stamp is None or not self._angles:
             self._restart_from(stamp, angle)
             return ESTIMATING
         # the shortest way round: wrapped angles, in either convention, unwrap
@@ -268,9 +296,10 @@ class CrankStream:
             self._restart_from(stamp, angle)
             return ENCODER_BACKWARDS
         self._unwrapped += step
-        history.append((stamp, self._unwrapped))
-        self._trim(history, stamp, self.position_window)
-        if len(history) <= FIT_START_SAMPLES:
+        self._angle_times.append(stamp)
+        self._angles.append(self._unwrapped)
+        self._trim(self._angle_times, self._angles, stamp, self.position_window)
+        if len(self._angles) <= FIT_START_SAMPLES:
             return ESTIMATING
         speed, acceleration = self._parabola()
         self._speed = speed
@@ -278,19 +307,21 @@ class CrankStream:
 
     def _restart_from(self, stamp: float, angle: float) -> None:
         self._speed = None
+        self._angle_times.clear()
         self._angles.clear()
         self._unwrapped = angle
-        self._angles.append((stamp, angle))
+        self._angle_times.append(stamp)
+        self._angles.append(angle)
 
     def _parabola(self) -> tuple[float, float]:
         """Return (slope, twice the curvature) at the newest sample of a parabola fit to phi."""
-        newest_time, newest_angle = self._angles[-1]
+        newest_time, newest_angle = self._angle_times[-1], self._angles[-1]
         # times relative to the newest sample and scaled by the window, angles relative to
         # the newest: small numbers, a well-conditioned 3x3 system
         scale = self.position_window * self._seconds_per_unit
         per_unit = self._seconds_per_unit / scale
         s0 = s1 = s2 = s3 = s4 = y0 = y1 = y2 = 0.0
-        for time, angle in self._angles:
+        for time, angle in zip(self._angle_times, self._angles):
             u, y = (time - newest_time) * per_unit, angle - newest_angle
             uu = u * u
             s0 += 1.0
@@ -310,19 +341,19 @@ class CrankStream:
         return b / scale, 2.0 * c / (scale * scale)
 
     def _slope(self) -> float:
-        count = len(self._history)
+        times, speeds = self._times, self._speeds
+        count = len(times)
         if count < 2:
             return 0.0
-        newest_time, newest_speed = self._history[-1]
         # times and speeds relative to the newest sample: small numbers, no cancellation after
-        # hours, and a constant speed gives exactly zero
-        sum_t = sum_w = sum_tt = sum_tw = 0.0
-        per_unit = self._seconds_per_unit
-        for time, speed in self._history:
-            t, w = (time - newest_time) * per_unit, speed - newest_speed
-            sum_t += t
-            sum_w += w
-            sum_tt += t * t
-            sum_tw += t * w
-        spread = count * sum_tt - sum_t * sum_t
-        return (count * sum_tw - sum_t * sum_w) / spread if spread > 0.0 else 0.0
+        # hours, and a constant speed gives exactly zero (with integer-nanosecond stamps the
+        # time differences are exact). The sums run in builtins (map, sum): this is the live
+        # node's per-sample path
+        times_back = list(map(sub, times, repeat(times[-1])))
+        speeds_back = list(map(sub, speeds, repeat(speeds[-1])))
+        sum_t, sum_w = sum(times_back), sum(speeds_back)
+        spread = count * sum(map(mul, times_back, times_back)) - sum_t * sum_t
+        if not spread > 0:
+            return 0.0
+        return ((count * sum(map(mul, times_back, speeds_back)) - sum_t * sum_w)
+                / (spread * self._seconds_per_unit))

@@ -223,12 +223,15 @@ class Linkage:
         a_x, a_z, u_x, u_z, db_x, db_z, ddb_x, ddb_z = coefficients
         omega, epsilon = crank_speed, crank_acceleration
         omega_sq = omega * omega
-        b = (a_x + u_x, a_z + u_z, db_x * omega, db_z * omega,
-             ddb_x * omega_sq + db_x * epsilon, ddb_z * omega_sq + db_z * epsilon)
+        x, z, v_x, v_z = a_x + u_x, a_z + u_z, db_x * omega, db_z * omega
+        acc_x, acc_z = ddb_x * omega_sq + db_x * epsilon, ddb_z * omega_sq + db_z * epsilon
         (k_gain, q_gain), ((k_x, k_z), (q_x, q_z)) = self._scalar_affine
-        return (*b,
-                k_x + k_gain * b[0], k_z + k_gain * b[1], *(k_gain * v for v in b[2:]),
-                q_x + q_gain * b[0], q_z + q_gain * b[1], *(q_gain * v for v in b[2:]))
+        # written out, not looped: this is the live nodes' per-sample path
+        return (x, z, v_x, v_z, acc_x, acc_z,
+                k_x + k_gain * x, k_z + k_gain * z, k_gain * v_x, k_gain * v_z,
+                k_gain * acc_x, k_gain * acc_z,
+                q_x + q_gain * x, q_z + q_gain * z, q_gain * v_x, q_gain * v_z,
+                q_gain * acc_x, q_gain * acc_z)
 
     @property
     def hinge_gains(self) -> dict[str, tuple[float, tuple[float, float]]]:
