@@ -12,7 +12,7 @@ does nothing with them. Each runs for a while, with and without a recorder (``re
 same for both); the CPU of every process is read from outside after a warm-up. Run from the
 repository's top:
 
-    python -m benchmarks.bench_twin [--seconds 15] [--update BENCHMARKS.md]
+    python -m benchmarks.bench_twin [--seconds 15] [--rounds 3] [--update BENCHMARKS.md]
 """
 
 import argparse
@@ -34,7 +34,7 @@ from shaker_twin import topics
 from shaker_twin.nodes.qos import fast_dds_profiles
 
 SECTION = 'twin'
-GOAL_RATIO = 1.5
+GOAL_RATIO = 1.0
 WARM_UP_S = 4.0
 RATE_HZ = 1000
 
@@ -153,7 +153,7 @@ def cpu_table(results: dict[str, list[dict[str, float]]], roles, against: str | 
     return lines, totals
 
 
-def run(seconds: float) -> list[str]:
+def run(seconds: float, rounds: int = 3) -> list[str]:
     """Measure both twins, without and with a recorder; return the section, as lines."""
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.SystemRandom().randint(1, 101)))
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
@@ -172,33 +172,34 @@ def run(seconds: float) -> list[str]:
                        'kinematics': _command('benchmarks.bench_kinematics_node', '--floor'),
                        'monitor': _command(me, '--floor-monitor')},
     }
-    results = {}
+    results: dict[str, list[dict[str, float]]] = {}
     try:
-        for recorded in (False, True):
-            for name, commands in twins.items():
-                commands = dict(commands)
-                if recorded:
-                    commands['record'] = _command('shaker_twin.cli.record', '-o',
-                                                  str(folder / f'{name}-bag'.replace(' ', '_')))
-                results[name, recorded] = _measure(commands, seconds)
+        # round after round, every configuration in turn: a slow minute of the shared machine
+        # falls on all of them
+        for _ in range(rounds):
+            for recorded in (False, True):
+                for name, commands in twins.items():
+                    commands = dict(commands)
+                    bag = folder / 'bag'
+                    if recorded:
+                        commands['record'] = _command('shaker_twin.cli.record', '-o', str(bag))
+                    label = name + (' + record' if recorded else '')
+                    results.setdefault(label, []).append(_measure(commands, seconds))
+                    shutil.rmtree(bag, ignore_errors=True)
     finally:
         shutil.rmtree(folder, ignore_errors=True)
     roles = ['crank_driver', 'kinematics', 'monitor', 'record']
-    lines = ['| run | ' + ' | '.join(f'{role} [%]' for role in roles) + ' | twin total [%] '
-             '| with the recorder [%] |', '| --- |' + ' ---: |' * (len(roles) + 2)]
-    for (name, recorded), cpu in results.items():
-        twin_total = sum(cpu[role] for role in roles[:3])
-        lines.append(f'| {name}{" + record" if recorded else ""} | '
-                     + ' | '.join(f'{cpu[role]:.0f}' if role in cpu else '-' for role in roles)
-                     + f' | {twin_total:.0f} | {sum(cpu.values()):.0f} |')
-    ratios = {}
-    for recorded in (False, True):
-        ours, floor = results['twin', recorded], results['floor twin', recorded]
-        ratios[recorded] = sum(ours.values()) / sum(floor.values())
-    met = all(ratio <= GOAL_RATIO for ratio in ratios.values())
-    lines += ['', f'The twin against the floor twin: {ratios[False]:.2f}x without the recorder, '
-              f'{ratios[True]:.2f}x with it (all processes counted).',
-              f'Goal: at most {GOAL_RATIO:g}x the floor twin at {RATE_HZ} Hz: '
+    for measured in results.values():
+        for cpu in measured:
+            cpu.setdefault('record', 0.0)
+    lines, totals = cpu_table(results, roles)
+    ratios = {recorded: totals['twin' + suffix] / totals['floor twin' + suffix]
+              for recorded, suffix in ((False, ''), (True, ' + record'))}
+    met = ratios[False] <= GOAL_RATIO
+    lines += ['', f'Medians of {rounds} rounds. The twin against the floor twin: '
+              f'{ratios[False]:.2f}x without the recorder, {ratios[True]:.2f}x with it (all '
+              'processes counted; a run without the recorder shows 0.0 for it).',
+              f'Goal (issue 32): the twin at most {GOAL_RATIO:g}x the floor twin at {RATE_HZ} Hz: '
               f'{"met" if met else "NOT met"} in this run.']
     return lines
 
@@ -207,6 +208,8 @@ def main() -> None:
     """Run the benchmark (or, with --floor-driver / --floor-monitor, one of its processes)."""
     parser = benchmark_parser(__doc__)
     parser.add_argument('--seconds', type=float, default=15.0)
+    parser.add_argument('--rounds', type=int, default=3,
+                        help='rounds of every configuration, interleaved; medians compared')
     parser.add_argument('--floor-driver', action='store_true', help=argparse.SUPPRESS)
     parser.add_argument('--floor-monitor', action='store_true', help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -219,8 +222,8 @@ def main() -> None:
             'with nothing computed, each process on the same executor), each for '
             f'{args.seconds:g} s after a {WARM_UP_S:g} s warm-up, without and with a '
             'recorder; CPU of each process read from outside, in % of one core.',
-            run(args.seconds), 'python -m benchmarks.bench_twin --update BENCHMARKS.md',
-            args.update)
+            run(args.seconds, args.rounds),
+            'python -m benchmarks.bench_twin --update BENCHMARKS.md', args.update)
 
 
 if __name__ == '__main__':
