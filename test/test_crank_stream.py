@@ -3,6 +3,7 @@
 
 """The crank stream: dropped samples, and how well it estimates the angular acceleration."""
 
+from fractions import Fraction
 import math
 
 import numpy as np
@@ -11,7 +12,7 @@ import pytest
 from shaker_twin.model.mechanism.crank_stream import (ANGLE_OUT_OF_RANGE, CRANK_STREAM_PARAMETERS,
                                                       CrankStream, ENCODER_BACKWARDS, ENCODER_JUMP,
                                                       ESTIMATING, NON_FINITE, NOT_NEWER,
-                                                      SPEED_OUT_OF_RANGE)
+                                                      SlopeFit, SPEED_OUT_OF_RANGE)
 from shaker_twin.model.mechanism.geometry import Geometry
 from shaker_twin.model.mechanism.kinematics import Linkage
 from shaker_twin.model.mechanism.speed_law import DriveProfile
@@ -31,6 +32,37 @@ def test_linear_speed_gives_its_slope_exactly():
     times = 1.7e3 + np.arange(0, 1, 1e-3)   # an hour into a run: relative times keep precision
     samples = _feed(CrankStream(), times, 10.0 + 7.5 * (times - times[0]))
     assert [s.acceleration for s in samples[1:]] == pytest.approx([7.5] * 999, rel=1e-7)
+
+
+def _exact_slope(times, speeds):
+    # the least-squares slope in rationals, rounded once: what SlopeFit promises
+    count = len(times)
+    t = [Fraction(time, 1_000_000_000) for time in times]
+    w = [Fraction(speed) for speed in speeds]
+    spread = count * sum(x * x for x in t) - sum(t) ** 2
+    return float((count * sum(x * y for x, y in zip(t, w)) - sum(t) * sum(w)) / spread)
+
+
+def test_the_speed_fit_is_the_exact_least_squares_slope_rounded_once():
+    rng = np.random.default_rng(3)
+    fit = SlopeFit(max_samples=16)
+    times, speeds = [], []
+    stamp = 1_765_000_000_000_000_000
+    for index in range(300):
+        stamp += int(rng.integers(1, 3_000_000))
+        # mostly speeds near 62.8, now and then a much finer one (more bits to keep) or zero
+        speed = float(62.8 + rng.normal(0.0, 0.5)) if index % 37 else float(rng.normal(0, 1e-9))
+        fit.add(stamp, speed)
+        fit.trim(stamp - 20_000_000)
+        times.append(stamp)
+        speeds.append(speed)
+        kept = [i for i, t in enumerate(times) if t >= stamp - 20_000_000][-16:]
+        assert len(fit) == len(kept)
+        if len(kept) >= 2:
+            assert fit.slope() == _exact_slope([times[i] for i in kept],
+                                               [speeds[i] for i in kept])
+        else:
+            assert fit.slope() == 0.0
 
 
 def test_estimate_on_the_drives_ramp_and_its_effect_on_tray_acceleration():

@@ -45,17 +45,12 @@ The first two samples after a (re)start only start the fit (:data:`ESTIMATING`,
 
 from collections import deque
 from dataclasses import dataclass
-from itertools import repeat
 import math
-from operator import mul, sub
 from typing import Any, Mapping, NamedTuple
 
 from shaker_twin.model.schema import ParameterSpec, values_from
 
 _STAMP_RESOLUTION = 1e-9
-#: Integer-nanosecond offsets kept as floats stay below this (2**52 ns, 52 days): whole numbers,
-#: exact, as are their differences.
-_EXACT_OFFSET = 2 ** 52
 #: Largest crank angle magnitude accepted [rad]: a double's spacing there is 1.2e-4 rad.
 MAX_ANGLE = 1e12
 #: Default largest crank speed magnitude accepted [rad/s]: 100 turns a second.
@@ -170,10 +165,7 @@ class CrankStream:
         self._seconds_per_unit = 1e-9 if nanoseconds else 1.0
         self._resolution = 0 if nanoseconds else _STAMP_RESOLUTION
         self._nanoseconds = nanoseconds
-        #: integer-nanosecond stamps are kept as floats after this one (the fit's first): whole
-        #: numbers below 2**53, so their differences and the fit's time sums stay exact and do
-        #: not depend on where it lies; float seconds are kept as given (origin 0)
-        self._origin: float = 0
+        self._window_ns = round(window * 1e9)
         self.window = window * self._per_second
         self.position_window = position_window * self._per_second
         self.max_speed = max_speed
@@ -184,10 +176,8 @@ class CrankStream:
         self.direction, self.angle_offset = direction, angle_offset
         #: How many times the clock was seen to restart.
         self.resets = 0
-        # stamps and speeds with velocities, stamps and unwrapped phi for positions only: each
-        # a pair of deques, so the fits sum over them with builtins
-        self._times: deque[float] = deque(maxlen=max_samples)
-        self._speeds: deque[float] = deque(maxlen=max_samples)
+        # the speeds' fit with velocities; stamps and unwrapped phi for positions only
+        self._fit = SlopeFit(max_samples)
         self._angle_times: deque[float] = deque(maxlen=max_position_samples)
         self._angles: deque[float] = deque(maxlen=max_position_samples)
         self.last_stamp: float | None = None
@@ -207,8 +197,9 @@ class CrankStream:
 
     def reset(self) -> None:
         """Forget the history (the next sample starts a fresh fit, and any stamp is newer)."""
-        for history in (self._times, self._speeds, self._angle_times, self._angles):
-            history.clear()
+        self._fit.clear()
+        self._angle_times.clear()
+        self._angles.clear()
         self.last_stamp = None
         self._last_position = None
         self._speed = None
@@ -235,35 +226,22 @@ class CrankStream:
                 return NOT_NEWER
             self.reset()
             self.resets += 1
-        times = self._times
         if self.last_stamp is not None and stamp - self.last_stamp > self.max_gap:
             self.reset()
         # a switch between velocities and positions only starts the fit afresh
-        if (velocity is None) != (self._last_position is not None) and (times or self._angles):
+        if (velocity is None) != (self._last_position is not None) and (self._fit or self._angles):
             self.reset()
         angle = self.direction * position + self.angle_offset
         if velocity is None:
             return self._accept_position(stamp, position, angle)
         self.last_stamp = stamp
         speed = self.direction * velocity
-        if self._nanoseconds:
-            if not times:
-                self._origin = stamp
-            elif stamp - self._origin > _EXACT_OFFSET:
-                self._rebase()
-            times.append(float(stamp - self._origin))
-        else:
-            times.append(stamp)
-        self._speeds.append(speed)
-        self._trim(times, self._speeds, times[-1], self.window)
-        return CrankSample(stamp, angle, speed, self._slope())
-
-    def _rebase(self) -> None:
-        # after 52 days without a restart: move the origin to the oldest kept stamp, exactly
-        # (whole-number floats and integers)
-        shift = int(self._times[0])
-        self._origin += shift
-        self._times = deque((time - shift for time in self._times), maxlen=self._times.maxlen)
+        # the fit runs in integer nanoseconds (float seconds have no finer resolution here)
+        fit_time = int(stamp) if self._nanoseconds else round(stamp * 1e9)
+        self._fit.add(fit_time, speed)
+        # a sample exactly one window back stays in
+        self._fit.trim(fit_time - self._window_ns)
+        return CrankSample(stamp, angle, speed, self._fit.slope())
 
     def _trim(self, times: deque, values: deque, stamp: float, window: float) -> None:
         # a sample exactly one window back stays in, whatever the rounding of the caller's
@@ -340,20 +318,79 @@ class CrankStream:
         c = (s0 * (s2 * y2 - y1 * s3) - s1 * (s1 * y2 - y1 * s2) + y0 * (s1 * s3 - s2 * s2)) / det
         return b / scale, 2.0 * c / (scale * scale)
 
-    def _slope(self) -> float:
-        times, speeds = self._times, self._speeds
-        count = len(times)
-        if count < 2:
+
+class SlopeFit:
+    """The least-squares slope of speeds over a sliding window of integer-nanosecond stamps.
+
+    Exact, and constant per sample: the window's sums (of t, t^2, w and t w) are kept as
+    integers, each speed as the integer it is times a power of two (a double is exactly
+    one), added as a sample comes and taken away as it goes. The slope is their exact
+    quotient, rounded once (Python divides integers correctly rounded): a constant speed gives
+    exactly 0, and the result does not depend on where the times start, so two readers of one
+    stream agree to the bit wherever each started. A loop over the window would cost more the
+    more samples it holds (64 at 4 kHz).
+    """
+
+    def __init__(self, max_samples: int):
+        self.max_samples = max_samples
+        self._times: deque[int] = deque()
+        self._speeds: deque[int] = deque()   # each speed times 2**_shift, exactly
+        self.clear()
+
+    def clear(self) -> None:
+        """Forget every sample."""
+        self._times.clear()
+        self._speeds.clear()
+        self._origin = 0
+        self._shift = 0
+        self._sum_t = self._sum_tt = self._sum_w = self._sum_tw = 0
+
+    def __len__(self) -> int:
+        """Return how many samples the window holds."""
+        return len(self._times)
+
+    def add(self, time: int, speed: float) -> None:
+        """Add a sample: ``time`` [integer ns], newer than the last; ``speed`` finite."""
+        if not self._times:
+            self._origin = time   # small integers: cheaper sums
+        elif len(self._times) == self.max_samples:
+            self._drop_oldest()
+        numerator, denominator = speed.as_integer_ratio()
+        scale = denominator.bit_length() - 1   # the denominator is a power of two
+        if scale > self._shift:
+            # a finer speed than any so far: every scaled speed and sum gains the bits, exactly
+            grow = scale - self._shift
+            self._speeds = deque(value << grow for value in self._speeds)
+            self._sum_w <<= grow
+            self._sum_tw <<= grow
+            self._shift = scale
+        scaled = numerator << (self._shift - scale)
+        offset = time - self._origin
+        self._times.append(offset)
+        self._speeds.append(scaled)
+        self._sum_t += offset
+        self._sum_tt += offset * offset
+        self._sum_w += scaled
+        self._sum_tw += offset * scaled
+
+    def trim(self, oldest: int) -> None:
+        """Take away the samples older than ``oldest`` [ns]."""
+        oldest -= self._origin
+        while self._times and self._times[0] < oldest:
+            self._drop_oldest()
+
+    def _drop_oldest(self) -> None:
+        offset, scaled = self._times.popleft(), self._speeds.popleft()
+        self._sum_t -= offset
+        self._sum_tt -= offset * offset
+        self._sum_w -= scaled
+        self._sum_tw -= offset * scaled
+
+    def slope(self) -> float:
+        """Return the slope [speed units per second]; 0 with fewer than two distinct times."""
+        count = len(self._times)
+        spread = count * self._sum_tt - self._sum_t * self._sum_t
+        if count < 2 or spread <= 0:
             return 0.0
-        # times and speeds relative to the newest sample: small numbers, no cancellation after
-        # hours, and a constant speed gives exactly zero (with integer-nanosecond stamps the
-        # time differences are exact). The sums run in builtins (map, sum): this is the live
-        # node's per-sample path
-        times_back = list(map(sub, times, repeat(times[-1])))
-        speeds_back = list(map(sub, speeds, repeat(speeds[-1])))
-        sum_t, sum_w = sum(times_back), sum(speeds_back)
-        spread = count * sum(map(mul, times_back, times_back)) - sum_t * sum_t
-        if not spread > 0:
-            return 0.0
-        return ((count * sum(map(mul, times_back, speeds_back)) - sum_t * sum_w)
-                / (spread * self._seconds_per_unit))
+        return ((count * self._sum_tw - self._sum_t * self._sum_w) * 1_000_000_000
+                / (spread << self._shift))
