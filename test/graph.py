@@ -114,25 +114,31 @@ class Processes:
             return process.wait(timeout=5.0)
 
     def close(self) -> None:
-        """Stop everything started, and anything those started."""
+        """Stop everything started, and anything those started: all at once, bounded.
+
+        Every process is asked (SIGINT) together, so the waits overlap: a node that waits for a
+        killed subscriber's acknowledgements costs the test its bound once, not once per node.
+        """
+        family = []
         for process in self.started.values():
             try:
-                family = [psutil.Process(process.pid), *psutil.Process(process.pid).children(
-                    recursive=True)]
+                family += [psutil.Process(process.pid),
+                           *psutil.Process(process.pid).children(recursive=True)]
             except psutil.NoSuchProcess:
-                family = []
-            for member in family:
-                try:
-                    member.send_signal(signal.SIGINT)
-                except psutil.NoSuchProcess:
-                    pass
-            _, alive = psutil.wait_procs(family, timeout=5.0)
-            for member in alive:
-                try:
-                    member.kill()
-                except psutil.NoSuchProcess:
-                    pass
-            psutil.wait_procs(alive, timeout=5.0)
+                pass
+        for member in family:
+            try:
+                member.send_signal(signal.SIGINT)
+            except psutil.NoSuchProcess:
+                pass
+        _, alive = psutil.wait_procs(family, timeout=5.0)
+        for member in alive:
+            try:
+                member.kill()
+            except psutil.NoSuchProcess:
+                pass
+        psutil.wait_procs(alive, timeout=5.0)
+        for process in self.started.values():
             if process.poll() is None:
                 process.wait(timeout=5.0)
 
