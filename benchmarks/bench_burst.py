@@ -48,6 +48,7 @@ def run() -> list[str]:
     drive = drive_from_params_file(None)
     lines = ['| burst [samples] | per sample, scalar [us] | vectorised [us] | vectorised / scalar '
              '| same floats |', '| ---: | ---: | ---: | ---: | --- |']
+    ratios = {}
     for size in BURSTS:
         angle = np.linspace(0.0, 1.0, size)
         speed = np.full(size, 2 * np.pi * 10.0)
@@ -61,9 +62,13 @@ def run() -> list[str]:
             drive, angle, speed, acceleration)
         lines.append(f'| {size} | {scalar:.2f} | {vector:.2f} | {vector / scalar:.2f} | '
                      f'{"yes" if same else "NO"} |')
+        ratios[size] = vector / scalar
+    wins = [size for size, ratio in ratios.items() if ratio < 1.0]
     lines += ['', 'Kept: the scalar path. At 1 kHz a burst is a few samples, where the '
-              'vectorised call costs several times more; it wins only from about 64 samples, '
-              'which only a node far behind its input drains.']
+              'vectorised call costs several times more; '
+              + (f'it wins only from {wins[0]} samples, which only a node far behind its input '
+                 'drains.' if wins else
+                 f'it did not win at any burst measured (up to {BURSTS[-1]} samples).')]
     return lines
 
 
