@@ -17,9 +17,10 @@ from rosbags.typesys import get_typestore, Stores
 from sensor_msgs.msg import JointState
 
 from shaker_twin.bags.cdr import decode_fixed
-from shaker_twin.nodes.messages import (crank_message, crank_state, crank_state_bytes,
-                                        deck_quaternion, diagnostic_status, FrameEncoder,
-                                        level_byte, NO_CRANK_JOINT, NO_POSITION, seconds_to_stamp)
+from shaker_twin.nodes.messages import (bytes_sender, crank_message, crank_state,
+                                        crank_state_bytes, deck_quaternion, diagnostic_status,
+                                        FrameEncoder, level_byte, NO_CRANK_JOINT, NO_POSITION,
+                                        seconds_to_stamp)
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 FINITE = st.floats(-1e6, 1e6, allow_nan=False)
@@ -219,3 +220,22 @@ def test_big_endian_payloads_are_refused_by_the_layouts_and_read_by_the_fallback
     big_joint = _big_endian('sensor_msgs/msg/JointState', joint)
     with pytest.raises(BagError, match='big-endian CDR'):
         decode_joint_states([big_joint], 'crank')
+
+
+def test_bytes_are_sent_by_the_handle_and_by_publish_where_it_has_no_raw_call():
+    sent = []
+
+    class Handle:
+        def publish_raw(self, data):
+            sent.append(('handle', data))
+
+    class Publisher:
+        handle = Handle()
+
+        def publish(self, data):
+            sent.append(('publish', data))
+
+    bytes_sender(Publisher())(b'one')
+    Publisher.handle = object()   # an rclpy whose handle lacks publish_raw
+    bytes_sender(Publisher())(b'two')
+    assert sent == [('handle', b'one'), ('publish', b'two')]
