@@ -14,8 +14,8 @@ with the rig, the material and the recorder does not keep up at 1 kHz (RELIABILI
 - loss: every crank sample on the driver's exact grid (no gaps), and for every crank sample
   after the recorder had found all topics, each of the 11 outputs (9 tray messages, 2 drive
   wrenches) with its stamp;
-- memory: each process's RSS growth from the end of the warm-up to the end (goal under 5 %;
-  2 % for the whole twin, issue 23's hour);
+- memory: each process's RSS growth from the end of the warm-up to the end (goal at most 2 %,
+  issue 32's for the main job and issue 23's for the whole twin);
 - CPU: each process's CPU time over the run, and over its second half, as a share of one core;
   beside it the reference workload, timed every minute (the host's own speed varies);
 - false alarms: every status on ``/diagnostics`` (the bag's) that was not OK after the warm-up,
@@ -50,8 +50,9 @@ BASELINE_SECTION = 'soak-no-preallocate'
 RIG_SECTION = 'soak-rig-material'
 SAMPLE_PERIOD_S = 5.0
 WARM_UP_S = 60.0
-GOAL_GROWTH = 0.05
-#: The whole twin's goal (rig, material, recorder: issue 23's hour).
+#: The main job's goal (issue 32: 2 %, where it was 5 %) and the whole twin's (rig, material,
+#: recorder: issue 23's hour).
+GOAL_GROWTH = 0.02
 WHOLE_TWIN_GOAL_GROWTH = 0.02
 RATE_HZ = 1000.0
 #: How often the reference workload is timed during the run [s] (about 0.1 s of CPU each).
