@@ -77,11 +77,12 @@ def test_a_looped_replay_restarts_every_window_cleanly(processes, probe, tmp_pat
     assert len(log_times) > 4000 and np.all(steps > 0)
     # no run of messages squeezed into nanoseconds after a seam (the clamp alone stamped a
     # whole loop, 4000 of them, a nanosecond apart); a burst taken at one clock reading is
-    # a few
+    # what queued while the recorder waited: a few, and on a loaded host (the suite's other
+    # worker beside it) up to a few hundred, 229 seen: under a second of the 1 kHz crank
     squeezed = np.concatenate([[0], (steps < 1000).astype(int), [0]])
     edges = np.flatnonzero(np.diff(squeezed))
     longest = int(np.max(edges[1::2] - edges[::2])) if len(edges) else 0
-    assert longest < 200, longest
+    assert longest < 1000, longest
     assert (log_times[-1] - log_times[0]) * 1e-9 > 8.0
 
 
