@@ -155,6 +155,8 @@ class MonitorNode(Node):
             self._reader, Imu, topics.rig_imu(tray), STREAM_SUBSCRIBER) for tray in TRAYS}
         self._rig_accels = {tray: self.create_publisher(AccelStamped, topics.rig_accel(tray),
                                                         STREAM_PUBLISHER) for tray in TRAYS}
+        self._send_rig_accels = {tray: bytes_sender(publisher)
+                                 for tray, publisher in self._rig_accels.items()}
         tick_timer(self, CHECK_PERIOD, self._check)
 
     def _on_matched(self, status) -> None:
@@ -283,9 +285,8 @@ class MonitorNode(Node):
                 + ')', throttle_duration_sec=1.0)
         # published where someone listens (a viewer, a recorder): at 1 kHz a publish nobody
         # takes would be most of what the rig watching costs
-        publisher = self._rig_accels[tray]
-        if len(accepted) and publisher.get_subscription_count() > 0:
-            send = bytes_sender(publisher)
+        if len(accepted) and self._rig_accels[tray].get_subscription_count() > 0:
+            send = self._send_rig_accels[tray]
             for stamp, (x, y, z) in zip(stamps[accepted].tolist(), acceleration.tolist()):
                 sec, nanosec = divmod(stamp, 1_000_000_000)
                 send(self._rig_encoder.accel(sec, nanosec, x, z, y))

@@ -176,10 +176,9 @@ class CrankStream:
         self.direction, self.angle_offset = direction, angle_offset
         #: How many times the clock was seen to restart.
         self.resets = 0
-        # the speeds' fit with velocities; stamps and unwrapped phi for positions only
+        # the speeds' fit with velocities; (stamp, unwrapped phi) for positions only
         self._fit = SlopeFit(max_samples)
-        self._angle_times: deque[float] = deque(maxlen=max_position_samples)
-        self._angles: deque[float] = deque(maxlen=max_position_samples)
+        self._angles: deque[tuple[float, float]] = deque(maxlen=max_position_samples)
         self.last_stamp: float | None = None
         #: position-only: the last position and its unwrapped phi; None with velocities
         self._last_position: float | None = None
@@ -198,7 +197,6 @@ class CrankStream:
     def reset(self) -> None:
         """Forget the history (the next sample starts a fresh fit, and any stamp is newer)."""
         self._fit.clear()
-        self._angle_times.clear()
         self._angles.clear()
         self.last_stamp = None
         self._last_position = None
@@ -243,19 +241,19 @@ class CrankStream:
         self._fit.trim(fit_time - self._window_ns)
         return CrankSample(stamp, angle, speed, self._fit.slope())
 
-    def _trim(self, times: deque, values: deque, stamp: float, window: float) -> None:
+    def _trim(self, history: deque, stamp: float, window: float) -> None:
         # a sample exactly one window back stays in, whatever the rounding of the caller's
         # float seconds: stamps have nanosecond resolution, round-off is far below it
         oldest = stamp - window - self._resolution
-        while times[0] < oldest:
-            times.popleft()
-            values.popleft()
+        while history[0][0] < oldest:
+            history.popleft()
 
     def _accept_position(self, stamp: float, position: float,
                          angle: float) -> CrankSample | str:
+        history = self._angles
         last_stamp, last_position = self.last_stamp, self._last_position
         self.last_stamp, self._last_position = stamp, position
-        if last_position is None or last_stamp is None or not self._angles:
+        if last_position is None or last_stamp is None or not history:
             self._restart_from(stamp, angle)
             return ESTIMATING
         # the shortest way round: wrapped angles, in either convention, unwrap
@@ -274,10 +272,9 @@ class CrankStream:
             self._restart_from(stamp, angle)
             return ENCODER_BACKWARDS
         self._unwrapped += step
-        self._angle_times.append(stamp)
-        self._angles.append(self._unwrapped)
-        self._trim(self._angle_times, self._angles, stamp, self.position_window)
-        if len(self._angles) <= FIT_START_SAMPLES:
+        history.append((stamp, self._unwrapped))
+        self._trim(history, stamp, self.position_window)
+        if len(history) <= FIT_START_SAMPLES:
             return ESTIMATING
         speed, acceleration = self._parabola()
         self._speed = speed
@@ -285,21 +282,19 @@ class CrankStream:
 
     def _restart_from(self, stamp: float, angle: float) -> None:
         self._speed = None
-        self._angle_times.clear()
         self._angles.clear()
         self._unwrapped = angle
-        self._angle_times.append(stamp)
-        self._angles.append(angle)
+        self._angles.append((stamp, angle))
 
     def _parabola(self) -> tuple[float, float]:
         """Return (slope, twice the curvature) at the newest sample of a parabola fit to phi."""
-        newest_time, newest_angle = self._angle_times[-1], self._angles[-1]
+        newest_time, newest_angle = self._angles[-1]
         # times relative to the newest sample and scaled by the window, angles relative to
         # the newest: small numbers, a well-conditioned 3x3 system
         scale = self.position_window * self._seconds_per_unit
         per_unit = self._seconds_per_unit / scale
         s0 = s1 = s2 = s3 = s4 = y0 = y1 = y2 = 0.0
-        for time, angle in zip(self._angle_times, self._angles):
+        for time, angle in self._angles:
             u, y = (time - newest_time) * per_unit, angle - newest_angle
             uu = u * u
             s0 += 1.0
