@@ -11,6 +11,7 @@ line naming the file, the run and the field, exit 2, and nothing written.
 
 from dataclasses import replace
 import json
+from pathlib import Path
 import subprocess
 import sys
 
@@ -20,7 +21,8 @@ import yaml
 
 from shaker_twin.cli.calibrate_material import main
 from shaker_twin.model.material.calibration import (CalibrationInputError, MaterialCalibration,
-                                                    read_sieve, synthetic_sieve_analysis)
+                                                    read_dem_results, read_sieve,
+                                                    synthetic_sieve_analysis)
 from shaker_twin.parameters.machine import material_model
 
 #: The operating points of the synthetic runs: three frequencies, two feeds.
@@ -138,12 +140,13 @@ def test_dem_conveying_runs_are_fitted_too(tmp_path, granulate):
     results, cases = tmp_path / 'results', tmp_path / 'cases'
     results.mkdir()
     cases.mkdir()
-    for layers, bed in ((1, False), (4, True)):
+    for layers in (1, 4):
         for frequency in (8.0, 12.0):
-            conveying = model.conveying([frequency], bed=bed)
+            layer, bed = model.conveying([frequency]), model.conveying([frequency], bed=True)
             for tray in ('lower', 'intermediate', 'upper'):
                 name = f'conveying-{tray}-{frequency:g}hz-pellets-{layers}layer'
-                speed = float(conveying[tray].speed[0])
+                # four layers without a measured depth: a layer is a quarter of the bed
+                speed = float(layer[tray].blend(bed[tray], 1.0 / layers).speed[0])
                 (results / f'{name}.json').write_text(json.dumps(
                     {'case': name, 'block_speeds_m_s': [speed * 0.99, speed * 1.01] * 2}))
                 (cases / f'{name}.json').write_text(json.dumps(
@@ -226,3 +229,16 @@ def test_the_sieve_reader_takes_a_runs_own_feed(granulate):
     with pytest.raises(CalibrationInputError, match='x: run 1: bed_speed_m_s'):
         data['runs'][0]['bed_speed_m_s'] = {'top': 0.1}
         read_sieve(data, 'x', granulate.material.sizes, granulate.material.mass_fractions)
+
+
+def test_a_stored_dem_bed_is_blended_by_a_layers_share_of_its_measured_depth():
+    # benchmarks/dem's results give each run's bed depth and sphere size: a four-layer bed is
+    # weighed by 4 mm over its depth, as the flow model weighs a layer against a bed
+    folder = Path(__file__).resolve().parents[1] / 'benchmarks' / 'dem' / 'results'
+    runs = read_dem_results(folder, only='pellets')
+    beds = [run for run in runs if run.layers == 4]
+    assert beds and all(run.layer_share == 1.0 for run in runs if run.layers == 1)
+    for run in beds:
+        depth = np.mean(json.loads((folder / f'{run.name}.json').read_text())['block_depths_m'])
+        assert run.layer_share == pytest.approx(0.004 / depth)
+        assert 0.15 < run.layer_share < 0.35

@@ -224,3 +224,33 @@ def test_restitution_zero_is_the_plastic_landing_and_more_bounces():
     bouncy = simulate_particle(tangential, normal, 12.0, 0.0, 0.5, 1.0, 0.6)
     assert bouncy.airborne[0] > plastic.airborne[0] + 0.05  # it spends longer in the air
     assert bouncy.landings[0] >= plastic.landings[0]
+
+
+def test_a_bed_rides_on_its_rolling_bottom_layer_unless_the_deck_throws_it():
+    # the bed above a bottom layer of spheres that roll: carried as a sliding bed where the
+    # rolling resistance holds it (2 mu_r >= mu), not at all on free spheres, and always as a
+    # sliding bed where the deck throws it (it leaves the rollers at every hop)
+    from shaker_twin.model.material.conveying import bed_carried_share
+    from shaker_twin.model.material.flow import deck_conveying
+    from shaker_twin.model.material.prediction import tray_motions
+    assert bed_carried_share(0.5, 0.0) == 0.0
+    assert bed_carried_share(0.5, 0.25) == 1.0 == bed_carried_share(0.5, 3.0)
+    shares = bed_carried_share(0.5, np.linspace(0.0, 0.25, 11))
+    assert np.all(np.diff(shares) > 0.0)
+    motions = tray_motions(Linkage(Geometry.paper()), {})
+    frequencies = [8.0, 10.0, 12.0]
+    sliding = deck_conveying(motions, frequencies, 0.5, bed=True)
+    # the default, rotation blocked, and a bed whose rolling resistance holds it: the sliding bed
+    for rolling_friction in (1.0, 0.25):
+        held = deck_conveying(motions, frequencies, 0.5, rolling_friction=rolling_friction,
+                              restitution=0.4, bed=True)
+        for tray in TRAYS:
+            np.testing.assert_array_equal(held[tray].speed, sliding[tray].speed)
+    free = deck_conveying(motions, frequencies, 0.5, rolling_friction=0.0, bed=True)
+    for tray in ('lower', 'intermediate'):          # never thrown at these frequencies
+        np.testing.assert_array_equal(free[tray].speed, 0.0)
+    figures = motions_conveying([motions['upper']], frequencies, 0.5)[0]
+    thrown = np.array([point.throw_number > 1.0 for point in figures])
+    assert thrown.tolist() == [False, True, True]
+    np.testing.assert_array_equal(free['upper'].speed[thrown], sliding['upper'].speed[thrown])
+    assert free['upper'].speed[0] == 0.0

@@ -92,14 +92,13 @@ def test_one_rolling_layer_conveys_in_yade_as_the_rolling_model_says(tmp_path):
 
 @pytest.mark.slow
 def test_the_packages_fitted_coefficients_are_what_the_stored_dem_runs_fit():
-    # the rolling hindrances and the screening kinetics are fitted to the training runs (the
-    # held-out ones never seen); what the package holds must be what that fit gives
-    from benchmarks.dem.compare import fit_hindrances, fit_kinetics
+    # the layer's rolling hindrance and the screening kinetics are fitted to the training runs
+    # (the held-out ones never seen); what the package holds must be what that fit gives
+    from benchmarks.dem.compare import fit_kinetics, fit_layer_hindrance
     from shaker_twin.model.material import conveying as flow
     from shaker_twin.model.material.properties import MATERIAL_PARAMETERS
     motions = tray_motions(Linkage(Geometry.paper()), {})
-    assert fit_hindrances(motions) == (flow.LAYER_ROLLING_HINDRANCE,
-                                       flow.BED_ROLLING_HINDRANCE)
+    assert fit_layer_hindrance(motions) == flow.LAYER_ROLLING_HINDRANCE
     defaults = {spec.name: spec.default for spec in MATERIAL_PARAMETERS}
     assert fit_kinetics(motions) == (defaults['material.blinding'],
                                      defaults['material.percolation_time'])

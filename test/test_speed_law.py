@@ -121,3 +121,20 @@ def test_on_sim_time_a_pause_is_no_step_and_a_jump_back_moves_the_grid():
     stamps, note = grid.due(2 * ms)
     assert note.startswith('the clock was stepped back by 4 s') and stamps == [2 * ms]
     assert grid.seconds(stamps[0]) == pytest.approx(0.003)
+
+
+def test_angle_and_speed_in_one_call_are_the_same_bits_as_each_alone():
+    # the crank driver's per-sample call: through a ramp, its hold, a sweep and a change
+    # mid-ramp, at random times and at the segments' ends themselves
+    profile = DriveProfile()
+    profile.ramp_to(0.0, 10.0, 2.0)
+    times = [0.0, 1.0, 2.0, np.nextafter(2.0, 3.0), 2.5, 1e4]
+    profile_changes = [(lambda: profile.sweep(20.0, 3.0, 12.0, 5.0), [19.0, 20.0, 24.9, 25.0,
+                                                                      30.0]),
+                       (lambda: profile.ramp_to(31.0, 4.0, 3.0), [31.5, 34.0, 1e5])]
+    generator = np.random.default_rng(7)
+    for change, more in [(lambda: None, times)] + profile_changes:
+        change()
+        for time in [*more, *generator.uniform(0.0, 100.0, 200)]:
+            assert profile.angle_and_speed(float(time)) == (profile.angle(float(time)),
+                                                            profile.speed(float(time)))

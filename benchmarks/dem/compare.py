@@ -25,7 +25,8 @@ import numpy as np
 
 from benchmarks.dem.cases import CONVEYING_SIZE, MATERIALS, ROLLING_MATERIALS, SCREENS
 from shaker_twin.model.material.calibration import speed_residual
-from shaker_twin.model.material.flow import deck_conveying, DeckConveying, MaterialFlow
+from shaker_twin.model.material.flow import (deck_conveying, DeckConveying, layer_share,
+                                             MaterialFlow)
 from shaker_twin.model.material.prediction import tray_motions
 from shaker_twin.model.material.properties import Deck, Material, MATERIAL_PARAMETERS, Screen
 from shaker_twin.model.mechanism.geometry import Geometry, TRAYS
@@ -54,7 +55,7 @@ def _material(name: str):
 def is_held_out(row: dict) -> bool:
     """Return whether a run is held out of every fit: all of 10 Hz, and the pellets entirely.
 
-    The coefficients (the rolling hindrances, the blinding) are fitted on the other runs and
+    The coefficients (the layer's rolling hindrance, the blinding) are fitted on the other runs and
     judged on these, which they never saw: a frequency between the fitted ones, and a
     material none of the fits had.
     """
@@ -82,26 +83,27 @@ def model_material(material) -> dict:
 
 
 def conveying_rows(motions, layer_hindrance: float | None = None,
-                   bed_hindrance: float | None = None,
                    materials=(*MATERIALS, *ROLLING_MATERIALS)) -> list[dict]:
     """Return a row per DEM conveying run: DEM speed (with its halves' spread) and the model's.
 
-    The model is the layer's (one sphere deep) or the bed's (four deep), with the DEM
-    material's friction, rolling resistance and drop-test restitution; the hindrances replace
-    the package's fitted ones (for the fit itself).
+    The model is what the package predicts for that bed, with the DEM material's friction,
+    rolling resistance and drop-test restitution: one sphere deep, the layer's figures; four
+    deep, the layer's and the bed's blended by a layer's share of the DEM bed's depth, as the
+    flow model blends them (:func:`~shaker_twin.model.material.flow.layer_share`). A
+    ``layer_hindrance`` replaces the package's fitted one (for the fit itself).
     """
     rows = []
     for material in materials:
         coefficients = model_material(material)
         for frequency in (8.0, 10.0, 12.0):
+            started = time.perf_counter()
+            layer, bed = (deck_conveying(
+                motions, [frequency], coefficients['friction'],
+                rolling_friction=coefficients['rolling_friction'],
+                restitution=coefficients['restitution'], bed=deep, hindrance=layer_hindrance)
+                for deep in (False, True))
+            model_seconds = time.perf_counter() - started
             for layers in (1, 4):
-                started = time.perf_counter()
-                model = deck_conveying(
-                    motions, [frequency], coefficients['friction'],
-                    rolling_friction=coefficients['rolling_friction'],
-                    restitution=coefficients['restitution'], bed=layers > 1,
-                    hindrance=bed_hindrance if layers > 1 else layer_hindrance)
-                model_seconds = time.perf_counter() - started
                 for tray in TRAYS:
                     result = _load(f'conveying-{tray}-{frequency:g}hz-{material.name}-'
                                    f'{layers}layer')
@@ -109,6 +111,9 @@ def conveying_rows(motions, layer_hindrance: float | None = None,
                         continue
                     blocks = np.asarray(result['block_speeds_m_s'], dtype=float)
                     half = len(blocks) // 2
+                    depth = float(np.mean(result['block_depths_m']))
+                    share = 1.0 if layers == 1 else float(layer_share(depth, CONVEYING_SIZE))
+                    model = layer[tray].blend(bed[tray], share)
                     row = {
                         'material': material.name, 'frequency_hz': frequency, 'tray': tray,
                         'layers': layers, 'spheres': result['spheres'],
@@ -117,8 +122,8 @@ def conveying_rows(motions, layer_hindrance: float | None = None,
                         'dem_speed_m_s': float(blocks.mean()),
                         'dem_halves_m_s': [float(blocks[:half].mean()),
                                            float(blocks[half:].mean())],
-                        'dem_bed_depth_m': float(np.mean(result['block_depths_m'])),
-                        'model_speed_m_s': float(model[tray].speed[0]),
+                        'dem_bed_depth_m': depth, 'layer_share': share,
+                        'model_speed_m_s': float(model.speed[0]),
                         'largest_sphere_speed_m_s': result['largest_sphere_speed_m_s'],
                         'dem_wall_s': result['wall_s'], 'dem_simulated_s': result['simulated_s'],
                         'model_s': model_seconds}
@@ -132,25 +137,20 @@ def conveying_rows(motions, layer_hindrance: float | None = None,
     return rows
 
 
-def fit_hindrances(motions, grid=np.linspace(0.0, 1.0, 41)) -> tuple[float, float]:
-    """Return the layer's and the bed's rolling hindrance that fit the training runs best.
+def fit_layer_hindrance(motions, grid=np.linspace(0.0, 1.0, 41)) -> float:
+    """Return the layer's rolling hindrance that fits the training runs best.
 
     Least squares of the conveying goal's residual (:func:`~shaker_twin.model.material.
-    calibration.speed_residual`) over the runs that are not held out and whose spheres roll
-    (a blocked run does not depend on it), one grid value at a time: the layer's from the
-    one-layer runs, the bed's from the four-layer ones.
+    calibration.speed_residual`) over the one-layer runs that are not held out and whose
+    spheres roll (a blocked run does not depend on it), one grid value at a time. The bed has
+    no fitted coefficient (:data:`~shaker_twin.model.material.conveying.BED_CARRIED_EXPONENT`).
     """
-    rolling = [material for material in ROLLING_MATERIALS]
-    best = []
-    for layers in (1, 4):
-        costs = []
-        for value in grid:
-            rows = conveying_rows(motions, value, value, rolling)
-            costs.append(sum(speed_residual(row['model_speed_m_s'], row['dem_speed_m_s']) ** 2
-                             for row in rows if row['layers'] == layers
-                             and row['split'] == 'fit'))
-        best.append(float(grid[int(np.argmin(costs))]))
-    return best[0], best[1]
+    costs = []
+    for value in grid:
+        rows = conveying_rows(motions, value, ROLLING_MATERIALS)
+        costs.append(sum(speed_residual(row['model_speed_m_s'], row['dem_speed_m_s']) ** 2
+                         for row in rows if row['layers'] == 1 and row['split'] == 'fit'))
+    return float(grid[int(np.argmin(costs))])
 
 
 def _dem_passed(result: dict, seconds: float) -> np.ndarray:
@@ -178,7 +178,8 @@ def screening_rows(motions, blinding: float | None = None,
         percolation_time = _default('material.percolation_time')
     rows = []
     for tray, screen in SCREENS.items():
-        for material in MATERIALS:
+        for material in (*MATERIALS, *ROLLING_MATERIALS):
+            coefficients = model_material(material)
             for frequency in (8.0, 10.0, 12.0):
                 result = _load(f'screening-{tray}-{frequency:g}hz-{material.name}')
                 if result is None:
@@ -190,12 +191,23 @@ def screening_rows(motions, blinding: float | None = None,
                                   .read_text(encoding='utf-8')) \
                     if (RESULTS.parent / 'cases' / f'{result["case"]}.json').exists() else None
                 started = time.perf_counter()
-                conveying = deck_conveying(motions, [frequency], material.friction)
+                # the batch's bed: a layer's and a bed's figures blended by a layer's share of
+                # the DEM bed's depth (the same for a material that neither rolls nor bounces)
+                layer, bed = (deck_conveying(
+                    motions, [frequency], coefficients['friction'],
+                    rolling_friction=coefficients['rolling_friction'],
+                    restitution=coefficients['restitution'], bed=deep) for deep in (False, True))
+                depth = float(np.mean(result['block_depths_m']))
+                mean_size = float(masses @ sizes / masses.sum())
+                conveying = {name: layer[name].blend(bed[name], layer_share(depth, mean_size))
+                             for name in TRAYS}
                 speed = float(conveying[tray].speed[0])
                 width = case['deck']['cell_width'] if case else 0.05
                 length = case['deck']['cell_length'] if case else 0.08
                 dem_material = Material(sizes, masses / masses.sum(), material.density,
                                         material.density * SOLID_FRACTION, material.friction,
+                                        rolling_friction=coefficients['rolling_friction'],
+                                        restitution=coefficients['restitution'],
                                         blinding=blinding, percolation_time=percolation_time)
                 # the batch is a strip of bed of this mass per deck length, followed along the
                 # deck: the same as a feed of (mass per length) x speed onto a deck as long as
@@ -219,6 +231,8 @@ def screening_rows(motions, blinding: float | None = None,
                                                         'material': material.name})
                     else 'fit',
                     'tray': tray, 'screen': screen, 'material': material.name,
+                    'rolling': 'blocked' if material.rolling_friction is None
+                    else f'{material.rolling_friction:g}',
                     'frequency_hz': frequency, 'sizes_m': sizes.tolist(),
                     'spheres': result['spheres'],
                     'dem_speed_m_s': float(np.mean(result['block_speeds_m_s'])),
@@ -264,7 +278,7 @@ def product_rows(screening: list[dict]) -> list[dict]:
     """
     rows = []
     by_key = {(row['tray'], row['material'], row['frequency_hz']): row for row in screening}
-    for material in MATERIALS:
+    for material in (*MATERIALS, *ROLLING_MATERIALS):
         for frequency in (10.0, 12.0):
             upper = by_key.get(('upper', material.name, frequency))
             lower_deck = by_key.get(('intermediate', material.name, frequency))
@@ -328,9 +342,10 @@ def capacity_rows() -> list[dict]:
 
 
 def _markdown(conveying, screening, products, drops, capacities, reposes) -> list[str]:
-    lines = ["Conveying (the model: a layer or a bed, the DEM material's friction, rolling "
-             'resistance and drop-test restitution; "fit" runs fitted the rolling hindrances, '
-             '"held out" runs never seen; within: 10 % or 2 mm/s):', '',
+    lines = ['Conveying (the model: a layer, or a bed blended with its bottom layer by depth; '
+             "the DEM material's friction, rolling resistance and drop-test restitution; "
+             "\"fit\" runs fitted the layer's rolling hindrance, \"held out\" runs never seen; "
+             'within: 10 % or 2 mm/s):', '',
              '| split | material | rolling | f [Hz] | tray | layers | DEM speed [m/s] (halves) | '
              'settled | model [m/s] | model / DEM | within |', '|' + '---|' * 11]
     for row in conveying:
@@ -353,11 +368,11 @@ def _markdown(conveying, screening, products, drops, capacities, reposes) -> lis
                              'runs within 10 % or 2 mm/s; of the '
                              f'{len(settled)} whose DEM settled, '
                              f'{sum(row["within_goal"] for row in settled)}.')
-    lines += ['', 'Screening (rotation blocked; per class: the fraction passed by 1 s and by 3 s '
+    lines += ['', 'Screening (batches; per class: the fraction passed by 1 s and by 3 s '
               'on the deck, DEM / model):', '',
-              '| split | deck | material | f [Hz] | DEM / model speed [m/s] | sizes [mm] | '
-              'passed at 1 s, DEM / model | at 3 s, DEM / model | largest difference |',
-              '|' + '---|' * 9]
+              '| split | deck | material | rolling | f [Hz] | DEM / model speed [m/s] | '
+              'sizes [mm] | passed at 1 s, DEM / model | at 3 s, DEM / model | '
+              'largest difference |', '|' + '---|' * 10]
     for row in screening:
         sizes = ' '.join(f'{s * 1000:g}' for s in row['sizes_m'])
         one, three = (' '.join(f'{d:.2f}/{m:.2f}' for d, m in zip(
@@ -365,17 +380,20 @@ def _markdown(conveying, screening, products, drops, capacities, reposes) -> lis
         worst = float(np.max(np.abs(screening_miss(row))))
         lines.append(f'| {row["split"]} | {row["tray"]} ({row["screen"]["kind"]} '
                      f'{row["screen"]["aperture"] * 1000:g} mm) | {row["material"]} | '
-                     f'{row["frequency_hz"]:g} | {row["dem_speed_m_s"]:.3f} / '
+                     f'{row["rolling"]} | {row["frequency_hz"]:g} | {row["dem_speed_m_s"]:.3f} / '
                      f'{row["model_speed_m_s"]:.3f} | {sizes} | {one} | {three} | '
                      f'{worst:.2f} |')
     for split in ('fit', 'held out'):
-        misses = [screening_miss(row).ravel() for row in screening if row['split'] == split]
-        if misses:
-            every = np.concatenate(misses)
-            rms = float(np.sqrt(np.mean(every ** 2)))
-            lines.append(f'\n{split}: RMS miss of the passed share {rms:.3f}, largest '
-                         f'{np.max(np.abs(every)):.2f}; within 0.08: '
-                         f'{int(np.sum(np.abs(every) <= 0.08))} of {len(every)} class-times.')
+        for rolling in ('blocked', 'free'):
+            misses = [screening_miss(row).ravel() for row in screening if row['split'] == split
+                      and (row['rolling'] == 'blocked') == (rolling == 'blocked')]
+            if misses:
+                every = np.concatenate(misses)
+                rms = float(np.sqrt(np.mean(every ** 2)))
+                lines.append(f'\n{split}, rotation {rolling}: RMS miss of the passed share '
+                             f'{rms:.3f}, largest {np.max(np.abs(every)):.2f}; within 0.08: '
+                             f'{int(np.sum(np.abs(every) <= 0.08))} of {len(every)} '
+                             'class-times.')
     lines += ['', "Products of a rod deck over the hole deck, each deck's passage at 3 s (the "
               "hole deck's classes):", '',
               '| material | f [Hz] | product | DEM [g] | model [g] | model / DEM |',
@@ -443,17 +461,21 @@ def _plots(folder: Path, conveying, screening) -> None:
     figure.tight_layout()
     figure.savefig(folder / 'dem_conveying.png', dpi=110)
     pyplot.close(figure)
-    figure, axes = pyplot.subplots(1, max(1, len(screening)),
-                                   figsize=(3.2 * max(1, len(screening)), 3.6), squeeze=False)
-    for axis, row in zip(axes[0], screening):
+    columns = min(6, max(1, len(screening)))
+    grid_rows = max(1, math.ceil(len(screening) / columns))
+    figure, axes = pyplot.subplots(grid_rows, columns, figsize=(3.2 * columns, 3.0 * grid_rows),
+                                   squeeze=False)
+    for axis in axes.ravel()[len(screening):]:
+        axis.set_visible(False)
+    for axis, row in zip(axes.ravel(), screening):
         sizes = np.asarray(row['sizes_m']) * 1000
         for seconds, colour in zip(('1', '3'), ('tab:blue', 'tab:red')):
             axis.plot(sizes, row['dem_passed'][seconds], 'o-', color=colour,
                       label=f'DEM {seconds} s')
             axis.plot(sizes, row['model_passed'][seconds], '--', color=colour,
                       label=f'model {seconds} s')
-        axis.set_title(f'{row["tray"]} {row["material"]} {row["frequency_hz"]:g} Hz',
-                       fontsize='small')
+        axis.set_title(f'{row["tray"]} {row["material"]} {row["frequency_hz"]:g} Hz'
+                       f' ({row["split"]})', fontsize='small')
         axis.set_ylim(-0.02, 1.02)
         axis.set_xlabel('size [mm]')
         axis.grid(True, alpha=0.3)
@@ -470,17 +492,17 @@ def main(argv=None) -> int:
     parser.add_argument('--plots', type=Path, help='write the comparison plots here')
     parser.add_argument('--json', type=Path, help='write every number here')
     parser.add_argument('--fit', action='store_true',
-                        help='print the rolling hindrances and the screening kinetics that fit '
-                        'the training runs (the package holds them)')
+                        help="print the layer's rolling hindrance and the screening kinetics "
+                        'that fit the training runs (the package holds them)')
     parser.add_argument('--update', type=Path, metavar='FILE.md',
                         help='write the tables between the dem:start and dem:end markers')
     options = parser.parse_args(argv)
     motions = tray_motions(Linkage(Geometry.paper()), {})
     if options.fit:
-        layer, bed = fit_hindrances(motions)
+        layer = fit_layer_hindrance(motions)
         blinding, percolation = fit_kinetics(motions)
-        print(f'fit on the training runs: LAYER_ROLLING_HINDRANCE {layer:g}, '
-              f'BED_ROLLING_HINDRANCE {bed:g}; material.blinding {blinding:g}, '
+        print(f'fit on the training runs: LAYER_ROLLING_HINDRANCE {layer:g}; '
+              f'material.blinding {blinding:g}, '
               f'material.percolation_time {percolation:g} s')
     conveying = conveying_rows(motions)
     screening = screening_rows(motions)

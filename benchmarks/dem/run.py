@@ -54,7 +54,7 @@ CASE_TIMEOUT_S = 3600
 
 
 def all_cases() -> list[dict]:
-    """Return every case of the check: rotation blocked (screening too), then rotation free.
+    """Return every case of the check: rotation blocked, then rotation free (screening in both).
 
     Each material's drop test (its effective restitution) is a case too, and each material's
     angle of repose (the heap its spheres pour: the calibration of a rolling resistance).
@@ -81,6 +81,14 @@ def all_cases() -> list[dict]:
             for tray in TRAYS:
                 for layers in (1, 4):
                     cases.append(conveying_case(tray, frequency, material, layers))
+    # screening with rotation free, as a DEM user sets spheres up: the same batches
+    for material in ROLLING_MATERIALS:
+        for frequency in FREQUENCIES:
+            for tray in ('upper', 'intermediate'):
+                case = screening_case(tray, frequency, material, PER_CLASS,
+                                      int(round(SCREENING_SECONDS * frequency)))
+                case['dt_factor'] = 0.5
+                cases.append(case)
     return cases
 
 

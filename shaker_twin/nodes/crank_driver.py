@@ -116,7 +116,7 @@ class CrankDriver(Node):
                                    f'{values["sweep.stop_hz"]:g} Hz over '
                                    f'{values["sweep.duration_s"]:g} s')
         sec, nanosec = divmod(stamp_ns, 1_000_000_000)
-        self._send(crank_state_bytes(sec, nanosec, profile.angle(time), profile.speed(time)))
+        self._send(crank_state_bytes(sec, nanosec, *profile.angle_and_speed(time)))
 
     def _on_parameters_set(self, parameters) -> None:
         changed = {parameter.name for parameter in parameters}

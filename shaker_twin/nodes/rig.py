@@ -115,9 +115,8 @@ class RigNode(Node):
     def _crank_at(self, times) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         profile = self._profile
         assert profile is not None
-        return (np.array([profile.angle(t) for t in times]),
-                np.array([profile.speed(t) for t in times]),
-                np.array([profile.angular_acceleration(t) for t in times]))
+        angle, speed = np.array([profile.angle_and_speed(t) for t in times]).T
+        return angle, speed, np.array([profile.angular_acceleration(t) for t in times])
 
     def _publish(self, stamps: list[int]) -> None:
         values = self._values

@@ -39,7 +39,7 @@ from scipy.optimize import least_squares
 
 from shaker_twin.model.errors import ModelError
 from shaker_twin.model.fitting import fit_errors, FitParameter, INSEPARABLE
-from shaker_twin.model.material.flow import CASCADE
+from shaker_twin.model.material.flow import CASCADE, layer_share
 from shaker_twin.model.material.prediction import MaterialModel
 from shaker_twin.model.material.properties import Material, MATERIAL_PARAMETERS
 from shaker_twin.model.mechanism.geometry import TRAYS
@@ -115,7 +115,12 @@ class SieveRun:
 
 @dataclass(frozen=True)
 class DemSpeed:
-    """One DEM conveying run: where, how deep, its speed and its material."""
+    """One DEM conveying run: where, how deep, its speed and its material.
+
+    ``layer_share``: a layer's share of the bed, ``min(1, lambda / H)`` (the sphere size over
+    the run's mean bed depth, else one over its layers), which blends the model's layer and
+    bed figures as the flow model does.
+    """
 
     name: str
     tray: str
@@ -124,6 +129,7 @@ class DemSpeed:
     speed: float
     halves: tuple[float, float]
     material: dict
+    layer_share: float = 1.0
 
 
 def _number(value, where: str, low: float = 0.0, high: float = math.inf,
@@ -233,6 +239,16 @@ def sieve_noise(data: Mapping, source: str) -> float | None:
     return _number(data['noise'], f'{source}: noise', high=1.0)
 
 
+def _dem_layer_share(result: dict, layers: int) -> float:
+    """Return a DEM run's layer share: its sphere size over its mean depth, else 1 / layers."""
+    depths, sizes = result.get('block_depths_m'), result.get('sizes')
+    numbers = (int, float)
+    if layers > 1 and isinstance(depths, list) and depths and isinstance(sizes, list) and sizes \
+            and all(isinstance(value, numbers) and value > 0.0 for value in [*depths, *sizes]):
+        return float(layer_share(float(np.mean(depths)), float(np.mean(sizes))))
+    return 1.0 / max(layers, 1)
+
+
 def read_dem_results(folder: str | Path, only: str = '') -> list[DemSpeed]:
     """Return the DEM conveying runs in ``folder`` (``benchmarks/dem``'s results) named ``only``.
 
@@ -273,10 +289,11 @@ def read_dem_results(folder: str | Path, only: str = '') -> list[DemSpeed]:
             if key not in case:
                 raise CalibrationInputError(f'{case_path}: {key}: missing')
         half = len(blocks) // 2
-        speeds.append(DemSpeed(name, parts[1], float(case['frequency_hz']),
-                               int(parts[-1][:-len('layer')]), float(np.mean(blocks)),
+        layers = int(parts[-1][:-len('layer')])
+        speeds.append(DemSpeed(name, parts[1], float(case['frequency_hz']), layers,
+                               float(np.mean(blocks)),
                                (float(np.mean(blocks[:half])), float(np.mean(blocks[half:]))),
-                               dict(case['material'])))
+                               dict(case['material']), _dem_layer_share(result, layers)))
     if not speeds:
         raise CalibrationInputError(f'{folder}: no DEM conveying results'
                                     + (f' whose name contains {only!r}' if only else ''))
@@ -409,16 +426,13 @@ class MaterialCalibration:
     def dem_speeds(self, values: Mapping[str, float]) -> np.ndarray:
         """Return the model's speed for each DEM run [m/s]."""
         model = self.model.with_material(self._material(values))
-        speeds = np.zeros(len(self.dem))
-        for bed in (False, True):
-            chosen = [index for index, run in enumerate(self.dem) if (run.layers > 1) == bed]
-            if not chosen:
-                continue
-            conveying = model.conveying(np.array([self.dem[i].frequency_hz for i in chosen]),
-                                        bed=bed)
-            for position, index in enumerate(chosen):
-                speeds[index] = conveying[self.dem[index].tray].speed[position]
-        return speeds
+        frequencies = np.array([run.frequency_hz for run in self.dem])
+        layer = model.conveying(frequencies)
+        bed = model.conveying(frequencies, bed=True)
+        shares = np.array([run.layer_share for run in self.dem])
+        return np.array([shares[index] * layer[run.tray].speed[index]
+                         + (1.0 - shares[index]) * bed[run.tray].speed[index]
+                         for index, run in enumerate(self.dem)])
 
     def _residuals(self, values: Mapping[str, float]) -> np.ndarray:
         key = tuple(sorted(values.items()))

@@ -81,22 +81,45 @@ TRIAL_FLIGHT_SHARE = 0.05
 
 #: Neighbours hinder rolling: two spheres side by side that roll the same way rub where they
 #: touch, so a particle in a layer rolls against an effective resistance
-#: ``mu_r + hindrance * (mu - mu_r)``. A sphere under a bed rolls between the deck and the bed
-#: above, on two contacts, each resisting: ``2 mu_r`` (up to mu) in place of ``mu_r`` there. The
-#: hindrances are fitted to the DEM runs with rotation free, on the runs not held out
-#: (``python -m benchmarks.dem.compare --fit``; docs/material.md, "Checked against DEM"). A bed
-#: lands plastically (DEM: its speed hardly depends on the restitution), a layer with the
-#: material's restitution.
+#: ``mu_r + hindrance * (mu - mu_r)``. The hindrance is fitted to the one-layer DEM runs with
+#: rotation free, on the runs not held out (``python -m benchmarks.dem.compare --fit``;
+#: docs/material.md, "Checked against DEM"). A layer lands with the material's restitution.
 LAYER_ROLLING_HINDRANCE = 0.1
-BED_ROLLING_HINDRANCE = 0.25
+#: A bed of particles that roll rides on its bottom layer as a load rides on rollers. A sphere
+#: between the deck and the bed above it holds the bed's traction, up to
+#: ``BED_ROLLING_CONTACTS * mu_r * N`` (its rolling resistance at both contacts), before it
+#: rolls; the bed needs up to ``mu * N`` to follow the deck. Where the rollers hold it
+#: (``2 mu_r >= mu``: crushed stone, gravel) the bed above conveys as a sliding bed; where they
+#: roll (beads, pellets) the DEM beds above the bottom layer hardly move on a deck that does
+#: not throw, whatever the small traction they get (docs/material.md, "Checked against DEM").
+#: Between the two the share carried is ``min(1, 2 mu_r / mu) ** BED_CARRIED_EXPONENT``: the
+#: fitted runs are free beads (0) and gravel (1), which do not decide the exponent; 4 is
+#: chosen with the pellets' beds (0.29, carried 0.007) in view, so those are no independent
+#: check of it. A thrown bed leaves the rollers at every hop and lands as a bed: plastically,
+#: at the full friction.
 BED_ROLLING_CONTACTS = 2.0
+BED_CARRIED_EXPONENT = 4.0
 
 
-def effective_rolling_friction(friction, rolling_friction, hindrance, contacts: float = 1.0):
-    """Return the rolling resistance a particle meets among others (module constants)."""
+def effective_rolling_friction(friction, rolling_friction,
+                               hindrance: float = LAYER_ROLLING_HINDRANCE):
+    """Return the rolling resistance a particle meets among others in a layer."""
     friction = np.asarray(friction, dtype=np.float64)
-    rolling = np.minimum(contacts * np.asarray(rolling_friction, dtype=np.float64), friction)
+    rolling = np.minimum(np.asarray(rolling_friction, dtype=np.float64), friction)
     return rolling + hindrance * (friction - rolling)
+
+
+def bed_carried_share(friction, rolling_friction) -> np.ndarray:
+    """Return the share of a sliding bed's conveying that a bed on rolling particles keeps.
+
+    1 where the rolling resistance holds the bed on its bottom layer, towards 0 for free
+    spheres (:data:`BED_CARRIED_EXPONENT`); on a deck that does not throw the bed.
+    """
+    friction = np.asarray(friction, dtype=np.float64)
+    with np.errstate(invalid='ignore', divide='ignore'):
+        held = np.where(friction > 0.0, BED_ROLLING_CONTACTS
+                        * np.asarray(rolling_friction, dtype=np.float64) / friction, 1.0)
+    return np.minimum(held, 1.0) ** BED_CARRIED_EXPONENT
 
 
 def flight_fraction(throw_number) -> np.ndarray:

@@ -25,9 +25,10 @@ cell:
   fines percolating to the bottom make pessimistic; docs/material.md compares with DEM).
 
 The bed depth is ``H = sum(M) / (rho_bulk * W * dx)`` and the bed moves at the point mass's
-speed (a bed several layers deep conveys like one particle within the figures of
-docs/material.md). Mass is conserved class by class exactly: what enters a cell leaves it
-over its end or through the screen. The steady state (:meth:`MaterialFlow.steady`) is the
+speed: a sparse layer's figures and a bed's (:func:`deck_conveying`), blended by ``phi`` for a
+material that rolls or bounces, whose bed rides on its bottom layer (docs/material.md). Mass
+is conserved class by class exactly: what enters a cell leaves it over its end or through the
+screen. The steady state (:meth:`MaterialFlow.steady`) is the
 time-stepped state's (:class:`FlowState`) fixed point, so the live node settles to exactly
 what ``screening`` prints.
 """
@@ -39,8 +40,8 @@ from typing import Sequence
 import numpy as np
 
 from shaker_twin.model.material.cascade import cell_rates, cell_shares, steady_deck
-from shaker_twin.model.material.conveying import (BED_ROLLING_CONTACTS, BED_ROLLING_HINDRANCE,
-                                                  DeckMotion, effective_rolling_friction,
+from shaker_twin.model.material.conveying import (bed_carried_share, DeckMotion,
+                                                  effective_rolling_friction,
                                                   LAYER_ROLLING_HINDRANCE, simulate_particle)
 from shaker_twin.model.material.properties import Deck, Material
 from shaker_twin.model.material.screening import (lodged_area, passage_rate_per_trial,
@@ -120,10 +121,14 @@ def deck_conveying(motions: dict[str, DeckMotion] | Sequence[dict[str, DeckMotio
     angles, as ``design`` compares them); ``friction``, ``rolling_friction`` and
     ``restitution`` are one value or one per point; ``scales`` (optional, one per frequency)
     multiplies every acceleration, for a rig whose trays move more or less than the twin's.
-    ``bed``: the figures of a bed several particles deep, else those of a sparse layer (the
-    rolling hindrance and the landing of :data:`BED_ROLLING_HINDRANCE`); ``hindrance``
-    replaces that hindrance (its fit, ``benchmarks.dem.compare --fit``). One point-mass run
-    covers every tray and point.
+    ``bed``: the figures of a bed several particles deep, above its bottom layer (which
+    conveys as a sparse layer does: :meth:`DeckConveying.blend` weighs the two), else those of
+    a sparse layer: a particle rolling and landing with the material's restitution, its
+    rolling hindered by neighbours (:data:`~shaker_twin.model.material.conveying.
+    LAYER_ROLLING_HINDRANCE`; ``hindrance`` replaces it, for its fit, ``benchmarks.dem.compare
+    --fit``). A bed slides and lands plastically at the full friction; on a deck that does not
+    throw it, a bed on particles that roll keeps :func:`~shaker_twin.model.material.
+    conveying.bed_carried_share` of that speed. One point-mass run covers every tray and point.
     """
     frequencies = np.atleast_1d(np.asarray(frequencies, dtype=np.float64))
     count = len(frequencies)
@@ -143,22 +148,32 @@ def deck_conveying(motions: dict[str, DeckMotion] | Sequence[dict[str, DeckMotio
         normal.append(factor[:, None] * np.einsum('pmk,pk->pm', unit, across))
         angles.append(np.broadcast_to(deck_angle, frequencies.shape))
     friction = np.broadcast_to(np.asarray(friction, dtype=np.float64), frequencies.shape)
-    if hindrance is None:
-        hindrance = BED_ROLLING_HINDRANCE if bed else LAYER_ROLLING_HINDRANCE
-    rolling = effective_rolling_friction(
-        friction, np.broadcast_to(rolling_friction, frequencies.shape), hindrance,
-        BED_ROLLING_CONTACTS if bed else 1.0)
-    bounce = np.zeros(frequencies.shape) if bed else np.broadcast_to(
-        np.asarray(restitution, dtype=np.float64), frequencies.shape)
+    rolling_friction = np.broadcast_to(np.asarray(rolling_friction, dtype=np.float64),
+                                       frequencies.shape)
+    if bed:
+        # never rolls (a rolling resistance at the friction), lands plastically
+        rolling, bounce = friction, np.zeros(frequencies.shape)
+    else:
+        rolling = effective_rolling_friction(
+            friction, rolling_friction,
+            LAYER_ROLLING_HINDRANCE if hindrance is None else hindrance)
+        bounce = np.broadcast_to(np.asarray(restitution, dtype=np.float64), frequencies.shape)
     run = simulate_particle(
         np.concatenate(tangential), np.concatenate(normal), np.tile(frequencies, len(TRAYS)),
         np.concatenate(angles), np.tile(friction, len(TRAYS)), np.tile(rolling, len(TRAYS)),
         np.tile(bounce, len(TRAYS)))
+    speed = run.speed
+    if bed:
+        # lift-off: the deck's downward normal acceleration beats gravity's normal part
+        gravity_normal = STANDARD_GRAVITY * np.cos(np.concatenate(angles))
+        thrown = np.min(np.concatenate(normal), axis=1) + gravity_normal < 0.0
+        carried = np.tile(bed_carried_share(friction, rolling_friction), len(TRAYS))
+        speed = np.where(thrown, speed, carried * speed)
     result = {}
     for index, tray in enumerate(TRAYS):
         part = slice(index * count, (index + 1) * count)
         peak = np.max(np.abs(tangential[index]), axis=1) / STANDARD_GRAVITY
-        result[tray] = DeckConveying(run.speed[part], run.landings[part], run.sliding[part],
+        result[tray] = DeckConveying(speed[part], run.landings[part], run.sliding[part],
                                      peak)
     return result
 

@@ -80,19 +80,29 @@ class Segment:
             return rate * 0.5 * math.pi * math.sin(math.pi * self._progress(time))
         return rate
 
-    def angle(self, time: float) -> float:
-        """Return the crank angle at ``time`` [rad]: the exact integral of 2 pi f."""
-        elapsed = min(max(time - self.start_time, 0.0), self.duration)
+    def _cycles(self, elapsed: float) -> float:
+        # the turns made ``elapsed`` s (0..duration) into the segment
         span = self.stop_hz - self.start_hz
         if self.duration <= 0.0:
-            cycles = 0.0
-        elif self.shape == RAMP:
-            cycles = self.start_hz * elapsed + 0.5 * span * (
+            return 0.0
+        if self.shape == RAMP:
+            return self.start_hz * elapsed + 0.5 * span * (
                 elapsed - self.duration / math.pi * math.sin(math.pi * elapsed / self.duration))
-        else:
-            cycles = self.start_hz * elapsed + 0.5 * span * elapsed * elapsed / self.duration
+        return self.start_hz * elapsed + 0.5 * span * elapsed * elapsed / self.duration
+
+    def angle(self, time: float) -> float:
+        """Return the crank angle at ``time`` [rad]: the exact integral of 2 pi f."""
+        cycles = self._cycles(min(max(time - self.start_time, 0.0), self.duration))
         hold = max(time - self.end_time, 0.0) * self.stop_hz
         return self.start_angle + 2.0 * math.pi * (cycles + hold)
+
+    def holding(self) -> tuple[float, float, float, float]:
+        """Return (end time [s], turns by then, start angle [rad], frequency [Hz]) of the hold.
+
+        After ``end_time`` the frequency holds: :meth:`DriveProfile.angle_and_speed` adds the
+        held turns to these, the same arithmetic as :meth:`angle`, so the same bits.
+        """
+        return self.end_time, self._cycles(self.duration), self.start_angle, self.stop_hz
 
 
 class DriveProfile:
@@ -100,6 +110,7 @@ class DriveProfile:
 
     def __init__(self, start_time: float = 0.0, start_angle: float = 0.0):
         self._segment = Segment(start_time, 0.0, 0.0, 0.0, RAMP, start_angle)
+        self._holding = self._segment.holding()
 
     @property
     def segment(self) -> Segment:
@@ -116,6 +127,7 @@ class DriveProfile:
                              f'{MAX_FREQUENCY_HZ:g} Hz')
         current = self.frequency(time) if start_hz is None else start_hz
         self._segment = Segment(time, duration, current, stop_hz, shape, self.angle(time))
+        self._holding = self._segment.holding()
 
     def ramp_to(self, time: float, frequency_hz: float, ramp_time: float) -> None:
         """From ``time`` on, ramp smoothly from the present frequency to ``frequency_hz``."""
@@ -145,6 +157,19 @@ class DriveProfile:
     def angle(self, time: float) -> float:
         """Return the crank angle phi at ``time`` [rad], continuous and unwrapped."""
         return self._segment.angle(time)
+
+    def angle_and_speed(self, time: float) -> tuple[float, float]:
+        """Return :meth:`angle` and :meth:`speed` at ``time``, the same bits, in one call.
+
+        Once the last change is complete only the held turns are added: the crank driver asks
+        this for every sample it publishes.
+        """
+        end_time, cycles, start_angle, stop_hz = self._holding
+        if time >= end_time:
+            return (start_angle + 2.0 * math.pi * (cycles + (time - end_time) * stop_hz),
+                    2.0 * math.pi * stop_hz)
+        segment = self._segment
+        return segment.angle(time), 2.0 * math.pi * segment.frequency(time)
 
     def settled(self, time: float) -> bool:
         """Return whether the last requested change is complete at ``time``."""
