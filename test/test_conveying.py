@@ -4,6 +4,8 @@
 """Material conveying: the worked case, regime boundaries, trends, and the point-mass model."""
 
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -254,3 +256,14 @@ def test_a_bed_rides_on_its_rolling_bottom_layer_unless_the_deck_throws_it():
     assert thrown.tolist() == [False, True, True]
     np.testing.assert_array_equal(free['upper'].speed[thrown], sliding['upper'].speed[thrown])
     assert free['upper'].speed[0] == 0.0
+
+
+def test_the_monitor_and_the_recorder_do_not_load_the_compiled_point_mass():
+    # numba and its LLVM take some 40 MiB of resident memory; the monitor (the throw number)
+    # and the recorder (the machine's frames) use none of what it compiles
+    script = ('import sys, shaker_twin.nodes.monitor, shaker_twin.cli.record, '
+              'shaker_twin.nodes.kinematics; print(sorted({"numba", "llvmlite", "scipy"} '
+              '& set(sys.modules)))')
+    completed = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True,
+                               timeout=120, check=True)
+    assert completed.stdout.strip() == '[]'

@@ -10,12 +10,12 @@ names the file and the parameter at fault.
 
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import yaml
 
 from shaker_twin.model.drive.loads import DriveModel, DynamicsError, MassModel
 from shaker_twin.model.errors import GeometryError
-from shaker_twin.model.material.prediction import MaterialModel
 from shaker_twin.model.material.properties import (decks_from_parameters, FRICTION,
                                                    material_from_parameters, MaterialError,
                                                    RESTITUTION, ROLLING_FRICTION)
@@ -30,6 +30,9 @@ from shaker_twin.model.sweep import SweepModel
 from shaker_twin.parameters.files import (check_parameters_file, default_params_file,
                                           ParamsFileError)
 from shaker_twin.parameters.registry import NODE_PARAMETERS, SHARED_PARAMETERS
+
+if TYPE_CHECKING:     # the material model loads numba (about 40 MiB): only where it is used
+    from shaker_twin.model.material.prediction import MaterialModel
 
 
 def resolve_params_file(path: str | os.PathLike | None) -> Path:
@@ -140,13 +143,14 @@ def sweep_model(params_file, friction: float | None = None, namespace: str = '')
 
 
 def material_model(params_file, namespace: str = '',
-                   overrides: dict | None = None) -> MaterialModel:
+                   overrides: dict | None = None) -> 'MaterialModel':
     """Return the material on the decks the parameters file describes (default: the package's).
 
     Read as the ``material`` node reads its file (in ``namespace``): its geometry, deck angles,
     material and decks; ``overrides`` replaces values (a command's options). Raises an error
     naming the file and the parameter when a value cannot be used.
     """
+    from shaker_twin.model.material.prediction import MaterialModel
     path = resolve_params_file(params_file)
     parameters = {**check_parameters_file(path, 'material', f'{namespace}/material'),
                   **(overrides or {})}

@@ -49,7 +49,6 @@ from typing import NamedTuple
 
 import numpy as np
 
-from shaker_twin.model.material.particle import run_particles
 from shaker_twin.model.mechanism.figures import STANDARD_GRAVITY
 
 #: Where the one-hop regime ends: the flight lasts a whole period at Gamma = sqrt(1 + pi**2).
@@ -215,6 +214,9 @@ def simulate_particle(tangential: np.ndarray, normal: np.ndarray, frequency_hz, 
     ``(1 + e)`` times the impact speed). Returns a :class:`ParticleRun`, each figure over the
     last ``measured_cycles`` once settled (see :data:`SETTLED_TOLERANCE`).
     """
+    # compiled with numba, loaded here: the figures above (the monitor's throw number, the
+    # sweep's regimes) need no compiler, and a process that only uses them saves some 40 MiB
+    from shaker_twin.model.material.particle import run_particles
     tangential, normal = np.atleast_2d(tangential), np.atleast_2d(normal)
     cases, samples = tangential.shape
     # deck acceleration mid-step, resampled to the step grid (periodic linear interpolation)
