@@ -82,6 +82,15 @@ def model_material(material) -> dict:
             'restitution': effective_restitution(material)}
 
 
+def _layer_and_bed(motions, frequency: float, coefficients: dict,
+                   layer_hindrance: float | None = None) -> tuple[dict, dict]:
+    """Return a layer's and a bed's conveying figures for a DEM material at ``frequency``."""
+    return tuple(deck_conveying(motions, [frequency], coefficients['friction'],
+                                rolling_friction=coefficients['rolling_friction'],
+                                restitution=coefficients['restitution'], bed=deep,
+                                hindrance=layer_hindrance) for deep in (False, True))
+
+
 def conveying_rows(motions, layer_hindrance: float | None = None,
                    materials=(*MATERIALS, *ROLLING_MATERIALS)) -> list[dict]:
     """Return a row per DEM conveying run: DEM speed (with its halves' spread) and the model's.
@@ -97,11 +106,7 @@ def conveying_rows(motions, layer_hindrance: float | None = None,
         coefficients = model_material(material)
         for frequency in (8.0, 10.0, 12.0):
             started = time.perf_counter()
-            layer, bed = (deck_conveying(
-                motions, [frequency], coefficients['friction'],
-                rolling_friction=coefficients['rolling_friction'],
-                restitution=coefficients['restitution'], bed=deep, hindrance=layer_hindrance)
-                for deep in (False, True))
+            layer, bed = _layer_and_bed(motions, frequency, coefficients, layer_hindrance)
             model_seconds = time.perf_counter() - started
             for layers in (1, 4):
                 for tray in TRAYS:
@@ -193,10 +198,7 @@ def screening_rows(motions, blinding: float | None = None,
                 started = time.perf_counter()
                 # the batch's bed: a layer's and a bed's figures blended by a layer's share of
                 # the DEM bed's depth (the same for a material that neither rolls nor bounces)
-                layer, bed = (deck_conveying(
-                    motions, [frequency], coefficients['friction'],
-                    rolling_friction=coefficients['rolling_friction'],
-                    restitution=coefficients['restitution'], bed=deep) for deep in (False, True))
+                layer, bed = _layer_and_bed(motions, frequency, coefficients)
                 depth = float(np.mean(result['block_depths_m']))
                 mean_size = float(masses @ sizes / masses.sum())
                 conveying = {name: layer[name].blend(bed[name], layer_share(depth, mean_size))

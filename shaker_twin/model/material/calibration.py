@@ -427,12 +427,10 @@ class MaterialCalibration:
         """Return the model's speed for each DEM run [m/s]."""
         model = self.model.with_material(self._material(values))
         frequencies = np.array([run.frequency_hz for run in self.dem])
-        layer = model.conveying(frequencies)
-        bed = model.conveying(frequencies, bed=True)
+        layer, bed = model.conveying(frequencies), model.conveying(frequencies, bed=True)
         shares = np.array([run.layer_share for run in self.dem])
-        return np.array([shares[index] * layer[run.tray].speed[index]
-                         + (1.0 - shares[index]) * bed[run.tray].speed[index]
-                         for index, run in enumerate(self.dem)])
+        blended = {tray: layer[tray].blend(bed[tray], shares) for tray in TRAYS}
+        return np.array([blended[run.tray].speed[index] for index, run in enumerate(self.dem)])
 
     def _residuals(self, values: Mapping[str, float]) -> np.ndarray:
         key = tuple(sorted(values.items()))

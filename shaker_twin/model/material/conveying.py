@@ -100,8 +100,7 @@ BED_ROLLING_CONTACTS = 2.0
 BED_CARRIED_EXPONENT = 4.0
 
 
-def effective_rolling_friction(friction, rolling_friction,
-                               hindrance: float = LAYER_ROLLING_HINDRANCE):
+def effective_rolling_friction(friction, rolling_friction, hindrance: float):
     """Return the rolling resistance a particle meets among others in a layer."""
     friction = np.asarray(friction, dtype=np.float64)
     rolling = np.minimum(np.asarray(rolling_friction, dtype=np.float64), friction)

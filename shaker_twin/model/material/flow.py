@@ -28,9 +28,9 @@ The bed depth is ``H = sum(M) / (rho_bulk * W * dx)`` and the bed moves at the p
 speed: a sparse layer's figures and a bed's (:func:`deck_conveying`), blended by ``phi`` for a
 material that rolls or bounces, whose bed rides on its bottom layer (docs/material.md). Mass
 is conserved class by class exactly: what enters a cell leaves it over its end or through the
-screen. The steady state (:meth:`MaterialFlow.steady`) is the
-time-stepped state's (:class:`FlowState`) fixed point, so the live node settles to exactly
-what ``screening`` prints.
+screen. The steady state (:meth:`MaterialFlow.steady`) is the time-stepped state's
+(:class:`FlowState`) fixed point, so the live node settles to exactly what ``screening``
+prints.
 """
 
 from dataclasses import dataclass
