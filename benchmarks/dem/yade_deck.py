@@ -95,8 +95,12 @@ def contact_functors():
                 [Ip2_ViscElMat_ViscElMat_ViscElPhys()], [Law2_ScGeom_ViscElPhys_Basic()])
     # the rolling spring: stiff enough that the plastic cap, not the spring, sets the torque
     # (a rolling stiffness of about k_n r^2, k_n ~ E r, as EDEM's type C takes it), and soft
-    # enough for the time step (its period sqrt(I / krot) stays > 50 steps)
-    size = max(particles['sizes'])
+    # enough for the time step. Yade takes one krot for every contact, so it is sized by the
+    # smallest sphere, whose inertia is the least: sized by the largest of a screening mix
+    # (2.5x the smallest), the small spheres' rolling spring rang in a few steps and a batch ran
+    # over 20x slower (0.6 s of pellets on the rod deck: 12 s of Yade against over 70 s). The
+    # largest spheres' spring is then 16x softer, still reaching its cap within 1e-3 rad.
+    size = min(particles['sizes'])
     krot = 0.5 * material['young'] * size / 2 * (size / 2) ** 2
     physics = Ip2_FrictMat_FrictMat_MindlinPhys(
         en=MatchMaker(algo='val', val=material['restitution']),
