@@ -169,6 +169,28 @@ def test_moved_markers_equal_markers_built_afresh():
     assert moved == fresh
 
 
+def test_encoded_markers_are_the_moved_markers_serialized():
+    from shaker_twin.parameters.machine import linkage_from_params_file
+    from shaker_twin.model.mechanism.geometry import TRAY_HINGES
+    from shaker_twin.nodes.messages import linkage_markers, LinkageMarkers
+    from visualization_msgs.msg import MarkerArray
+    linkage = linkage_from_params_file(None)
+    g = linkage.geometry
+    pivots = {'O': (0.0, 0.0), 'F': (g.x_f, g.y_f), 'L': (g.x_l, g.y_l)}
+    decks = {'lower': 0.1, 'intermediate': 0.0, 'upper': -0.1}
+    markers = LinkageMarkers(pivots, 'machine_frame', decks, TRAY_HINGES)
+    for angle, (sec, nanosec) in ((0.0, (1, 0)), (2.0, (2, 5)), (4.5, (1_800_000_000, 999))):
+        hinges = _hinges(linkage, angle)
+        encoded = markers.encoded(hinges, sec, nanosec)
+        fresh = linkage_markers(hinges, pivots, Time(sec=sec, nanosec=nanosec),
+                                'machine_frame', decks, TRAY_HINGES)
+        # against the fresh array through the wire (its float32 colours rounded)
+        expected = serialize_message(fresh)
+        assert deserialize_message(encoded, MarkerArray) == deserialize_message(
+            expected, MarkerArray)
+        assert len(encoded) == len(expected)
+
+
 @given(STAMPS, FINITE, FINITE)
 @settings(max_examples=50, deadline=None)
 def test_joint_state_sample_reads_the_crank_layout_and_any_joint_state(stamp, angle, speed):

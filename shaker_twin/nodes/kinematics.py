@@ -29,7 +29,6 @@ from collections import Counter
 import math
 import sys
 
-from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped, WrenchStamped
 from rclpy.node import Node
@@ -116,6 +115,7 @@ class KinematicsNode(Node):
             self._marker_array = LinkageMarkers(
                 {'O': (0.0, 0.0), 'F': (g.x_f, g.y_f), 'L': (g.x_l, g.y_l)}, frame_id,
                 self._deck_angles, TRAY_HINGES)
+            self._send_markers = bytes_sender(self._markers)
             tick_timer(self, 1.0 / self._values['marker_rate_hz'], self._publish_markers)
         self._static_frames = self._publish_static_frames(frame_id)
         margin = self._linkage.assembly.transmission_margin
@@ -205,8 +205,7 @@ class KinematicsNode(Node):
         hinges = {'A': coefficients[:2], 'B': values[0:2],
                   'C': (values[0] - self._linkage.geometry.l_bc, values[1]),
                   'K': values[6:8], 'Q': values[12:14]}
-        self._markers.publish(self._marker_array.message(hinges, Time(sec=sec,
-                                                                      nanosec=nanosec)))
+        self._send_markers(self._marker_array.encoded(hinges, sec, nanosec))
 
     def _report(self) -> None:
         new_drops = self.dropped - self._dropped_reported

@@ -18,7 +18,7 @@ from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, TransformStamped
 import numpy as np
-from rclpy.serialization import deserialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import Imu, JointState
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -161,9 +161,16 @@ MARKER_LINKS = (('O', 'A'), ('A', 'B'), ('C', 'F'), ('F', 'K'), ('L', 'Q'))
 class LinkageMarkers:
     """``linkage/markers``, built once and then moved.
 
-    Each update sets only the stamps and the moving points: a third of the cost of building
-    the array afresh (measured: 300 us a build), at the marker rate.
+    :meth:`message` sets only the stamps and the moving points of the array built first: a
+    third of the cost of building it afresh (measured: 300 us a build). :meth:`encoded` goes
+    further, for the node's timer: the array is serialized once, with a marker value in each
+    moving field, and each update packs the stamps and the points into those bytes where the
+    values were found, with no message and no serialization (0.21 ms a serialization, at the
+    marker rate: most of the markers' cost to the kinematics node).
     """
+
+    #: The stamp written into the template: found again, 8 bytes, in every marker's header.
+    _TEMPLATE_STAMP = (0x5A17E2D3, 987_654_321)
 
     def __init__(self, pivots: dict[str, tuple[float, float]], frame_id: str,
                  deck_angles: dict[str, float], tray_hinges: dict[str, str]):
@@ -171,6 +178,9 @@ class LinkageMarkers:
         self._deck_angles, self._tray_hinges = deck_angles, tray_hinges
         self._array: MarkerArray | None = None
         self._joint_names: list[str] = []
+        self._template: bytearray | None = None
+        self._stamp_offsets: tuple[int, ...] = ()
+        self._point_offsets: dict[str, tuple[tuple[int, ...], tuple[int, ...]]] = {}
 
     def message(self, hinges: dict[str, tuple[float, float]], stamp: Time) -> MarkerArray:
         """Return the markers of the mechanism with ``hinges`` (A, B, C, K, Q) at ``stamp``."""
@@ -194,6 +204,51 @@ class LinkageMarkers:
         for deck, hinge in zip(decks, self._tray_hinges.values()):
             move(deck.pose.position, hinge)
         return self._array
+
+    def encoded(self, hinges: dict[str, tuple[float, float]], sec: int, nanosec: int) -> bytes:
+        """Return :meth:`message`'s array serialized (CDR), for ``publish_raw``."""
+        if self._template is None:
+            self._template = self._build_template(list(hinges))
+        buffer = self._template
+        for offset in self._stamp_offsets:
+            _STAMP.pack_into(buffer, offset, sec, nanosec)
+        for name, (x_offsets, z_offsets) in self._point_offsets.items():
+            x, z = hinges[name]
+            for offset in x_offsets:
+                _DOUBLE.pack_into(buffer, offset, x)
+            for offset in z_offsets:
+                _DOUBLE.pack_into(buffer, offset, z)
+        return bytes(buffer)
+
+    def _build_template(self, names: list[str]) -> bytearray:
+        # each moving coordinate a value no real one takes (and no other field holds), found
+        # again in the bytes; the order of the fields is rclpy's, whatever it is
+        marks = {name: (-1.0e6 - 2 * index - 0.123456789, -1.0e6 - 2 * index - 1.123456789)
+                 for index, name in enumerate(names)}
+        sec, nanosec = self._TEMPLATE_STAMP
+        array = linkage_markers(marks, self._pivots, Time(sec=sec, nanosec=nanosec),
+                                self._frame_id, self._deck_angles, self._tray_hinges)
+        template = bytearray(serialize_message(array))
+        if template[:2] != b'\x00\x01':
+            raise ValueError('rclpy serialized the markers big-endian: no template')
+
+        def found(pattern: bytes) -> tuple[int, ...]:
+            offsets, start = [], template.find(pattern)
+            while start >= 0:
+                offsets.append(start)
+                start = template.find(pattern, start + 1)
+            return tuple(offsets)
+        self._stamp_offsets = found(_STAMP.pack(sec, nanosec))
+        self._point_offsets = {name: (found(_DOUBLE.pack(x)), found(_DOUBLE.pack(z)))
+                               for name, (x, z) in marks.items()}
+        if (len(self._stamp_offsets) != len(array.markers)
+                or not all(x and z for x, z in self._point_offsets.values())):
+            raise ValueError("the markers' stamps or points were not found in their bytes")
+        return template
+
+
+_STAMP = struct.Struct('<iI')
+_DOUBLE = struct.Struct('<d')
 
 
 def linkage_markers(hinges: dict[str, tuple[float, float]],
