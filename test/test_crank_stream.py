@@ -65,6 +65,30 @@ def test_the_speed_fit_is_the_exact_least_squares_slope_rounded_once():
             assert fit.slope() == 0.0
 
 
+def test_the_speed_fit_is_exact_across_runs_of_one_speed_and_changes():
+    # a drive held at its speed keeps no sums, one that changes keeps them: the slope is the
+    # exact one in both, and across every switch between them (window full, trimmed, emptied)
+    rng = np.random.default_rng(5)
+    fit = SlopeFit(max_samples=16)
+    times, speeds = [], []
+    stamp = 1_765_000_000_000_000_000
+    speed = 62.8
+    for index in range(600):
+        gap = 150_000_000 if index % 211 == 0 else int(rng.integers(500_000, 1_500_000))
+        stamp += gap
+        if rng.random() < 0.04:
+            speed = float(62.8 + rng.normal(0.0, 0.5)) if index % 3 else float(rng.normal(0, 1e-9))
+        fit.add(stamp, speed)
+        fit.trim(stamp - 20_000_000)
+        times.append(stamp)
+        speeds.append(speed)
+        kept = [i for i, t in enumerate(times) if t >= stamp - 20_000_000][-16:]
+        assert len(fit) == len(kept)
+        expected = (_exact_slope([times[i] for i in kept], [speeds[i] for i in kept])
+                    if len(kept) >= 2 else 0.0)
+        assert fit.slope() == expected, index
+
+
 def test_estimate_on_the_drives_ramp_and_its_effect_on_tray_acceleration():
     # the driver's 2 s ramp to 10 Hz sampled at 1 kHz, as the kinematics node sees it
     profile = DriveProfile()

@@ -324,12 +324,17 @@ class SlopeFit:
     exactly 0, and the result does not depend on where the times start, so two readers of one
     stream agree to the bit wherever each started. A loop over the window would cost more the
     more samples it holds (64 at 4 kHz).
+
+    While every speed in the window is the same (a drive at its set speed, most of the time)
+    the slope is that exact 0 and no sum is kept: only the times are. The sums are made from
+    the window when a different speed comes, and dropped again once the window holds one
+    speed only; the result is the same to the bit.
     """
 
     def __init__(self, max_samples: int):
         self.max_samples = max_samples
         self._times: deque[int] = deque()
-        self._speeds: deque[int] = deque()   # each speed times 2**_shift, exactly
+        self._speeds: deque[int] = deque()   # each speed times 2**_shift, exactly (kept sums)
         self.clear()
 
     def clear(self) -> None:
@@ -339,6 +344,11 @@ class SlopeFit:
         self._origin = 0
         self._shift = 0
         self._sum_t = self._sum_tt = self._sum_w = self._sum_tw = 0
+        #: the one speed of the whole window (no sums kept), or None (sums kept)
+        self._only_speed: float | None = None
+        #: the last speed, and how many samples at the window's end have it
+        self._last_speed = 0.0
+        self._last_run = 0
 
     def __len__(self) -> int:
         """Return how many samples the window holds."""
@@ -346,10 +356,30 @@ class SlopeFit:
 
     def add(self, time: int, speed: float) -> None:
         """Add a sample: ``time`` [integer ns], newer than the last; ``speed`` finite."""
-        if not self._times:
+        times = self._times
+        if not times:
             self._origin = time   # small integers: cheaper sums
-        elif len(self._times) == self.max_samples:
+            self._only_speed = speed
+            self._last_speed, self._last_run = speed, 1
+            times.append(0)
+            return
+        if len(times) == self.max_samples:
             self._drop_oldest()
+        if speed == self._last_speed:
+            self._last_run += 1
+        else:
+            self._last_speed, self._last_run = speed, 1
+        offset = time - self._origin
+        if self._only_speed is not None:
+            if speed == self._only_speed:
+                times.append(offset)
+                return
+            self._keep_sums()
+        self._add_to_sums(offset, speed)
+        if self._last_run >= len(times):
+            self._drop_sums(speed)
+
+    def _add_to_sums(self, offset: int, speed: float) -> None:
         numerator, denominator = speed.as_integer_ratio()
         scale = denominator.bit_length() - 1   # the denominator is a power of two
         if scale > self._shift:
@@ -360,7 +390,6 @@ class SlopeFit:
             self._sum_tw <<= grow
             self._shift = scale
         scaled = numerator << (self._shift - scale)
-        offset = time - self._origin
         self._times.append(offset)
         self._speeds.append(scaled)
         self._sum_t += offset
@@ -368,13 +397,41 @@ class SlopeFit:
         self._sum_w += scaled
         self._sum_tw += offset * scaled
 
+    def _keep_sums(self) -> None:
+        # the window's one speed, at every time it holds, into the sums
+        speed, times = self._only_speed, list(self._times)
+        assert speed is not None
+        self._only_speed = None
+        self._times.clear()
+        self._speeds.clear()
+        self._shift = 0
+        self._sum_t = self._sum_tt = self._sum_w = self._sum_tw = 0
+        for offset in times:
+            self._add_to_sums(offset, speed)
+
+    def _drop_sums(self, speed: float) -> None:
+        self._only_speed = speed
+        self._speeds.clear()
+        self._shift = 0
+        self._sum_t = self._sum_tt = self._sum_w = self._sum_tw = 0
+
     def trim(self, oldest: int) -> None:
         """Take away the samples older than ``oldest`` [ns]."""
         oldest -= self._origin
-        while self._times and self._times[0] < oldest:
+        times = self._times
+        if self._only_speed is not None:
+            while times and times[0] < oldest:
+                times.popleft()
+            return
+        while times and times[0] < oldest:
             self._drop_oldest()
+        if times and self._last_run >= len(times):
+            self._drop_sums(self._last_speed)
 
     def _drop_oldest(self) -> None:
+        if self._only_speed is not None:
+            self._times.popleft()
+            return
         offset, scaled = self._times.popleft(), self._speeds.popleft()
         self._sum_t -= offset
         self._sum_tt -= offset * offset
@@ -383,6 +440,8 @@ class SlopeFit:
 
     def slope(self) -> float:
         """Return the slope [speed units per second]; 0 with fewer than two distinct times."""
+        if self._only_speed is not None:
+            return 0.0
         count = len(self._times)
         spread = count * self._sum_tt - self._sum_t * self._sum_t
         if count < 2 or spread <= 0:
