@@ -10,10 +10,11 @@
    workload timed in the same run; the same for a material that rolls and bounces (a layer's
    and a bed's conveying, blended by depth). Goals: one prediction <= 10 ms, 100 frequencies
    <= 1 s.
-2. ``calibrate_material``'s fit of a hidden material's rolling friction and restitution from a
+2. ``calibrate_material``'s fit of two hidden materials (a stone-like one's restitution and
+   friction; a pellet-like one's rolling friction and restitution) from a
    synthetic sieve analysis (five runs, the model's products with noise, and each tray's bed
-   speed): its time, and whether each coefficient came back within 3 standard errors. Goal:
-   <= 10 s.
+   speed): its time, and whether each coefficient came back within 3 standard errors (or was
+   held, named as one the data do not depend on). Goal: <= 10 s.
 3. Against DEM (``benchmarks/dem/results``): each run's wall time beside the model's for the
    same case, on this machine. Goal: the model >= 10^4 times faster.
 4. The material node beside the twin at 1 kHz (crank_driver, kinematics, monitor), in one run:
@@ -92,40 +93,57 @@ def model_speed() -> list[str]:
     return lines
 
 
+#: The hidden materials of the fit: what is fitted, the truth, and the start.
+CALIBRATION_CASES = (
+    ('stone-like, bounces, never rolls', ('material.restitution', 'material.friction'),
+     {'material.friction': 0.35, 'material.rolling_friction': 1.0, 'material.restitution': 0.25},
+     {'material.restitution': 0.1, 'material.friction': 0.5}),
+    ('pellet-like, rolls and bounces', ('material.rolling_friction', 'material.restitution'),
+     ROLLING, {'material.rolling_friction': 0.2, 'material.restitution': 0.1}),
+)
+
+
 def calibration_speed() -> list[str]:
-    """Time calibrate_material's fit of a hidden material from a synthetic sieve analysis."""
+    """Time calibrate_material's fit of hidden materials from synthetic sieve analyses."""
     from dataclasses import replace
     from shaker_twin.model.material.calibration import (MaterialCalibration, read_sieve,
                                                         synthetic_sieve_analysis)
     reference = reference_workload()
-    hidden = _model(12, **ROLLING)
     points = [(8.0, 0.02), (10.0, 0.02), (12.0, 0.02), (10.0, 0.08), (12.0, 0.08)]
-    data = synthetic_sieve_analysis(hidden, points, noise=0.005, speed_noise=0.03, seed=3)
-    runs = read_sieve(data, 'synthetic', hidden.material.sizes, hidden.material.mass_fractions)
-    start = hidden.with_material(replace(hidden.material, rolling_friction=0.2,
-                                         restitution=0.1))
-    started = time.perf_counter()
-    fit = MaterialCalibration(start, ['material.rolling_friction', 'material.restitution'],
-                              sieve=runs, noise=0.005).fit()
-    seconds = time.perf_counter() - started
-    truth = {'material.rolling_friction': ROLLING['material.rolling_friction'],
-             'material.restitution': ROLLING['material.restitution']}
-    lines = ['| coefficient | hidden | start | fitted | standard error | within 3 SE |',
-             '| --- | ---: | ---: | ---: | ---: | --- |']
-    recovered = True
-    for coefficient in fit.coefficients:
-        error = coefficient.std_error
-        inside = error is not None and abs(coefficient.fitted - truth[coefficient.name]) \
-            <= 3 * error
-        recovered &= inside
-        lines.append(f'| `{coefficient.name}` | {truth[coefficient.name]:g} | '
-                     f'{coefficient.start:g} | {coefficient.fitted:.4f} | '
-                     + ('held' if error is None else f'{error:.4f}')
-                     + f' | {"yes" if inside else "NO"} |')
-    lines += ['', f'The fit: {seconds:.2f} s (reference workload {reference * 1e3:.1f} ms; '
-              f'fit / reference {seconds / reference:.0f}); residual {fit.residual_before:.2f} -> '
-              f'{fit.residual_after:.2f} times the noise. Goal <= 10 s and within 3 standard '
-              f'errors: {"met" if seconds <= 10.0 and recovered else "NOT met"}.']
+    lines = ['| material | coefficient | hidden | start | fitted | standard error | '
+             'within 3 SE |', '| --- | --- | ---: | ---: | ---: | ---: | --- |']
+    met, notes = True, []
+    for label, names, truth, start_values in CALIBRATION_CASES:
+        hidden = _model(12, **truth)
+        data = synthetic_sieve_analysis(hidden, points, noise=0.005, speed_noise=0.03, seed=3)
+        runs = read_sieve(data, 'synthetic', hidden.material.sizes,
+                          hidden.material.mass_fractions)
+        start = hidden.with_material(replace(hidden.material, **{
+            name.split('.', 1)[1]: value for name, value in start_values.items()}))
+        started = time.perf_counter()
+        fit = MaterialCalibration(start, list(names), sieve=runs, noise=0.005).fit()
+        seconds = time.perf_counter() - started
+        recovered = 0
+        for coefficient in fit.coefficients:
+            error = coefficient.std_error
+            inside = error is not None and abs(coefficient.fitted - truth[coefficient.name]) \
+                <= 3 * error
+            recovered += inside
+            # a coefficient held because the data do not depend on it is the fit's right
+            # answer (nothing in the data to recover); any other miss fails the goal
+            met &= inside or (coefficient.held and 'do not depend' in coefficient.why)
+            verdict = 'yes' if inside else f'held: {coefficient.why}' if coefficient.held \
+                else 'NO'
+            lines.append(f'| {label} | `{coefficient.name}` | {truth[coefficient.name]:g} | '
+                         f'{coefficient.start:g} | {coefficient.fitted:.4f} | '
+                         + ('held' if error is None else f'{error:.4f}') + f' | {verdict} |')
+        met &= seconds <= 10.0 and recovered > 0
+        notes.append(f'{label}: {seconds:.2f} s (fit / reference {seconds / reference:.0f}), '
+                     f'residual {fit.residual_before:.2f} -> {fit.residual_after:.2f} times the '
+                     'noise')
+    lines += ['', f'The fits (reference workload {reference * 1e3:.1f} ms): '
+              + '; '.join(notes) + '. Goal <= 10 s and every coefficient the data show within '
+              f'3 standard errors: {"met" if met else "NOT met"}.']
     return lines
 
 

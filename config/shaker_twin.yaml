@@ -53,8 +53,9 @@
       friction: 0.5          # Coulomb coefficient on the decks (static = kinetic): the point mass
       rolling_friction: 1.0  # rolling resistance mu_r; >= friction: never rolls (calibrate_material)
       restitution: 0.0       # a landing's bounce, as a drop test measures it (0: plastic)
-      blinding: 0.25         # open area lodged particles take (fitted to DEM; 0: openings free)
-      percolation_time: 1.6  # s to sift down one layer to the screen (fitted to DEM; 0: mixed)
+      blinding: 2.0          # open area lodged particles take (fitted to DEM; 0: openings free)
+      percolation_time: 0.4  # s to sift down one layer to the screen (fitted to DEM; 0: at once)
+      stratification: 0.6    # how sorted by size at the screen (fitted to DEM; 0: mixed, 1: fines first)
 
 crank_driver:
   ros__parameters:

@@ -56,21 +56,34 @@ def _synthetic(granulate, noise=0.005, speed_noise=0.03, seed=3, **hidden):
                                     seed=seed)
 
 
-def test_a_hidden_material_is_recovered_within_three_standard_errors(granulate):
-    data = _synthetic(granulate)
+@pytest.mark.parametrize('hidden, fitted, start', [
+    # a stone-like material that bounces and never rolls: its bounce and its friction
+    ({'rolling_friction': 1.0, 'restitution': 0.25}, ('restitution', 'friction'),
+     {'restitution': 0.1, 'friction': 0.5}),
+    # a pellet-like one that rolls: its rolling resistance (the products of a material that
+    # rolls into the openings hardly depend on its bounce: the fit says so and holds it)
+    (HIDDEN, ('rolling_friction', 'restitution'), {'rolling_friction': 0.2, 'restitution': 0.1}),
+])
+def test_a_hidden_material_is_recovered_within_three_standard_errors(granulate, hidden, fitted,
+                                                                     start):
+    truth = {'friction': 0.35, **hidden}
+    data = _synthetic(granulate, **hidden)
     runs = read_sieve(data, 'synthetic', granulate.material.sizes,
                       granulate.material.mass_fractions)
-    start = granulate.with_material(replace(granulate.material, rolling_friction=0.2,
-                                            restitution=0.1))
-    fit = MaterialCalibration(start, ['material.rolling_friction', 'material.restitution'],
+    first = granulate.with_material(replace(granulate.material, **{**hidden, **start}))
+    fit = MaterialCalibration(first, [f'material.{name}' for name in fitted],
                               sieve=runs, noise=data['noise']).fit()
     assert fit.converged and not fit.misses
-    for coefficient in fit.coefficients:
-        assert not coefficient.held, coefficient
-        hidden = HIDDEN[coefficient.name.split('.', 1)[1]]
-        assert abs(coefficient.fitted - hidden) <= 3.0 * coefficient.std_error, coefficient
+    recovered = [c for c in fit.coefficients if not c.held]
+    assert recovered and recovered[0].name == f'material.{fitted[0]}'
+    for coefficient in recovered:
+        value = truth[coefficient.name.split('.', 1)[1]]
+        assert abs(coefficient.fitted - value) <= 3.0 * coefficient.std_error, coefficient
         # and the error is an error, not a width of the whole range
         assert coefficient.std_error < 0.25
+    for coefficient in fit.coefficients:
+        if coefficient.held:
+            assert 'the data do not depend on it' in coefficient.why, coefficient
     assert fit.residual_after < fit.residual_before
     assert fit.residual_after == pytest.approx(1.0, abs=0.5)   # the noise, in its own units
 
@@ -100,9 +113,10 @@ def test_the_command_writes_a_parameters_file_the_model_takes_and_the_report(tmp
 
 
 def test_a_coefficient_the_products_do_not_show_is_held_and_named(tmp_path, granulate):
-    # the package's long decks pass every undersize particle whatever the speed, so the
-    # products alone (no bed speeds) hardly depend on the rolling: it is held, not fitted to
-    # noise, and the fit still holds (the data were made by this very material)
+    # the package's long decks pass every undersize particle whatever the hops, so the
+    # products alone (no bed speeds) hardly depend on the bounce: it is held, not fitted to
+    # noise, and the fit still holds (the data were made by this very material). The rolling
+    # shows: a particle that rolls is guided into the openings it fits
     model = granulate.with_material(replace(granulate.material, rolling_friction=0.3,
                                             restitution=0.0))
     data = synthetic_sieve_analysis(model, POINTS, noise=0.02, seed=1)
@@ -111,10 +125,10 @@ def test_a_coefficient_the_products_do_not_show_is_held_and_named(tmp_path, gran
     fit = MaterialCalibration(model, ['material.rolling_friction', 'material.restitution'],
                               sieve=runs, noise=0.02).fit()
     held = {c.name: c for c in fit.coefficients if c.held}
-    assert 'material.rolling_friction' in held
-    assert held['material.rolling_friction'].fitted == 0.3
-    assert 'the data do not depend on it' in held['material.rolling_friction'].why
-    assert held['material.rolling_friction'].as_dict()['std_error'] is None
+    assert set(held) == {'material.restitution'}
+    assert held['material.restitution'].fitted == 0.0
+    assert 'the data do not depend on it' in held['material.restitution'].why
+    assert held['material.restitution'].as_dict()['std_error'] is None
     assert not fit.misses
 
 

@@ -94,11 +94,21 @@ def test_one_rolling_layer_conveys_in_yade_as_the_rolling_model_says(tmp_path):
 def test_the_packages_fitted_coefficients_are_what_the_stored_dem_runs_fit():
     # the layer's rolling hindrance and the screening kinetics are fitted to the training runs
     # (the held-out ones never seen); what the package holds must be what that fit gives
-    from benchmarks.dem.compare import fit_kinetics, fit_layer_hindrance
+    from benchmarks.dem.compare import fit_layer_hindrance, kinetics_cost, KINETICS_GRID
     from shaker_twin.model.material import conveying as flow
     from shaker_twin.model.material.properties import MATERIAL_PARAMETERS
     motions = tray_motions(Linkage(Geometry.paper()), {})
     assert fit_layer_hindrance(motions) == flow.LAYER_ROLLING_HINDRANCE
+    # the kinetics: the whole grid takes minutes (--fit), so here the package's point must be
+    # on the grid and no neighbour of it along any axis may fit better
     defaults = {spec.name: spec.default for spec in MATERIAL_PARAMETERS}
-    assert fit_kinetics(motions) == (defaults['material.blinding'],
-                                     defaults['material.percolation_time'])
+    point = [defaults[f'material.{name}']
+             for name in ('blinding', 'percolation_time', 'stratification')]
+    best = kinetics_cost(motions, *point)
+    for axis, values in enumerate(KINETICS_GRID):
+        index = values.index(point[axis])
+        for step in (-1, 1):
+            if 0 <= index + step < len(values):
+                neighbour = list(point)
+                neighbour[axis] = values[index + step]
+                assert kinetics_cost(motions, *neighbour) >= best, neighbour

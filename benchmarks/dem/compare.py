@@ -15,6 +15,7 @@ tables (docs/material.md holds them):
 """
 
 import argparse
+import itertools
 import json
 import math
 from pathlib import Path
@@ -29,6 +30,7 @@ from shaker_twin.model.material.flow import (deck_conveying, DeckConveying, laye
                                              MaterialFlow)
 from shaker_twin.model.material.prediction import tray_motions
 from shaker_twin.model.material.properties import Deck, Material, MATERIAL_PARAMETERS, Screen
+from shaker_twin.model.material.screening import size_at
 from shaker_twin.model.mechanism.geometry import Geometry, TRAYS
 from shaker_twin.model.mechanism.kinematics import Linkage
 
@@ -172,15 +174,19 @@ def _default(name: str) -> float:
 
 
 def screening_rows(motions, blinding: float | None = None,
-                   percolation_time: float | None = None) -> list[dict]:
+                   percolation_time: float | None = None,
+                   stratification: float | None = None) -> list[dict]:
     """Return a row per DEM screening run: per class, DEM's and the model's passage over time.
 
-    ``blinding`` and ``percolation_time`` replace the package's defaults of
-    ``material.blinding`` and ``material.percolation_time`` (for their fit).
+    ``blinding``, ``percolation_time`` and ``stratification`` replace the package's defaults
+    of ``material.blinding``, ``material.percolation_time`` and ``material.stratification``
+    (for their fit).
     """
     blinding = _default('material.blinding') if blinding is None else blinding
     if percolation_time is None:
         percolation_time = _default('material.percolation_time')
+    if stratification is None:
+        stratification = _default('material.stratification')
     rows = []
     for tray, screen in SCREENS.items():
         for material in (*MATERIALS, *ROLLING_MATERIALS):
@@ -210,7 +216,8 @@ def screening_rows(motions, blinding: float | None = None,
                                         material.density * SOLID_FRACTION, material.friction,
                                         rolling_friction=coefficients['rolling_friction'],
                                         restitution=coefficients['restitution'],
-                                        blinding=blinding, percolation_time=percolation_time)
+                                        blinding=blinding, percolation_time=percolation_time,
+                                        stratification=stratification)
                 # the batch is a strip of bed of this mass per deck length, followed along the
                 # deck: the same as a feed of (mass per length) x speed onto a deck as long as
                 # the strip has travelled
@@ -243,10 +250,23 @@ def screening_rows(motions, blinding: float | None = None,
                     'dem_passed': {f'{s:g}': _dem_passed(result, s).tolist()
                                    for s in CHECKPOINTS},
                     'model_passed': {f'{s:g}': model[s].tolist() for s in CHECKPOINTS},
+                    'dem_d50_m': size_at(_dem_passed(result, CHECKPOINTS[-1]), sizes, 0.5),
+                    'model_d50_m': size_at(model[CHECKPOINTS[-1]], sizes, 0.5),
                     'largest_sphere_speed_m_s': result['largest_sphere_speed_m_s'],
                     'dem_wall_s': result['wall_s'], 'dem_simulated_s': result['simulated_s'],
                     'model_s': model_seconds, 'class_masses_kg': masses.tolist()})
     return rows
+
+
+def _mm(size: float | None) -> str:
+    return '-' if size is None else f'{size * 1000:.2f}'
+
+
+def d50_ratio(row: dict) -> float | None:
+    """Return a screening run's cut size d50 at 3 s, the model's over DEM's (None: no cut)."""
+    if row['dem_d50_m'] is None or row['model_d50_m'] is None:
+        return None
+    return row['model_d50_m'] / row['dem_d50_m']
 
 
 def screening_miss(row: dict) -> np.ndarray:
@@ -255,21 +275,27 @@ def screening_miss(row: dict) -> np.ndarray:
                      for at in row['dem_passed']])
 
 
-def fit_kinetics(motions, blindings=(0.0, 0.25, 0.5, 1.0, 2.0, 4.0),
-                 percolation_times=(0.0, 0.1, 0.2, 0.4, 0.8, 1.6, 3.2)) -> tuple[float, float]:
-    """Return the blinding and percolation time that fit the training screening runs best.
+#: The grid the screening kinetics are fitted on: blinding, percolation time [s], stratification.
+KINETICS_GRID = ((0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0),
+                 (0.0, 0.2, 0.4, 0.8, 1.2, 1.6, 2.4),
+                 (0.0, 0.2, 0.4, 0.6, 0.8, 1.0))
 
-    Least squares of every class's passed share at every time, over a grid of both.
+
+def kinetics_cost(motions, blinding: float, percolation_time: float,
+                  stratification: float) -> float:
+    """Return the training screening runs' sum of squared misses with these kinetics."""
+    rows = screening_rows(motions, float(blinding), float(percolation_time),
+                          float(stratification))
+    return sum(float(np.sum(screening_miss(row) ** 2)) for row in rows if row['split'] == 'fit')
+
+
+def fit_kinetics(motions, grid=KINETICS_GRID) -> tuple[float, float, float]:
+    """Return the blinding, percolation time and stratification that fit the training runs.
+
+    Least squares of every class's passed share at every time, over the whole grid.
     """
-    best, best_cost = (0.0, 0.0), math.inf
-    for blinding in blindings:
-        for percolation in percolation_times:
-            rows = screening_rows(motions, float(blinding), float(percolation))
-            cost = sum(float(np.sum(screening_miss(row) ** 2)) for row in rows
-                       if row['split'] == 'fit')
-            if cost < best_cost:
-                best, best_cost = (float(blinding), float(percolation)), cost
-    return best
+    costs = {point: kinetics_cost(motions, *point) for point in itertools.product(*grid)}
+    return min(costs, key=costs.get)
 
 
 def product_rows(screening: list[dict]) -> list[dict]:
@@ -319,7 +345,8 @@ def capacity_rows() -> list[dict]:
         for kinetics in ('fitted', 'none'):
             changes = dict(overrides)
             if kinetics == 'none':
-                changes.update({'material.blinding': 0.0, 'material.percolation_time': 0.0})
+                changes.update({'material.blinding': 0.0, 'material.percolation_time': 0.0,
+                                'material.stratification': 0.0})
             model = material_model(None, overrides=changes)
             feed = 0.02
             prediction = model.predict([10.0], feed)
@@ -374,7 +401,7 @@ def _markdown(conveying, screening, products, drops, capacities, reposes) -> lis
               'on the deck, DEM / model):', '',
               '| split | deck | material | rolling | f [Hz] | DEM / model speed [m/s] | '
               'sizes [mm] | passed at 1 s, DEM / model | at 3 s, DEM / model | '
-              'largest difference |', '|' + '---|' * 10]
+              'largest difference | d50 at 3 s, DEM / model [mm] |', '|' + '---|' * 11]
     for row in screening:
         sizes = ' '.join(f'{s * 1000:g}' for s in row['sizes_m'])
         one, three = (' '.join(f'{d:.2f}/{m:.2f}' for d, m in zip(
@@ -384,7 +411,7 @@ def _markdown(conveying, screening, products, drops, capacities, reposes) -> lis
                      f'{row["screen"]["aperture"] * 1000:g} mm) | {row["material"]} | '
                      f'{row["rolling"]} | {row["frequency_hz"]:g} | {row["dem_speed_m_s"]:.3f} / '
                      f'{row["model_speed_m_s"]:.3f} | {sizes} | {one} | {three} | '
-                     f'{worst:.2f} |')
+                     f'{worst:.2f} | {_mm(row["dem_d50_m"])} / {_mm(row["model_d50_m"])} |')
     for split in ('fit', 'held out'):
         for rolling in ('blocked', 'free'):
             misses = [screening_miss(row).ravel() for row in screening if row['split'] == split
@@ -392,10 +419,16 @@ def _markdown(conveying, screening, products, drops, capacities, reposes) -> lis
             if misses:
                 every = np.concatenate(misses)
                 rms = float(np.sqrt(np.mean(every ** 2)))
+                cuts = [d50_ratio(row) for row in screening if row['split'] == split
+                        and (row['rolling'] == 'blocked') == (rolling == 'blocked')]
+                cuts = [ratio for ratio in cuts if ratio is not None]
                 lines.append(f'\n{split}, rotation {rolling}: RMS miss of the passed share '
                              f'{rms:.3f}, largest {np.max(np.abs(every)):.2f}; within 0.08: '
                              f'{int(np.sum(np.abs(every) <= 0.08))} of {len(every)} '
-                             'class-times.')
+                             f'class-times; d50 within 10 %: '
+                             f'{sum(abs(ratio - 1.0) <= 0.10 for ratio in cuts)} of '
+                             f'{len(cuts)} runs (model / DEM '
+                             + ', '.join(f'{ratio:.2f}' for ratio in cuts) + ').')
     lines += ['', "Products of a rod deck over the hole deck, each deck's passage at 3 s (the "
               "hole deck's classes):", '',
               '| material | f [Hz] | product | DEM [g] | model [g] | model / DEM |',
@@ -502,10 +535,11 @@ def main(argv=None) -> int:
     motions = tray_motions(Linkage(Geometry.paper()), {})
     if options.fit:
         layer = fit_layer_hindrance(motions)
-        blinding, percolation = fit_kinetics(motions)
+        blinding, percolation, stratification = fit_kinetics(motions)
         print(f'fit on the training runs: LAYER_ROLLING_HINDRANCE {layer:g}; '
               f'material.blinding {blinding:g}, '
-              f'material.percolation_time {percolation:g} s')
+              f'material.percolation_time {percolation:g} s, '
+              f'material.stratification {stratification:g}')
     conveying = conveying_rows(motions)
     screening = screening_rows(motions)
     products = product_rows(screening)

@@ -48,7 +48,7 @@ from shaker_twin.model.mechanism.speed_law import MAX_FREQUENCY_HZ
 #: What ``calibrate_material`` fits unless told otherwise, and everything it can fit.
 DEFAULT_COEFFICIENTS = ('material.rolling_friction', 'material.restitution')
 FITTABLE = ('material.rolling_friction', 'material.restitution', 'material.friction',
-            'material.blinding', 'material.percolation_time')
+            'material.blinding', 'material.percolation_time', 'material.stratification')
 #: Where a fitted coefficient is looked for, where the parameter's own reach is wider than
 #: any material's (friction 0..100, a percolation time of 100 s, a blinding of 20).
 FIT_BOUNDS = {'material.friction': (0.02, 3.0), 'material.percolation_time': (0.0, 10.0),
@@ -75,6 +75,14 @@ GRID_VALUES = 5
 #: model's response is rough (bouncing), a forward difference over STEP_SHARE sees a slope
 #: that is not there, and so would a parabola through three points.
 PROFILE_SHARE, PROFILE_STEPS = 0.5, 41
+#: Where that profile finds a lower cost than the solver's end, the solver starts again from
+#: it, at most this many times.
+RESTARTS = 3
+#: The second, finer profile reaches this many of the Jacobian's standard errors either side:
+#: a rough cost shows there what a coarse scan over the range steps across.
+PROFILE_NEAR = 10.0
+#: Why a coefficient is held that the data do not depend on (the start of its reason).
+INSENSITIVE = 'the data do not depend on it'
 #: The DEM conveying goal's tolerance: 10 % of the DEM speed, or 2 mm/s.
 DEM_RELATIVE, DEM_ABSOLUTE = 0.10, 0.002
 
@@ -483,19 +491,15 @@ class MaterialCalibration:
     def fit(self) -> MaterialFit:
         """Fit the coefficients that the data determine; hold the others (module doc)."""
         start = {p.name: p.nominal for p in self.parameters}
+        initial = dict(start)
         held: dict[str, str] = {}
         warnings: list[str] = []
         names = [p.name for p in self.parameters]
-        count = len(self._residuals(start))
-        if names:
-            sensitivity = self.jacobian([start[name] for name in names], names)
-            for index, name in enumerate(names):
-                parameter = self._parameter(name)
-                moved = (np.linalg.norm(sensitivity[:, index]) * 0.1
-                         * (parameter.upper - parameter.lower) / math.sqrt(max(count, 1)))
-                if moved < 0.1:
-                    held[name] = ('the data do not depend on it: a tenth of its range moves '
-                                  f'them by {moved:.2g} of their noise, under a tenth')
+        held.update(self._insensitive(names, start))
+        # a coefficient the data do not depend on at the start may matter where the others
+        # are fitted (a material that rolls into every opening shows no bounce; one fitted to
+        # roll less does): each is looked at again there, once
+        looked_again = False
         converged, message = True, 'nothing to fit'
         errors = None
         while True:
@@ -505,20 +509,41 @@ class MaterialCalibration:
                 break
             lower = np.array([self._parameter(name).lower for name in active])
             upper = np.array([self._parameter(name).upper for name in active])
-            solution = least_squares(
-                lambda x: self.residuals(x, active), self._grid_start(active, start),
-                jac=lambda x: self.jacobian(x, active), bounds=(lower, upper), method='trf',
-                x_scale=upper - lower, xtol=1e-6, ftol=1e-9, gtol=1e-9, max_nfev=60)
+            point = self._grid_start(active, start)
+            for _ in range(RESTARTS + 1):
+                solution = least_squares(
+                    lambda x: self.residuals(x, active), point,
+                    jac=lambda x: self.jacobian(x, active), bounds=(lower, upper),
+                    method='trf', x_scale=upper - lower, xtol=1e-6, ftol=1e-9, gtol=1e-9,
+                    max_nfev=60)
+                jacobian = self.jacobian(solution.x, active)
+                curvature = fit_errors(jacobian, self.residuals(solution.x, active))
+                profile, better = self._profile_errors(solution.x, active, curvature.variance,
+                                                       curvature.std_error)
+                if better is None:
+                    break
+                # the profile found a lower cost than where the solver stopped (a narrow
+                # valley between the grid's points that a forward difference steps across):
+                # the solver starts again from there
+                point = better
             fitted = self._named(solution.x, active)
             converged, message = bool(solution.success), str(solution.message)
-            jacobian = self.jacobian(solution.x, active)
-            errors = fit_errors(jacobian, self.residuals(solution.x, active))
-            errors = replace(errors, std_error=np.maximum(
-                errors.std_error, self._profile_errors(solution.x, active, errors.variance)))
+            errors = replace(curvature, std_error=np.maximum(curvature.std_error, profile))
             worst = self._undetermined(active, errors)
-            if worst is None:
+            if worst is not None:
+                held[worst[0]] = worst[1]
+                continue
+            if looked_again:
                 break
-            held[worst[0]] = worst[1]
+            looked_again = True
+            unseen = [name for name in held if held[name].startswith(INSENSITIVE)]
+            now = self._insensitive(unseen, {**start, **fitted})
+            released = [name for name in unseen if name not in now]
+            if not released:
+                break
+            for name in released:
+                del held[name]
+            start = {**start, **{name: fitted[name] for name in active}}
         coefficients = []
         for name in names:
             parameter = self._parameter(name)
@@ -533,8 +558,27 @@ class MaterialCalibration:
             if name == 'material.rolling_friction' and fitted[name] >= parameter.upper - 1e-9:
                 warnings.append(f'{name} reached the friction ({parameter.upper:g}): the '
                                 'material does not roll (any value at or above it fits alike)')
-        return MaterialFit(coefficients, self.rms(start), self.rms(fitted), converged, message,
+        return MaterialFit(coefficients, self.rms(initial), self.rms(fitted), converged, message,
                            warnings)
+
+    def _insensitive(self, names: list[str], values: Mapping[str, float]) -> dict[str, str]:
+        """Return the coefficients among ``names`` the data do not depend on at ``values``."""
+        if not names:
+            return {}
+        count = len(self._residuals(values))
+        # every coefficient at its value here (the residuals take the others' starts)
+        every = [parameter.name for parameter in self.parameters]
+        sensitivity = self.jacobian([values[name] for name in every], every)
+        found = {}
+        for name in names:
+            index = every.index(name)
+            parameter = self._parameter(name)
+            moved = (np.linalg.norm(sensitivity[:, index]) * 0.1
+                     * (parameter.upper - parameter.lower) / math.sqrt(max(count, 1)))
+            if moved < 0.1:
+                found[name] = (f'{INSENSITIVE}: a tenth of its range moves them by '
+                               f'{moved:.2g} of their noise, under a tenth')
+        return found
 
     def _grid_start(self, active: list[str], start: Mapping[str, float]) -> np.ndarray:
         """Return the best point of a coarse grid over ``active`` (GRID_VALUES) and the start."""
@@ -547,30 +591,39 @@ class MaterialCalibration:
         costs = [float(np.sum(self.residuals(point, active) ** 2)) for point in grid]
         return grid[int(np.argmin(costs))]
 
-    def _profile_errors(self, values: np.ndarray, active: list[str],
-                        variance: float) -> np.ndarray:
-        """Return each coefficient's standard error from the residuals' profile.
+    def _profile_errors(self, values: np.ndarray, active: list[str], variance: float,
+                        curvature_errors: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """Return each coefficient's standard error from the residuals' profile; a better point.
 
         The cost (the sum of squared residuals) is scanned across half the coefficient's range
-        either side (PROFILE_STEPS), the others held; the error is half the width of the
-        region where it stays within the residual variance of the fitted cost, which a rough
-        cost (bouncing) does not shrink to a parabola's curvature at one point.
+        either side (PROFILE_STEPS), and again across PROFILE_NEAR of the Jacobian's standard
+        errors (``curvature_errors``) either side, the others held; the error is half the
+        width of the region where it stays within the residual variance of the fitted cost,
+        which a rough cost (bouncing) does not shrink to a parabola's curvature at one point.
+        The better point is the scans' lowest where it is below the fitted cost by more than a
+        hundredth of the variance (None: the fit is the lowest the scans saw).
         """
         base = float(np.sum(self.residuals(values, active) ** 2))
+        best, best_cost = None, base - 0.01 * variance
         errors = np.zeros(len(active))
         for index, name in enumerate(active):
             parameter = self._parameter(name)
             span = parameter.upper - parameter.lower
+            near = min(PROFILE_SHARE * span, PROFILE_NEAR * float(curvature_errors[index]))
             inside = [0.0]
-            for share in np.linspace(-PROFILE_SHARE, PROFILE_SHARE, PROFILE_STEPS):
+            steps = np.concatenate([np.linspace(-PROFILE_SHARE * span, PROFILE_SHARE * span,
+                                                PROFILE_STEPS),
+                                    np.linspace(-near, near, PROFILE_STEPS)])
+            for step in steps:
                 moved = np.array(values, dtype=np.float64)
-                moved[index] = min(max(moved[index] + share * span, parameter.lower),
-                                   parameter.upper)
+                moved[index] = min(max(moved[index] + step, parameter.lower), parameter.upper)
                 cost = float(np.sum(self.residuals(moved, active) ** 2))
                 if cost - base <= variance:
                     inside.append(moved[index] - values[index])
+                if cost < best_cost:
+                    best, best_cost = moved, cost
             errors[index] = 0.5 * (max(inside) - min(inside))
-        return errors
+        return errors, best
 
     def _undetermined(self, active: list[str], errors) -> tuple[str, str] | None:
         """Return the coefficient to hold and why, or None when every one is determined."""

@@ -31,27 +31,47 @@ def _bed(mass: np.ndarray, sizes: np.ndarray, per_depth: float) -> tuple[float, 
 
 
 @numba.njit(cache=True)
-def _share(mass: np.ndarray, sizes: np.ndarray, per_depth: float, blinds: np.ndarray,
-           blinding: bool) -> tuple[float, float, float]:
-    """Return a cell's share at the screen and open, its depth and its layer."""
+def _shares(mass: np.ndarray, sizes: np.ndarray, per_depth: float, blinds: np.ndarray,
+            blinding: bool, stratification: float, out: np.ndarray) -> tuple[float, float]:
+    """Write each class's share at the screen and open into ``out``; return depth and layer.
+
+    At the screen is a layer's worth of the bed: mixed, every class's ``lambda / H``; fully
+    stratified, the finest classes fill it first (a class sits at the screen for the part of
+    it that lies within a layer of the deck). ``stratification`` weighs the two. The lodging
+    particles at the screen take open area, ``exp(-covered)``.
+    """
     depth, layer = _bed(mass, sizes, per_depth)
     crowding = min(1.0, layer / max(depth, 1e-300))
-    if not blinding:
-        return crowding, depth, layer
+    below = 0.0
     covered = 0.0
     for index in range(len(mass)):
-        covered += mass[index] * blinds[index]
-    return crowding * math.exp(-crowding * covered), depth, layer
+        share = crowding
+        if stratification > 0.0:
+            height = mass[index] * per_depth
+            if height > 0.0:
+                sorted_share = min(1.0, max(0.0, (layer - below) / height))
+            else:
+                sorted_share = 1.0 if below < layer else 0.0
+            below += height
+            share = (1.0 - stratification) * crowding + stratification * sorted_share
+        out[index] = share
+        covered += share * mass[index] * blinds[index]
+    if blinding:
+        open_share = math.exp(-covered)
+        for index in range(len(mass)):
+            out[index] *= open_share
+    return depth, layer
 
 
 @numba.njit(cache=True)
 def _rates(mass: np.ndarray, constants: np.ndarray, sizes: np.ndarray, per_depth: float,
-           blinds: np.ndarray, blinding: bool, percolation: float, out: np.ndarray) -> None:
+           blinds: np.ndarray, blinding: bool, stratification: float, percolation: float,
+           out: np.ndarray) -> None:
     """Write a cell's passage rate of each class [1/s] into ``out``."""
-    share, depth, layer = _share(mass, sizes, per_depth, blinds, blinding)
+    depth, layer = _shares(mass, sizes, per_depth, blinds, blinding, stratification, out)
     above = max(depth / max(layer, 1e-300) - 1.0, 0.0) if percolation > 0.0 else 0.0
     for index in range(len(mass)):
-        rate = share * constants[index]
+        rate = out[index] * constants[index]
         if above > 0.0:
             rate /= 1.0 + rate * percolation * above / max(layer, 1e-300) * sizes[index]
         out[index] = rate
@@ -59,29 +79,30 @@ def _rates(mass: np.ndarray, constants: np.ndarray, sizes: np.ndarray, per_depth
 
 @numba.njit(cache=True)
 def cell_shares(mass: np.ndarray, sizes: np.ndarray, per_depth: float, blinds: np.ndarray,
-                blinding: bool) -> np.ndarray:
-    """Return each cell's share at the screen and open (cells,), for ``mass`` (cells, C)."""
-    shares = np.empty(mass.shape[0])
+                blinding: bool, stratification: float) -> np.ndarray:
+    """Return each cell's share of each class at the screen and open (cells, C)."""
+    shares = np.empty_like(mass)
     for cell in range(mass.shape[0]):
-        shares[cell] = _share(mass[cell], sizes, per_depth, blinds, blinding)[0]
+        _shares(mass[cell], sizes, per_depth, blinds, blinding, stratification, shares[cell])
     return shares
 
 
 @numba.njit(cache=True)
 def cell_rates(mass: np.ndarray, constants: np.ndarray, sizes: np.ndarray, per_depth: float,
-               blinds: np.ndarray, blinding: bool, percolation: float) -> np.ndarray:
+               blinds: np.ndarray, blinding: bool, stratification: float,
+               percolation: float) -> np.ndarray:
     """Return each cell's passage rate of each class (cells, C); ``constants`` (cells, C)."""
     rates = np.empty_like(mass)
     for cell in range(mass.shape[0]):
-        _rates(mass[cell], constants[cell], sizes, per_depth, blinds, blinding, percolation,
-               rates[cell])
+        _rates(mass[cell], constants[cell], sizes, per_depth, blinds, blinding, stratification,
+               percolation, rates[cell])
     return rates
 
 
 @numba.njit(cache=True)
 def steady_deck(source: np.ndarray, cell_time: np.ndarray, constants: np.ndarray,
                 sizes: np.ndarray, per_depth: float, blinds: np.ndarray, blinding: bool,
-                percolation: float, rounds: int):
+                stratification: float, percolation: float, rounds: int):
     """Return one deck's steady cascade per point (MaterialFlow.steady's loop over cells).
 
     ``source`` (P, cells, C) is what lands on each cell [kg/s], ``cell_time`` (P,) the time a
@@ -117,7 +138,7 @@ def steady_deck(source: np.ndarray, cell_time: np.ndarray, constants: np.ndarray
                     for index in range(classes):
                         held[index] = outflow[index] * hold
                     _rates(held, constants[point], sizes, per_depth, blinds, blinding,
-                           percolation, rates)
+                           stratification, percolation, rates)
                     for index in range(classes):
                         outflow[index] = inflow[index] / (1.0 + rates[index] * hold)
             for index in range(classes):

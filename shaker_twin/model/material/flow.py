@@ -10,19 +10,23 @@ x on the deck below (the trays lie one above the other, feed ends aligned; past 
 shorter deck, on its last cell). Three products leave: the upper and intermediate oversize and
 what the lower deck carries.
 
-In a cell, class i passes at the rate ``k_i * phi * M_i`` [kg/s], M_i the class's mass in the
-cell:
+In a cell, class i passes at the rate ``k_i * phi_i * M_i`` [kg/s], M_i the class's mass in
+the cell:
 
 - ``k_i = n * -ln(1 - p_i) + s * c_i``: n landings per second (one per hop) with Gaudin's
   probability p_i for each, and s metres slid per second with c_i the holes per metre slid
   that the particle fits (both n and s from the point mass on the deck's real motion:
   :func:`shaker_twin.model.material.conveying.simulate_particle`; p_i and c_i:
   :mod:`shaker_twin.model.material.screening`);
-- ``phi = min(1, lambda / H)``: only the particles at the screen take trials. While the bed is
-  no deeper than one layer (H <= lambda, the mass-mean particle size in the cell) all are
-  there: separated screening. In a deeper bed only a layer's worth is, and the passage is
-  limited by the bed, not the openings: crowded screening (the bed taken as mixed, which
-  fines percolating to the bottom make pessimistic; docs/material.md compares with DEM).
+- ``phi_i``: only the particles at the screen take trials. While the bed is no deeper than one
+  layer (H <= lambda, the mass-mean particle size in the cell) all are there: separated
+  screening. In a deeper bed only a layer's worth is, and the passage is limited by the bed,
+  not the openings: crowded screening. Which particles make that layer is the bed's
+  stratification S (``material.stratification``): mixed, every class has ``lambda / H`` of
+  its mass there; sorted, the finest fill it first and the coarse reach it only as the fines
+  pass. ``phi_i`` weighs the two, ``(1 - S) lambda / H + S clip((lambda - D_i) / h_i, 0, 1)``,
+  with h_i the depth class i makes and D_i the depth the finer classes make
+  (docs/material.md compares with DEM).
 
 The bed depth is ``H = sum(M) / (rho_bulk * W * dx)`` and the bed moves at the point mass's
 speed: a sparse layer's figures and a bed's (:func:`deck_conveying`), blended by ``phi`` for a
@@ -45,12 +49,13 @@ from shaker_twin.model.material.conveying import (bed_carried_share, DeckMotion,
                                                   LAYER_ROLLING_HINDRANCE, simulate_particle)
 from shaker_twin.model.material.properties import Deck, Material
 from shaker_twin.model.material.screening import (lodged_area, passage_rate_per_trial,
-                                                  sliding_capture)
+                                                  self_centring, sliding_capture)
 from shaker_twin.model.mechanism.figures import STANDARD_GRAVITY
 from shaker_twin.model.mechanism.geometry import TRAYS
 
 #: Cells along each deck. The steady cascade is a loop over them; the partition moves by
-#: less than 0.005 between 60 and 480 cells for the default set-up (test_material).
+#: less than 0.01 between 60 and 480 cells for the default set-up (test_material: 0.0066 from
+#: 960 cells, halving as the cells double; the misses against DEM are ten times that).
 CELLS = 60
 #: Below this speed along the deck [m/s] a tray does not convey (100 m/h would be 28 mm/s:
 #: this is 0.36 m/h, where the point mass's own settling tolerance lies).
@@ -230,10 +235,12 @@ class MaterialFlow:
         self.material = material
         self.decks = decks
         self.cells = cells
-        self._rate_per_trial = {tray: passage_rate_per_trial(decks[tray].screen, material.sizes)
-                                for tray in TRAYS}
-        self._per_metre_slid = {tray: sliding_capture(decks[tray].screen, material.sizes)
-                                for tray in TRAYS}
+        centring = self_centring(material.friction, material.rolling_friction,
+                                 LAYER_ROLLING_HINDRANCE)
+        self._rate_per_trial = {tray: passage_rate_per_trial(decks[tray].screen, material.sizes,
+                                                             centring) for tray in TRAYS}
+        self._per_metre_slid = {tray: sliding_capture(decks[tray].screen, material.sizes,
+                                                      centring) for tray in TRAYS}
         # blinding: the open area each kg of a class lodged in a cell's openings takes, as a
         # share of the cell's open area (times the material's blinding)
         particle_mass = material.particle_density * math.pi / 6.0 * material.sizes ** 3
@@ -278,17 +285,18 @@ class MaterialFlow:
     def passing_share(self, tray: str, mass) -> np.ndarray:
         """Return the share of each cell's k_i * M_i that passes: at the screen, and open.
 
-        ``mass`` (..., classes) [kg] in one cell. At the screen: ``phi = min(1, lambda / H)``
-        (module doc). Open: ``1 - B``, B the share of the open area the particles lodged in the
-        openings take, ``1 - exp(-c)``, c the area the lodging particles at the screen cover
-        over the cell's open area, times ``material.blinding``
+        ``mass`` (..., classes) [kg] in one cell; the shares have its shape, per class. At the
+        screen: ``phi_i`` (module doc). Open: ``1 - B``, B the share of the open area the
+        particles lodged in the openings take, ``1 - exp(-c)``, c the area the lodging
+        particles at the screen cover over the cell's open area, times ``material.blinding``
         (:func:`~shaker_twin.model.material.screening.lodged_area`).
         """
         mass = np.asarray(mass, dtype=np.float64)
         rows = np.ascontiguousarray(mass.reshape(-1, mass.shape[-1]))
         shares = cell_shares(rows, self.material.sizes, self._per_depth[tray],
-                             self._blind_weights(tray), self.blinds(tray))
-        return shares.reshape(mass.shape[:-1])
+                             self._blind_weights(tray), self.blinds(tray),
+                             float(self.material.stratification))
+        return shares.reshape(mass.shape)
 
     def passing_rates(self, tray: str, mass, constants) -> np.ndarray:
         """Return each class's passage rate [1/s] in cells holding ``mass`` (..., classes).
@@ -306,6 +314,7 @@ class MaterialFlow:
             rows.shape), dtype=np.float64)
         rates = cell_rates(rows, constants, self.material.sizes, self._per_depth[tray],
                            self._blind_weights(tray), self.blinds(tray),
+                           float(self.material.stratification),
                            float(self.material.percolation_time))
         return rates.reshape(mass.shape)
 
@@ -353,7 +362,8 @@ class MaterialFlow:
                 np.ascontiguousarray(source), np.ascontiguousarray(cell_time),
                 np.ascontiguousarray(constants, dtype=np.float64), self.material.sizes,
                 self._per_depth[tray], self._blind_weights(tray), self.blinds(tray),
-                float(self.material.percolation_time), STEADY_ROUNDS)
+                float(self.material.stratification), float(self.material.percolation_time),
+                STEADY_ROUNDS)
             passed = np.where(conveyed[:, None, None], passed, 0.0)
             trays[tray] = TrayFlow(
                 conveyed, speed, np.where(conveyed, deck.length / moving, math.inf),

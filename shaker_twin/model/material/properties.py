@@ -70,14 +70,18 @@ MATERIAL_PARAMETERS: tuple[ParameterSpec, ...] = (
                   'test measures it (0: plastic landing)', minimum=0.0, maximum=1.0),
     # blinding and percolation: fitted to the DEM screening runs (python -m
     # benchmarks.dem.compare --fit; docs/material.md); 0 and 0 give the model before them
-    ParameterSpec('material.blinding', 0.25, '',
+    ParameterSpec('material.blinding', 2.0, '',
                   'blinding: how much open area particles lodged in the openings take, as a '
                   'multiple of the area they cover (0: the openings stay free)', minimum=0.0,
                   maximum=20.0),
-    ParameterSpec('material.percolation_time', 1.6, 's',
+    ParameterSpec('material.percolation_time', 0.4, 's',
                   'stratification: the time a particle of the bed layer size takes to sift down '
                   'one layer to the screen (0: the bed is mixed down to the screen at once)',
                   minimum=0.0, maximum=100.0),
+    ParameterSpec('material.stratification', 0.6, '',
+                  'how sorted by size the bed is at the screen: 0 mixed (each class at the '
+                  'screen in proportion), 1 sorted (the finest fill the layer at the screen '
+                  'first, the coarse reach it as the fines pass)', minimum=0.0, maximum=1.0),
 )
 
 #: The material's friction on the decks: the point mass's mu (``sweep``, ``bringup``) too.
@@ -125,7 +129,9 @@ class Material:
     ``rolling_friction`` and ``restitution``: how the particles roll and bounce on the decks
     (the defaults: they never roll, and land plastically); ``blinding``: how much open area
     the particles lodged in a screen's openings take (0: none); ``percolation_time``: how
-    long a particle takes to sift down a layer of bed to the screen (0: at once).
+    long a particle takes to sift down a layer of bed to the screen (0: at once);
+    ``stratification``: how sorted by size the bed is at the screen (0 mixed, 1 the finest
+    at the bottom).
     """
 
     sizes: np.ndarray
@@ -135,8 +141,9 @@ class Material:
     friction: float
     rolling_friction: float = 1.0
     restitution: float = 0.0
-    blinding: float = 0.25
-    percolation_time: float = 1.6
+    blinding: float = 2.0
+    percolation_time: float = 0.4
+    stratification: float = 0.6
 
 
 @dataclass(frozen=True)
@@ -205,7 +212,8 @@ def material_from_parameters(parameters: Mapping[str, Any]) -> Material:
     return Material(sizes, fractions / total, values['material.particle_density'],
                     values['material.bulk_density'], values['material.friction'],
                     values['material.rolling_friction'], values['material.restitution'],
-                    values['material.blinding'], values['material.percolation_time'])
+                    values['material.blinding'], values['material.percolation_time'],
+                    values['material.stratification'])
 
 
 def decks_from_parameters(parameters: Mapping[str, Any]) -> dict[str, Deck]:

@@ -11,6 +11,13 @@ for it (Gaudin's geometric probability, for a sphere of diameter d landing at ra
 - slots of gap a (between rods): ``open_area * (1 - d/a)``;
 - never for d >= a, and never through a plain deck.
 
+A particle that rolls is guided into an opening it fits: over the edge of it, it rolls in
+where a particle that slides would stay. It meets the opening as a particle smaller by a share
+m of its size would, ``d -> (1 - m) d`` in both laws (and still never for d >= a), with
+``m = 1 - mu_r,eff / mu`` from the rolling resistance it meets in a layer
+(:func:`self_centring`; half of it over a slot, :data:`SLOT_GUIDANCE`): 0 for a particle that
+never rolls, Gaudin's law exactly.
+
 After n trials a particle has passed with probability ``1 - (1 - p)**n``; a rate of trials
 r [1/s] gives the passage rate ``r * -ln(1 - p)`` [1/s], which reproduces that law exactly for
 one particle (the single-layer limit).
@@ -24,8 +31,9 @@ deck a sliding particle crosses no opening; there each pitch slid counts as one 
 
 Blinding: a particle a little larger than the openings lodges in them and takes their area
 from every other (:func:`lodged_area`): a rod deck centres a sphere of size a to 2a in its slot
-(it covers d along the slot, d*a of open area), a hole seats one of 0.85a to 1.5a (it covers
-the hole). What share of the open area the lodged particles take is
+(it covers d along the slot, d*a of open area), a hole seats one of a to 1.5a (it covers the
+hole; a smaller one passes: DEM's near-size spheres of 0.98a pass a hole deck in seconds).
+What share of the open area the lodged particles take is
 :meth:`~shaker_twin.model.material.flow.MaterialFlow.passing_share`'s, with the material's
 ``material.blinding``.
 """
@@ -37,33 +45,69 @@ import numpy as np
 from shaker_twin.model.material.properties import Screen
 
 
-def passage_probability(screen: Screen, sizes) -> np.ndarray:
-    """Return the probability that a particle of each size passes in one trial."""
+#: How much of a rolling particle's guidance into an opening a slot gives, against a hole: a
+#: hole guides a particle rolling over its edge from every direction, a slot only across its
+#: gap, while the particles roll mostly along the deck, that is along the slots: half. From
+#: that geometry, not fitted; but chosen after the DEM runs, fitted and held out, were seen
+#: (docs/material.md says so).
+SLOT_GUIDANCE = 0.5
+
+
+def _room(screen: Screen, sizes: np.ndarray, self_centring: float) -> np.ndarray:
+    # the share of the opening's width that leaves room for a particle's centre; one that rolls
+    # is guided into an opening it fits, as a particle smaller by that share would be
+    if screen.kind == 'slot':
+        self_centring *= SLOT_GUIDANCE
+    fits = sizes < screen.aperture
+    room = np.clip(1.0 - (1.0 - self_centring) * sizes / screen.aperture, 0.0, 1.0)
+    return np.where(fits, room, 0.0)
+
+
+def passage_probability(screen: Screen, sizes, self_centring: float = 0.0) -> np.ndarray:
+    """Return the probability that a particle of each size passes in one trial.
+
+    ``self_centring`` (0..1, :func:`self_centring`): how far a particle that rolls is guided
+    into an opening it fits; 0 keeps Gaudin's law.
+    """
     sizes = np.asarray(sizes, dtype=np.float64)
     if screen.is_plain:
         return np.zeros_like(sizes)
-    room = np.clip(1.0 - sizes / screen.aperture, 0.0, 1.0)
     power = 1.0 if screen.kind == 'slot' else 2.0
-    return screen.open_area * room ** power
+    return screen.open_area * _room(screen, sizes, self_centring) ** power
 
 
-def passage_rate_per_trial(screen: Screen, sizes) -> np.ndarray:
+def passage_rate_per_trial(screen: Screen, sizes, self_centring: float = 0.0) -> np.ndarray:
     """Return ``-ln(1 - p)``: the passage rate per unit trial rate of each size (module doc)."""
-    return -np.log1p(-passage_probability(screen, sizes))
+    return -np.log1p(-passage_probability(screen, sizes, self_centring))
 
 
-def sliding_capture(screen: Screen, sizes) -> np.ndarray:
+def sliding_capture(screen: Screen, sizes, self_centring: float = 0.0) -> np.ndarray:
     """Return each size's passage rate per metre slid over the deck [1/m] (module doc)."""
     sizes = np.asarray(sizes, dtype=np.float64)
     if screen.is_plain:
         return np.zeros_like(sizes)
     if screen.kind == 'slot':
-        return passage_rate_per_trial(screen, sizes) / screen.pitch
-    return np.maximum(screen.aperture - sizes, 0.0) / screen.pitch ** 2
+        return passage_rate_per_trial(screen, sizes, self_centring) / screen.pitch
+    return screen.aperture * _room(screen, sizes, self_centring) / screen.pitch ** 2
+
+
+def self_centring(friction: float, rolling_friction: float, hindrance: float) -> float:
+    """Return how far a particle that rolls is guided into an opening it fits (0..1).
+
+    A sphere over the edge of an opening it fits rolls in where its rolling resistance lets
+    it: ``1 - mu_r,eff / mu``, with the resistance it meets in a layer
+    (:func:`~shaker_twin.model.material.conveying.effective_rolling_friction`). 0 for a
+    particle that never rolls (``mu_r >= mu``): Gaudin's law.
+    """
+    if friction <= 0.0:
+        return 0.0
+    effective = min(float(rolling_friction), float(friction))
+    effective += hindrance * (float(friction) - effective)
+    return max(0.0, 1.0 - effective / float(friction))
 
 
 #: The sizes that lodge in an opening, as shares of the aperture: (from, to), per kind.
-LODGING_SIZES = {'slot': (1.0, 2.0), 'round': (0.85, 1.5), 'square': (0.85, 1.5)}
+LODGING_SIZES = {'slot': (1.0, 2.0), 'round': (1.0, 1.5), 'square': (1.0, 1.5)}
 
 
 def lodged_area(screen: Screen, sizes) -> np.ndarray:
