@@ -43,41 +43,14 @@ def _exact_slope(times, speeds):
     return float((count * sum(x * y for x, y in zip(t, w)) - sum(t) * sum(w)) / spread)
 
 
-def test_the_speed_fit_is_the_exact_least_squares_slope_rounded_once():
-    rng = np.random.default_rng(3)
+def _check_fit_against_exact(speed_at, gap_at, count):
+    # feed a 16-sample, 20 ms window sample by sample; its slope must be the exact one each time
     fit = SlopeFit(max_samples=16)
     times, speeds = [], []
     stamp = 1_765_000_000_000_000_000
-    for index in range(300):
-        stamp += int(rng.integers(1, 3_000_000))
-        # mostly speeds near 62.8, now and then a much finer one (more bits to keep) or zero
-        speed = float(62.8 + rng.normal(0.0, 0.5)) if index % 37 else float(rng.normal(0, 1e-9))
-        fit.add(stamp, speed)
-        fit.trim(stamp - 20_000_000)
-        times.append(stamp)
-        speeds.append(speed)
-        kept = [i for i, t in enumerate(times) if t >= stamp - 20_000_000][-16:]
-        assert len(fit) == len(kept)
-        if len(kept) >= 2:
-            assert fit.slope() == _exact_slope([times[i] for i in kept],
-                                               [speeds[i] for i in kept])
-        else:
-            assert fit.slope() == 0.0
-
-
-def test_the_speed_fit_is_exact_across_runs_of_one_speed_and_changes():
-    # a drive held at its speed keeps no sums, one that changes keeps them: the slope is the
-    # exact one in both, and across every switch between them (window full, trimmed, emptied)
-    rng = np.random.default_rng(5)
-    fit = SlopeFit(max_samples=16)
-    times, speeds = [], []
-    stamp = 1_765_000_000_000_000_000
-    speed = 62.8
-    for index in range(600):
-        gap = 150_000_000 if index % 211 == 0 else int(rng.integers(500_000, 1_500_000))
-        stamp += gap
-        if rng.random() < 0.04:
-            speed = float(62.8 + rng.normal(0.0, 0.5)) if index % 3 else float(rng.normal(0, 1e-9))
+    for index in range(count):
+        stamp += gap_at(index)
+        speed = speed_at(index)
         fit.add(stamp, speed)
         fit.trim(stamp - 20_000_000)
         times.append(stamp)
@@ -87,6 +60,31 @@ def test_the_speed_fit_is_exact_across_runs_of_one_speed_and_changes():
         expected = (_exact_slope([times[i] for i in kept], [speeds[i] for i in kept])
                     if len(kept) >= 2 else 0.0)
         assert fit.slope() == expected, index
+
+
+def test_the_speed_fit_is_the_exact_least_squares_slope_rounded_once():
+    rng = np.random.default_rng(3)
+    # mostly speeds near 62.8, now and then a much finer one (more bits to keep) or zero
+    _check_fit_against_exact(
+        lambda index: float(62.8 + rng.normal(0.0, 0.5)) if index % 37
+        else float(rng.normal(0, 1e-9)),
+        lambda index: int(rng.integers(1, 3_000_000)), 300)
+
+
+def test_the_speed_fit_is_exact_across_runs_of_one_speed_and_changes():
+    # a drive held at its speed keeps no sums, one that changes keeps them: the slope is the
+    # exact one in both, and across every switch between them (window full, trimmed, emptied)
+    rng = np.random.default_rng(5)
+    held = [62.8]
+
+    def speed_at(index):
+        if rng.random() < 0.04:
+            held[0] = float(62.8 + rng.normal(0.0, 0.5)) if index % 3 \
+                else float(rng.normal(0, 1e-9))
+        return held[0]
+    _check_fit_against_exact(
+        speed_at, lambda index: 150_000_000 if index % 211 == 0
+        else int(rng.integers(500_000, 1_500_000)), 600)
 
 
 def test_estimate_on_the_drives_ramp_and_its_effect_on_tray_acceleration():

@@ -17,6 +17,7 @@ from rosbags.typesys import get_typestore, Stores
 from sensor_msgs.msg import JointState
 
 from shaker_twin.bags.cdr import decode_fixed
+from shaker_twin.model.mechanism.geometry import TRAY_HINGES
 from shaker_twin.nodes.messages import (bytes_sender, crank_message, crank_state,
                                         crank_state_bytes, deck_quaternion, diagnostic_status,
                                         FrameEncoder, level_byte, NO_CRANK_JOINT, NO_POSITION,
@@ -151,15 +152,19 @@ def _hinges(linkage, angle):
     return {name: tuple(motion.hinge(name).position[0]) for name in 'ABCKQ'}
 
 
-def test_moved_markers_equal_markers_built_afresh():
+def _markers():
     from shaker_twin.parameters.machine import linkage_from_params_file
-    from shaker_twin.model.mechanism.geometry import TRAY_HINGES
-    from shaker_twin.nodes.messages import linkage_markers, LinkageMarkers
+    from shaker_twin.nodes.messages import LinkageMarkers
     linkage = linkage_from_params_file(None)
     g = linkage.geometry
     pivots = {'O': (0.0, 0.0), 'F': (g.x_f, g.y_f), 'L': (g.x_l, g.y_l)}
     decks = {'lower': 0.1, 'intermediate': 0.0, 'upper': -0.1}
-    markers = LinkageMarkers(pivots, 'machine_frame', decks, TRAY_HINGES)
+    return linkage, pivots, decks, LinkageMarkers(pivots, 'machine_frame', decks, TRAY_HINGES)
+
+
+def test_moved_markers_equal_markers_built_afresh():
+    from shaker_twin.nodes.messages import linkage_markers
+    linkage, pivots, decks, markers = _markers()
     markers.message(_hinges(linkage, 0.0), Time(sec=1))
     moved = markers.message(_hinges(linkage, 2.0), Time(sec=2, nanosec=5))
     fresh = linkage_markers(_hinges(linkage, 2.0), pivots, Time(sec=2, nanosec=5),
@@ -170,15 +175,9 @@ def test_moved_markers_equal_markers_built_afresh():
 
 
 def test_encoded_markers_are_the_moved_markers_serialized():
-    from shaker_twin.parameters.machine import linkage_from_params_file
-    from shaker_twin.model.mechanism.geometry import TRAY_HINGES
-    from shaker_twin.nodes.messages import linkage_markers, LinkageMarkers
+    from shaker_twin.nodes.messages import linkage_markers
     from visualization_msgs.msg import MarkerArray
-    linkage = linkage_from_params_file(None)
-    g = linkage.geometry
-    pivots = {'O': (0.0, 0.0), 'F': (g.x_f, g.y_f), 'L': (g.x_l, g.y_l)}
-    decks = {'lower': 0.1, 'intermediate': 0.0, 'upper': -0.1}
-    markers = LinkageMarkers(pivots, 'machine_frame', decks, TRAY_HINGES)
+    linkage, pivots, decks, markers = _markers()
     for angle, (sec, nanosec) in ((0.0, (1, 0)), (2.0, (2, 5)), (4.5, (1_800_000_000, 999))):
         hinges = _hinges(linkage, angle)
         encoded = markers.encoded(hinges, sec, nanosec)
