@@ -208,7 +208,12 @@ class LinkageMarkers:
     def encoded(self, hinges: dict[str, tuple[float, float]], sec: int, nanosec: int) -> bytes:
         """Return :meth:`message`'s array serialized (CDR), for ``publish_raw``."""
         if self._template is None:
-            self._template = self._build_template(list(hinges))
+            try:
+                self._template = self._build_template(list(hinges))
+            except ValueError:
+                # no template to patch (another rclpy's layout): the array, serialized whole
+                return serialize_message(self.message(
+                    hinges, Time(sec=int(sec), nanosec=int(nanosec))))
         buffer = self._template
         for offset in self._stamp_offsets:
             _STAMP.pack_into(buffer, offset, sec, nanosec)
