@@ -42,6 +42,7 @@ import math
 
 import numpy as np
 
+from shaker_twin.model.material.conveying import effective_rolling_friction
 from shaker_twin.model.material.properties import Screen
 
 
@@ -101,8 +102,7 @@ def self_centring(friction: float, rolling_friction: float, hindrance: float) ->
     """
     if friction <= 0.0:
         return 0.0
-    effective = min(float(rolling_friction), float(friction))
-    effective += hindrance * (float(friction) - effective)
+    effective = float(effective_rolling_friction(friction, rolling_friction, hindrance))
     return max(0.0, 1.0 - effective / float(friction))
 
 
