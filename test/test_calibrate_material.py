@@ -20,7 +20,9 @@ import pytest
 import yaml
 
 from shaker_twin.cli.calibrate_material import main
-from shaker_twin.model.material.calibration import (CalibrationInputError, MaterialCalibration,
+from shaker_twin.model.fitting import fit_errors
+from shaker_twin.model.material.calibration import (_split_residuals, CalibrationInputError,
+                                                    CENSORED_FLOOR, MaterialCalibration,
                                                     read_dem_results, read_sieve,
                                                     synthetic_sieve_analysis)
 from shaker_twin.parameters.machine import material_model
@@ -56,18 +58,22 @@ def _synthetic(granulate, noise=0.005, speed_noise=0.03, seed=3, **hidden):
                                     seed=seed)
 
 
-@pytest.mark.parametrize('hidden, fitted, start', [
-    # a stone-like material that bounces and never rolls: its bounce and its friction
+@pytest.mark.parametrize('hidden, fitted, start, seed', [
+    # a stone-like material that bounces and never rolls: its bounce and its friction (two
+    # scatters: the one that put the friction 5 errors off while a zero was a plain reading)
     ({'rolling_friction': 1.0, 'restitution': 0.25}, ('restitution', 'friction'),
-     {'restitution': 0.1, 'friction': 0.5}),
+     {'restitution': 0.1, 'friction': 0.5}, 3),
+    ({'rolling_friction': 1.0, 'restitution': 0.25}, ('restitution', 'friction'),
+     {'restitution': 0.1, 'friction': 0.5}, 0),
     # a pellet-like one that rolls: its rolling resistance (the products of a material that
     # rolls into the openings hardly depend on its bounce: the fit says so and holds it)
-    (HIDDEN, ('rolling_friction', 'restitution'), {'rolling_friction': 0.2, 'restitution': 0.1}),
+    (HIDDEN, ('rolling_friction', 'restitution'), {'rolling_friction': 0.2, 'restitution': 0.1},
+     3),
 ])
 def test_a_hidden_material_is_recovered_within_three_standard_errors(granulate, hidden, fitted,
-                                                                     start):
+                                                                     start, seed):
     truth = {'friction': 0.35, **hidden}
-    data = _synthetic(granulate, **hidden)
+    data = _synthetic(granulate, seed=seed, **hidden)
     runs = read_sieve(data, 'synthetic', granulate.material.sizes,
                       granulate.material.mass_fractions)
     first = granulate.with_material(replace(granulate.material, **{**hidden, **start}))
@@ -86,6 +92,39 @@ def test_a_hidden_material_is_recovered_within_three_standard_errors(granulate, 
             assert 'the data do not depend on it' in coefficient.why, coefficient
     assert fit.residual_after < fit.residual_before
     assert fit.residual_after == pytest.approx(1.0, abs=0.5)   # the noise, in its own units
+
+
+def test_a_product_weighed_as_none_of_a_class_is_a_reading_of_at_most_zero():
+    noise = 0.01
+    predicted = np.array([0.0, 0.005, 0.02, 0.05, 0.3])
+    weighed_zero = _split_residuals(predicted.copy(), np.zeros(5), noise)
+    # a prediction of none fits a zero as well as a share can: the censored floor
+    assert weighed_zero[0] ** 2 == pytest.approx(CENSORED_FLOOR)
+    # above it the miss grows with the prediction, towards the plain residual's size
+    assert np.all(np.diff(weighed_zero) > 0.0)
+    assert weighed_zero[-1] == pytest.approx(predicted[-1] / noise, rel=0.1)
+    # a share weighed above zero is an ordinary reading
+    plain = _split_residuals(predicted.copy(), np.full(5, 0.01), noise)
+    assert plain == pytest.approx((predicted - 0.01) / noise)
+
+
+def test_errors_of_rows_that_scatter_differently_are_those_the_fit_shows():
+    """The sandwich covariance against a Monte Carlo of a unit-weighted straight-line fit."""
+    rng = np.random.default_rng(5)
+    x = np.linspace(0.0, 1.0, 60)
+    jacobian = np.column_stack([np.ones_like(x), x])
+    scatter = np.where(np.arange(60) < 45, 1.0, 0.2)    # 45 splits and 15 quieter speeds
+    estimates = []
+    for _ in range(4000):
+        y = scatter * rng.standard_normal(60)
+        estimates.append(np.linalg.lstsq(jacobian, y, rcond=None)[0])
+    shown = np.std(estimates, axis=0)
+    residuals = scatter * rng.standard_normal(60)
+    sandwich = fit_errors(jacobian, residuals, scatter ** 2).std_error
+    pooled = fit_errors(jacobian, np.sqrt(np.mean(scatter ** 2)) * np.ones(60)).std_error
+    assert sandwich == pytest.approx(shown, rel=0.05)
+    # the pooled variance would misstate the slope's error by more than that
+    assert abs(pooled[1] / shown[1] - 1.0) > 0.1
 
 
 def test_the_command_writes_a_parameters_file_the_model_takes_and_the_report(tmp_path,

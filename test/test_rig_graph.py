@@ -70,8 +70,8 @@ def test_a_loosened_bolt_and_a_lagging_sensor_show_on_their_tray_only(processes,
         return all(v.get('cycles') == str(WINDOW_CYCLES) for v in values) and all(
             _rig_levels(diagnostics, tray)[-1][1] == 0 for tray in TRAYS)
 
-    assert probe.spin_until(settled, 30.0), (processes.output('monitor')[-3000:],
-                                             processes.output('rig')[-2000:])
+    assert probe.spin_until(settled, 30.0), (
+        _heard(diagnostics), processes.output('monitor')[-3000:], processes.output('rig')[-2000:])
     settled_at = probe.node.get_clock().now().nanoseconds
     probe.spin_for(1.5)
     before = len(diagnostics.raw)
@@ -113,6 +113,12 @@ def test_a_loosened_bolt_and_a_lagging_sensor_show_on_their_tray_only(processes,
     assert len(diagnostics.raw) > before
 
 
+def _heard(diagnostics):
+    """Return how many diagnostics messages the probe heard, and each status's last word."""
+    last = {s.name: (ord(s.level), s.message) for m in diagnostics.messages() for s in m.status}
+    return len(diagnostics.raw), last
+
+
 def _statuses(diagnostics, name, since=0):
     """Return (stamp [ns], level, message) of every status ``name`` stamped from ``since``."""
     return [(stamp_ns(m), ord(s.level), s.message) for m in diagnostics.messages()
@@ -132,8 +138,8 @@ def test_a_twin_that_falls_behind_says_so_and_is_no_fault_of_the_rig(processes, 
                    and _rig_levels(diagnostics, tray)[-1][1] == 0 for tray in TRAYS) and \
             [level for _, level, _ in _statuses(diagnostics, twin)][-1:] == [0]
 
-    assert probe.spin_until(settled, 30.0), (processes.output('monitor')[-3000:],
-                                             processes.output('rig')[-2000:])
+    assert probe.spin_until(settled, 30.0), (
+        _heard(diagnostics), processes.output('monitor')[-3000:], processes.output('rig')[-2000:])
     assert _statuses(diagnostics, twin)[-1][2].startswith('keeping up: the trays ')
     # the kinematics process stopped for 2.5 s (a machine too busy for it, at its worst)
     stopped_at = probe.node.get_clock().now().nanoseconds
@@ -228,8 +234,8 @@ def test_a_replayed_rig_bag_gives_validates_ratios_and_lags(processes, probe, tm
                       '--clock', '--delay', '1.5')
     assert probe.spin_until(lambda: all(_rig_values(diagnostics, tray).get('cycles') == '40'
                                         for tray in TRAYS), 40.0), \
-        ({tray: _rig_values(diagnostics, tray) for tray in TRAYS},
-         processes.output('monitor')[-1500:])
+        (_heard(diagnostics), processes.output('monitor')[-1500:],
+         processes.output('replay')[-1500:])
     for tray in TRAYS:
         live, offline = _rig_values(diagnostics, tray), report[tray]['measured']
         for axis in ('x', 'z'):

@@ -44,22 +44,33 @@ class FitErrors:
     variance: float
 
 
-def fit_errors(jacobian: np.ndarray, residuals: np.ndarray) -> FitErrors:
+def fit_errors(jacobian: np.ndarray, residuals: np.ndarray,
+               row_variance: np.ndarray | None = None) -> FitErrors:
     """Return the standard errors of a least-squares fit from its Jacobian and residuals.
 
     The covariance is the residual variance times ``(J^T J)^-1``, taken through the SVD of the
     column-scaled Jacobian, so that a direction the data do not see shows as a vanishing
-    singular value (``blind``) instead of a bogus inverse.
+    singular value (``blind``) instead of a bogus inverse. With ``row_variance`` (each
+    residual's own variance, for rows whose scatter differs: a fit whose weights are not the
+    data's inverse variances), it is the sandwich ``A^-1 J^T diag(v) J A^-1`` (``A = J^T J``),
+    the linearised covariance of what the unit-weighted fit returns; ``variance`` is then
+    their mean.
     """
     count, parameters = jacobian.shape
     dof = max(count - parameters, 1)
     variance = float(np.sum(residuals ** 2)) / dof
     norms = np.linalg.norm(jacobian, axis=0)
     norms[norms == 0.0] = 1.0
-    _, singular, right = np.linalg.svd(jacobian / norms, full_matrices=False)
+    left, singular, right = np.linalg.svd(jacobian / norms, full_matrices=False)
     blind = singular <= singular[0] * 1e-10 if len(singular) else np.array([], bool)
-    inverse = np.where(blind, 0.0, 1.0 / np.where(blind, 1.0, singular) ** 2)
-    covariance = variance * ((right.T * inverse) @ right) / np.outer(norms, norms)
+    inverse = np.where(blind, 0.0, 1.0 / np.where(blind, 1.0, singular))
+    if row_variance is None:
+        covariance = variance * ((right.T * inverse ** 2) @ right) / np.outer(norms, norms)
+    else:
+        variance = float(np.mean(row_variance)) if len(row_variance) else 0.0
+        spread = (left.T * row_variance) @ left          # U^T diag(v) U
+        middle = inverse[:, None] * spread * inverse[None, :]
+        covariance = (right.T @ middle @ right) / np.outer(norms, norms)
     std_error = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
     with np.errstate(invalid='ignore', divide='ignore'):
         correlations = covariance / np.outer(std_error, std_error)

@@ -36,6 +36,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 from scipy.optimize import least_squares
+from scipy.special import log_ndtr
 
 from shaker_twin.model.errors import ModelError
 from shaker_twin.model.fitting import fit_errors, FitParameter, INSEPARABLE
@@ -64,6 +65,13 @@ MIN_CLASS_SHARE = 0.005
 #: The forward-difference step of the Jacobian, a share of each coefficient's range: above
 #: the point mass's own scatter between neighbouring values (its settling tolerance).
 STEP_SHARE = 0.02
+#: The kinds of residual (:meth:`MaterialCalibration.row_variance`): a class's split among the
+#: products, a split weighed as zero (censored, :func:`_split_residuals`), a bed speed.
+SPLIT, CENSORED, SPEED = 0, 1, 2
+#: A censored residual's square where the prediction is zero: ``-2 ln(1/2)``.
+CENSORED_FLOOR = 2.0 * math.log(2.0)
+#: A kind of residual with fewer rows than this takes the pooled variance (too few to say).
+MIN_KIND_ROWS = 5
 #: A fit misses its data when the RMS residual is this many times the data's noise.
 MISS_FACTOR = 2.0
 #: The fit starts from the best point of a grid of this many values per coefficient over its
@@ -357,6 +365,33 @@ class MaterialFit:
         return {coefficient.name: coefficient.fitted for coefficient in self.coefficients}
 
 
+def _split_residuals(predicted: np.ndarray, measured: np.ndarray, noise: float) -> np.ndarray:
+    """Return splits' residuals in units of the noise; a weighed zero as a censored one.
+
+    A sieve never weighs less than nothing: a class a product holds none of reads zero
+    whatever the scatter, so a plain residual there would pull the fit towards predicting
+    some (the mean of the scatter cut at zero is 0.4 of the noise above it). A zero is a
+    reading "at most zero" instead: its residual is ``sqrt(-2 ln Phi(-p/noise))`` for a
+    predicted share ``p``, the censored normal's likelihood (Tobit): smooth, ``sqrt(2 ln 2)``
+    where the prediction is none too, and near ``p/noise`` once it is well above zero.
+    """
+    residuals = (predicted - measured) / noise
+    weighed_zero = measured == 0.0
+    if np.any(weighed_zero):
+        residuals[weighed_zero] = np.sqrt(-2.0 * log_ndtr(-predicted[weighed_zero] / noise))
+    return residuals
+
+
+def _deviance(residuals: np.ndarray, kinds: np.ndarray) -> np.ndarray:
+    """Return residuals with each weighed zero's taken as its excess over a zero prediction."""
+    censored = kinds == CENSORED
+    if not np.any(censored):
+        return residuals
+    result = np.array(residuals, dtype=np.float64)
+    result[censored] = np.sqrt(np.maximum(residuals[censored] ** 2 - CENSORED_FLOOR, 0.0))
+    return result
+
+
 def speed_residual(model: float, measured: float) -> float:
     """Return a speed's miss in units of the conveying goal's tolerance (10 % or 2 mm/s)."""
     return (model - measured) / max(DEM_RELATIVE * abs(measured), DEM_ABSOLUTE)
@@ -446,10 +481,9 @@ class MaterialCalibration:
             if self.sieve:
                 parts = []
                 for run, (predicted, speeds) in zip(self.sieve, self.sieve_splits(values)):
-                    measured = run.splits()
-                    used = ((run.feed_mass_fractions >= MIN_CLASS_SHARE)
-                            & np.isfinite(measured).all(axis=0))
-                    parts.append((predicted - measured)[:, used].ravel() / self.noise)
+                    measured, used = self._measured(run)
+                    parts.append(_split_residuals(predicted[used], measured[used],
+                                                  self.noise))
                     parts.append(np.array([speed_residual(speeds[tray], measured_speed)
                                            for tray, measured_speed in
                                            run.bed_speed_m_s.items()]))
@@ -459,6 +493,56 @@ class MaterialCalibration:
                     speed_residual(model, run.speed)
                     for model, run in zip(self.dem_speeds(values), self.dem)])
         return self._cache[key]
+
+    @staticmethod
+    def _measured(run: SieveRun) -> tuple[np.ndarray, np.ndarray]:
+        """Return a run's measured splits (3, C) and which of them are fitted (3, C).
+
+        A class is fitted where it had enough grains and was found; of its three shares, which
+        sum to one, the two the product that took most of it leaves: the third says nothing
+        they do not, and would count each miss twice (and a scatter cut at zero in the
+        others again, as a share below one).
+        """
+        measured = run.splits()
+        used = ((run.feed_mass_fractions >= MIN_CLASS_SHARE)
+                & np.isfinite(measured).all(axis=0))
+        fitted = np.repeat(used[None, :], len(CASCADE), axis=0)
+        largest = np.argmax(np.nan_to_num(measured, nan=0.0), axis=0)
+        fitted[largest, np.arange(measured.shape[1])] = False
+        return measured, fitted
+
+    def _row_kinds(self) -> np.ndarray:
+        """Return each residual's kind: SPLIT, CENSORED (a mass weighed as none) or SPEED."""
+        if not self.sieve:
+            return np.full(len(self.dem), SPEED)
+        parts = []
+        for run in self.sieve:
+            measured, used = self._measured(run)
+            parts.append(np.where(measured[used] == 0.0, CENSORED, SPLIT))
+            parts.append(np.full(len(run.bed_speed_m_s), SPEED))
+        return np.concatenate(parts)
+
+    def row_variance(self, residuals: np.ndarray, parameters: int) -> np.ndarray:
+        """Return each residual's variance, estimated from the fitted residuals of its kind.
+
+        A split and a bed speed scatter differently (a sieve's noise against a timed
+        particle's), and a speed's residual is in units of a tolerance, not of its scatter:
+        each kind's variance is its own residuals' mean square (per degree of freedom, the
+        ``parameters`` shared among the rows). A weighed zero (CENSORED) takes the splits'.
+        Kinds with fewer than MIN_KIND_ROWS rows take the pooled variance.
+        """
+        kinds = self._row_kinds()
+        count = len(residuals)
+        dof = max(count - parameters, 1)
+        pooled = float(np.sum(_deviance(residuals, kinds) ** 2)) / dof
+        variance = np.full(count, pooled)
+        for kind, rows in ((SPLIT, kinds != SPEED), (SPEED, kinds == SPEED)):
+            scattered = kinds == kind
+            number = int(np.count_nonzero(scattered))
+            if number >= MIN_KIND_ROWS:
+                share = max(number - parameters * number / count, 1.0)
+                variance[rows] = float(np.sum(residuals[scattered] ** 2)) / share
+        return variance
 
     def residuals(self, values: Sequence[float] | np.ndarray,
                   names: Sequence[str]) -> np.ndarray:
@@ -484,9 +568,16 @@ class MaterialCalibration:
         return next(p for p in self.parameters if p.name == name)
 
     def rms(self, values: Mapping[str, float]) -> float:
-        """Return the RMS residual at ``values``, in units of the data's noise."""
-        residuals = self._residuals(values)
-        return float(np.sqrt(np.mean(residuals ** 2))) if len(residuals) else 0.0
+        """Return the RMS residual at ``values``, in units of the data's noise.
+
+        A weighed zero adds how far the prediction is above it (its deviance) but is not
+        counted among the residuals it is the mean of: where the prediction is zero too it
+        says nothing, and a model that fits reads about one whatever the share of zeros.
+        """
+        kinds = self._row_kinds()
+        residuals = _deviance(self._residuals(values), kinds)
+        counted = int(np.count_nonzero(kinds != CENSORED))
+        return float(np.sqrt(np.sum(residuals ** 2) / counted)) if counted else 0.0
 
     def fit(self) -> MaterialFit:
         """Fit the coefficients that the data determine; hold the others (module doc)."""
@@ -517,7 +608,9 @@ class MaterialCalibration:
                     method='trf', x_scale=upper - lower, xtol=1e-6, ftol=1e-9, gtol=1e-9,
                     max_nfev=60)
                 jacobian = self.jacobian(solution.x, active)
-                curvature = fit_errors(jacobian, self.residuals(solution.x, active))
+                fitted_residuals = self.residuals(solution.x, active)
+                curvature = fit_errors(jacobian, fitted_residuals,
+                                       self.row_variance(fitted_residuals, len(active)))
                 profile, better = self._profile_errors(solution.x, active, curvature.variance,
                                                        curvature.std_error)
                 if better is None:
