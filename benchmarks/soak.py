@@ -26,7 +26,12 @@ with the rig, the material and the recorder does not keep up at 1 kHz (RELIABILI
 Not part of the test suite (it runs for minutes). From the repository's top:
 
     python -m benchmarks.soak [--minutes 10] [--no-preallocate] [--rig-sim] [--material]
-        [--rate-hz 1000] [--log FILE] [--update BENCHMARKS.md]
+        [--rate-hz 1000] [--log FILE] [--starve ROLE [--stop-s 3] [--every-s 30]]
+        [--update BENCHMARKS.md]
+
+``--starve ROLE`` stops one process of the twin (SIGSTOP, then SIGCONT: a machine too busy for
+it, at its worst) for ``--stop-s`` every ``--every-s`` after the warm-up, to the last half
+minute: issue 32's bad input. Its own section, ``soak-starved``.
 """
 
 from pathlib import Path
@@ -55,6 +60,10 @@ WARM_UP_S = 60.0
 GOAL_GROWTH = 0.02
 WHOLE_TWIN_GOAL_GROWTH = 0.02
 RATE_HZ = 1000.0
+#: the run with one process stopped again and again (--starve)
+STARVED_SECTION = 'soak-starved'
+#: --starve stops nothing in the last this long of the run [s]: the bag's end is judged whole
+STARVE_MARGIN_S = 30.0
 #: How often the reference workload is timed during the run [s] (about 0.1 s of CPU each).
 SPEED_PERIOD_S = 60.0
 
@@ -96,6 +105,17 @@ def _role(process: psutil.Process) -> str | None:
         if f'shaker_twin.nodes.{role}' in line:
             return role
     return 'record' if 'shaker_twin.cli.record' in line else None
+
+
+def _find(bringup: psutil.Process, wanted: str) -> psutil.Process | None:
+    """Return bringup's child process of role ``wanted`` (None: not running)."""
+    for child in bringup.children(recursive=True):
+        try:
+            if _role(child) == wanted:
+                return child
+        except psutil.Error:
+            continue
+    return None
 
 
 def _sample(bringup: psutil.Process) -> dict[str, tuple[int, float]]:
@@ -177,10 +197,12 @@ def _rate_file(folder: Path, rate_hz: float) -> list[str]:
 
 
 def run(minutes: float, preallocate: bool, rig_sim: bool = False,
-        material: bool = False, rate_hz: float = RATE_HZ, log: Path | None = None) -> list[str]:
+        material: bool = False, rate_hz: float = RATE_HZ, log: Path | None = None,
+        starve: str | None = None, stop_s: float = 3.0, every_s: float = 30.0) -> list[str]:
     """Run the soak and return its section of BENCHMARKS.md, as lines.
 
     ``log``: a file for bringup's output (its table, the nodes' logs); None: dropped.
+    ``starve``: the role of a process stopped for ``stop_s`` every ``every_s`` (module doc).
     """
     duration = minutes * 60.0
     period_ns = round(1e9 / rate_hz)
@@ -206,9 +228,21 @@ def run(minutes: float, preallocate: bool, rig_sim: bool = False,
         #: (seconds into the run, (steal, all) jiffies): the hypervisor's share
         jiffies: list[tuple[float, tuple[int, int]]] = [(0.0, cpu_jiffies())]
         next_speed = 0.0
+        next_stop, stops = WARM_UP_S, 0
         try:
             while time.monotonic() - started < duration:
                 time.sleep(SAMPLE_PERIOD_S)
+                into = time.monotonic() - started
+                if starve and next_stop <= into < duration - STARVE_MARGIN_S:
+                    victim = _find(bringup, starve)
+                    if victim is not None:
+                        victim.suspend()
+                        try:
+                            time.sleep(stop_s)
+                        finally:
+                            victim.resume()
+                        stops += 1
+                    next_stop = into + every_s
                 samples.append((time.monotonic() - started, _sample(bringup)))
                 jiffies.append((samples[-1][0], cpu_jiffies()))
                 if samples[-1][0] >= next_speed:
@@ -252,6 +286,9 @@ def run(minutes: float, preallocate: bool, rig_sim: bool = False,
              + ''.join(f'; {name}: {len(messages)} (first, at {_minutes(firsts[name], bag_start)}:'
                        f' "{messages[0]}")' for name, messages in sorted(alarms.items())),
              _speed_line(speeds), steal_line(jiffies)]
+    if starve:
+        lines.insert(1, f'{starve} stopped (SIGSTOP) {stops} times for {stop_s:g} s, every '
+                        f'{every_s:g} s from the end of the warm-up.')
     for name, values in sorted(last_values.items()):
         # the counts as they were before the stop, and in all (the stop's own in between)
         before = stop_values.get(name, {})
@@ -308,18 +345,25 @@ def main() -> None:
                         help='the crank (driver or rig) at this rate [Hz]')
     parser.add_argument('--log', type=Path, metavar='FILE',
                         help="write bringup's output (its table, the nodes' logs) to FILE")
+    parser.add_argument('--starve', choices=('crank_driver', 'kinematics', 'monitor', 'rig',
+                                             'material', 'record'),
+                        help='stop this process again and again (its own section)')
+    parser.add_argument('--stop-s', type=float, default=3.0, help='each stop [s]')
+    parser.add_argument('--every-s', type=float, default=30.0, help='a stop every [s]')
     args = parser.parse_args()
     bringup_flags = (' --no-preallocate' if args.no_preallocate else '') + \
         (' --rig-sim' if args.rig_sim else '') + (' --material' if args.material else '')
     flag = bringup_flags + (f' --rate-hz {args.rate_hz:g}' if args.rate_hz != RATE_HZ else '')
-    section = BASELINE_SECTION if args.no_preallocate else \
-        RIG_SECTION if args.rig_sim or args.material else SECTION
+    if args.starve:
+        flag += f' --starve {args.starve} --stop-s {args.stop_s:g} --every-s {args.every_s:g}'
+    section = STARVED_SECTION if args.starve else BASELINE_SECTION if args.no_preallocate \
+        else RIG_SECTION if args.rig_sim or args.material else SECTION
     publish(section,
             f'The twin through `bringup --record{bringup_flags}` for {args.minutes:g} minutes at '
             f'{args.rate_hz:g} Hz: every process sampled every '
             f'{SAMPLE_PERIOD_S:g} s; the bag read afterwards.',
             run(args.minutes, not args.no_preallocate, args.rig_sim, args.material,
-                args.rate_hz, args.log),
+                args.rate_hz, args.log, args.starve, args.stop_s, args.every_s),
             f'python -m benchmarks.soak --minutes {args.minutes:g}{flag} --update BENCHMARKS.md',
             args.update)
 
