@@ -107,19 +107,8 @@ def _role(process: psutil.Process) -> str | None:
     return 'record' if 'shaker_twin.cli.record' in line else None
 
 
-def _find(bringup: psutil.Process, wanted: str) -> psutil.Process | None:
-    """Return bringup's child process of role ``wanted`` (None: not running)."""
-    for child in bringup.children(recursive=True):
-        try:
-            if _role(child) == wanted:
-                return child
-        except psutil.Error:
-            continue
-    return None
-
-
-def _sample(bringup: psutil.Process) -> dict[str, tuple[int, float]]:
-    """Return {role: (rss bytes, cpu seconds)} of bringup and its children."""
+def _processes(bringup: psutil.Process) -> dict[str, psutil.Process]:
+    """Return {role: process} of bringup and its children."""
     found = {'bringup': bringup}
     for child in bringup.children(recursive=True):
         try:
@@ -128,8 +117,13 @@ def _sample(bringup: psutil.Process) -> dict[str, tuple[int, float]]:
             continue
         if role:
             found[role] = child
+    return found
+
+
+def _sample(bringup: psutil.Process) -> dict[str, tuple[int, float]]:
+    """Return {role: (rss bytes, cpu seconds)} of bringup and its children."""
     sample = {}
-    for role, process in found.items():
+    for role, process in _processes(bringup).items():
         try:
             times = process.cpu_times()
             sample[role] = (process.memory_info().rss, times.user + times.system)
@@ -234,7 +228,7 @@ def run(minutes: float, preallocate: bool, rig_sim: bool = False,
                 time.sleep(SAMPLE_PERIOD_S)
                 into = time.monotonic() - started
                 if starve and next_stop <= into < duration - STARVE_MARGIN_S:
-                    victim = _find(bringup, starve)
+                    victim = _processes(bringup).get(starve)
                     if victim is not None:
                         victim.suspend()
                         try:

@@ -190,6 +190,25 @@ def test_encoded_markers_are_the_moved_markers_serialized():
         assert len(encoded) == len(expected)
 
 
+def test_markers_without_a_template_are_serialized_whole_and_the_template_tried_once(
+        monkeypatch):
+    from visualization_msgs.msg import MarkerArray
+    linkage, pivots, decks, markers = _markers()
+    tries = []
+
+    def no_template(names):
+        tries.append(names)
+        raise ValueError('rclpy serialized the markers big-endian: no template')
+    monkeypatch.setattr(markers, '_build_template', no_template)
+    for angle, (sec, nanosec) in ((0.0, (1, 0)), (2.0, (2, 5))):
+        hinges = _hinges(linkage, angle)
+        encoded = markers.encoded(hinges, sec, nanosec)
+        expected = markers.message(hinges, Time(sec=sec, nanosec=nanosec))
+        assert deserialize_message(encoded, MarkerArray) == deserialize_message(
+            serialize_message(expected), MarkerArray)
+    assert len(tries) == 1
+
+
 @given(STAMPS, FINITE, FINITE)
 @settings(max_examples=50, deadline=None)
 def test_joint_state_sample_reads_the_crank_layout_and_any_joint_state(stamp, angle, speed):

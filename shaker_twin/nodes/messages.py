@@ -179,6 +179,8 @@ class LinkageMarkers:
         self._array: MarkerArray | None = None
         self._joint_names: list[str] = []
         self._template: bytearray | None = None
+        #: set once the template cannot be made: every update then serializes the array whole
+        self._no_template = False
         self._stamp_offsets: tuple[int, ...] = ()
         self._point_offsets: dict[str, tuple[tuple[int, ...], tuple[int, ...]]] = {}
 
@@ -207,13 +209,15 @@ class LinkageMarkers:
 
     def encoded(self, hinges: dict[str, tuple[float, float]], sec: int, nanosec: int) -> bytes:
         """Return :meth:`message`'s array serialized (CDR), for ``publish_raw``."""
-        if self._template is None:
+        if self._template is None and not self._no_template:
             try:
                 self._template = self._build_template(list(hinges))
             except ValueError:
-                # no template to patch (another rclpy's layout): the array, serialized whole
-                return serialize_message(self.message(
-                    hinges, Time(sec=int(sec), nanosec=int(nanosec))))
+                self._no_template = True    # tried once: it would fail the same way again
+        if self._template is None:
+            # no template to patch (another rclpy's layout): the array, serialized whole
+            return serialize_message(self.message(
+                hinges, Time(sec=int(sec), nanosec=int(nanosec))))
         buffer = self._template
         for offset in self._stamp_offsets:
             _STAMP.pack_into(buffer, offset, sec, nanosec)

@@ -429,6 +429,8 @@ class MaterialCalibration:
             self.parameters.append(FitParameter(name, min(max(start, lower), upper),
                                                 spec.unit, lower, upper))
         self._cache: dict[tuple, np.ndarray] = {}
+        #: each sieve run's measured splits and which are fitted (the data's, made once)
+        self._measured_splits = [self._measured(run) for run in self.sieve]
 
     def _material(self, values: Mapping[str, float]) -> Material:
         changes: dict[str, Any] = {name.split('.', 1)[1]: float(value)
@@ -480,8 +482,8 @@ class MaterialCalibration:
         if key not in self._cache:
             if self.sieve:
                 parts = []
-                for run, (predicted, speeds) in zip(self.sieve, self.sieve_splits(values)):
-                    measured, used = self._measured(run)
+                for run, (measured, used), (predicted, speeds) in zip(
+                        self.sieve, self._measured_splits, self.sieve_splits(values)):
                     parts.append(_split_residuals(predicted[used], measured[used],
                                                   self.noise))
                     parts.append(np.array([speed_residual(speeds[tray], measured_speed)
@@ -516,8 +518,7 @@ class MaterialCalibration:
         if not self.sieve:
             return np.full(len(self.dem), SPEED)
         parts = []
-        for run in self.sieve:
-            measured, used = self._measured(run)
+        for run, (measured, used) in zip(self.sieve, self._measured_splits):
             parts.append(np.where(measured[used] == 0.0, CENSORED, SPLIT))
             parts.append(np.full(len(run.bed_speed_m_s), SPEED))
         return np.concatenate(parts)
