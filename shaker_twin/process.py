@@ -4,12 +4,16 @@
 """What every process of the package shares, nodes and commands alike.
 
 Exit codes, the base of the errors that mean the user gave something wrong, the one-line form
-of such an error, and :class:`StopRequest` (Ctrl-C and SIGTERM as a request to stop). It sits
+of such an error, :class:`StopRequest` (Ctrl-C and SIGTERM as a request to stop), and
+:func:`release_free_heap` (memory freed given back to the system). It sits
 below ``nodes/`` and ``cli/`` and imports nothing of them, nor of rclpy.
 """
 
+import ctypes
+import functools
 import signal
 import threading
+from typing import Callable
 
 from shaker_twin.model.errors import ModelError
 
@@ -76,3 +80,29 @@ class StopRequest:
     def wait(self, seconds: float) -> bool:
         """Wait up to ``seconds`` for a stop; return whether one was asked for."""
         return self.event.wait(seconds)
+
+
+@functools.cache
+def _malloc_trim() -> Callable[[int], int] | None:
+    """Return glibc's ``malloc_trim``, or None where the C library has none (musl, macOS)."""
+    try:
+        return ctypes.CDLL(None).malloc_trim
+    except (OSError, AttributeError):
+        return None
+
+
+def release_free_heap() -> bool:
+    """Give the C heap's free pages back to the system (glibc's ``malloc_trim``); False elsewhere.
+
+    glibc returns freed memory to the system only from the top of its main heap: a long-running
+    process whose buffers come and go (a recorder's message and chunk buffers, Fast DDS's
+    receive buffers) keeps every freed page below a live allocation resident, and its RSS
+    creeps up with the heap's fragmentation (the recorder's hour, RELIABILITY.md). The trim
+    releases the free pages wherever they lie; it takes well under a millisecond on a heap of
+    about 100 MiB and does not move live memory.
+    """
+    trim = _malloc_trim()
+    if trim is None:
+        return False
+    trim(0)
+    return True

@@ -19,8 +19,9 @@ from shaker_twin.bags.qos_overrides import load_qos_overrides
 from shaker_twin.cli.record import TWIN_TOPICS
 from shaker_twin.nodes.qos import (ANNOUNCEMENT_PERIOD_S, fast_dds_profiles, INITIAL_ANNOUNCEMENTS,
                                    LEASE_ANNOUNCEMENT_PERIOD_S, PROFILES_VARIABLE,
-                                   RECORDER_DEPTH, STATUS, STREAM_DEPTH, STREAM_ENDPOINTS,
-                                   use_twin_discovery, users_profiles_file, with_overrides)
+                                   RECORDER_DEPTH, SHARED_MEMORY_HEALTH_TIMEOUT_MS, STATUS,
+                                   STREAM_DEPTH, STREAM_ENDPOINTS, use_twin_discovery,
+                                   users_profiles_file, with_overrides)
 
 FASTDDS = '{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}'
 
@@ -32,13 +33,48 @@ def _profiles(roles, preallocate=True):
     found = {}
     for profile in root.find(f'{FASTDDS}profiles'):
         kind = profile.tag.removeprefix(FASTDDS)
-        if kind == 'participant':
+        if kind in ('participant', 'transport_descriptors'):
             continue
         allocated = profile.find(f'{FASTDDS}topic/{FASTDDS}resourceLimitsQos/'
                                  f'{FASTDDS}allocated_samples')
         assert (kind, profile.get('profile_name')) not in found
         found[kind, profile.get('profile_name')] = int(allocated.text)
     return found
+
+
+def _transports(monkeypatch, discovery_range=None, builtin=None, **options):
+    """Return (the participant's transport ids, {id: (type, health timeout)}) of a profile."""
+    for name, value in (('ROS_AUTOMATIC_DISCOVERY_RANGE', discovery_range),
+                        ('FASTDDS_BUILTIN_TRANSPORTS', builtin)):
+        if value is None:
+            monkeypatch.delenv(name, raising=False)
+        else:
+            monkeypatch.setenv(name, value)
+    root = ElementTree.fromstring(fast_dds_profiles([], **options))
+    used = [item.text for item in root.iter(f'{FASTDDS}userTransports')
+            for item in item.iter(f'{FASTDDS}transport_id')]
+    builtin_off = [item.text for item in root.iter(f'{FASTDDS}useBuiltinTransports')]
+    described = {item.findtext(f'{FASTDDS}transport_id'): (
+        item.findtext(f'{FASTDDS}type'), item.findtext(f'{FASTDDS}healthy_check_timeout_ms'))
+        for item in root.iter(f'{FASTDDS}transport_descriptor')}
+    assert builtin_off == (['false'] if used else [])
+    assert set(used) == set(described)
+    return used, described
+
+
+def test_the_twins_shared_memory_ports_outlast_a_stopped_reader(monkeypatch):
+    timeout = str(SHARED_MEMORY_HEALTH_TIMEOUT_MS)
+    # as Fast DDS's defaults, shared memory first and UDPv4 beside it; only the ports' health
+    # check is the twin's (a reader stopped for 0.5-3 s must not get its ports rebuilt)
+    used, described = _transports(monkeypatch)
+    assert [described[name] for name in used] == [('SHM', timeout), ('UDPv4', None)]
+    assert int(timeout) >= 3000
+    assert _transports(monkeypatch, 'SUBNET') == (used, described)
+    # transports chosen elsewhere are left alone: by rmw_fastrtps for LOCALHOST (it adds its
+    # own), by the user (several hosts: UDPv4 only), or when asked
+    assert _transports(monkeypatch, 'LOCALHOST') == ([], {})
+    assert _transports(monkeypatch, 'SUBNET', 'UDPv4') == ([], {})
+    assert _transports(monkeypatch, shared_memory=False) == ([], {})
 
 
 @pytest.mark.ros_graph

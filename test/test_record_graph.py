@@ -233,6 +233,8 @@ def test_qos_overrides_set_what_record_subscribes_with(processes, probe, tmp_pat
     taken = [info.qos_profile for info in probe.node.get_subscriptions_info_by_topic(
         '/overridden') if info.node_name == '_recorder_reader']
     assert [q.reliability for q in taken] == [ReliabilityPolicy.BEST_EFFORT]
+    assert probe.spin_until(lambda: publisher.get_subscription_count() > 0, 20.0), \
+        processes.output('record')
     publisher.publish(String(data='one'))
     probe.spin_for(0.5)
     assert processes.stop('record', signal.SIGINT, timeout=15.0) == 0, processes.output('record')
@@ -250,6 +252,9 @@ def test_a_split_bag_holds_every_message_once_across_its_files(processes, probe,
         depth=1000, reliability=ReliabilityPolicy.RELIABLE))
     bag = tmp_path / 'split'
     _record(processes, bag, '/split', '--storage', storage, *options)
+    # a volatile writer drops what it sends before the recorder's reader has matched it
+    assert probe.spin_until(lambda: publisher.get_subscription_count() > 0, 20.0), \
+        processes.output('record')
     assert processes.wait_for_output('record', READY_LINE, 20.0), processes.output('record')
     sent = [f'message {index} ' + 'x' * 40 for index in range(3000)]
     for start in range(0, len(sent), 100):     # over about 2 s

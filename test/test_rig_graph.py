@@ -152,18 +152,10 @@ def test_a_twin_that_falls_behind_says_so_and_is_no_fault_of_the_rig(processes, 
     assert probe.spin_until(lambda: [level for _, level, _ in _statuses(
         diagnostics, twin, resumed_at)][-1:] == [0], 15.0), _statuses(diagnostics, twin)[-5:]
     probe.spin_for(2.0)
-    # said where it is: the twin's own status went WARN while it was stopped, saying why
-    behind = [(stamp, message) for stamp, level, message in _statuses(diagnostics, twin,
-                                                                      stopped_at) if level == 1]
-    assert behind and behind[0][0] < resumed_at, (
-        [(round((stamp - stopped_at) * 1e-9, 2), level, message) for stamp, level, message
-         in _statuses(diagnostics, twin, stopped_at)], processes.output('monitor')[-3000:])
-    assert behind[0][1].startswith("behind: the trays' accelerations behind the crank by")
-    # never a fault of the rig: its statuses OK throughout. Unless the rig's own stream
-    # stalled or thinned (a simulated rig starved on a machine this busy, seen by the probe
-    # too): then its rate and silence may be said, as facts of its stream, but never a
-    # residual against the twin (the rig stamps on its grid and catches up: a stall shows in
-    # arrivals, not in stamps)
+    # the rig's own stream, as the probe heard it: a simulated rig starved on a machine this
+    # busy, or held up by Fast DDS (a writer to the stopped process's shared-memory port, with
+    # rmw's transports for LOCALHOST, rebuilds that port on every message once its reader has
+    # slept for a second: RELIABILITY.md, "Left as they are"), stalls or thins
     arrivals = np.array(imu.arrivals)
     arrivals = arrivals[arrivals >= stopped_at]
     starts = np.arange(stopped_at, max(stopped_at, int(arrivals[-1]) - 1_000_000_000) + 1,
@@ -172,6 +164,27 @@ def test_a_twin_that_falls_behind_says_so_and_is_no_fault_of_the_rig(processes, 
         arrivals, starts)
     rig_stalled = len(arrivals) < 2 or np.max(np.diff(arrivals)) > 0.2e9 or \
         int(np.min(per_second)) < 500
+    statuses = [(round((stamp - stopped_at) * 1e-9, 2), level, message) for stamp, level, message
+                in _statuses(diagnostics, twin, stopped_at)]
+    # said where it is: the twin's own status went WARN while it was stopped, saying why; or,
+    # when the crank itself stalled, the twin was not behind it, and the silence was said
+    behind = [(stamp, message) for stamp, level, message in _statuses(diagnostics, twin,
+                                                                      stopped_at) if level == 1]
+    if rig_stalled and not (behind and behind[0][0] < resumed_at):
+        silent = [message for stamp, level, message in _statuses(
+            diagnostics, topics.drive_status('monitor'), stopped_at)
+            if level == 3 and stamp < resumed_at + 1_000_000_000]
+        assert silent and all(message.startswith('no data for') for message in silent), (
+            silent, statuses)
+        assert all(level < 2 for _, level, _ in statuses), statuses
+    else:
+        assert behind and behind[0][0] < resumed_at, (statuses,
+                                                      processes.output('monitor')[-3000:])
+        assert behind[0][1].startswith("behind: the trays' accelerations behind the crank by")
+    # never a fault of the rig: its statuses OK throughout. Unless the rig's own stream
+    # stalled or thinned: then its rate and silence may be said, as facts of its stream, but
+    # never a residual against the twin (the rig stamps on its grid and catches up: a stall
+    # shows in arrivals, not in stamps)
     for tray in TRAYS:
         told = [(round((stamp - stopped_at) * 1e-9, 2), level, message) for stamp, level, message
                 in _statuses(diagnostics, topics.rig_status('monitor', tray), stopped_at)
@@ -179,13 +192,14 @@ def test_a_twin_that_falls_behind_says_so_and_is_no_fault_of_the_rig(processes, 
         assert all(rig_stalled and re.match(r'(\d+ messages a second|no data for)', message)
                    for _, _, message in told), (tray, told)
     # the trays, silent, STALE: once the twin's status says why, so do theirs
-    told = min(stamp for stamp, _ in behind)
+    told = min((stamp for stamp, _ in behind), default=resumed_at)
     for tray in TRAYS:
         stale = [message for stamp, level, message in _statuses(
             diagnostics, topics.tray_status('monitor', tray), told) if level == 3
             and stamp < resumed_at]
-        assert stale and all(message.endswith('(the twin is behind: monitor: twin)')
-                             for message in stale[1:]), (tray, stale)
+        assert (stale or not behind) and all(
+            message.endswith('(the twin is behind: monitor: twin)') for message in stale[1:]), (
+            tray, stale)
 
 
 def test_bad_accelerometer_messages_are_dropped_and_counted(processes, probe):

@@ -108,7 +108,7 @@ def test_the_twin_runs_across_three_hosts_over_udp(network, tmp_path):
     # the discovery settings bringup gives its processes: with Fast DDS's defaults a writer
     # was seen to match a reader on another host seconds late, after the recording had ended
     profiles = tmp_path / 'participant.xml'
-    profiles.write_text(fast_dds_profiles([], preallocate=False))
+    profiles.write_text(fast_dds_profiles([], preallocate=False, shared_memory=False))
     env_overrides = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET',
                      'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4',
                      'RMW_IMPLEMENTATION': 'rmw_fastrtps_cpp',

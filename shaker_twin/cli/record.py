@@ -77,7 +77,8 @@ from shaker_twin.nodes.qos import (adapted_qos, RECORDER_DEPTH, use_twin_discove
 from shaker_twin.nodes.queued import polled_node, polled_subscription, take_queued_with_info
 from shaker_twin.nodes.spin import new_executor
 from shaker_twin.parameters.machine import FRAME_PARAMETERS, static_frames
-from shaker_twin.process import EXIT_CHECK_FAILED, EXIT_OK, RECORD_READY_LINE, StopRequest
+from shaker_twin.process import (EXIT_CHECK_FAILED, EXIT_OK, RECORD_READY_LINE, release_free_heap,
+                                 StopRequest)
 
 PROG = 'record'
 #: The twin's own topics, recorded when none are named.
@@ -104,6 +105,9 @@ POLL_LIMIT = 1000
 MAX_WAIT_S = 1.0
 #: The smallest file --max-bag-size may ask for [bytes]: below it a file holds a few messages.
 MIN_FILE_BYTES = 4096
+#: How often the recorder gives its free heap pages back to the system [s]
+#: (:func:`shaker_twin.process.release_free_heap`; its RSS crept up 4.9 % in an hour without).
+HEAP_RELEASE_PERIOD_S = 30.0
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -521,6 +525,7 @@ def _main(argv: Sequence[str] | None) -> int:
         executor.add_node(node)
         started = time.monotonic()
         next_discovery = next_status = started
+        next_release = started + HEAP_RELEASE_PERIOD_S
         ready = False
         while not stop.is_set():
             now = time.monotonic()
@@ -541,6 +546,9 @@ def _main(argv: Sequence[str] | None) -> int:
                              f'MB' + (f'  waiting for {len(recorder.missing())} topics'
                                       if recorder.missing() else '')])
                 next_status = now + 1.0
+            if now >= next_release:
+                release_free_heap()
+                next_release = now + HEAP_RELEASE_PERIOD_S
             recorder.poll()
             executor.spin_once(timeout_sec=POLL_PERIOD_S)
         recorder.drain()

@@ -13,7 +13,9 @@ terminal. Ctrl-C or SIGTERM stops at once, exit code 0.
 
 Before the first message it waits for the subscribers already running to match its publishers
 (:func:`wait_for_subscribers`, at most a few seconds), so they get the bag from its first
-message; ``--delay SECONDS`` waits that long instead. ``--qos-profile-overrides-path`` gives
+message; ``--delay SECONDS`` waits that long instead. At the bag's end it waits (a few seconds at
+most) until its reliable subscribers have acknowledged the last messages, which would otherwise
+go with the process. ``--qos-profile-overrides-path`` gives
 topics a QoS of the user's (rosbag2's YAML format, :mod:`shaker_twin.bags.qos_overrides`).
 
 As ``ros2 bag play``: ``--start-offset`` and ``--playback-duration`` / ``--playback-until``
@@ -52,6 +54,7 @@ from shaker_twin.cli.replay_controls import Keyboard, offer_controls
 from shaker_twin.cli.terminal import LiveBlock, progress_bar
 from shaker_twin.nodes.messages import message_class
 from shaker_twin.nodes.qos import use_twin_discovery, with_overrides
+from shaker_twin.nodes.spin import finish_node
 from shaker_twin.process import EXIT_OK, StopRequest
 
 PROG = 'replay'
@@ -237,6 +240,9 @@ def _main(argv: Sequence[str] | None) -> int:
             begin = begin_ns
         if not stop.is_set():
             screen.show([progress_bar(PROG, total, total)])
+            # the last messages are still in the writers' histories: a process that ends now
+            # takes them with it, unacknowledged (a subscriber one message short)
+            finish_node(node)
     finally:
         keyboard.stop()
         # the services' thread ends before the node and the context go (destroying them under

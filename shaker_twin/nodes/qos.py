@@ -75,6 +75,21 @@ INITIAL_ANNOUNCEMENTS, ANNOUNCEMENT_PERIOD_S = 20, 0.1
 #: with the default, and after 0.04-0.17 s with announcements every 0.1 s. Each is one datagram
 #: of about 0.5 KiB to each peer; BENCHMARKS.md, "discovery", has the cost.
 LEASE_ANNOUNCEMENT_PERIOD_S = 0.2
+#: How long a shared-memory port's reader may sleep before Fast DDS declares the port broken
+#: [ms]. Its default is 1000: a process of the twin held up for more than a second (SIGSTOP, a
+#: machine too busy for it) got its ports declared broken, and every writer sending to it then
+#: rebuilt the port on each message, in semaphore and file calls, far slower than the stream:
+#: the simulated rig, feeding a stopped kinematics, published its accelerometers late and the
+#: monitor saw the rig go STALE and the twin "keeping up" with a crank that no longer came
+#: (RELIABILITY.md, "Starved"). Five seconds outlasts the 0.5-3 s stops a busy machine gives;
+#: while the port is full, what is sent to it is dropped at no cost (a reliable reader gets it
+#: again from the writer's history, a best-effort one counts it lost). A reader dead for good
+#: is still found, that much later.
+SHARED_MEMORY_HEALTH_TIMEOUT_MS = 5000
+#: Set by the user (or a test) to choose Fast DDS's transports; the twin's then leaves them be.
+#: ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` does too (rmw_fastrtps sets the transports).
+BUILTIN_TRANSPORTS_VARIABLE = 'FASTDDS_BUILTIN_TRANSPORTS'
+DISCOVERY_RANGE_VARIABLE = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
 #: The environment variable Fast DDS 2 (Jazzy's) reads its XML profiles file from.
 PROFILES_VARIABLE = 'FASTRTPS_DEFAULT_PROFILES_FILE'
 #: What the folders of the twin's own profiles files are called (so a process started by
@@ -82,17 +97,25 @@ PROFILES_VARIABLE = 'FASTRTPS_DEFAULT_PROFILES_FILE'
 PROFILES_FOLDER_PREFIX = 'shaker_twin-fastdds-'
 
 
-def fast_dds_profiles(roles: list[str], preallocate: bool = True) -> str:
+def fast_dds_profiles(roles: list[str], preallocate: bool = True,
+                      shared_memory: bool | None = None) -> str:
     """Return a Fast DDS profiles file (XML) for a process of the twin that has ``roles``.
 
     It always holds the default participant profile, with more initial announcements
     (:data:`INITIAL_ANNOUNCEMENTS`), so that processes started together discover each other at
-    once. With ``preallocate`` it also allocates the stream histories of ``roles``: Fast DDS
-    grows each history on demand, up to its depth, and never gives the memory back, so every
-    time a reader falls further behind than ever before (a busy moment), resident memory steps
-    up. Allocating every history at its depth when the endpoint is created makes memory flat
-    from the start, at a cost known up front (about 0.45 KiB a sample written and 0.55 KiB a
-    sample read, measured), and takes allocation out of the 1 kHz path. rmw_fastrtps applies a
+    once. With ``shared_memory`` the participant's shared-memory transport is the twin's own,
+    whose ports outlast a stopped reader (:data:`SHARED_MEMORY_HEALTH_TIMEOUT_MS`), beside
+    UDPv4 as Fast DDS's defaults have them. By default it is, unless the transports are chosen
+    elsewhere: by the user (``FASTDDS_BUILTIN_TRANSPORTS``), or by rmw_fastrtps, which for
+    ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` adds a shared-memory and a UDPv4 transport of
+    its own after the profile's (two shared-memory transports on one participant were seen to
+    lose a replay's first messages to a subscriber already running). With ``preallocate`` it
+    also allocates the stream histories of ``roles``: Fast DDS grows each history on demand,
+    up to its depth, and never gives the memory back, so every time a reader falls further
+    behind than ever before (a busy moment), resident memory steps up. Allocating every
+    history at its depth when the endpoint is created makes memory flat from the start, at a
+    cost known up front (about 0.45 KiB a sample written and 0.55 KiB a sample read,
+    measured), and takes allocation out of the 1 kHz path. rmw_fastrtps applies a
     ``<data_writer>`` or ``<data_reader>`` profile named after the fully qualified topic; the
     ROS QoS (depth, reliability, durability) still comes from the code. Topics are taken in
     the root namespace, as ``bringup`` runs them.
@@ -104,11 +127,29 @@ def fast_dds_profiles(roles: list[str], preallocate: bool = True) -> str:
         written, read, read_depth = STREAM_ENDPOINTS[role]
         endpoints += [('data_writer', topic, STREAM_DEPTH) for topic in written]
         endpoints += [('data_reader', topic, read_depth) for topic in read]
+    if shared_memory is None:
+        shared_memory = BUILTIN_TRANSPORTS_VARIABLE not in os.environ and os.environ.get(
+            DISCOVERY_RANGE_VARIABLE, '').upper() != 'LOCALHOST'
+    transports, descriptors = '', ''
+    if shared_memory:
+        descriptors = (
+            '    <transport_descriptors>\n'
+            '      <transport_descriptor><transport_id>shaker_twin_shm</transport_id><type>SHM'
+            '</type><healthy_check_timeout_ms>'
+            f'{SHARED_MEMORY_HEALTH_TIMEOUT_MS}</healthy_check_timeout_ms>'
+            '</transport_descriptor>\n'
+            '      <transport_descriptor><transport_id>shaker_twin_udp</transport_id><type>UDPv4'
+            '</type></transport_descriptor>\n'
+            '    </transport_descriptors>\n')
+        transports = ('<userTransports><transport_id>shaker_twin_shm</transport_id>'
+                      '<transport_id>shaker_twin_udp</transport_id></userTransports>'
+                      '<useBuiltinTransports>false</useBuiltinTransports>')
     period_ns = round(ANNOUNCEMENT_PERIOD_S * 1e9)
     lease_seconds, lease_ns = divmod(round(LEASE_ANNOUNCEMENT_PERIOD_S * 1e9), 1_000_000_000)
     participant = (
+        f'{descriptors}'
         '    <participant profile_name="shaker_twin_participant" is_default_profile="true">\n'
-        '      <rtps><builtin><discovery_config><initialAnnouncements>'
+        f'      <rtps>{transports}<builtin><discovery_config><initialAnnouncements>'
         f'<count>{INITIAL_ANNOUNCEMENTS}</count><period><nanosec>{period_ns}</nanosec>'
         '</period></initialAnnouncements><leaseAnnouncement>'
         f'<sec>{lease_seconds}</sec><nanosec>{lease_ns}</nanosec></leaseAnnouncement>'
