@@ -8,8 +8,8 @@ import time
 
 from shaker_twin.cli.tray_table import TrayTable
 from shaker_twin.nodes.messages import diagnostic_array, diagnostic_status, seconds_to_stamp
-from shaker_twin.nodes.qos import fast_dds_profiles
-from shaker_twin.startup.processes import FastDdsProfiles, PROFILES_VARIABLE
+from shaker_twin.nodes.qos import fast_dds_profiles, PROFILES_VARIABLE, QOS_FROM_XML_VARIABLE
+from shaker_twin.startup.processes import FastDdsProfiles
 
 
 def test_the_table_says_waiting_until_the_monitor_reports_and_never_nan():
@@ -32,7 +32,10 @@ def test_profiles_are_written_once_per_role_and_removed():
     path = Path(given[PROFILES_VARIABLE])
     assert path.read_text() == fast_dds_profiles(['kinematics'])
     assert profiles.environment(['kinematics']) == given      # the respawned node: same file
-    assert profiles.environment(['record']) != given
+    recorder = profiles.environment(['record'])
+    assert recorder[PROFILES_VARIABLE] != given[PROFILES_VARIABLE]
+    # the recorder's file sets its readers' memory policy, which rmw takes only when told to
+    assert recorder[QOS_FROM_XML_VARIABLE] == '1' and given[QOS_FROM_XML_VARIABLE] == '0'
     profiles.close()
     assert not path.parent.exists()
 

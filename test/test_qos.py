@@ -18,10 +18,11 @@ from shaker_twin.bags.errors import BagError
 from shaker_twin.bags.qos_overrides import load_qos_overrides
 from shaker_twin.cli.record import TWIN_TOPICS
 from shaker_twin.nodes.qos import (ANNOUNCEMENT_PERIOD_S, fast_dds_profiles, INITIAL_ANNOUNCEMENTS,
-                                   LEASE_ANNOUNCEMENT_PERIOD_S, PROFILES_VARIABLE,
-                                   RECORDER_DEPTH, SHARED_MEMORY_HEALTH_TIMEOUT_MS, STATUS,
-                                   STREAM_DEPTH, STREAM_ENDPOINTS, use_twin_discovery,
-                                   users_profiles_file, with_overrides)
+                                   LEASE_ANNOUNCEMENT_PERIOD_S, profiles_environment,
+                                   PROFILES_VARIABLE, QOS_FROM_XML_VARIABLE, RECORDER_DEPTH,
+                                   SHARED_MEMORY_HEALTH_TIMEOUT_MS, STATUS, STREAM_DEPTH,
+                                   STREAM_ENDPOINTS, use_twin_discovery, users_profiles_file,
+                                   with_overrides)
 
 FASTDDS = '{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}'
 
@@ -33,8 +34,9 @@ def _profiles(roles, preallocate=True):
     found = {}
     for profile in root.find(f'{FASTDDS}profiles'):
         kind = profile.tag.removeprefix(FASTDDS)
-        if kind in ('participant', 'transport_descriptors'):
-            continue
+        if kind in ('participant', 'transport_descriptors') or not profile.get(
+                'profile_name').startswith('/'):
+            continue                     # (the default endpoint profiles name no topic)
         allocated = profile.find(f'{FASTDDS}topic/{FASTDDS}resourceLimitsQos/'
                                  f'{FASTDDS}allocated_samples')
         assert (kind, profile.get('profile_name')) not in found
@@ -102,6 +104,39 @@ def test_profiles_name_every_stream_endpoint_a_node_creates(role):
     assert created and _profiles([role]) == created
 
 
+def _memory_policies(roles, preallocate=True):
+    """Return {profile name: (history memory policy, data sharing)} of the endpoint profiles."""
+    root = ElementTree.fromstring(fast_dds_profiles(roles, preallocate))
+    return {profile.get('profile_name'): (
+        profile.findtext(f'{FASTDDS}historyMemoryPolicy'),
+        profile.findtext(f'{FASTDDS}qos/{FASTDDS}data_sharing/{FASTDDS}kind'))
+        for profile in root.find(f'{FASTDDS}profiles')
+        if profile.tag in (f'{FASTDDS}data_writer', f'{FASTDDS}data_reader')}
+
+
+def test_the_recorders_readers_free_each_payload_once_it_is_taken():
+    # each stream reader of the recorder takes a payload per sample and frees it (DYNAMIC);
+    # every other endpoint of its process gets what rmw_fastrtps gives without the file
+    policies = _memory_policies(['record'])
+    streams = {name: value for name, value in policies.items() if name.startswith('/')}
+    assert set(streams) == {'/' + topic for topic in STREAM_ENDPOINTS['record'][1]}
+    assert set(streams.values()) == {('DYNAMIC', 'OFF')}
+    assert {value for name, value in policies.items() if not name.startswith('/')} == {
+        ('PREALLOCATED_WITH_REALLOC', 'OFF')}
+    # and the process is told to take the policy from the file; the nodes' files set none
+    assert profiles_environment(['record'], 'f.xml') == {PROFILES_VARIABLE: 'f.xml',
+                                                         QOS_FROM_XML_VARIABLE: '1'}
+    # the others are told not to (a recorder's 1 left in a script's environment must not reach
+    # the nodes it then starts: their files name no policy)
+    for role in ('crank_driver', 'kinematics', 'monitor', 'rig', 'material'):
+        assert set(_memory_policies([role]).values()) <= {(None, None)}
+        assert profiles_environment([role], 'f.xml') == {PROFILES_VARIABLE: 'f.xml',
+                                                         QOS_FROM_XML_VARIABLE: '0'}
+    # without preallocation, nothing of it
+    assert _memory_policies(['record'], False) == {}
+    assert profiles_environment(['record'], 'f.xml', False)[QOS_FROM_XML_VARIABLE] == '0'
+
+
 def test_recorder_profiles_cover_its_streams_at_its_depth():
     streams = [topic for topic in TWIN_TOPICS if topic in (topics.CRANK, *topics.OUTPUTS)]
     streams += [topics.rig_imu(tray) for tray in ('lower', 'intermediate', 'upper')]
@@ -141,13 +176,18 @@ def test_every_profiles_file_sets_the_default_participants_initial_announcements
 def clean_environment(monkeypatch, tmp_path):
     # set first, so that monkeypatch restores the variable's absence: what use_twin_discovery
     # sets must not reach the tests after these (a later bringup took it for the user's file)
-    monkeypatch.setenv(PROFILES_VARIABLE, 'unset at the end')
-    monkeypatch.delenv(PROFILES_VARIABLE)
+    for name in (PROFILES_VARIABLE, QOS_FROM_XML_VARIABLE):
+        monkeypatch.setenv(name, 'unset at the end')
+        monkeypatch.delenv(name)
     monkeypatch.setattr(tempfile, 'tempdir', str(tmp_path))
     return tmp_path
 
 
 def test_a_process_without_a_profiles_file_is_given_the_twins(clean_environment):
+    assert use_twin_discovery(['record']) == '' and os.environ[QOS_FROM_XML_VARIABLE] == '1'
+    os.environ.pop(PROFILES_VARIABLE)
+    assert use_twin_discovery(['kinematics']) == '' and os.environ[QOS_FROM_XML_VARIABLE] == '0'
+    os.environ.pop(PROFILES_VARIABLE)
     assert use_twin_discovery(['kinematics']) == ''
     path = Path(os.environ[PROFILES_VARIABLE])
     assert path.is_relative_to(clean_environment)
@@ -155,7 +195,7 @@ def test_a_process_without_a_profiles_file_is_given_the_twins(clean_environment)
     # the same roles again: the same file, not another one
     os.environ.pop(PROFILES_VARIABLE)
     assert use_twin_discovery(['kinematics']) == '' and Path(os.environ[PROFILES_VARIABLE]) == path
-    assert len(list(path.parent.iterdir())) == 1
+    assert len(list(path.parent.iterdir())) == 2      # the recorder's and this one
 
 
 def test_a_profiles_file_of_the_users_own_rules_and_is_said(clean_environment, monkeypatch):

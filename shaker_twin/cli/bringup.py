@@ -48,13 +48,14 @@ from shaker_twin.cli.options import (CommandParser, duration, existing_file, new
 from shaker_twin.cli.terminal import LiveBlock
 from shaker_twin.cli.tray_table import report, TrayTable
 from shaker_twin.model.mechanism.geometry import TRAYS
+from shaker_twin.nodes.qos import PROFILES_VARIABLE
 from shaker_twin.nodes.spin import node_fqn, STARTUP_ERRORS
 from shaker_twin.parameters.files import check_parameters_file
 from shaker_twin.parameters.machine import material_model, sweep_model
 from shaker_twin.parameters.registry import ALL_PARAMETERS
 from shaker_twin.process import (EXIT_CHECK_FAILED, EXIT_OK, EXIT_USAGE, StopRequest,
                                  user_error_line)
-from shaker_twin.startup.processes import NODES, PROFILES_VARIABLE
+from shaker_twin.startup.processes import NODES
 from shaker_twin.startup.twin import FOXGLOVE_HOST, Recording, StartupError, Twin
 
 PROG = 'bringup'

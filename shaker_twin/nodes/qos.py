@@ -81,7 +81,7 @@ LEASE_ANNOUNCEMENT_PERIOD_S = 0.2
 #: rebuilt the port on each message, in semaphore and file calls, far slower than the stream:
 #: the simulated rig, feeding a stopped kinematics, published its accelerometers late and the
 #: monitor saw the rig go STALE and the twin "keeping up" with a crank that no longer came
-#: (RELIABILITY.md, "Starved"). Five seconds outlasts the 0.5-3 s stops a busy machine gives;
+#: (RELIABILITY.md, "Load and soak"). Five seconds outlasts the 0.5-3 s stops a busy machine gives;
 #: while the port is full, what is sent to it is dropped at no cost (a reliable reader gets it
 #: again from the writer's history, a best-effort one counts it lost). A reader dead for good
 #: is still found, that much later.
@@ -90,6 +90,17 @@ SHARED_MEMORY_HEALTH_TIMEOUT_MS = 5000
 #: ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` does too (rmw_fastrtps sets the transports).
 BUILTIN_TRANSPORTS_VARIABLE = 'FASTDDS_BUILTIN_TRANSPORTS'
 DISCOVERY_RANGE_VARIABLE = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
+#: The roles whose stream readers take a payload for each sample and free it when it is taken
+#: (Fast DDS's DYNAMIC history memory), instead of rmw_fastrtps's pool of payloads that each
+#: grow to the largest sample they ever held and are kept: the recorder's 14 readers of 10 s
+#: each kept every payload a stall had once reached, and its resident memory stepped up 8 MiB
+#: after one slow spell of the host in an hour, and never came down (RELIABILITY.md, "Load
+#: and soak"). A malloc and a free per sample are well under a microsecond each.
+FREED_PAYLOAD_ROLES = frozenset({'record'})
+#: rmw_fastrtps takes the history memory policy (and leaves data sharing as given) from the
+#: profiles file only where this is ``1``; it then takes them for every endpoint, so the
+#: profiles name rmw's own choices for the others (PREALLOCATED_WITH_REALLOC, no data sharing).
+QOS_FROM_XML_VARIABLE = 'RMW_FASTRTPS_USE_QOS_FROM_XML'
 #: The environment variable Fast DDS 2 (Jazzy's) reads its XML profiles file from.
 PROFILES_VARIABLE = 'FASTRTPS_DEFAULT_PROFILES_FILE'
 #: What the folders of the twin's own profiles files are called (so a process started by
@@ -155,14 +166,48 @@ def fast_dds_profiles(roles: list[str], preallocate: bool = True,
         f'<sec>{lease_seconds}</sec><nanosec>{lease_ns}</nanosec></leaseAnnouncement>'
         '</discovery_config></builtin></rtps>\n'
         '    </participant>')
-    profiles = '\n'.join([participant] + [
+    memory = frees_payloads(roles, preallocate)
+    # with the memory policy taken from the file, every endpoint needs rmw's own choices named
+    defaults = [
+        f'    <{kind} profile_name="shaker_twin_{kind}" is_default_profile="true">\n'
+        f'      {_memory_policy(kind, False)}\n'
+        f'    </{kind}>' for kind in ('data_writer', 'data_reader')] if memory else []
+    profiles = '\n'.join([participant, *defaults] + [
         f'    <{kind} profile_name={quoteattr("/" + topic)}>\n'
         f'      <topic><resourceLimitsQos><allocated_samples>{depth}</allocated_samples>'
         f'</resourceLimitsQos></topic>\n'
+        + (f'      {_memory_policy(kind, kind == "data_reader")}\n' if memory else '') +
         f'    </{kind}>' for kind, topic, depth in dict.fromkeys(endpoints)])
     return ('<?xml version="1.0" encoding="UTF-8"?>\n'
             '<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">\n'
             f'  <profiles>\n{profiles}\n  </profiles>\n</dds>\n')
+
+
+def frees_payloads(roles: list[str], preallocate: bool = True) -> bool:
+    """Tell whether the profiles of ``roles`` set their own history memory policy.
+
+    Where they do, the process must run with ``RMW_FASTRTPS_USE_QOS_FROM_XML=1``
+    (:func:`profiles_environment`), or rmw_fastrtps overrides the policy.
+    """
+    return preallocate and any(role in FREED_PAYLOAD_ROLES for role in roles)
+
+
+def _memory_policy(kind: str, freed: bool) -> str:
+    """Return an endpoint profile's history memory policy and data sharing, as XML."""
+    policy = 'DYNAMIC' if freed else 'PREALLOCATED_WITH_REALLOC'
+    return (f'<historyMemoryPolicy>{policy}</historyMemoryPolicy>'
+            '<qos><data_sharing><kind>OFF</kind></data_sharing></qos>')
+
+
+def profiles_environment(roles: list[str], path: str, preallocate: bool = True) -> dict[str, str]:
+    """Return the environment that gives a process of ``roles`` the profiles file ``path``.
+
+    ``RMW_FASTRTPS_USE_QOS_FROM_XML`` is always set, ``1`` or ``0``: a recorder's ``1`` left in
+    the environment of a script that goes on to start nodes would make theirs take Fast DDS's
+    own default memory policy from files that name none.
+    """
+    return {PROFILES_VARIABLE: path,
+            QOS_FROM_XML_VARIABLE: '1' if frees_payloads(roles, preallocate) else '0'}
 
 
 def users_profiles_file() -> str | None:
@@ -206,7 +251,7 @@ def use_twin_discovery(roles: list[str]) -> str:
         partial = path.with_suffix(f'.{os.getpid()}.partial')
         partial.write_text(text, encoding='utf-8')
         partial.replace(path)       # whole or not at all, whoever else writes it meanwhile
-    os.environ[PROFILES_VARIABLE] = str(path)
+    os.environ.update(profiles_environment(roles, str(path)))
     return ''
 
 

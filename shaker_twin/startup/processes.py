@@ -26,7 +26,7 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.task import Future
 
-from shaker_twin.nodes.qos import fast_dds_profiles, PROFILES_FOLDER_PREFIX, PROFILES_VARIABLE
+from shaker_twin.nodes.qos import fast_dds_profiles, profiles_environment, PROFILES_FOLDER_PREFIX
 from shaker_twin.nodes.spin import finish_node, new_executor
 
 #: The nodes of the twin, in the order the data flows through them.
@@ -114,7 +114,7 @@ class FastDdsProfiles:
         path = self.folder / f'{"+".join(roles) or "bringup"}.xml'
         if not path.exists():
             path.write_text(fast_dds_profiles(roles, self.preallocate))
-        return {PROFILES_VARIABLE: str(path)}
+        return profiles_environment(roles, str(path), self.preallocate)
 
     def close(self) -> None:
         """Remove the files."""
