@@ -106,7 +106,8 @@ MAX_WAIT_S = 1.0
 #: The smallest file --max-bag-size may ask for [bytes]: below it a file holds a few messages.
 MIN_FILE_BYTES = 4096
 #: How often the recorder gives its free heap pages back to the system [s]
-#: (:func:`shaker_twin.process.release_free_heap`; its RSS crept up 4.9 % in an hour without).
+#: (:func:`shaker_twin.process.release_free_heap`; an hour's second half grew +1.0 % without,
+#: +0.0 % with it: RELIABILITY.md, runs 20 and 21).
 HEAP_RELEASE_PERIOD_S = 30.0
 
 

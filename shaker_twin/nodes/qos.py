@@ -126,7 +126,9 @@ def fast_dds_profiles(roles: list[str], preallocate: bool = True,
     behind than ever before (a busy moment), resident memory steps up. Allocating every
     history at its depth when the endpoint is created makes memory flat from the start, at a
     cost known up front (about 0.45 KiB a sample written and 0.55 KiB a sample read,
-    measured), and takes allocation out of the 1 kHz path. rmw_fastrtps applies a
+    measured), and takes allocation out of the 1 kHz path; the recorder's readers, whose
+    payloads are freed once taken (:data:`FREED_PAYLOAD_ROLES`), allocate per sample instead.
+    rmw_fastrtps applies a
     ``<data_writer>`` or ``<data_reader>`` profile named after the fully qualified topic; the
     ROS QoS (depth, reliability, durability) still comes from the code. Topics are taken in
     the root namespace, as ``bringup`` runs them.
