@@ -81,7 +81,12 @@ def watch(window_cycles: int, frequency: float, timeout: float, settle_timeout: 
     result: dict = {'settled': spin_until(settled, settle_timeout), 'faults': []}
     try:
         if not result['settled']:
-            result['last'] = {tray: (latest(tray) or (0, 0, tray, -1, 'never heard', {}))[3:5]
+            # what each tray showed last, with the window it had filled and how old it was:
+            # enough to tell a tray stuck running up from one whose window never filled
+            now = node.get_clock().now().nanoseconds
+            result['last'] = {tray: [entry[3], entry[4], entry[5].get('cycles'),
+                                     round((now - entry[0]) * 1e-9, 2)]
+                              if (entry := latest(tray)) else [-1, 'never heard', None, None]
                               for tray in TRAYS}
             return result
         spin_until(lambda: False, 1.0)

@@ -5,7 +5,8 @@
 
 Exit codes, the base of the errors that mean the user gave something wrong, the one-line form
 of such an error, :class:`StopRequest` (Ctrl-C and SIGTERM as a request to stop), and
-:func:`release_free_heap` (memory freed given back to the system). It sits
+:func:`release_free_heap` (memory freed given back to the system) with
+:func:`pin_mmap_threshold` (large blocks mapped on their own, always). It sits
 below ``nodes/`` and ``cli/`` and imports nothing of them, nor of rclpy.
 """
 
@@ -89,6 +90,38 @@ def _malloc_trim() -> Callable[[int], int] | None:
         return ctypes.CDLL(None).malloc_trim
     except (OSError, AttributeError):
         return None
+
+
+#: mallopt's parameter number for the size from which glibc maps a block on its own.
+_M_MMAP_THRESHOLD = -3
+#: The size pinned: glibc's own starting value [bytes].
+MMAP_THRESHOLD_BYTES = 128 * 1024
+
+
+@functools.cache
+def _mallopt() -> Callable[[int, int], int] | None:
+    """Return glibc's ``mallopt``, or None where the C library has none."""
+    try:
+        return ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError):
+        return None
+
+
+def pin_mmap_threshold(size: int = MMAP_THRESHOLD_BYTES) -> bool:
+    """Map every block of ``size`` bytes or more on its own, for good (glibc); False elsewhere.
+
+    glibc starts by mapping blocks of 128 KiB or more on their own and unmapping them when
+    freed, but the first time it unmaps a larger one it raises that threshold to the block's
+    size (up to 32 MiB), and from then on such blocks come from the main heap, where a few
+    small live allocations above them keep the pages resident. A recorder allocates
+    megabyte-sized blocks all the time (a bag's chunk buffer, the stamp matchers' hash tables):
+    its main heap stepped up by 8 MiB once, a few minutes into an hour at 1 kHz, and stayed
+    there (RELIABILITY.md, runs 21 and 22). Setting the threshold turns that adjustment off.
+    """
+    mallopt = _mallopt()
+    if mallopt is None:
+        return False
+    return bool(mallopt(_M_MMAP_THRESHOLD, size))
 
 
 def release_free_heap() -> bool:

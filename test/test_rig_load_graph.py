@@ -41,4 +41,7 @@ def test_faults_show_on_their_own_tray_from_outside_with_both_cores_busy(process
     print(f'repeat {repeat}: ' + ', '.join(f'{fault["fault"]} after '
                                            f'{fault.get("flagged_after_s") or float("nan"):.2f} s'
                                            for fault in result.get('faults', [])))
-    assert right, (why, processes.output('monitor')[-3000:])
+    if not right:
+        # shown in full beside the failure (an assertion's message is cut short)
+        print(why, processes.output('monitor')[-3000:], sep='\n')
+    assert right, why

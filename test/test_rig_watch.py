@@ -8,7 +8,8 @@ import pytest
 
 from shaker_twin.model.mechanism.geometry import TRAYS
 from shaker_twin.model.monitoring.limits import bands_from_parameters
-from shaker_twin.model.monitoring.rig_watch import (NON_FINITE, NOT_NEWER, RigWatch, WRONG_FRAME,
+from shaker_twin.model.monitoring.rig_watch import (NON_FINITE, NOT_NEWER, RigWatch,
+                                                    SAMPLES_MISSING, SPEED_CHANGED, WRONG_FRAME,
                                                     ZERO_QUATERNION)
 from shaker_twin.model.schema import values_from
 from shaker_twin.parameters.registry import NODE_PARAMETERS
@@ -145,6 +146,12 @@ def test_cycles_of_a_run_up_are_not_compared_a_steady_crank_is():
         angles = 2 * np.pi * 2.0 * times + 0.5 * acceleration * times ** 2
         _feed(watch, times, angles, float(speed[-1]))
     assert watch.figures() == {}          # one frequency fits none of those cycles
+    ramp_cycles = watch.cycles_refused[SPEED_CHANGED]
+    assert ramp_cycles >= 5 and set(watch.cycles_refused) == {SPEED_CHANGED}
+    verdict = watch.verdict(2.0, 0.2, 1.0)
+    assert verdict.message == ('within limits; comparing with the twin; '
+                               f'{ramp_cycles} cycles not compared ({SPEED_CHANGED}: '
+                               f'{ramp_cycles})')
     # then steady at 10 Hz: compared, and the same motion matches
     omega, offset = 2 * np.pi * 10.0, 2 * np.pi * 2.0 * 2.0 + 0.5 * acceleration * 4.0
     for start in np.arange(2.0, 3.0, 0.01):
@@ -154,3 +161,25 @@ def test_cycles_of_a_run_up_are_not_compared_a_steady_crank_is():
     assert figures['cycles'] == 4
     assert figures['amplitude_ratio_x'] == pytest.approx(1.0, abs=1e-6)
     assert figures['phase_lag_ms'] == pytest.approx(0.0, abs=1e-3)
+
+
+def test_cycles_with_samples_missing_are_counted_and_said_until_one_is_compared():
+    watch = _watch()
+    omega = 2 * np.pi * 10.0
+    # steady at 10 Hz, but every 10 ms batch loses its last 6 samples (a starved twin): no
+    # cycle without a hole, so none compared, and the status says why it waits
+    for start in np.arange(0.0, 1.0, 0.01):
+        times = start + np.arange(4) * 1e-3
+        _feed(watch, times, omega * times, omega)
+    refused = watch.cycles_refused[SAMPLES_MISSING]
+    assert refused >= 8 and watch.figures() == {}
+    message = watch.verdict(1.0, 0.2, 1.0).message
+    assert message.endswith(f'{refused} cycles not compared ({SAMPLES_MISSING}: {refused})')
+    # whole batches again: compared, and the message no longer carries the old refusals
+    for start in np.arange(1.0, 1.6, 0.01):
+        times = start + np.arange(10) * 1e-3
+        _feed(watch, times, omega * times, omega)
+    assert watch.figures()['cycles'] == 4
+    assert watch.verdict(1.6, 0.2, 1.0).message == 'within limits, matching the twin'
+    # the run's count is kept (with the cycle across the change, which had its holes too)
+    assert watch.cycles_refused[SAMPLES_MISSING] in (refused, refused + 1)

@@ -70,12 +70,14 @@ gravity = 9.80665 * np.array([-math.sin(deck_angle), 0.0, -math.cos(deck_angle)]
 friction_angle = math.atan(material['friction'])
 contact = case.get('contact', 'viscel')
 if contact == 'viscel':
+    # et 1: an undamped tangential spring (the check's contact); a case may damp it
+    tangential_restitution = material.get('tangential_restitution', 1.0)
     sphere_material = O.materials.append(ViscElMat(
-        en=material['restitution'], et=1.0, young=material['young'], poisson=0.3,
-        density=material['density'], frictionAngle=friction_angle))
+        en=material['restitution'], et=tangential_restitution, young=material['young'],
+        poisson=0.3, density=material['density'], frictionAngle=friction_angle))
     deck_material = O.materials.append(ViscElMat(
-        en=material['restitution'], et=1.0, young=material['young'], poisson=0.3,
-        density=7800.0, frictionAngle=friction_angle))
+        en=material['restitution'], et=tangential_restitution, young=material['young'],
+        poisson=0.3, density=7800.0, frictionAngle=friction_angle))
 elif contact == 'mindlin':
     sphere_material = O.materials.append(FrictMat(
         young=material['young'], poisson=0.3, density=material['density'],

@@ -77,8 +77,8 @@ from shaker_twin.nodes.qos import (adapted_qos, RECORDER_DEPTH, use_twin_discove
 from shaker_twin.nodes.queued import polled_node, polled_subscription, take_queued_with_info
 from shaker_twin.nodes.spin import new_executor
 from shaker_twin.parameters.machine import FRAME_PARAMETERS, static_frames
-from shaker_twin.process import (EXIT_CHECK_FAILED, EXIT_OK, RECORD_READY_LINE, release_free_heap,
-                                 StopRequest)
+from shaker_twin.process import (EXIT_CHECK_FAILED, EXIT_OK, pin_mmap_threshold,
+                                 RECORD_READY_LINE, release_free_heap, StopRequest)
 
 PROG = 'record'
 #: The twin's own topics, recorded when none are named.
@@ -502,6 +502,8 @@ def _main(argv: Sequence[str] | None) -> int:
     qos_overrides = load_qos_overrides(args.qos_profile_overrides_path) \
         if args.qos_profile_overrides_path else {}
     stop = StopRequest()
+    # before the first large block: its buffers are mapped and unmapped, never kept
+    pin_mmap_threshold()
     # --ros-args: a namespace moves the twin's topics it records; use_sim_time, remaps, logs.
     # rclpy first: --ros-args it refuses leave no empty bag behind
     own_profiles = use_twin_discovery(['record'])

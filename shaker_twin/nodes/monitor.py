@@ -399,7 +399,9 @@ class MonitorNode(Node):
                                rule.orientation_from, 'crank_frequency_hz': frequency,
                                'dropped': sum(rule.dropped.values()),
                                **{f'dropped: {why}': count
-                                  for why, count in rule.dropped.items()}})
+                                  for why, count in rule.dropped.items()},
+                               **{f'cycles not compared: {why}': count
+                                  for why, count in rule.cycles_refused.items()}})
                 statuses.append(diagnostic_status(
                     topics.rig_status(self._status_prefix, rule.tray),
                     f'shaker_twin/{rule.tray}_rig', verdict.level, verdict.message, values))

@@ -58,6 +58,9 @@ LOSS_WINDOW_S = 1.0
 #: Above this share of messages not taken, the measured levels are judged on their maxima
 #: only: a missing sample can hide a peak, never make one.
 LOSS_SHARE_LIMIT = 0.01
+#: Why a closed crank cycle was not compared with the twin; the rig status counts each reason.
+SPEED_CHANGED = 'the crank speed changed'
+SAMPLES_MISSING = 'samples missing'
 RESIDUAL_QUANTITIES = {'amplitude_error': ('', 'amplitude error |rig/twin - 1|'),
                        'phase_lag_ms': ('ms', 'phase lag |rig behind twin|')}
 
@@ -107,7 +110,7 @@ class _Cycle:
     def harmonics(self, end: int) -> np.ndarray | None:
         """Return the cycle's complex first harmonics: rig x, rig z, twin x, twin z (or None).
 
-        None too for a cycle with a hole in it (up to ``end`` [ns]): samples missing on either
+        None for a cycle with a hole in it (up to ``end`` [ns]): samples missing on either
         side (the twin fell behind and lost some, the rig's link dropped some). Over part of a
         cycle the tray's higher harmonics leak into the first one's fit, and the residual would
         charge the rig with what is missing.
@@ -147,6 +150,10 @@ class RigWatch:
             {quantity: parameters[f'limits.rig.{quantity}.hysteresis']
              for quantity in RESIDUAL_QUANTITIES})
         self.dropped: Counter[str] = Counter()
+        #: closed cycles not compared, by reason (SPEED_CHANGED, SAMPLES_MISSING): a status
+        #: that stays "comparing with the twin" says why
+        self.cycles_refused: Counter[str] = Counter()
+        self._refused_since_compared: Counter[str] = Counter()
         self.received = 0
         self.orientation_from = ''
         self._last_stamp: int | None = None
@@ -274,6 +281,7 @@ class RigWatch:
         self._cycle = None
         self._cycles.clear()
         self._speeds.clear()
+        self._refused_since_compared.clear()
 
     # -- the residual -----------------------------------------------------------------------
 
@@ -329,7 +337,12 @@ class RigWatch:
         assert self._cycle is not None
         steady = abs(speed - self._cycle.speed) <= STEADY_SPEED_CHANGE * self._cycle.speed
         harmonics = self._cycle.harmonics(end) if steady else None
+        refused = SPEED_CHANGED if not steady else SAMPLES_MISSING if harmonics is None else None
+        if refused:
+            self.cycles_refused[refused] += 1
+            self._refused_since_compared[refused] += 1
         if harmonics is not None and abs(harmonics[2]) > 0 and abs(harmonics[3]) > 0:
+            self._refused_since_compared.clear()
             self._cycles.append(harmonics)
             self._speeds.append(self._cycle.speed)
             figures = self.figures()
@@ -416,6 +429,16 @@ class RigWatch:
             messages.append(f'{share:.0%} of the accelerometer messages of the last '
                             f'{LOSS_WINDOW_S:g} s were sent but not taken (the monitor or the '
                             'link fell behind): maxima judged only')
-        return Verdict(level, '; '.join(messages) if messages else
-                       ('within limits, matching the twin' if figures else
-                        'within limits; comparing with the twin'), values)
+        if messages:
+            message = '; '.join(messages)
+        elif figures:
+            message = 'within limits, matching the twin'
+        else:
+            # no cycle compared yet: say what kept the closed ones out, so that a status that
+            # stays here (a starved twin losing samples) is told from one still filling
+            refused = self._refused_since_compared
+            message = 'within limits; comparing with the twin' + (
+                f'; {sum(refused.values())} cycles not compared (' + ', '.join(
+                    f'{why}: {count}' for why, count in sorted(refused.items())) + ')'
+                if refused else '')
+        return Verdict(level, message, values)
