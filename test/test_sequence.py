@@ -3,6 +3,8 @@
 
 """What a recorder lost: sequence-number gaps and outputs matched to crank stamps (no graph)."""
 
+import tracemalloc
+
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -119,3 +121,24 @@ def test_a_looping_replay_is_matched_loop_by_loop(lost, shifts):
               if any(i < index and (loop, i) not in lost for i in range(400))
               and any(i > index and (loop, i) not in lost for i in range(400))}
     assert matcher.missing == len(inside)
+
+
+def test_a_long_straight_run_keeps_the_matchers_memory_flat():
+    # the recorder's hour, in short: an hour of crank stamps and their outputs through one
+    # matcher; at this start the set it once kept its outputs in doubled its table between
+    # 400,000 and 500,000 samples (5.5 MiB for good across the recorder's eleven)
+    matcher, start = StampMatcher(), 1_798_100_881_215_455_032
+    tracemalloc.start()
+    try:
+        for index in range(600_000):
+            stamp = start + index * 1_000_000
+            matcher.crank(stamp)
+            matcher.output(stamp)
+            if index == 100_000:
+                settled = tracemalloc.get_traced_memory()[0]
+        grown = tracemalloc.get_traced_memory()[0] - settled
+    finally:
+        tracemalloc.stop()
+    assert grown < 64 * 1024, grown
+    matcher.finish()
+    assert matcher.missing == 0 and matcher.at_ends == 0

@@ -90,6 +90,27 @@ def deck_velocity(tray: str, frequency_hz: float, deck_angle: float = 0.0,
                             -velocity[:, 0] * sin + velocity[:, 1] * cos])
 
 
+#: The contact-law check: the rotation-blocked materials' one layer on the upper tray (thrown
+#: from 10 Hz) again with Hertz-Mindlin, the contact of the rotation-free runs (and most DEM
+#: users' default), their friction, restitution, size and density unchanged.
+CONTACT_CHECK_SUFFIX = '-hertz-mindlin'
+HERTZ_MINDLIN_BLOCKED = {'contact': 'mindlin', 'blocked_rotation': True}
+
+
+def contact_check_cases(frequencies=(8.0, 10.0, 12.0)) -> list[dict]:
+    """Return the contact-law check's cases: each a layer case, and a drop test, renamed."""
+    cases = []
+    for material in MATERIALS:
+        cases.append({'name': f'drop-{material.name}{CONTACT_CHECK_SUFFIX}',
+                      'script': 'yade_drop.py', 'material': material.as_dict(),
+                      **HERTZ_MINDLIN_BLOCKED})
+        for frequency in frequencies:
+            case = conveying_case('upper', frequency, material, 1)
+            case.update(HERTZ_MINDLIN_BLOCKED, name=case['name'] + CONTACT_CHECK_SUFFIX)
+            cases.append(case)
+    return cases
+
+
 def conveying_case(tray: str, frequency_hz: float, material: DemMaterial, layers: int,
                    seed: int = 1) -> dict:
     """Return a conveying case: one sphere size, ``layers`` deep, on a plain deck."""

@@ -11,6 +11,8 @@ tables (docs/material.md holds them):
 - screening: per class, the fraction passed after 1, 2 and 3 s on the deck in DEM (a batch on
   the screen: a strip of bed followed along the deck) beside the model's, for the same load;
 - the product split of a cascade built from each deck's passage at 3 s, DEM beside model;
+- the contact law's own share: a thrown layer in DEM with the linear viscoelastic contact and
+  with Hertz-Mindlin, the same material otherwise, beside the model;
 - what each costs: DEM's wall time per simulated second and per case, the model's per case.
 """
 
@@ -24,7 +26,8 @@ import time
 
 import numpy as np
 
-from benchmarks.dem.cases import CONVEYING_SIZE, MATERIALS, ROLLING_MATERIALS, SCREENS
+from benchmarks.dem.cases import (CONTACT_CHECK_SUFFIX, CONVEYING_SIZE, MATERIALS,
+                                  ROLLING_MATERIALS, SCREENS)
 from shaker_twin.model.material.calibration import speed_residual
 from shaker_twin.model.material.flow import (deck_conveying, DeckConveying, layer_share,
                                              MaterialFlow)
@@ -370,7 +373,36 @@ def capacity_rows() -> list[dict]:
     return rows
 
 
-def _markdown(conveying, screening, products, drops, capacities, reposes) -> list[str]:
+def contact_rows(motions) -> list[dict]:
+    """Return the contact-law check's rows: a thrown layer's DEM speed under both contact laws.
+
+    Rotation blocked, one layer on the upper tray: the check's linear viscoelastic contact
+    (ViscElMat) beside Hertz-Mindlin (the rotation-free runs' contact), with the same friction,
+    restitution, size and density, and the model's speed with the material's drop-test
+    restitution. Rows only where both runs are stored.
+    """
+    rows = []
+    for material in MATERIALS:
+        coefficients = model_material(material)
+        for frequency in (8.0, 10.0, 12.0):
+            name = f'conveying-upper-{frequency:g}hz-{material.name}-1layer'
+            linear, hertz = _load(name), _load(name + CONTACT_CHECK_SUFFIX)
+            if linear is None or hertz is None:
+                continue
+            layer, _ = _layer_and_bed(motions, frequency, coefficients)
+            drop = _load(f'drop-{material.name}{CONTACT_CHECK_SUFFIX}')
+            rows.append({'material': material.name, 'frequency_hz': frequency,
+                         'linear_m_s': float(np.mean(linear['block_speeds_m_s'])),
+                         'hertz_mindlin_m_s': float(np.mean(hertz['block_speeds_m_s'])),
+                         'model_m_s': float(layer['upper'].speed[0]),
+                         'linear_restitution': effective_restitution(material),
+                         'hertz_mindlin_restitution':
+                             drop.get('effective_restitution') if drop else None})
+    return rows
+
+
+def _markdown(conveying, screening, products, drops, capacities, reposes,
+              contacts=()) -> list[str]:
     lines = ['Conveying (the model: a layer, or a bed blended with its bottom layer by depth; '
              "the DEM material's friction, rolling resistance and drop-test restitution; "
              "\"fit\" runs fitted the layer's rolling hindrance, \"held out\" runs never seen; "
@@ -451,6 +483,19 @@ def _markdown(conveying, screening, products, drops, capacities, reposes) -> lis
     lines += ['', 'Effective restitution (drop test, sphere on the deck): ' + ', '.join(
         f'{name} {drop["effective_restitution"]:.2f} (set {drop["set_restitution"]:g})'
         for name, drop in drops.items())]
+    if contacts:
+        lines += ['', 'The contact law, a thrown layer (rotation blocked, one layer, upper tray; '
+                  'the same friction, restitution, size and density):', '',
+                  '| material | f [Hz] | DEM linear [m/s] | DEM Hertz-Mindlin [m/s] | '
+                  'Hertz-Mindlin / linear | model [m/s] | drop-test restitution, linear / '
+                  'Hertz-Mindlin |', '|' + '---|' * 7]
+        for row in contacts:
+            drop = row['hertz_mindlin_restitution']
+            lines.append(f'| {row["material"]} | {row["frequency_hz"]:g} | '
+                         f'{row["linear_m_s"]:.4f} | {row["hertz_mindlin_m_s"]:.4f} | '
+                         f'{row["hertz_mindlin_m_s"] / row["linear_m_s"]:.2f} | '
+                         f'{row["model_m_s"]:.4f} | {row["linear_restitution"]:.2f} / '
+                         + ('-' if drop is None else f'{drop:.2f}') + ' |')
     if reposes:
         lines += ['', 'Angle of repose (a heap poured on a rough plate): ' + ', '.join(
             f'{name} {repose["angle_of_repose_deg"]:.1f} deg ('
@@ -550,7 +595,8 @@ def main(argv=None) -> int:
                for material in (*MATERIALS, *ROLLING_MATERIALS)}
     reposes = {name: repose for name, repose in reposes.items() if repose}
     capacities = capacity_rows()
-    lines = _markdown(conveying, screening, products, drops, capacities, reposes)
+    contacts = contact_rows(motions)
+    lines = _markdown(conveying, screening, products, drops, capacities, reposes, contacts)
     for line in lines:
         print(line)
     if options.update:
@@ -568,6 +614,7 @@ def main(argv=None) -> int:
         options.json.write_text(json.dumps({'conveying': conveying, 'screening': screening,
                                             'products': products, 'drops': drops,
                                             'reposes': reposes, 'capacities': capacities,
+                                            'contacts': contacts,
                                             'conveying_size_m': CONVEYING_SIZE}, indent=1),
                                 encoding='utf-8')
     return 0

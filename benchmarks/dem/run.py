@@ -35,7 +35,8 @@ import sys
 import tempfile
 import time
 
-from benchmarks.dem.cases import (conveying_case, MATERIALS, ROLLING_MATERIALS, screening_case)
+from benchmarks.dem.cases import (contact_check_cases, conveying_case, MATERIALS,
+                                  ROLLING_MATERIALS, screening_case)
 
 HERE = Path(__file__).resolve().parent
 SCRIPT = HERE / 'yade_deck.py'
@@ -57,7 +58,8 @@ def all_cases() -> list[dict]:
     """Return every case of the check: rotation blocked, then rotation free (screening in both).
 
     Each material's drop test (its effective restitution) is a case too, and each material's
-    angle of repose (the heap its spheres pour: the calibration of a rolling resistance).
+    angle of repose (the heap its spheres pour: the calibration of a rolling resistance); last,
+    the contact-law check (:func:`~benchmarks.dem.cases.contact_check_cases`).
     """
     cases = [{'name': f'drop-{material.name}', 'script': 'yade_drop.py',
               'material': material.as_dict(), **material.contact}
@@ -89,6 +91,8 @@ def all_cases() -> list[dict]:
                                       int(round(SCREENING_SECONDS * frequency)))
                 case['dt_factor'] = 0.5
                 cases.append(case)
+    # the contact law's own share in a thrown layer's speed (compare's contact table)
+    cases += contact_check_cases()
     return cases
 
 

@@ -51,6 +51,11 @@ class SequenceGaps:
 STAMP_JUMP_NS = 1_000_000_000
 
 
+#: Outputs out of order or passed over that a segment keeps before it forgets the ones older
+#: than every crank stamp still to judge.
+UNORDERED_LIMIT = 1000
+
+
 class _Segment:
     """One stretch of unbroken time of the crank and one output topic (between jumps back)."""
 
@@ -60,7 +65,14 @@ class _Segment:
         #: the first crank stamps of the segment, which may only start the twin's speed fit
         self.fit_start: set[int] = set()
         self.cranks: deque[int] = deque()
-        self.outputs: set[int] = set()
+        #: the output stamps still to match, as they came (in order, as one publisher sends):
+        #: a deque, not a set, because a set that has as many stamps leave as enter grows its
+        #: table by itself now and then, and never shrinks it (the recorder's eleven sets
+        #: doubled at once, 5.5 MiB for good, minutes into an hour: RELIABILITY.md, run 24)
+        self.outputs: deque[int] = deque()
+        #: outputs that came out of order, and those a crank stamp passed over (a crank sample
+        #: lost, or one still to come out of order): few, and pruned
+        self.unordered: set[int] = set()
         #: the span of the output's stamps in this segment
         self.span_first: int | None = None
         self.span_last: int | None = None
@@ -97,15 +109,31 @@ class _Segment:
             self.judge(self.cranks.popleft(), final=False)
 
     def add_output(self, stamp: int) -> None:
-        self.outputs.add(stamp)
+        if self.outputs and stamp <= self.outputs[-1]:
+            self.unordered.add(stamp)
+        else:
+            self.outputs.append(stamp)
         if self.span_first is None or stamp < self.span_first:
             self.span_first = stamp
         if self.span_last is None or stamp > self.span_last:
             self.span_last = stamp
 
+    def _take_output(self, stamp: int) -> bool:
+        """Take the output of ``stamp`` if it came; return whether it did."""
+        outputs, unordered = self.outputs, self.unordered
+        while outputs and outputs[0] < stamp:
+            unordered.add(outputs.popleft())
+        if outputs and outputs[0] == stamp:
+            outputs.popleft()
+            return True
+        if stamp in unordered:
+            unordered.discard(stamp)
+            return True
+        return False
+
     def judge(self, stamp: int, final: bool) -> None:
-        if stamp in self.outputs:
-            self.outputs.discard(stamp)
+        if self._take_output(stamp):
+            pass
         elif stamp in self.fit_start and (self.span_first is None or stamp < self.span_first):
             pass        # no output by design: the twin's speed fit starts with it
         elif self.span_first is None or self.span_last is None or stamp < self.span_first or (
@@ -114,9 +142,9 @@ class _Segment:
         else:
             self.missing += 1
         # outputs older than every crank stamp still to judge can never match: forget them
-        if len(self.outputs) > 4 * len(self.cranks) + 1000:
+        if len(self.unordered) > UNORDERED_LIMIT:
             oldest = self.cranks[0] if self.cranks else stamp
-            self.outputs = {s for s in self.outputs if s >= oldest}
+            self.unordered = {s for s in self.unordered if s >= oldest}
 
     def finish(self) -> None:
         while self.cranks:
