@@ -84,10 +84,10 @@ class StopRequest:
 
 
 @functools.cache
-def _malloc_trim() -> Callable[[int], int] | None:
-    """Return glibc's ``malloc_trim``, or None where the C library has none (musl, macOS)."""
+def _glibc(name: str) -> Callable[..., int] | None:
+    """Return the C library's function ``name``, or None where it has none (musl, macOS)."""
     try:
-        return ctypes.CDLL(None).malloc_trim
+        return getattr(ctypes.CDLL(None), name)
     except (OSError, AttributeError):
         return None
 
@@ -98,15 +98,6 @@ _M_MMAP_THRESHOLD = -3
 MMAP_THRESHOLD_BYTES = 128 * 1024
 
 
-@functools.cache
-def _mallopt() -> Callable[[int, int], int] | None:
-    """Return glibc's ``mallopt``, or None where the C library has none."""
-    try:
-        return ctypes.CDLL(None).mallopt
-    except (OSError, AttributeError):
-        return None
-
-
 def pin_mmap_threshold(size: int = MMAP_THRESHOLD_BYTES) -> bool:
     """Map every block of ``size`` bytes or more on its own, for good (glibc); False elsewhere.
 
@@ -114,11 +105,11 @@ def pin_mmap_threshold(size: int = MMAP_THRESHOLD_BYTES) -> bool:
     freed, but the first time it unmaps a larger one it raises that threshold to the block's
     size (up to 32 MiB), and from then on such blocks come from the main heap, where a few
     small live allocations above them keep the pages resident. A recorder allocates
-    megabyte-sized blocks all the time (a bag's chunk buffer, the stamp matchers' hash tables):
-    its main heap stepped up by 8 MiB once, a few minutes into an hour at 1 kHz, and stayed
-    there (RELIABILITY.md, runs 21 and 22). Setting the threshold turns that adjustment off.
+    megabyte-sized blocks all the time (a bag's chunk buffer): pinned, its main heap held 7 MiB
+    less, and flat, through an hour at 1 kHz (RELIABILITY.md, run 23). Setting the threshold
+    turns that adjustment off.
     """
-    mallopt = _mallopt()
+    mallopt = _glibc('mallopt')
     if mallopt is None:
         return False
     return bool(mallopt(_M_MMAP_THRESHOLD, size))
@@ -134,7 +125,7 @@ def release_free_heap() -> bool:
     releases the free pages wherever they lie; it takes well under a millisecond on a heap of
     about 100 MiB and does not move live memory.
     """
-    trim = _malloc_trim()
+    trim = _glibc('malloc_trim')
     if trim is None:
         return False
     trim(0)

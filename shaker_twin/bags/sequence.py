@@ -68,7 +68,7 @@ class _Segment:
         #: the output stamps still to match, as they came (in order, as one publisher sends):
         #: a deque, not a set, because a set that has as many stamps leave as enter grows its
         #: table by itself now and then, and never shrinks it (the recorder's eleven sets
-        #: doubled at once, 5.5 MiB for good, minutes into an hour: RELIABILITY.md, run 24)
+        #: doubled at once, 5.5 MiB for good, minutes into an hour: RELIABILITY.md, after run 23)
         self.outputs: deque[int] = deque()
         #: outputs that came out of order, and those a crank stamp passed over (a crank sample
         #: lost, or one still to come out of order): few, and pruned
