@@ -14,7 +14,8 @@ import subprocess
 
 import pytest
 
-from benchmarks.dem.cases import conveying_case, MATERIALS, ROLLING_MATERIALS
+from benchmarks.dem.cases import (blinding_cases, BLINDING_FINES, BLINDING_FINES_SIZES,
+                                  conveying_case, MATERIALS, ROLLING_MATERIALS, SCREENS)
 from benchmarks.dem.compare import conveying_rows, model_material
 from benchmarks.dem.run import SCRIPT
 from shaker_twin.model.material.flow import deck_conveying
@@ -112,3 +113,50 @@ def test_the_packages_fitted_coefficients_are_what_the_stored_dem_runs_fit():
                 neighbour = list(point)
                 neighbour[axis] = values[index + step]
                 assert kinetics_cost(motions, *neighbour) >= best, neighbour
+
+
+def test_the_blinding_series_puts_a_layer_of_one_oversize_class_over_the_same_fines():
+    # each run: the same fines, under nothing (the reference) or a layer (two) of one class
+    # larger than the rod deck's gap, covering 0.8 of the cell; the deck's own motion per tray
+    cases = blinding_cases(3.0)
+    assert len({case['name'] for case in cases}) == len(cases) == 30
+    gap = SCREENS['upper']['aperture']
+    for case in cases:
+        sizes, counts = case['particles']['sizes'], case['particles']['counts']
+        assert sizes[:2] == list(BLINDING_FINES_SIZES) and counts[:2] == [BLINDING_FINES] * 2
+        assert case['deck']['kind'] == 'slot' and case['deck']['aperture'] == gap
+        assert case['measure_cycles'] == round(3.0 * case['frequency_hz'])
+        if case['name'].endswith('-none'):
+            assert len(sizes) == 2
+            continue
+        layers = float(case['name'].rsplit('-', 1)[1].removesuffix('layer'))
+        oversize = sizes[2]
+        assert oversize > gap
+        area = case['deck']['cell_length'] * case['deck']['cell_width']
+        covered = counts[2] * oversize ** 2 * 3 ** 0.5 / 2 / area
+        assert covered == pytest.approx(0.8 * layers, rel=0.05)
+    upper = next(case for case in cases if case['motion_tray'] == 'upper')
+    lower = next(case for case in cases if case['motion_tray'] == 'intermediate'
+                 and case['frequency_hz'] == upper['frequency_hz'])
+    assert upper['deck_velocity'] != lower['deck_velocity']
+
+
+def test_the_stored_blinding_runs_show_what_docs_material_md_says():
+    # docs/material.md, "Blinding on a rod deck": in DEM a layer of oversize (1.15-1.85 times
+    # the gap) helps the 3 mm fines through a rod deck (1.35-4.6x what they pass alone by 3 s;
+    # on the upper tray at 12 Hz, which throws, the fines alone pass 0.94 and the oversize
+    # neither helps nor blinds), while the model's blinding has it take their open area
+    from benchmarks.dem.compare import blinding_rows
+    rows = blinding_rows(tray_motions(Linkage(Geometry.paper()), {}))
+    assert len(rows) == 30, 'the stored blinding results are not all there'
+    assert all(row['split'] == 'held out' for row in rows)
+    one_layer = [row for row in rows if row['oversize_m'] is not None and row['layers'] == 1]
+    assert len(one_layer) == 18
+    for row in one_layer:
+        dem, alone = row['dem_passed']['3'][0], row['reference']['dem_passed']['3'][0]
+        model, model_alone = row['model_passed']['3'][0], row['reference']['model_passed']['3'][0]
+        if row['tray'] == 'upper' and row['frequency_hz'] == 12.0:
+            assert 0.9 * alone <= dem, row
+        else:
+            assert 1.3 * alone <= dem, row
+        assert model < model_alone, row

@@ -153,3 +153,53 @@ def screening_case(tray: str, frequency_hz: float, material: DemMaterial, per_cl
                       'counts': [per_class] * len(SCREENING_SIZES[screen['kind']])},
         'gate_cycles': 3, 'settle_cycles': 0, 'measure_cycles': cycles, 'blocks': 4,
     }
+
+
+#: The blinding series: the rod deck (``SCREENS['upper']``) under each tray's motion,
+#: fines that pass it easily (3 and 5 mm, :data:`BLINDING_FINES` each) under one oversize
+#: class a little to much larger than the gap (1.15, 1.46 and 1.85 of it), a layer of it, or
+#: none: how much the oversize at the screen slows the fines is the blinding alone, at sizes
+#: the screening batches (whose largest class is 1.15 of the gap) never had.
+BLINDING_FINES_SIZES = (0.003, 0.005)
+BLINDING_FINES = 80
+BLINDING_OVERSIZE = (0.0075, 0.0095, 0.012)
+BLINDING_TRAYS = ('upper', 'intermediate')
+BLINDING_FREQUENCIES = (8.0, 10.0, 12.0)
+
+
+def blinding_case(tray: str, frequency_hz: float, material: DemMaterial,
+                  oversize: float | None, layers: float, cycles: int) -> dict:
+    """Return a blinding case: the rod deck under ``tray``'s motion, fines under oversize.
+
+    ``oversize`` None (or ``layers`` 0): the fines alone, the series' reference. Otherwise
+    ``layers`` of that size, each covering 0.8 of the cell's area with hexagonally packed
+    spheres, as a conveying layer does.
+    """
+    case = screening_case('upper', frequency_hz, material, BLINDING_FINES, cycles)
+    deck = case['deck']
+    sizes, counts = list(BLINDING_FINES_SIZES), [BLINDING_FINES] * len(BLINDING_FINES_SIZES)
+    label = 'none'
+    if oversize is not None and layers > 0:
+        area = deck['cell_length'] * deck['cell_width']
+        sizes.append(oversize)
+        counts.append(int(round(layers * 0.8 * area / (oversize ** 2 * math.sqrt(3) / 2))))
+        label = f'{oversize * 1000:g}mm-{layers:g}layer'
+    case.update(name=f'blinding-{tray}-{frequency_hz:g}hz-{material.name}-{label}',
+                deck_velocity=deck_velocity(tray, frequency_hz).tolist(),
+                particles={'sizes': sizes, 'counts': counts}, motion_tray=tray)
+    return case
+
+
+#: Each tray's runs of the series: (oversize, layers); None is the fines alone.
+BLINDING_RUNS = ((None, 0), *((size, 1) for size in BLINDING_OVERSIZE),
+                 (BLINDING_OVERSIZE[0], 2))
+
+
+def blinding_cases(seconds: float, materials=None) -> list[dict]:
+    """Return the blinding series (:data:`BLINDING_RUNS`), ``seconds`` long, stone by default."""
+    return [blinding_case(tray, frequency, material, oversize, layers,
+                          int(round(seconds * frequency)))
+            for material in materials or MATERIALS[:1]
+            for frequency in BLINDING_FREQUENCIES
+            for tray in BLINDING_TRAYS
+            for oversize, layers in BLINDING_RUNS]

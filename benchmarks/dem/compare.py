@@ -13,6 +13,8 @@ tables (docs/material.md holds them):
 - the product split of a cascade built from each deck's passage at 3 s, DEM beside model;
 - the contact law's own share: a thrown layer in DEM with the linear viscoelastic contact and
   with Hertz-Mindlin, the same material otherwise, beside the model;
+- the blinding alone: fines on the rod deck under a layer of one oversize class, DEM beside
+  the model, each against the fines alone;
 - what each costs: DEM's wall time per simulated second and per case, the model's per case.
 """
 
@@ -176,6 +178,69 @@ def _default(name: str) -> float:
     return float(next(spec.default for spec in MATERIAL_PARAMETERS if spec.name == name))
 
 
+def _kinetics(blinding: float | None, percolation_time: float | None,
+              stratification: float | None) -> tuple[float, float, float]:
+    # the package's defaults where a fit does not give its own
+    return (_default('material.blinding') if blinding is None else blinding,
+            _default('material.percolation_time') if percolation_time is None
+            else percolation_time,
+            _default('material.stratification') if stratification is None else stratification)
+
+
+def _batch_passage(motions, result: dict, material, motion_tray: str, screen: dict,
+                   kinetics: tuple[float, float, float]) -> dict:
+    """Return the model's figures for a DEM batch: its speed and passage per class over time.
+
+    The batch's bed moves as a layer's and a bed's figures blended by a layer's share of the
+    DEM bed's depth (the same for a material that neither rolls nor bounces), on
+    ``motion_tray``'s motion over ``screen``. It is a strip of bed of the DEM's mass per deck
+    length, followed along the deck: the same as a feed of (mass per length) x speed onto a
+    deck as long as the strip has travelled.
+    """
+    blinding, percolation_time, stratification = kinetics
+    coefficients = model_material(material)
+    frequency = float(result.get('frequency_hz') or _case(result)['frequency_hz'])
+    sizes = np.asarray(result['sizes'])
+    counts = np.asarray(result['counts'], dtype=float)
+    masses = counts * material.density * math.pi / 6.0 * sizes ** 3
+    case = _case(result)
+    started = time.perf_counter()
+    layer, bed = _layer_and_bed(motions, frequency, coefficients)
+    depth = float(np.mean(result['block_depths_m']))
+    mean_size = float(masses @ sizes / masses.sum())
+    conveying = {name: layer[name].blend(bed[name], layer_share(depth, mean_size))
+                 for name in TRAYS}
+    speed = float(conveying[motion_tray].speed[0])
+    width = case['deck']['cell_width'] if case else 0.05
+    length = case['deck']['cell_length'] if case else 0.08
+    dem_material = Material(sizes, masses / masses.sum(), material.density,
+                            material.density * SOLID_FRACTION, material.friction,
+                            rolling_friction=coefficients['rolling_friction'],
+                            restitution=coefficients['restitution'],
+                            blinding=blinding, percolation_time=percolation_time,
+                            stratification=stratification)
+    feed = masses.sum() / length * speed
+    one = {name: DeckConveying(*(np.atleast_1d(getattr(conveying[motion_tray], key))
+                                 for key in ('speed', 'landings', 'sliding',
+                                             'peak_tangential_g')))
+           for name in TRAYS}
+    passed = {}
+    for seconds in CHECKPOINTS:
+        decks = {name: Deck(max(speed * seconds, 1e-3), width,
+                            Screen(screen['kind'], screen['aperture'], screen['open_area'])
+                            if name == 'upper' else Screen('none', 0.0, 0.0))
+                 for name in TRAYS}
+        flow = MaterialFlow(dem_material, decks).steady(np.array([feed]), one)
+        passed[seconds] = flow.trays['upper'].partition[0]
+    return {'speed': speed, 'passed': passed, 'masses': masses,
+            'seconds': time.perf_counter() - started}
+
+
+def _case(result: dict) -> dict | None:
+    path = RESULTS.parent / 'cases' / f'{result["case"]}.json'
+    return json.loads(path.read_text(encoding='utf-8')) if path.exists() else None
+
+
 def screening_rows(motions, blinding: float | None = None,
                    percolation_time: float | None = None,
                    stratification: float | None = None) -> list[dict]:
@@ -185,59 +250,17 @@ def screening_rows(motions, blinding: float | None = None,
     of ``material.blinding``, ``material.percolation_time`` and ``material.stratification``
     (for their fit).
     """
-    blinding = _default('material.blinding') if blinding is None else blinding
-    if percolation_time is None:
-        percolation_time = _default('material.percolation_time')
-    if stratification is None:
-        stratification = _default('material.stratification')
+    kinetics = _kinetics(blinding, percolation_time, stratification)
     rows = []
     for tray, screen in SCREENS.items():
         for material in (*MATERIALS, *ROLLING_MATERIALS):
-            coefficients = model_material(material)
             for frequency in (8.0, 10.0, 12.0):
                 result = _load(f'screening-{tray}-{frequency:g}hz-{material.name}')
                 if result is None:
                     continue
+                result.setdefault('frequency_hz', frequency)
                 sizes = np.asarray(result['sizes'])
-                counts = np.asarray(result['counts'], dtype=float)
-                masses = counts * material.density * math.pi / 6.0 * sizes ** 3
-                case = json.loads((RESULTS.parent / 'cases' / f'{result["case"]}.json')
-                                  .read_text(encoding='utf-8')) \
-                    if (RESULTS.parent / 'cases' / f'{result["case"]}.json').exists() else None
-                started = time.perf_counter()
-                # the batch's bed: a layer's and a bed's figures blended by a layer's share of
-                # the DEM bed's depth (the same for a material that neither rolls nor bounces)
-                layer, bed = _layer_and_bed(motions, frequency, coefficients)
-                depth = float(np.mean(result['block_depths_m']))
-                mean_size = float(masses @ sizes / masses.sum())
-                conveying = {name: layer[name].blend(bed[name], layer_share(depth, mean_size))
-                             for name in TRAYS}
-                speed = float(conveying[tray].speed[0])
-                width = case['deck']['cell_width'] if case else 0.05
-                length = case['deck']['cell_length'] if case else 0.08
-                dem_material = Material(sizes, masses / masses.sum(), material.density,
-                                        material.density * SOLID_FRACTION, material.friction,
-                                        rolling_friction=coefficients['rolling_friction'],
-                                        restitution=coefficients['restitution'],
-                                        blinding=blinding, percolation_time=percolation_time,
-                                        stratification=stratification)
-                # the batch is a strip of bed of this mass per deck length, followed along the
-                # deck: the same as a feed of (mass per length) x speed onto a deck as long as
-                # the strip has travelled
-                feed = masses.sum() / length * speed
-                model = {}
-                for seconds in CHECKPOINTS:
-                    decks = {name: Deck(max(speed * seconds, 1e-3), width,
-                                        Screen(screen['kind'], screen['aperture'],
-                                               screen['open_area']) if name == 'upper'
-                                        else Screen('none', 0.0, 0.0)) for name in TRAYS}
-                    one = {name: DeckConveying(*(np.atleast_1d(getattr(conveying[tray], key))
-                                                 for key in ('speed', 'landings', 'sliding',
-                                                             'peak_tangential_g')))
-                           for name in TRAYS}
-                    flow = MaterialFlow(dem_material, decks).steady(np.array([feed]), one)
-                    model[seconds] = flow.trays['upper'].partition[0]
-                model_seconds = time.perf_counter() - started
+                model = _batch_passage(motions, result, material, tray, screen, kinetics)
                 rows.append({
                     'split': 'held out' if is_held_out({'frequency_hz': frequency,
                                                         'material': material.name})
@@ -248,16 +271,68 @@ def screening_rows(motions, blinding: float | None = None,
                     'frequency_hz': frequency, 'sizes_m': sizes.tolist(),
                     'spheres': result['spheres'],
                     'dem_speed_m_s': float(np.mean(result['block_speeds_m_s'])),
-                    'model_speed_m_s': speed,
+                    'model_speed_m_s': model['speed'],
                     'dem_bed_depth_m': float(np.mean(result['block_depths_m'])),
                     'dem_passed': {f'{s:g}': _dem_passed(result, s).tolist()
                                    for s in CHECKPOINTS},
-                    'model_passed': {f'{s:g}': model[s].tolist() for s in CHECKPOINTS},
+                    'model_passed': {f'{s:g}': model['passed'][s].tolist()
+                                     for s in CHECKPOINTS},
                     'dem_d50_m': size_at(_dem_passed(result, CHECKPOINTS[-1]), sizes, 0.5),
-                    'model_d50_m': size_at(model[CHECKPOINTS[-1]], sizes, 0.5),
+                    'model_d50_m': size_at(model['passed'][CHECKPOINTS[-1]], sizes, 0.5),
                     'largest_sphere_speed_m_s': result['largest_sphere_speed_m_s'],
                     'dem_wall_s': result['wall_s'], 'dem_simulated_s': result['simulated_s'],
-                    'model_s': model_seconds, 'class_masses_kg': masses.tolist()})
+                    'model_s': model['seconds'], 'class_masses_kg': model['masses'].tolist()})
+    return rows
+
+
+def blinding_rows(motions, blinding: float | None = None,
+                  percolation_time: float | None = None,
+                  stratification: float | None = None) -> list[dict]:
+    """Return a row per blinding run: the fines' passage over time under the oversize.
+
+    DEM's and the model's, each beside the same tray's fines alone at that frequency (the
+    series' reference), so the ratio is what the oversize takes: the blinding (and the
+    crowding) alone. No fit sees these runs: every one is held out.
+    """
+    from benchmarks.dem.cases import (BLINDING_FINES_SIZES, BLINDING_FREQUENCIES,
+                                      BLINDING_RUNS, BLINDING_TRAYS)
+    kinetics = _kinetics(blinding, percolation_time, stratification)
+    screen = SCREENS['upper']
+    fines = len(BLINDING_FINES_SIZES)
+    rows = []
+    for material in MATERIALS[:1]:
+        for frequency in BLINDING_FREQUENCIES:
+            for tray in BLINDING_TRAYS:
+                reference = None
+                for oversize, layers in BLINDING_RUNS:
+                    label = 'none' if oversize is None else \
+                        f'{oversize * 1000:g}mm-{layers:g}layer'
+                    result = _load(f'blinding-{tray}-{frequency:g}hz-{material.name}-{label}')
+                    if result is None:
+                        continue
+                    result.setdefault('frequency_hz', frequency)
+                    model = _batch_passage(motions, result, material, tray, screen, kinetics)
+                    row = {'split': 'held out', 'tray': tray, 'material': material.name,
+                           'frequency_hz': frequency,
+                           'oversize_m': oversize,
+                           'oversize_to_gap': None if oversize is None
+                           else oversize / screen['aperture'],
+                           'layers': layers, 'spheres': result['spheres'],
+                           'fines_m': list(BLINDING_FINES_SIZES),
+                           'dem_bed_depth_m': float(np.mean(result['block_depths_m'])),
+                           'dem_speed_m_s': float(np.mean(result['block_speeds_m_s'])),
+                           'model_speed_m_s': model['speed'],
+                           'dem_passed': {f'{s:g}': _dem_passed(result, s)[:fines].tolist()
+                                          for s in CHECKPOINTS},
+                           'model_passed': {f'{s:g}': model['passed'][s][:fines].tolist()
+                                            for s in CHECKPOINTS},
+                           'dem_wall_s': result['wall_s']}
+                    if oversize is None:
+                        reference = row
+                    elif reference is not None:
+                        row['reference'] = {'dem_passed': reference['dem_passed'],
+                                            'model_passed': reference['model_passed']}
+                    rows.append(row)
     return rows
 
 
@@ -402,7 +477,7 @@ def contact_rows(motions) -> list[dict]:
 
 
 def _markdown(conveying, screening, products, drops, capacities, reposes,
-              contacts=()) -> list[str]:
+              contacts=(), blindings=()) -> list[str]:
     lines = ['Conveying (the model: a layer, or a bed blended with its bottom layer by depth; '
              "the DEM material's friction, rolling resistance and drop-test restitution; "
              "\"fit\" runs fitted the layer's rolling hindrance, \"held out\" runs never seen; "
@@ -480,6 +555,39 @@ def _markdown(conveying, screening, products, drops, capacities, reposes,
                      f'{row["model_kg_s"]:.3f} | {row["vsma_low_kg_s"]:.3f}-'
                      f'{row["vsma_high_kg_s"]:.3f} | {row["ratio_low"]:.2f}-'
                      f'{row["ratio_high"]:.2f} |')
+    if blindings:
+        lines += ['', 'Blinding (held out: no fit sees it; stone, rotation blocked; the rod '
+                  "deck, slot 6.5 mm, under each tray's motion; 80 fines each of 3 and 5 mm "
+                  'under a layer of one oversize class, or none; the fines passed, DEM / model, '
+                  'and at 3 s as a share of the fines alone):', '',
+                  '| f [Hz] | tray | oversize [mm] (x gap) | layers | DEM bed [mm] | '
+                  'passed at 1 s, 3 / 5 mm | at 3 s, 3 / 5 mm | at 3 s over the fines alone, '
+                  '3 / 5 mm | largest difference |', '|' + '---|' * 9]
+        for row in blindings:
+            one, three = (' '.join(f'{d:.2f}/{m:.2f}' for d, m in zip(
+                row['dem_passed'][at], row['model_passed'][at])) for at in ('1', '3'))
+            share = '-'
+            if row['oversize_m'] is not None and 'reference' in row:
+                share = ' '.join(
+                    f'{d / max(rd, 1e-9):.2f}/{m / max(rm, 1e-9):.2f}' for d, m, rd, rm in zip(
+                        row['dem_passed']['3'], row['model_passed']['3'],
+                        row['reference']['dem_passed']['3'],
+                        row['reference']['model_passed']['3']))
+            oversize = 'none' if row['oversize_m'] is None else \
+                f'{row["oversize_m"] * 1000:g} ({row["oversize_to_gap"]:.2f})'
+            lines.append(f'| {row["frequency_hz"]:g} | {row["tray"]} | '
+                         f'{oversize} | {row["layers"]} | '
+                         f'{row["dem_bed_depth_m"] * 1000:.1f} | {one} | {three} | {share} | '
+                         f'{float(np.max(np.abs(screening_miss(row)))):.2f} |')
+        every = np.concatenate([screening_miss(row).ravel() for row in blindings])
+        oversize = np.concatenate([screening_miss(row).ravel() for row in blindings
+                                   if row['oversize_m'] is not None])
+        lines.append(f"\nheld out, blinding: RMS miss of the fines' passed share "
+                     f'{float(np.sqrt(np.mean(every ** 2))):.3f}, largest '
+                     f'{float(np.max(np.abs(every))):.2f}; within 0.08: '
+                     f'{int(np.sum(np.abs(every) <= 0.08))} of {len(every)} class-times '
+                     f'({int(np.sum(np.abs(oversize) <= 0.08))} of {len(oversize)} under '
+                     'oversize).')
     lines += ['', 'Effective restitution (drop test, sphere on the deck): ' + ', '.join(
         f'{name} {drop["effective_restitution"]:.2f} (set {drop["set_restitution"]:g})'
         for name, drop in drops.items())]
@@ -596,7 +704,9 @@ def main(argv=None) -> int:
     reposes = {name: repose for name, repose in reposes.items() if repose}
     capacities = capacity_rows()
     contacts = contact_rows(motions)
-    lines = _markdown(conveying, screening, products, drops, capacities, reposes, contacts)
+    blindings = blinding_rows(motions)
+    lines = _markdown(conveying, screening, products, drops, capacities, reposes, contacts,
+                      blindings)
     for line in lines:
         print(line)
     if options.update:
@@ -614,7 +724,7 @@ def main(argv=None) -> int:
         options.json.write_text(json.dumps({'conveying': conveying, 'screening': screening,
                                             'products': products, 'drops': drops,
                                             'reposes': reposes, 'capacities': capacities,
-                                            'contacts': contacts,
+                                            'contacts': contacts, 'blindings': blindings,
                                             'conveying_size_m': CONVEYING_SIZE}, indent=1),
                                 encoding='utf-8')
     return 0

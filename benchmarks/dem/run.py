@@ -35,8 +35,8 @@ import sys
 import tempfile
 import time
 
-from benchmarks.dem.cases import (contact_check_cases, conveying_case, MATERIALS,
-                                  ROLLING_MATERIALS, screening_case)
+from benchmarks.dem.cases import (blinding_cases, contact_check_cases, conveying_case,
+                                  MATERIALS, ROLLING_MATERIALS, screening_case)
 
 HERE = Path(__file__).resolve().parent
 SCRIPT = HERE / 'yade_deck.py'
@@ -59,7 +59,8 @@ def all_cases() -> list[dict]:
 
     Each material's drop test (its effective restitution) is a case too, and each material's
     angle of repose (the heap its spheres pour: the calibration of a rolling resistance); last,
-    the contact-law check (:func:`~benchmarks.dem.cases.contact_check_cases`).
+    the contact-law check (:func:`~benchmarks.dem.cases.contact_check_cases`), and the blinding
+    series (:func:`~benchmarks.dem.cases.blinding_cases`).
     """
     cases = [{'name': f'drop-{material.name}', 'script': 'yade_drop.py',
               'material': material.as_dict(), **material.contact}
@@ -93,6 +94,10 @@ def all_cases() -> list[dict]:
                 cases.append(case)
     # the contact law's own share in a thrown layer's speed (compare's contact table)
     cases += contact_check_cases()
+    # the blinding series: fines under one oversize class, a layer of it, on the rod deck
+    for case in blinding_cases(SCREENING_SECONDS):
+        case['dt_factor'] = 0.5
+        cases.append(case)
     return cases
 
 

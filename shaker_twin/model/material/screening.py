@@ -35,7 +35,10 @@ from every other (:func:`lodged_area`): a rod deck centres a sphere of size a to
 hole; a smaller one passes: DEM's near-size spheres of 0.98a pass a hole deck in seconds).
 What share of the open area the lodged particles take is
 :meth:`~shaker_twin.model.material.flow.MaterialFlow.passing_share`'s, with the material's
-``material.blinding``.
+``material.blinding``. DEM's blinding series contradicts the slot's part: there a layer of
+oversize rides over a rod deck's slots and knocks the fines onto the gaps, and fines alone
+stall on the bars (docs/material.md, "Blinding on a rod deck"); the law stays until one that
+follows both is built.
 """
 
 import math
