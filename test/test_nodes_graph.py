@@ -119,11 +119,12 @@ def test_tray_outputs_equal_the_model_at_every_crank_stamp(processes, probe):
     # the drive's loads: torque driving the crank and the frame's shaking force and moment,
     # planar moments (x towards z) being -y
     compared = 0
-    for crank_wrench, frame_wrench in zip(outputs[('drive', 'crank_wrench')].messages(),
-                                          outputs[('drive', 'frame_wrench')].messages()):
-        assert stamp_ns(crank_wrench) == stamp_ns(frame_wrench)
+    # paired by stamp: under load the probe's own reader of one of them may miss a message
+    frame_wrenches = {stamp_ns(m): m for m in outputs[('drive', 'frame_wrench')].messages()}
+    for crank_wrench in outputs[('drive', 'crank_wrench')].messages():
+        frame_wrench = frame_wrenches.get(stamp_ns(crank_wrench))
         values = expected.get(stamp_ns(crank_wrench))
-        if values is None:
+        if values is None or frame_wrench is None:
             continue
         torque, _, force_x, force_z, moment = values[18:]
         np.testing.assert_allclose(

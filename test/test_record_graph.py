@@ -229,10 +229,15 @@ def test_qos_overrides_set_what_record_subscribes_with(processes, probe, tmp_pat
     bag = tmp_path / 'overridden'
     _record(processes, bag, '/overridden', '--qos-profile-overrides-path', str(overrides))
     assert processes.wait_for_output('record', READY_LINE, 20.0), processes.output('record')
-    # the recorder's subscriptions are its hidden reader node's (read by polling)
-    taken = [info.qos_profile for info in probe.node.get_subscriptions_info_by_topic(
-        '/overridden') if info.node_name == '_recorder_reader']
-    assert [q.reliability for q in taken] == [ReliabilityPolicy.BEST_EFFORT]
+    # the recorder's subscriptions are its hidden reader node's (read by polling); the probe
+    # learns of them by discovery, which a loaded host makes slow: waited for
+
+    def taken():
+        return [info.qos_profile for info in probe.node.get_subscriptions_info_by_topic(
+            '/overridden') if info.node_name == '_recorder_reader']
+
+    assert probe.spin_until(lambda: bool(taken()), 20.0), 'the recorder never subscribed'
+    assert [q.reliability for q in taken()] == [ReliabilityPolicy.BEST_EFFORT]
     assert probe.spin_until(lambda: publisher.get_subscription_count() > 0, 20.0), \
         processes.output('record')
     publisher.publish(String(data='one'))

@@ -123,14 +123,14 @@ def test_a_sensor_at_another_rate_is_said():
     assert watch.rate() == pytest.approx(1000.0)
 
 
-def _feed(watch, times, angles, speed):
-    """Give the twin and the rig the same tray motion at ``times`` [s]; match at ``speed``."""
+def _feed(watch, times, angles, speed, gain=1.0):
+    """Give the twin and the rig the tray motion at ``times`` [s] (the rig's ``gain`` times)."""
     stamps = (np.asarray(times) * 1e9).astype(np.int64)
     x, z = 30.0 * np.cos(angles), 15.0 * np.sin(angles)
     for stamp, ax, az in zip(stamps.tolist(), x.tolist(), z.tolist()):
         watch.add_twin(stamp, ax, az)
     count = len(stamps)
-    force = np.column_stack([x, np.zeros(count), z + 9.80665])
+    force = np.column_stack([gain * x, np.zeros(count), gain * z + 9.80665])
     watch.add_imus(stamps, np.ones(count, bool), np.tile([0.0, 0.0, 0.0, 1.0], (count, 1)),
                    np.zeros(count, bool), force, float(times[-1]))
     watch.match(speed)
@@ -183,3 +183,40 @@ def test_cycles_with_samples_missing_are_counted_and_said_until_one_is_compared(
     assert watch.verdict(1.6, 0.2, 1.0).message == 'within limits, matching the twin'
     # the run's count is kept (with the cycle across the change, which had its holes too)
     assert watch.cycles_refused[SAMPLES_MISSING] in (refused, refused + 1)
+    # holes again after cycles were compared: the figures are kept, and once a window's
+    # worth of cycles is left out in a row the message says so (and they judge no fault)
+    for start in np.arange(1.6, 2.6, 0.01):
+        times = start + np.arange(4) * 1e-3
+        _feed(watch, times, omega * times, omega)
+    assert watch.figures()['cycles'] == 4
+    since = sum(watch._refused_since_compared.values())
+    assert since >= watch.window_cycles
+    assert watch.verdict(2.6, 0.2, 1.0).message == (
+        f'within limits; the last {since} cycles not compared ({SAMPLES_MISSING}: {since})')
+
+
+def test_a_comparison_that_cannot_judge_says_so_and_holds_no_fault():
+    # a rig 8 % too strong: WARN once compared; then every cycle has a hole (a starved twin)
+    # for over a window's worth: the status says the comparison is that old and is no fault
+    # (a fault mended in the meantime would stay shown); compared again, the WARN is back
+    watch = _watch()
+    omega = 2 * np.pi * 10.0
+    for start in np.arange(0.0, 0.8, 0.01):
+        times = start + np.arange(10) * 1e-3
+        _feed(watch, times, omega * times, omega, gain=1.08)
+    compared = watch.verdict(0.8, 0.2, 1.0)
+    assert compared.level == 1 and 'amplitude error' in compared.message
+    for start in np.arange(0.8, 1.8, 0.01):
+        times = start + np.arange(4) * 1e-3
+        _feed(watch, times, omega * times, omega, gain=1.08)
+    stale = watch.verdict(1.8, 0.2, 1.0)
+    since = sum(watch._refused_since_compared.values())
+    assert since >= watch.window_cycles
+    assert stale.level == 0, stale
+    assert stale.message == (f'within limits; the last {since} cycles not compared '
+                             f'({SAMPLES_MISSING}: {since})')
+    assert float(stale.values['amplitude_ratio_x']) == pytest.approx(1.08, abs=0.01)
+    for start in np.arange(1.8, 2.4, 0.01):
+        times = start + np.arange(10) * 1e-3
+        _feed(watch, times, omega * times, omega, gain=1.08)
+    assert watch.verdict(2.4, 0.2, 1.0).level == 1

@@ -418,7 +418,12 @@ class RigWatch:
             level = max(level, WARN)
             messages.append(f'{self._last_rate:.0f} messages a second, expected '
                             f'{self.expected_rate:g} (rig.expected_rate_hz)')
-        if figures and self.residual.last_stamp is not None:
+        refused = self._refused_since_compared
+        # a window's worth of cycles left out in a row since the last one compared: the
+        # comparison cannot judge now (the twin or the link losing samples), so its figures,
+        # that old, are said but no fault (a fault mended meanwhile would still show)
+        judging = sum(refused.values()) < self.window_cycles
+        if figures and self.residual.last_stamp is not None and judging:
             residual = self.residual.verdict(now, 0.0, math.inf)
             level = max(level, residual.level)
             if residual.level > OK:
@@ -429,6 +434,12 @@ class RigWatch:
             messages.append(f'{share:.0%} of the accelerometer messages of the last '
                             f'{LOSS_WINDOW_S:g} s were sent but not taken (the monitor or the '
                             'link fell behind): maxima judged only')
+        if figures and not judging:
+            if not messages:
+                messages.append('within limits')
+            messages.append(f'the last {sum(refused.values())} cycles not compared ('
+                            + ', '.join(f'{why}: {count}'
+                                        for why, count in sorted(refused.items())) + ')')
         if messages:
             message = '; '.join(messages)
         elif figures:
@@ -436,7 +447,6 @@ class RigWatch:
         else:
             # no cycle compared yet: say what kept the closed ones out, so that a status that
             # stays here (a starved twin losing samples) is told from one still filling
-            refused = self._refused_since_compared
             message = 'within limits; comparing with the twin' + (
                 f'; {sum(refused.values())} cycles not compared (' + ', '.join(
                     f'{why}: {count}' for why, count in sorted(refused.items())) + ')'
