@@ -106,15 +106,19 @@ def test_a_loosened_bolt_and_a_lagging_sensor_show_on_their_tray_only(processes,
                           for level in [ord(s.level)]]
                 assert set(recent) == {0}, (other, recent)
         # the fault mended: OK again
-        mended_at = _set(probe, f'fault.{tray}.{fault}', 0.0)
+        # from the request on: the fault's WARN holds until the mend reaches the rig, so an
+        # OK after the request is the mend's, even while a loaded host is slow to answer it
+        mended_at = probe.node.get_clock().now().nanoseconds
+        _set(probe, f'fault.{tray}.{fault}', 0.0)
         mended = probe.spin_until(lambda: any(
             stamp >= mended_at and level == 0 for stamp, level in _rig_levels(diagnostics, tray)),
             DETECTION_S + 5.0)
         if not mended:
             # said in full (pytest cuts an assertion's dict short): what the status said since
             name = topics.rig_status('monitor', tray)
-            said = _statuses(diagnostics, name, mended_at)[-12:]
-            print(tray, _rig_values(diagnostics, tray), *said, sep='\n')
+            said = _statuses(diagnostics, name, mended_at)
+            print(tray, _rig_values(diagnostics, tray), f'{len(said)} statuses since the mend',
+                  *said[-12:], sep='\n')
         assert mended, (tray, 'not OK again after the fault was mended: stdout says more')
     assert len(diagnostics.raw) > before
 
