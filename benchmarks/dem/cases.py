@@ -167,6 +167,14 @@ BLINDING_TRAYS = ('upper', 'intermediate')
 BLINDING_FREQUENCIES = (8.0, 10.0, 12.0)
 
 
+def blinding_case_name(tray: str, frequency_hz: float, material: str,
+                       oversize: float | None, layers: float) -> str:
+    """Return a blinding case's name (its result's file name, without ``.json``)."""
+    label = 'none' if oversize is None or layers <= 0 else \
+        f'{oversize * 1000:g}mm-{layers:g}layer'
+    return f'blinding-{tray}-{frequency_hz:g}hz-{material}-{label}'
+
+
 def blinding_case(tray: str, frequency_hz: float, material: DemMaterial,
                   oversize: float | None, layers: float, cycles: int) -> dict:
     """Return a blinding case: the rod deck under ``tray``'s motion, fines under oversize.
@@ -178,13 +186,11 @@ def blinding_case(tray: str, frequency_hz: float, material: DemMaterial,
     case = screening_case('upper', frequency_hz, material, BLINDING_FINES, cycles)
     deck = case['deck']
     sizes, counts = list(BLINDING_FINES_SIZES), [BLINDING_FINES] * len(BLINDING_FINES_SIZES)
-    label = 'none'
     if oversize is not None and layers > 0:
         area = deck['cell_length'] * deck['cell_width']
         sizes.append(oversize)
         counts.append(int(round(layers * 0.8 * area / (oversize ** 2 * math.sqrt(3) / 2))))
-        label = f'{oversize * 1000:g}mm-{layers:g}layer'
-    case.update(name=f'blinding-{tray}-{frequency_hz:g}hz-{material.name}-{label}',
+    case.update(name=blinding_case_name(tray, frequency_hz, material.name, oversize, layers),
                 deck_velocity=deck_velocity(tray, frequency_hz).tolist(),
                 particles={'sizes': sizes, 'counts': counts}, motion_tray=tray)
     return case

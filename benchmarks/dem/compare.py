@@ -187,19 +187,18 @@ def _kinetics(blinding: float | None, percolation_time: float | None,
             _default('material.stratification') if stratification is None else stratification)
 
 
-def _batch_passage(motions, result: dict, material, motion_tray: str, screen: dict,
-                   kinetics: tuple[float, float, float]) -> dict:
+def _batch_passage(motions, result: dict, material, frequency: float, motion_tray: str,
+                   screen: dict, kinetics: tuple[float, float, float]) -> dict:
     """Return the model's figures for a DEM batch: its speed and passage per class over time.
 
     The batch's bed moves as a layer's and a bed's figures blended by a layer's share of the
     DEM bed's depth (the same for a material that neither rolls nor bounces), on
-    ``motion_tray``'s motion over ``screen``. It is a strip of bed of the DEM's mass per deck
-    length, followed along the deck: the same as a feed of (mass per length) x speed onto a
-    deck as long as the strip has travelled.
+    ``motion_tray``'s motion at ``frequency`` [Hz], over ``screen``. It is a strip of bed of the
+    DEM's mass per deck length, followed along the deck: the same as a feed of (mass per
+    length) x speed onto a deck as long as the strip has travelled.
     """
     blinding, percolation_time, stratification = kinetics
     coefficients = model_material(material)
-    frequency = float(result.get('frequency_hz') or _case(result)['frequency_hz'])
     sizes = np.asarray(result['sizes'])
     counts = np.asarray(result['counts'], dtype=float)
     masses = counts * material.density * math.pi / 6.0 * sizes ** 3
@@ -258,9 +257,9 @@ def screening_rows(motions, blinding: float | None = None,
                 result = _load(f'screening-{tray}-{frequency:g}hz-{material.name}')
                 if result is None:
                     continue
-                result.setdefault('frequency_hz', frequency)
                 sizes = np.asarray(result['sizes'])
-                model = _batch_passage(motions, result, material, tray, screen, kinetics)
+                model = _batch_passage(motions, result, material, frequency, tray, screen,
+                                       kinetics)
                 rows.append({
                     'split': 'held out' if is_held_out({'frequency_hz': frequency,
                                                         'material': material.name})
@@ -295,7 +294,7 @@ def blinding_rows(motions, blinding: float | None = None,
     crowding) alone. No fit sees these runs: every one is held out.
     """
     from benchmarks.dem.cases import (BLINDING_FINES_SIZES, BLINDING_FREQUENCIES,
-                                      BLINDING_RUNS, BLINDING_TRAYS)
+                                      BLINDING_RUNS, BLINDING_TRAYS, blinding_case_name)
     kinetics = _kinetics(blinding, percolation_time, stratification)
     screen = SCREENS['upper']
     fines = len(BLINDING_FINES_SIZES)
@@ -305,13 +304,12 @@ def blinding_rows(motions, blinding: float | None = None,
             for tray in BLINDING_TRAYS:
                 reference = None
                 for oversize, layers in BLINDING_RUNS:
-                    label = 'none' if oversize is None else \
-                        f'{oversize * 1000:g}mm-{layers:g}layer'
-                    result = _load(f'blinding-{tray}-{frequency:g}hz-{material.name}-{label}')
+                    result = _load(blinding_case_name(tray, frequency, material.name,
+                                                      oversize, layers))
                     if result is None:
                         continue
-                    result.setdefault('frequency_hz', frequency)
-                    model = _batch_passage(motions, result, material, tray, screen, kinetics)
+                    model = _batch_passage(motions, result, material, frequency, tray, screen,
+                                           kinetics)
                     row = {'split': 'held out', 'tray': tray, 'material': material.name,
                            'frequency_hz': frequency,
                            'oversize_m': oversize,

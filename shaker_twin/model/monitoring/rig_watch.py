@@ -419,10 +419,14 @@ class RigWatch:
             messages.append(f'{self._last_rate:.0f} messages a second, expected '
                             f'{self.expected_rate:g} (rig.expected_rate_hz)')
         refused = self._refused_since_compared
+        left_out = sum(refused.values())
+        # why the closed cycles since the last one compared were left out, if any were
+        reasons = f'{left_out} cycles not compared (' + ', '.join(
+            f'{why}: {count}' for why, count in sorted(refused.items())) + ')'
         # a window's worth of cycles left out in a row since the last one compared: the
         # comparison cannot judge now (the twin or the link losing samples), so its figures,
         # that old, are said but no fault (a fault mended meanwhile would still show)
-        judging = sum(refused.values()) < self.window_cycles
+        judging = left_out < self.window_cycles
         if figures and self.residual.last_stamp is not None and judging:
             residual = self.residual.verdict(now, 0.0, math.inf)
             level = max(level, residual.level)
@@ -437,9 +441,7 @@ class RigWatch:
         if figures and not judging:
             if not messages:
                 messages.append('within limits')
-            messages.append(f'the last {sum(refused.values())} cycles not compared ('
-                            + ', '.join(f'{why}: {count}'
-                                        for why, count in sorted(refused.items())) + ')')
+            messages.append(f'the last {reasons}')
         if messages:
             message = '; '.join(messages)
         elif figures:
@@ -448,7 +450,5 @@ class RigWatch:
             # no cycle compared yet: say what kept the closed ones out, so that a status that
             # stays here (a starved twin losing samples) is told from one still filling
             message = 'within limits; comparing with the twin' + (
-                f'; {sum(refused.values())} cycles not compared (' + ', '.join(
-                    f'{why}: {count}' for why, count in sorted(refused.items())) + ')'
-                if refused else '')
+                f'; {reasons}' if refused else '')
         return Verdict(level, message, values)
