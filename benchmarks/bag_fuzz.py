@@ -109,19 +109,26 @@ def metadata_cases(text: str, rng: random.Random, garbles: int) -> list[Case]:
             (folder / 'metadata.yaml').write_text(content)
         return damage
 
+    def edit_writer(path: tuple, change: Callable) -> Callable[[Path], None]:
+        # the file is written when the case is run: a bag has about 1300 of these and a run
+        # samples a few, and dumping every one first took the test's 2 minutes
+        def damage(folder: Path) -> None:
+            (folder / 'metadata.yaml').write_text(
+                yaml.safe_dump(_edited(document, path, change)))
+        return damage
+
+    def remove(parent, key):
+        if isinstance(parent, dict):
+            del parent[key]
+        else:
+            parent.pop(key)
+
     for path in _leaf_paths(document):
-        def remove(parent, key):
-            if isinstance(parent, dict):
-                del parent[key]
-            else:
-                parent.pop(key)
-        cases.append(Case(f'metadata {_label(path)} removed',
-                          writer(yaml.safe_dump(_edited(document, path, remove)))))
+        cases.append(Case(f'metadata {_label(path)} removed', edit_writer(path, remove)))
         for value in RETYPES:
             def retype(parent, key, value=value):
                 parent[key] = value
-            cases.append(Case(f'metadata {_label(path)} = {value!r}',
-                              writer(yaml.safe_dump(_edited(document, path, retype)))))
+            cases.append(Case(f'metadata {_label(path)} = {value!r}', edit_writer(path, retype)))
     for _ in range(garbles):
         kind = rng.choice(('cut', 'flip'))
         if kind == 'cut':

@@ -10,11 +10,15 @@ Under pytest-xdist (the README's test command: ``-n 2 --dist loadgroup``) every 
 domain of its own, the session's plus its number, and the ROS-graph tests all run in one group,
 one after another on one worker, first, while the others share the rest: their bounded waits are
 sized for one graph at a time, and the rest of the suite beside them is the kind of other work a
-lab PC has.
+lab PC has. A test marked ``alone`` sets its own load (busy loops, a stopped process): while it
+runs, the other workers finish the test they are in and wait, so the load is the one it names.
 """
 
+import fcntl
 import os
+from pathlib import Path
 import random
+import tempfile
 
 import pytest
 
@@ -31,17 +35,56 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.pop('ROS_STATIC_PEERS', None)
 #: The pytest-xdist group of every ROS-graph test (``--dist loadgroup`` keeps it on one worker).
 GRAPH_GROUP = 'ros_graph'
+#: The session's lock files for ``alone`` tests, named by the controller, inherited by workers.
+_LOCK_VARIABLE = 'SHAKER_TEST_LOCK'
+_lock = Path(os.environ.setdefault(_LOCK_VARIABLE, os.path.join(
+    tempfile.gettempdir(), f'shaker_twin-tests-{os.getpid()}.lock')))
+
+
+def _under_xdist() -> bool:
+    # in a worker (where tests are collected and run) xdist clears numprocesses and dist
+    return 'PYTEST_XDIST_WORKER' in os.environ
 
 
 def pytest_collection_modifyitems(config, items):
     """Under pytest-xdist: the ROS-graph tests in one group, put first (they take longest)."""
-    if not getattr(config.option, 'numprocesses', None):
+    if not _under_xdist():
         return
     graph = [item for item in items if item.get_closest_marker('ros_graph')]
     for item in graph:
         item.add_marker(pytest.mark.xdist_group(GRAPH_GROUP))
     others = [item for item in items if not item.get_closest_marker('ros_graph')]
     items[:] = graph + others
+
+
+def pytest_unconfigure(config):
+    """In the controller (or a run without workers): remove the session's lock files."""
+    if 'PYTEST_XDIST_WORKER' not in os.environ:
+        for path in (_lock, _lock.with_suffix('.gate')):
+            path.unlink(missing_ok=True)
+
+
+@pytest.fixture(autouse=True)
+def _share_of_the_machine(request):
+    """Under pytest-xdist: an ``alone`` test holds every other worker off while it runs.
+
+    A reader-writer lock over two files: every test but a ROS-graph one (those run one after
+    another on one worker) holds the run lock shared; an ``alone`` test holds it exclusively.
+    The gate, taken first by both, keeps new shared holders out while an ``alone`` test waits
+    for the running ones to finish (flock alone would let them starve it).
+    """
+    alone = request.node.get_closest_marker('alone') is not None
+    if not _under_xdist() or (not alone and request.node.get_closest_marker('ros_graph')):
+        yield
+        return
+    with open(_lock.with_suffix('.gate'), 'a') as gate, open(_lock, 'a') as run:
+        fcntl.flock(gate, fcntl.LOCK_EX)
+        try:
+            fcntl.flock(run, fcntl.LOCK_EX if alone else fcntl.LOCK_SH)
+        finally:
+            if not alone:
+                fcntl.flock(gate, fcntl.LOCK_UN)
+        yield   # closing the files releases both locks, whatever the test did
 
 
 @pytest.fixture(scope='module')
@@ -54,10 +97,10 @@ def ros_context():
 
 
 @pytest.fixture
-def processes(tmp_path):
+def processes(tmp_path, request):
     """Yield a starter of processes; every one is stopped (killed if need be) after the test."""
     from graph import Processes
-    started = Processes(tmp_path)
+    started = Processes(tmp_path, alone=request.node.get_closest_marker('alone') is not None)
     yield started
     started.close()
 

@@ -31,11 +31,18 @@ RECORDED = re.compile(r' (\d+) messages on \d+ topics')
 PROBE_QOS = QoSProfile(depth=20000, reliability=ReliabilityPolicy.RELIABLE)
 
 
+#: Popen's arguments for a child in a process group of its own (``process_group`` is 3.11's).
+OWN_PROCESS_GROUP = {'process_group': 0} if sys.version_info >= (3, 11) else {
+    'preexec_fn': os.setpgrp}
+
+
 class Processes:
     """Starts commands with their output in files; stops and kills them all at the end."""
 
-    def __init__(self, folder: Path):
+    def __init__(self, folder: Path, alone: bool = False):
         self.folder = folder
+        #: the test is marked ``alone`` (conftest): only such a test may make the machine busy
+        self.alone = alone
         self.started: dict[str, subprocess.Popen] = {}
 
     def node(self, module: str, *ros_args: str, name: str | None = None,
@@ -53,10 +60,16 @@ class Processes:
         """Start ``argv`` with stdout and stderr into ``<folder>/<name>.log``.
 
         ``environment``: variables for this process only, beside the test's.
+
+        A process group of its own, so a Ctrl-C at the terminal reaches pytest alone (which
+        stops them all), in pytest's session: with the kernel's autogroups the scheduler weighs
+        a session's processes together, and a session of their own each would outweigh a test
+        run from a shell that has lowered its own (``/proc/self/autogroup``), starving the
+        test's probes and readers beside them.
         """
         log = open(self.folder / f'{name}.log', 'w')
         process = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT,
-                                   stdin=subprocess.DEVNULL, start_new_session=True,
+                                   stdin=subprocess.DEVNULL, **OWN_PROCESS_GROUP,
                                    env=dict(os.environ, PYTHONUNBUFFERED='1',
                                             **(environment or {})))
         log.close()
@@ -65,6 +78,8 @@ class Processes:
 
     def busy_cores(self, count: int = 2) -> None:
         """Keep ``count`` cores busy with plain spinning processes, stopped (by pid) at the end."""
+        # beside another worker's tests the load would be more than the test names
+        assert self.alone, 'a test that makes the machine busy is marked alone (conftest)'
         for index in range(count):
             self.command(f'busy{index}', sys.executable, '-c', 'while True: pass')
 

@@ -69,11 +69,16 @@ class Viewer:
         self.socket.send(json.dumps({'op': 'subscribe', 'subscriptions': subscriptions}))
         return {index: topic for index, topic in enumerate(topic_names)}
 
-    def messages(self, subscriptions, seconds):
-        """Return {topic: [(log time, payload)]} received for ``seconds``."""
+    def messages(self, subscriptions, seconds, enough=None):
+        """Return {topic: [(log time, payload)]} received for ``seconds``.
+
+        With ``enough`` (a test of what came): until it holds, ``seconds`` bounding the wait;
+        a server matches its readers to the twin's writers some time after it advertises
+        their channels, and a loaded host takes longer.
+        """
         received = {topic: [] for topic in subscriptions.values()}
         deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
+        while time.monotonic() < deadline and not (enough and enough(received)):
             frame = self.receive(max(0.0, deadline - time.monotonic()))
             if isinstance(frame, bytes) and frame[0] == 0x01:
                 subscription, log_time = struct.unpack_from('<IQ', frame, 1)
@@ -108,7 +113,9 @@ def test_a_viewer_sees_the_trays_decodes_them_and_the_fast_streams_are_thinned(
         assert channel['schema'] == TYPESTORE.generate_msgdef(
             'geometry_msgs/msg/AccelStamped', ros_version=2)[0]
         assert '/rosout' not in viewer.topics
-        received = viewer.messages(viewer.subscribe([accel, pose, markers]), 3.0)
+        received = viewer.messages(
+            viewer.subscribe([accel, pose, markers]), 30.0,
+            enough=lambda got: len(got[accel]) >= 40 and got[pose] and len(got[markers]) >= 60)
         decoded = [TYPESTORE.deserialize_cdr(payload, 'geometry_msgs/msg/AccelStamped')
                    for _, payload in received[accel]]
         assert decoded and all(m.header.frame_id == 'machine_frame' for m in decoded)
@@ -120,7 +127,7 @@ def test_a_viewer_sees_the_trays_decodes_them_and_the_fast_streams_are_thinned(
                  for _, payload in received[pose]]
         assert poses and all(math.isfinite(m.pose.position.x) for m in poses)
         # 1 kHz thinned to at most 50 a second, in time order: counted over the span of the
-        # server's own log times (the viewer's 3 s of reading is stretched on a busy machine)
+        # server's own log times (the viewer's reading is stretched on a busy machine)
         times = [log_time for log_time, _ in received[accel]]
         assert times == sorted(times)
         span = (times[-1] - times[0]) * 1e-9
@@ -162,11 +169,19 @@ def test_the_startup_api_serves_the_twin_on_another_host_and_warns(tmp_path):
             viewer = Viewer(connection)
             accel = '/' + topics.tray('intermediate', 'accel')
             assert viewer.wait_for_channels([accel, '/diagnostics']), sorted(viewer.topics)
-            received = viewer.messages(viewer.subscribe([accel, '/diagnostics']), 2.0)
+            received = viewer.messages(
+                viewer.subscribe([accel, '/diagnostics']), 30.0,
+                enough=lambda got: got[accel] and any(
+                    name.endswith('intermediate tray') for name in _status_names(got)))
     assert received[accel] and received['/diagnostics']
-    names = {status.name for _, payload in received['/diagnostics'] for status in
-             TYPESTORE.deserialize_cdr(payload, 'diagnostic_msgs/msg/DiagnosticArray').status}
-    assert any(name.endswith('intermediate tray') for name in names), names
+    assert any(name.endswith('intermediate tray') for name in _status_names(received)), \
+        _status_names(received)
+
+
+def _status_names(received):
+    """Return the names of the statuses in the ``/diagnostics`` messages received."""
+    return {status.name for _, payload in received['/diagnostics'] for status in
+            TYPESTORE.deserialize_cdr(payload, 'diagnostic_msgs/msg/DiagnosticArray').status}
 
 
 def test_without_the_sdk_the_node_says_what_to_install_in_one_line():

@@ -270,8 +270,10 @@ def test_a_paused_crank_goes_stale_and_resumes_without_a_bogus_acceleration(proc
     start = 1000.0
     angle = run(start, 1.5, 0.0)
     assert probe.spin_until(lambda: upper_levels()[-1:] == [0], 5.0), upper_levels()
-    # pause: the crank stops publishing for 1.5 s (the crank itself keeps turning)
-    assert probe.spin_until(lambda: upper_levels()[-1:] == [3], 3.0), upper_levels()
+    # pause: the crank stops publishing (the crank itself keeps turning) until the monitor
+    # says stale; 1.5 s of the crank's turning later it resumes. Bounded generously: a loaded
+    # host's monitor may still be taking the run's last samples when the publisher stops
+    assert probe.spin_until(lambda: upper_levels()[-1:] == [3], 10.0), upper_levels()[-20:]
     resume = start + 1.5 + 1.5
     before = len(accel.raw)
     run(resume, 1.5, angle + omega * 1.5)
@@ -331,6 +333,7 @@ def _missing_outputs(bag):
                    for topic in topics.OUTPUTS}
 
 
+@pytest.mark.alone
 def test_bringup_records_a_complete_bag_with_both_cores_busy(processes, tmp_path):
     # two processes spinning keep both cores busy while the twin runs and records: the bag
     # must begin with the crank's first sample, keep the 1 ms grid to the end of the run and

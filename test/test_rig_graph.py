@@ -46,20 +46,25 @@ def _rig_values(diagnostics, tray):
 
 
 def _set(probe, name, value):
+    """Set a rig parameter; return the clock time [ns] when the request was sent.
+
+    From the request, as a user's watcher times it (benchmarks.rig_watcher): the rig changes
+    when it takes the request, and a loaded host may answer it late. Until then the old value
+    holds, so a status from the request on that shows the new one is the new one's.
+    """
     client = probe.node.create_client(SetParameters, '/rig/set_parameters')
+    assert client.wait_for_service(timeout_sec=10.0)
     request = SetParameters.Request(parameters=[Parameter(name=name, value=ParameterValue(
         type=ParameterType.PARAMETER_DOUBLE, double_value=float(value)))])
+    sent_at = probe.node.get_clock().now().nanoseconds
     response = probe.call(client, request)
     probe.node.destroy_client(client)
     assert response is not None and response.results[0].successful, name
-    return probe.node.get_clock().now().nanoseconds
+    return sent_at
 
 
-@pytest.mark.parametrize('load', ['quiet', 'both cores busy'])
-def test_a_loosened_bolt_and_a_lagging_sensor_show_on_their_tray_only(processes, probe, load):
-    if load != 'quiet':
-        # the issue's load: two plain busy loops beside the rig, the twin and the monitor
-        processes.busy_cores(2)
+# with both cores busy: test_rig_load_graph, the issue's set-up exactly (a watcher of its own)
+def test_a_loosened_bolt_and_a_lagging_sensor_show_on_their_tray_only(processes, probe):
     processes.node('rig', '-p', 'ramp_time_s:=0.5')
     processes.node('kinematics', '-p', 'marker_rate_hz:=0.0')
     processes.node('monitor')
@@ -91,7 +96,7 @@ def test_a_loosened_bolt_and_a_lagging_sensor_show_on_their_tray_only(processes,
         first = min(stamp for stamp, level in _rig_levels(diagnostics, tray)
                     if stamp >= set_at and level >= 1)
         # printed for RELIABILITY.md's table (pytest -s)
-        print(f'{load}: {tray} {fault} flagged after {(first - set_at) * 1e-9:.2f} s')
+        print(f'{tray} {fault} flagged after {(first - set_at) * 1e-9:.2f} s')
         assert (first - set_at) * 1e-9 <= DETECTION_S, (tray, (first - set_at) * 1e-9)
         # the window full of the fault: its figures are the fault's
         key, expected, tolerance = ('amplitude_ratio_x', 1.08, 0.01) if \
@@ -106,10 +111,7 @@ def test_a_loosened_bolt_and_a_lagging_sensor_show_on_their_tray_only(processes,
                           for level in [ord(s.level)]]
                 assert set(recent) == {0}, (other, recent)
         # the fault mended: OK again
-        # from the request on: the fault's WARN holds until the mend reaches the rig, so an
-        # OK after the request is the mend's, even while a loaded host is slow to answer it
-        mended_at = probe.node.get_clock().now().nanoseconds
-        _set(probe, f'fault.{tray}.{fault}', 0.0)
+        mended_at = _set(probe, f'fault.{tray}.{fault}', 0.0)
         mended = probe.spin_until(lambda: any(
             stamp >= mended_at and level == 0 for stamp, level in _rig_levels(diagnostics, tray)),
             DETECTION_S + 5.0)
@@ -135,6 +137,7 @@ def _statuses(diagnostics, name, since=0):
             for s in m.status if s.name == name and stamp_ns(m) >= since]
 
 
+@pytest.mark.alone
 def test_a_twin_that_falls_behind_says_so_and_is_no_fault_of_the_rig(processes, probe):
     processes.node('rig', '-p', 'ramp_time_s:=0.5')
     kinematics = processes.node('kinematics', '-p', 'marker_rate_hz:=0.0')
@@ -159,8 +162,17 @@ def test_a_twin_that_falls_behind_says_so_and_is_no_fault_of_the_rig(processes, 
     finally:
         os.kill(kinematics.pid, signal.SIGCONT)
     resumed_at = probe.node.get_clock().now().nanoseconds
-    assert probe.spin_until(lambda: [level for _, level, _ in _statuses(
-        diagnostics, twin, resumed_at)][-1:] == [0], 15.0), _statuses(diagnostics, twin)[-5:]
+    # bounded by Fast DDS, not by the twin: a reader stopped for over a second may hear
+    # nothing for up to 41 s after (its writers took its shared-memory port for dead;
+    # RELIABILITY.md, "Left as they are"), and the twin says it is behind all that while
+    caught_up = probe.spin_until(lambda: [level for _, level, _ in _statuses(
+        diagnostics, twin, resumed_at)][-1:] == [0], 60.0)
+    if not caught_up:
+        # said in full (pytest cuts an assertion's text short): the twin's words since the
+        # stop, and what the kinematics and the monitor printed
+        print(*_statuses(diagnostics, twin, stopped_at)[-12:], processes.output('kinematics'),
+              processes.output('monitor')[-3000:], sep='\n')
+    assert caught_up, 'the twin not OK again 60 s after it resumed: stdout says more'
     probe.spin_for(2.0)
     # the rig's own stream, as the probe heard it: a simulated rig starved on a machine this
     # busy, or held up by Fast DDS (a writer to the stopped process's shared-memory port, with

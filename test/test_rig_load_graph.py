@@ -24,6 +24,7 @@ pytestmark = [pytest.mark.ros_graph, pytest.mark.usefixtures('ros_context')]
 WATCH_TIMEOUT_S = 120.0
 
 
+@pytest.mark.alone
 @pytest.mark.parametrize('repeat', [1, 2])
 def test_faults_show_on_their_own_tray_from_outside_with_both_cores_busy(processes, repeat):
     processes.busy_cores(2)
