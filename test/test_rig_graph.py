@@ -203,16 +203,19 @@ def test_a_twin_that_falls_behind_says_so_and_is_no_fault_of_the_rig(processes, 
         assert behind and behind[0][0] < resumed_at, (statuses,
                                                       processes.output('monitor')[-3000:])
         assert behind[0][1].startswith("behind: the trays' accelerations behind the crank by")
-    # never a fault of the rig: its statuses OK throughout. Unless the rig's own stream
-    # stalled or thinned: then its rate and silence may be said, as facts of its stream, but
-    # never a residual against the twin (the rig stamps on its grid and catches up: a stall
-    # shows in arrivals, not in stamps)
+    # never a fault of the rig: its statuses OK throughout, or STALE while the monitor hears
+    # nothing of it (each reader has its own path through Fast DDS, and the monitor's may
+    # stall while the probe's does not: clone X). Where the rig's own stream stalled or
+    # thinned, its rate may be said too, as a fact of its stream; never a residual against
+    # the twin (the rig stamps on its grid and catches up: a stall shows in arrivals, not in
+    # stamps)
     for tray in TRAYS:
         told = [(round((stamp - stopped_at) * 1e-9, 2), level, message) for stamp, level, message
                 in _statuses(diagnostics, topics.rig_status('monitor', tray), stopped_at)
                 if level]
-        assert all(rig_stalled and re.match(r'(\d+ messages a second|no data for)', message)
-                   for _, _, message in told), (tray, told)
+        assert all(level == 3 and message.startswith('no data for') or rig_stalled and
+                   re.match(r'\d+ messages a second', message)
+                   for _, level, message in told), (tray, told)
     # the trays, silent, STALE: once the twin's status says why, so do theirs
     told = min((stamp for stamp, _ in behind), default=resumed_at)
     for tray in TRAYS:
