@@ -18,6 +18,7 @@ import fcntl
 import os
 from pathlib import Path
 import random
+import re
 import tempfile
 
 import pytest
@@ -55,6 +56,49 @@ def pytest_collection_modifyitems(config, items):
         item.add_marker(pytest.mark.xdist_group(GRAPH_GROUP))
     others = [item for item in items if not item.get_closest_marker('ros_graph')]
     items[:] = graph + others
+
+
+#: Where Fast DDS keeps its shared-memory ports on Linux: per port a segment, a lock file that
+#: its listening process holds, and a named semaphore.
+_SHARED_MEMORY = Path('/dev/shm')
+_PORT_LOCK = re.compile(r'fastrtps_port(\d+)_[es]l')
+
+
+def _clean_shared_memory_ports(domain: int) -> None:
+    """Remove the ``domain``'s Fast DDS shared-memory ports whose listener is gone.
+
+    As ``fastdds shm clean`` does, for one domain's port numbers (RTPS's default mapping,
+    7400 + 250 per domain): a port whose lock file no process holds. A writer killed while it
+    pushed into a port leaves the port's semaphore taken, and the next process of the domain
+    that gets the same port waits on it for ever, before its first line (a fresh clone's suite:
+    a node silent from its start in ten graph tests in a row). Run only while no process of the
+    domain is starting: between tests, whose children are stopped by then.
+    """
+    lowest = 7400 + 250 * domain
+    for lock in _SHARED_MEMORY.glob('fastrtps_port*_?l'):
+        match = _PORT_LOCK.fullmatch(lock.name)
+        if not match or not lowest <= int(match.group(1)) < lowest + 250:
+            continue
+        try:
+            with open(lock, 'ab') as held:
+                fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            continue                     # its listener is alive
+        port = lock.name[:-3]
+        for name in (port, lock.name, f'sem.{port}_mutex'):
+            (_SHARED_MEMORY / name).unlink(missing_ok=True)
+
+
+@pytest.fixture(autouse=True)
+def _shared_memory_cleaned():
+    """Leave no dead process's shared-memory port of this worker's domain to the next test."""
+    yield
+    _clean_shared_memory_ports(int(os.environ['ROS_DOMAIN_ID']))
+
+
+def pytest_sessionstart(session):
+    """Start with no dead process's shared-memory port in this process's domain."""
+    _clean_shared_memory_ports(int(os.environ['ROS_DOMAIN_ID']))
 
 
 def pytest_unconfigure(config):
