@@ -2,7 +2,7 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>shaker_twin</name>
-  <version>0.12.4</version>
+  <version>0.12.5</version>
   <description>
     Digital twin of the crank-driven three-tray shaking conveyor of Korendiy et al. (2025):
     an exact, vectorised kinematic model, live ROS 2 nodes, bag recording, replay and validation.

@@ -34,7 +34,7 @@ CONSOLE_SCRIPTS = [
 
 setup(
     name=PACKAGE,
-    version='0.12.4',
+    version='0.12.5',
     packages=find_packages(exclude=['test', 'test.*', 'benchmarks']),
     # typed (PEP 561): type checkers read the package's own annotations
     package_data={PACKAGE: ['py.typed']},

@@ -7,4 +7,4 @@
 commands. See README.md.
 """
 
-__version__ = '0.12.4'
+__version__ = '0.12.5'

@@ -20,6 +20,7 @@ from pathlib import Path
 import random
 import re
 import tempfile
+import time
 
 import pytest
 
@@ -58,35 +59,62 @@ def pytest_collection_modifyitems(config, items):
     items[:] = graph + others
 
 
-#: Where Fast DDS keeps its shared-memory ports on Linux: per port a segment, a lock file that
-#: its listening process holds, and a named semaphore.
+#: Where Fast DDS keeps its shared-memory ports on Linux: per port a segment
+#: (``fastrtps_port<N>``), a lock file its listening process holds (``_el`` or ``_sl``) and a
+#: named semaphore.
 _SHARED_MEMORY = Path('/dev/shm')
-_PORT_LOCK = re.compile(r'fastrtps_port(\d+)_[es]l')
+_PORT_SEGMENT = re.compile(r'fastrtps_port(\d+)')
+#: boost.interprocess's first word of a segment once its creator has set it up.
+_INITIALISED_SEGMENT = 2
 
 
 def _clean_shared_memory_ports(domain: int) -> None:
-    """Remove the ``domain``'s Fast DDS shared-memory ports whose listener is gone.
+    """Remove the Fast DDS shared-memory ports no process can use: stuck ones, and dead ones.
 
-    As ``fastdds shm clean`` does, for one domain's port numbers (RTPS's default mapping,
-    7400 + 250 per domain): a port whose lock file no process holds. A writer killed while it
-    pushed into a port leaves the port's semaphore taken, and the next process of the domain
-    that gets the same port waits on it for ever, before its first line (a fresh clone's suite:
-    a node silent from its start in ten graph tests in a row). Run only while no process of the
-    domain is starting: between tests, whose children are stopped by then.
+    A process killed while it created a port leaves the segment empty (or its set-up word
+    unset), and every later process given that port number spins in boost.interprocess's
+    open-or-create for ever, before its first line: a fresh clone's suite had a node silent
+    from its start in test after test (caught with py-spy). Such a port is removed whatever
+    its number (besides the domain's, 7400 + 250 per domain, each process has one numbered from
+    7000, the first free, in every domain), once it is still stuck half a second later (not
+    one being set up just now). Of ``domain``'s numbers, every port whose lock no process holds
+    is removed too, as ``fastdds shm clean`` does. Run between tests, when the domain's
+    processes are stopped.
     """
     lowest = 7400 + 250 * domain
-    for lock in _SHARED_MEMORY.glob('fastrtps_port*_?l'):
-        match = _PORT_LOCK.fullmatch(lock.name)
-        if not match or not lowest <= int(match.group(1)) < lowest + 250:
-            continue
+    ports = {int(match.group(1)): match.group(0) for path in _SHARED_MEMORY.glob('fastrtps_port*')
+             if (match := _PORT_SEGMENT.fullmatch(path.name))}
+    stuck = [name for name in ports.values() if _half_made(_SHARED_MEMORY / name)]
+    if stuck:
+        time.sleep(0.5)
+        stuck = [name for name in stuck if _half_made(_SHARED_MEMORY / name)]
+    dead = [name for number, name in ports.items()
+            if lowest <= number < lowest + 250 and not _listened(name)]
+    for name in {*stuck, *dead}:
+        for path in (name, f'{name}_el', f'{name}_sl', f'sem.{name}_mutex'):
+            (_SHARED_MEMORY / path).unlink(missing_ok=True)
+
+
+def _half_made(segment: Path) -> bool:
+    try:
+        with open(segment, 'rb') as data:
+            head = data.read(4)
+    except OSError:
+        return False
+    return len(head) < 4 or int.from_bytes(head, 'little') != _INITIALISED_SEGMENT
+
+
+def _listened(port: str) -> bool:
+    """Return whether a live process holds ``port``'s lock (its listener)."""
+    for suffix in ('_el', '_sl'):
         try:
-            with open(lock, 'ab') as held:
-                fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            with open(_SHARED_MEMORY / f'{port}{suffix}', 'rb') as lock:
+                fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except FileNotFoundError:
+            continue
         except OSError:
-            continue                     # its listener is alive
-        port = lock.name[:-3]
-        for name in (port, lock.name, f'sem.{port}_mutex'):
-            (_SHARED_MEMORY / name).unlink(missing_ok=True)
+            return True
+    return False
 
 
 @pytest.fixture(autouse=True)
