@@ -48,6 +48,11 @@ def _under_xdist() -> bool:
     return 'PYTEST_XDIST_WORKER' in os.environ
 
 
+def _alone(node) -> bool:
+    """Return whether a test is marked ``alone`` (it sets its own load)."""
+    return node.get_closest_marker('alone') is not None
+
+
 def pytest_collection_modifyitems(config, items):
     """Under pytest-xdist: the ROS-graph tests in one group, put first (they take longest)."""
     if not _under_xdist():
@@ -131,7 +136,7 @@ def pytest_sessionstart(session):
 
 def pytest_unconfigure(config):
     """In the controller (or a run without workers): remove the session's lock files."""
-    if 'PYTEST_XDIST_WORKER' not in os.environ:
+    if not _under_xdist():
         for path in (_lock, _lock.with_suffix('.gate')):
             path.unlink(missing_ok=True)
 
@@ -145,7 +150,7 @@ def _share_of_the_machine(request):
     The gate, taken first by both, keeps new shared holders out while an ``alone`` test waits
     for the running ones to finish (flock alone would let them starve it).
     """
-    alone = request.node.get_closest_marker('alone') is not None
+    alone = _alone(request.node)
     if not _under_xdist() or (not alone and request.node.get_closest_marker('ros_graph')):
         yield
         return
@@ -172,7 +177,7 @@ def ros_context():
 def processes(tmp_path, request):
     """Yield a starter of processes; every one is stopped (killed if need be) after the test."""
     from graph import Processes
-    started = Processes(tmp_path, alone=request.node.get_closest_marker('alone') is not None)
+    started = Processes(tmp_path, alone=_alone(request.node))
     yield started
     started.close()
 
